@@ -1,0 +1,105 @@
+"""Data sets by the paper's protocol (Sec. IV).
+
+One training trajectory from x0 ~ the system's initial distribution, simulated on [0, t_end];
+the filter starts from z(0) = 0; m instants drawn uniformly without replacement from the grid in
+[burn_in, t_end]; a random split into training (1 - val_fraction) and validation. Test data are
+n_test fresh trajectories on [0, t_test], the observer again started at z(0) = 0, scored after the
+burn-in. Every random draw comes from its own stream of ``seed`` so that, e.g., changing the test
+noise leaves the training data unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bench.kkl import KKLFilter
+from bench.simulate import measure, simulate, time_grid
+from systems.base import System
+
+# Independent random streams of one seed (np.random.default_rng([seed, stream])).
+STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_NOISE = range(5)
+STREAM_INIT, STREAM_BATCHES = 10, 11
+
+
+def stream(seed: int, which: int) -> np.random.Generator:
+    """The generator of one named random stream of ``seed``."""
+    return np.random.default_rng([int(seed), int(which)])
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """The ``data.*`` keys. ``t_test`` is the length of each test trajectory (burn-in included)."""
+
+    t_end: float = 500.0
+    dt: float = 0.01
+    m: int = 2000
+    burn_in: float = 20.0
+    val_fraction: float = 0.2
+    n_test: int = 5
+    t_test: float = 120.0
+
+
+@dataclass
+class Dataset:
+    """Training / validation samples (z_i, x_i) and test trajectories.
+
+    Shapes: ``z_train (m_train, n_z)``, ``x_train (m_train, n)`` and likewise for val;
+    ``z_train_clean`` is z at the same instants from the noiseless output (for lip_T);
+    ``t_test (T,)``, ``x_test (n_test, T, n)``, ``y_test (n_test, T)``; ``k_burn`` is the grid
+    index where scoring starts.
+    """
+
+    z_train: np.ndarray
+    x_train: np.ndarray
+    z_val: np.ndarray
+    x_val: np.ndarray
+    z_train_clean: np.ndarray
+    t_test: np.ndarray
+    x_test: np.ndarray
+    y_test: np.ndarray
+    k_burn: int
+    x_mean: np.ndarray
+    noise: float
+    test_noise: float
+
+
+def make_dataset(
+    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
+) -> Dataset:
+    """Simulate, measure, filter and sample by the paper's protocol."""
+    t = time_grid(cfg.t_end, cfg.dt)
+    x = simulate(system, system.sample_x0(stream(seed, STREAM_TRAIN_X0), 1), t)
+    y_clean = system.h(x)
+    y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
+    z = kkl.filter(y)[0]
+    z_clean = kkl.filter(y_clean)[0] if noise > 0 else z
+
+    k_burn = int(round(cfg.burn_in / cfg.dt))
+    candidates = np.arange(k_burn, len(t))
+    if cfg.m > len(candidates):
+        raise ValueError(f"data.m: {cfg.m} exceeds the {len(candidates)} grid points after burn-in")
+    rng = stream(seed, STREAM_SAMPLE)
+    idx = rng.choice(candidates, size=cfg.m, replace=False)
+    perm = rng.permutation(cfg.m)
+    n_val = int(round(cfg.val_fraction * cfg.m))
+    train, val = idx[perm[n_val:]], idx[perm[:n_val]]
+
+    t_test = time_grid(cfg.t_test, cfg.dt)
+    x_test = simulate(system, system.sample_x0(stream(seed, STREAM_TEST_X0), cfg.n_test), t_test)
+    y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
+    return Dataset(
+        z_train=z[train],
+        x_train=x[0, train],
+        z_val=z[val],
+        x_val=x[0, val],
+        z_train_clean=z_clean[train],
+        t_test=t_test,
+        x_test=x_test,
+        y_test=y_test,
+        k_burn=k_burn,
+        x_mean=x[0, k_burn:].mean(axis=0),
+        noise=float(noise),
+        test_noise=float(test_noise),
+    )

@@ -1,0 +1,102 @@
+"""The LTI part of the KKL observer, z' = A z + B y (paper eq. 2), discretized exactly.
+
+With y held constant over each step (zero-order hold) the exact recursion is
+``z_{k+1} = Ad z_k + Bd y_k`` with ``Ad = e^{A dt}`` and ``Bd = int_0^dt e^{A s} ds B``, both
+read off one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] dt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm, solve_continuous_lyapunov
+
+
+class KKLError(ValueError):
+    """(A, B) is not a valid KKL pair."""
+
+
+def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validate and return ``(A, B)`` as float arrays ``(n_z, n_z)`` and ``(n_z,)``.
+
+    Checks: shapes consistent, A Hurwitz, (A, B) controllable (Kalman rank test).
+    """
+    try:
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise KKLError(f"kkl.A, kkl.B: must be numeric matrices ({exc})") from None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise KKLError(f"kkl.A: must be a square n_z x n_z matrix, got shape {A.shape}")
+    B = B.reshape(-1) if B.ndim == 2 and 1 in B.shape else B
+    if B.ndim != 1 or B.shape[0] != A.shape[0]:
+        raise KKLError(f"kkl.B: must be a vector of length n_z = {A.shape[0]}, got shape {B.shape}")
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise KKLError("kkl.A, kkl.B: entries must be finite")
+    eig = np.linalg.eigvals(A)
+    if np.max(eig.real) >= 0:
+        raise KKLError(
+            f"kkl.A: must be Hurwitz (all eigenvalues with negative real part); "
+            f"max real part is {np.max(eig.real):.4g}"
+        )
+    n_z = A.shape[0]
+    ctrb = np.column_stack([np.linalg.matrix_power(A, k) @ B for k in range(n_z)])
+    if np.linalg.matrix_rank(ctrb) < n_z:
+        raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (Kalman rank < n_z)")
+    return A, B
+
+
+def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretization ``(Ad, Bd)`` of ``z' = A z + B y``."""
+    n_z = A.shape[0]
+    aug = np.zeros((n_z + 1, n_z + 1))
+    aug[:n_z, :n_z] = A * dt
+    aug[:n_z, n_z] = B * dt
+    E = expm(aug)
+    return E[:n_z, :n_z], E[:n_z, n_z]
+
+
+def h2_norm(A: np.ndarray, B: np.ndarray) -> float:
+    """H2 norm of z' = A z + B w (output z): sqrt(trace P), A P + P A^T + B B^T = 0."""
+    P = solve_continuous_lyapunov(A, -np.outer(B, B))
+    return float(np.sqrt(np.trace(P)))
+
+
+@dataclass(frozen=True)
+class KKLFilter:
+    """The observer's linear filter on a fixed grid step ``dt``."""
+
+    A: np.ndarray
+    B: np.ndarray
+    dt: float
+
+    @classmethod
+    def from_config(cls, A: object, B: object, dt: float) -> KKLFilter:
+        A_arr, B_arr = check_pair(np.asarray(A, dtype=float), np.asarray(B, dtype=float))
+        return cls(A_arr, B_arr, float(dt))
+
+    @property
+    def n_z(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def discrete(self) -> tuple[np.ndarray, np.ndarray]:
+        return zoh_discretize(self.A, self.B, self.dt)
+
+    def filter(self, y: np.ndarray, z0: np.ndarray | None = None) -> np.ndarray:
+        """z on the grid from y of shape ``(batch, T)`` (or ``(T,)``), z(0) = z0 (default 0).
+
+        Returns ``(batch, T, n_z)`` (or ``(T, n_z)``); ``z_k`` depends on ``y_0 .. y_{k-1}``.
+        """
+        Ad, Bd = self.discrete
+        y = np.asarray(y, dtype=float)
+        single = y.ndim == 1
+        y2 = y[None] if single else y
+        batch, T = y2.shape
+        z = np.empty((batch, T, self.n_z))
+        z[:, 0] = 0.0 if z0 is None else z0
+        AdT = Ad.T
+        for k in range(T - 1):
+            z[:, k + 1] = z[:, k] @ AdT + y2[:, k, None] * Bd
+        return z[0] if single else z

@@ -1,0 +1,180 @@
+"""The Hydra entry point: ``python -m bench.run system=lorenz method=wm gamma=10``.
+
+One run: validate the config (nothing happens before it passes) -> data -> fit -> evaluate ->
+one row appended to ``${results_dir}/runs.csv``; the run directory keeps ``.hydra/``,
+``metrics.json``, the trained model and (neural methods) ``weights.npz``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import sys
+import traceback
+import warnings
+from pathlib import Path
+from typing import Any
+
+import hydra
+import numpy as np
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
+from omegaconf import DictConfig
+
+from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
+from bench.data import make_dataset
+from bench.kkl import h2_norm
+from bench.metrics import evaluate
+from bench.results import TABLE_NAME, append_row, ok_run_ids
+from bench.version import code_version
+
+CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+GROUPS = ("system", "method", "train")
+
+
+def spec_identity(spec: RunSpec) -> dict[str, Any]:
+    """What defines a run's result (paths and bookkeeping keys excluded)."""
+    from dataclasses import asdict
+
+    system_params = {k: v for k, v in asdict(spec.system).items()
+                     if isinstance(v, (int, float)) and k not in ("n",)}
+    return {
+        "system": spec.system.name, "system_params": system_params, "method": spec.method,
+        "method_cfg": spec.method_cfg, "gamma": spec.gamma, "weight": spec.weight,
+        "noise": spec.noise, "test_noise": spec.test_noise, "seed": spec.seed,
+        "data": asdict(spec.data), "train": asdict(spec.train) if spec.method in NEURAL_METHODS else None,
+        "kkl_A": spec.kkl.A.tolist(), "kkl_B": spec.kkl.B.tolist(), "alpha": spec.alpha,
+        "code": code_version(),
+    }
+
+
+def run_id(spec: RunSpec) -> str:
+    """A 12-hex-digit hash of the resolved config and the code version."""
+    blob = json.dumps(spec_identity(spec), sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str) -> dict[str, Any]:
+    return {
+        "run_id": rid, "status": "ok", "system": spec.system.name, "method": spec.method,
+        "gamma": spec.gamma, "weight": spec.weight, "noise": spec.noise,
+        "test_noise": spec.test_noise, "seed": spec.seed, "run_dir": str(run_dir),
+        "experiment": experiment, "hidden": "-".join(map(str, spec.hidden)) or None,
+        "optimizer": spec.train.optimizer if spec.method in NEURAL_METHODS else None,
+        "epochs": spec.train.epochs if spec.method in NEURAL_METHODS else None,
+        "n_z": spec.kkl.n_z, "code_version": code_version(), "torch_version": torch.__version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
+    """Data -> fit -> evaluate; a failure at any stage ends in a row whose status names it."""
+    from methods import build_observer
+
+    info: dict[str, Any] = {}
+    stage = "data"
+    try:
+        data = make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
+        stage = "fit"
+        observer = build_observer(spec)
+        report = observer.fit(data)
+        row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
+                   fit_seconds=report.fit_seconds)
+        info["history"] = report.history
+        stage = "evaluate"
+        row.update(evaluate(observer, data))
+        if spec.method in NEURAL_METHODS:
+            row["h2_norm"] = h2_norm(spec.kkl.A, spec.kkl.B)
+        stage = "save"
+        observer.save(run_dir)
+    except Exception as exc:  # a failure midway is recorded, never lost
+        row["status"] = f"failed:{stage}"
+        info["error"] = f"{type(exc).__name__}: {exc}"
+        info["traceback"] = traceback.format_exc()
+        print(f"[{row['status']}] {info['error']}", file=sys.stderr)
+    for key in ("train_mse", "val_mse", "test_rmse"):
+        v = row.get(key)
+        if v is not None and not math.isfinite(v):
+            row["status"] = f"failed:{stage}"
+    metrics = {**row, "hyper": spec.method_cfg, "data": vars(spec.data), "kkl_A": spec.kkl.A.tolist(),
+               "kkl_B": spec.kkl.B.tolist(), **info}
+    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
+    return row
+
+
+def summary(row: dict[str, Any]) -> str:
+    def fmt(key: str) -> str:
+        v = row.get(key)
+        return f"{key}={v:.4g}" if isinstance(v, float) else f"{key}=-"
+
+    gamma = f" gamma={row['gamma']:g}" if row.get("gamma") is not None else ""
+    weight = f" weight={row['weight']:g}" if row.get("weight") is not None else ""
+    return (f"[{row['status']}] {row['system']} {row['method']}{gamma}{weight} noise={row['noise']:g} "
+            f"test_noise={row['test_noise']:g} seed={row['seed']}: {fmt('train_mse')} "
+            f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')} fit={row.get('fit_seconds') or 0:.1f}s "
+            f"-> {row['run_id']}")
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+def task(cfg: DictConfig) -> str:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            spec = resolve(cfg)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    hc = HydraConfig.get()
+    run_dir = Path(hc.runtime.output_dir)
+    rid = run_id(spec)
+    table = spec.results_dir / TABLE_NAME
+    if not spec.force and rid in ok_run_ids(table):
+        print(f"[skip] {spec.system.name} {spec.method} seed={spec.seed}: run {rid} already has an "
+              f"ok row in {table} (force=true redoes it)")
+        return "skipped"
+    torch.set_num_threads(int(cfg.get("threads", 1)))
+    np.seterr(all="ignore")
+    row = execute(spec, run_dir, base_row(spec, rid, run_dir, str(cfg.get("experiment") or "")))
+    append_row(table, row)
+    print(summary(row))
+    if row["status"] != "ok":
+        if hc.mode == RunMode.MULTIRUN:
+            with open(Path(hc.sweep.dir) / "failed_runs.txt", "a") as fh:
+                fh.write(f"{rid} {row['status']} {run_dir}\n")
+        else:
+            sys.exit(1)
+    return row["status"]
+
+
+def _available(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+
+
+def check_group_choices(argv: list[str]) -> None:
+    """One-line errors for an unknown config-group choice (Hydra's own message spans lines)."""
+    for arg in argv:
+        if arg.startswith("-") or "=" not in arg:
+            continue
+        key, value = arg.split("=", 1)
+        key = key.lstrip("+~")
+        if key in GROUPS:
+            allowed = _available(key)
+            for choice in value.split(","):
+                if choice and choice not in allowed:
+                    print(f"error: {key}: must be one of {', '.join(allowed)}; got {choice!r}",
+                          file=sys.stderr)
+                    sys.exit(2)
+
+
+def cli() -> None:
+    check_group_choices(sys.argv[1:])
+    task()
+
+
+if __name__ == "__main__":
+    cli()

@@ -1,0 +1,54 @@
+"""Simulation of a System on the dt grid and the noisy measurement model.
+
+Trajectories of a batch of initial conditions are integrated together as one stacked ODE by
+scipy's ``solve_ivp`` (DOP853, rtol = atol = 1e-10) and sampled on ``t_k = k * dt``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from systems.base import System
+
+RTOL = 1e-10
+ATOL = 1e-10
+
+
+class SimulationError(RuntimeError):
+    """The integration failed or left the finite numbers (a blow-up)."""
+
+
+def time_grid(t_end: float, dt: float) -> np.ndarray:
+    """``[0, dt, 2 dt, ..., t_end]`` (t_end rounded to the grid)."""
+    steps = int(round(t_end / dt))
+    return np.arange(steps + 1) * dt
+
+
+def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """States on the grid ``t`` from initial conditions ``x0`` of shape ``(batch, n)``.
+
+    Returns an array of shape ``(batch, len(t), n)``.
+    """
+    x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    batch, n = x0.shape
+
+    def rhs(_t: float, flat: np.ndarray) -> np.ndarray:
+        return system.f(flat.reshape(batch, n)).ravel()
+
+    sol = solve_ivp(rhs, (t[0], t[-1]), x0.ravel(), method="DOP853", t_eval=t, rtol=RTOL, atol=ATOL)
+    if sol.status != 0 or sol.y.shape[1] != len(t) or not np.all(np.isfinite(sol.y)):
+        raise SimulationError(f"simulation of {system.name} failed: {sol.message}")
+    return sol.y.reshape(batch, n, len(t)).transpose(0, 2, 1)
+
+
+def measure(system: System, x: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Noisy output ``y_k = h(x_k) + sigma * eps_k``, eps_k iid N(0, 1) per sample.
+
+    ``sigma`` is the standard deviation per sample at the simulation step dt; as a white noise of
+    the paper's analysis (Assumption 2) this is the continuous intensity ``sigma**2 * dt``.
+    """
+    y = system.h(x)
+    if sigma > 0:
+        y = y + sigma * rng.standard_normal(y.shape)
+    return y

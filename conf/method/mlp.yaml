@@ -1,0 +1,3 @@
+# Unconstrained ReLU MLP
+name: mlp
+hidden: [8, 8]

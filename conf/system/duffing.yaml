@@ -1,0 +1,3 @@
+# systems/duffing.py
+name: duffing
+params: {}

@@ -1,0 +1,3 @@
+# systems/rossler.py
+name: rossler
+params: {}

@@ -1,0 +1,3 @@
+# systems/vanderpol.py
+name: vanderpol
+params: {}

@@ -1,0 +1,7 @@
+# The suite's default: Adam with a cosine schedule from lr to lr * lr_final
+optimizer: adam
+lr: 0.01
+epochs: 300
+batch_size: 64
+schedule: cosine
+lr_final: 0.01

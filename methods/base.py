@@ -1,0 +1,150 @@
+"""The Observer interface every method obeys, and the shared machinery of the neural KKL methods.
+
+An observer is fitted on a :class:`bench.data.Dataset` and then estimates a state sequence from a
+measured output sequence on the grid: ``estimate(t, y) -> x_hat`` with ``y (batch, T)`` and
+``x_hat (batch, T, n)``. KKL methods filter y to z with the configured (A, B) (started at z = 0)
+and apply their learned map x_hat = T_dagger(z); model-based methods use the system's model.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+from bench.data import STREAM_BATCHES, STREAM_INIT, Dataset, stream
+from bench.kkl import KKLFilter
+from bench.train import StackModel, TrainConfig, train_stack
+from methods.relu_net import Weights, numpy_forward, save_weights
+from systems.base import System
+
+
+@dataclass
+class FitReport:
+    """What fitting produced: the paper's losses on the training / validation samples (empty for
+    methods that are not trained on samples), the trainable parameter count, and the fit time."""
+
+    train_mse: float | None = None
+    val_mse: float | None = None
+    n_params: int | None = None
+    fit_seconds: float = 0.0
+    history: dict[str, list[float]] = field(default_factory=dict)
+
+
+class Observer(ABC):
+    """fit on a data set, then estimate states from outputs on the time grid."""
+
+    name: ClassVar[str]
+
+    def __init__(self, system: System, kkl: KKLFilter, seed: int) -> None:
+        self.system, self.kkl, self.seed = system, kkl, int(seed)
+
+    @abstractmethod
+    def fit(self, data: Dataset) -> FitReport: ...
+
+    @abstractmethod
+    def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray: ...
+
+    def save(self, run_dir: Path) -> None:  # noqa: B027 - optional hook
+        """Write the trained model into the run directory (default: nothing to write)."""
+
+
+class NeuralKKLObserver(Observer):
+    """A KKL observer whose inverse map T_dagger is a ReLU network trained on (z_i, x_i).
+
+    Subclasses build the stacked torch model (:meth:`build_stack`) and may add a regularizer.
+    """
+
+    def __init__(
+        self, system: System, kkl: KKLFilter, seed: int, hidden: list[int], train: TrainConfig
+    ) -> None:
+        super().__init__(system, kkl, seed)
+        self.hidden = [int(h) for h in hidden]
+        self.train_cfg = train
+        self.weights: list[tuple[np.ndarray, np.ndarray]] | None = None
+        self.state: dict[str, torch.Tensor] = {}
+
+    # --- what a subclass provides -------------------------------------------------------------
+    @classmethod
+    @abstractmethod
+    def build_stack(cls, members: list[NeuralKKLObserver]) -> StackModel: ...
+
+    @abstractmethod
+    def init_member(self, stack: StackModel, k: int, gen: torch.Generator, out_bias: torch.Tensor) -> None: ...
+
+    @classmethod
+    def regularizer(cls, members: list[NeuralKKLObserver]):  # noqa: ANN206 - callable or None
+        return None
+
+    def hyper(self) -> dict[str, Any]:
+        """The method's own settings (for metrics.json)."""
+        return {"hidden": self.hidden}
+
+    # --- shared -------------------------------------------------------------------------------
+    def init_generator(self) -> torch.Generator:
+        return torch.Generator().manual_seed(int(stream(self.seed, STREAM_INIT).integers(2**62)))
+
+    def batch_seed(self) -> int:
+        return int(stream(self.seed, STREAM_BATCHES).integers(2**62))
+
+    def fit(self, data: Dataset) -> FitReport:
+        return fit_together([self], [data], progress=True)[0]
+
+    def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.weights is None:
+            raise RuntimeError(f"{self.name}: estimate() before fit()")
+        return numpy_forward(self.kkl.filter(y), self.weights)
+
+    def save(self, run_dir: Path) -> None:
+        assert self.weights is not None
+        save_weights(run_dir / "weights.npz", self.weights)
+        torch.save({"method": self.name, "hyper": self.hyper(), "direct": self.state},
+                   run_dir / "model.pt")
+
+
+def _member_state(stack: StackModel, k: int) -> dict[str, torch.Tensor]:
+    out = {name: t[k].detach().clone() for name, t in stack.state_dict().items()}
+    return out
+
+
+def fit_together(
+    members: list[NeuralKKLObserver], datasets: list[Dataset], progress: bool = True, desc: str = "train"
+) -> list[FitReport]:
+    """Train several observers of one class and architecture as one stack (issue 6's batched
+    training; a single run is a stack of one). Each member keeps its own data, initialization
+    and minibatch order."""
+    cls = type(members[0])
+    if any(type(m) is not cls or m.hidden != members[0].hidden for m in members):
+        raise ValueError("fit_together: members must share one method and architecture")
+    if len({d.z_train.shape for d in datasets}) != 1:
+        raise ValueError("fit_together: members' training sets must have one shape")
+    stack = cls.build_stack(members)
+    f64 = torch.float64
+    z_tr = torch.as_tensor(np.stack([d.z_train for d in datasets]), dtype=f64)
+    x_tr = torch.as_tensor(np.stack([d.x_train for d in datasets]), dtype=f64)
+    z_va = torch.as_tensor(np.stack([d.z_val for d in datasets]), dtype=f64)
+    x_va = torch.as_tensor(np.stack([d.x_val for d in datasets]), dtype=f64)
+    for k, (member, d) in enumerate(zip(members, datasets, strict=False)):
+        member.init_member(stack, k, member.init_generator(), torch.as_tensor(d.x_train.mean(0)))
+    result = train_stack(
+        stack, z_tr, x_tr, z_va, x_va, members[0].train_cfg,
+        batch_seeds=[m.batch_seed() for m in members],
+        regularizer=cls.regularizer(members), progress=progress, desc=desc,
+    )
+    with torch.no_grad():
+        weights: Weights = stack.explicit()
+    K = len(members)
+    n_params = sum(p.numel() for p in stack.parameters()) // K
+    reports = []
+    for k, member in enumerate(members):
+        member.weights = [(W[k].detach().numpy().copy(), b[k].detach().numpy().copy()) for W, b in weights]
+        member.state = _member_state(stack, k)
+        reports.append(FitReport(
+            train_mse=float(result.train_mse[k]), val_mse=float(result.val_mse[k]),
+            n_params=n_params, fit_seconds=result.seconds / K, history=result.history[k],
+        ))
+    return reports

@@ -1,0 +1,78 @@
+"""Plain ReLU networks x = W_L relu(... relu(W_0 z + b_0) ...) + b_L, stacked on a leading axis.
+
+Every neural method evaluates to such a network; a *stack* holds K networks of one architecture
+(shapes ``W_l (K, out, in)``, ``b_l (K, out)``) so that a sweep trains them in one loop.
+``weights.npz`` stores one network as float64 arrays ``W0, b0, ..., WL, bL`` (DESIGN.md).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+Weights = list[tuple[torch.Tensor, torch.Tensor]]
+
+
+def relu_forward(z: torch.Tensor, weights: Weights) -> torch.Tensor:
+    """Apply stacked networks: ``z (K, B, in) -> (K, B, out)``."""
+    h = z
+    for i, (W, b) in enumerate(weights):
+        h = torch.baddbmm(b.unsqueeze(1), h, W.transpose(1, 2))
+        if i < len(weights) - 1:
+            h = torch.relu(h)
+    return h
+
+
+def numpy_forward(z: np.ndarray, weights: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """One plain network on ``z (..., in)`` in numpy float64."""
+    h = np.asarray(z, dtype=float)
+    for i, (W, b) in enumerate(weights):
+        h = h @ W.T + b
+        if i < len(weights) - 1:
+            h = np.maximum(h, 0.0)
+    return h
+
+
+def save_weights(path: str | Path, weights: list[tuple[np.ndarray, np.ndarray]]) -> None:
+    """Write ``W0, b0, ..., WL, bL`` (float64) to ``path``."""
+    arrays = {}
+    for i, (W, b) in enumerate(weights):
+        arrays[f"W{i}"] = np.asarray(W, dtype=np.float64)
+        arrays[f"b{i}"] = np.asarray(b, dtype=np.float64)
+    np.savez(path, **arrays)
+
+
+class WeightsFileError(ValueError):
+    """A weights.npz that is missing or not a plain ReLU network."""
+
+
+def load_weights(path: str | Path) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Read a ``weights.npz`` and check that consecutive layers fit together."""
+    path = Path(path)
+    if not path.is_file():
+        raise WeightsFileError(f"{path}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            files = dict(f)
+    except Exception as exc:  # numpy raises several types for a non-npz file
+        raise WeightsFileError(f"{path}: not a readable .npz file ({type(exc).__name__})") from None
+    layers = []
+    i = 0
+    while f"W{i}" in files:
+        if f"b{i}" not in files:
+            raise WeightsFileError(f"{path}: W{i} has no bias b{i}")
+        W, b = np.asarray(files[f"W{i}"], float), np.asarray(files[f"b{i}"], float)
+        if W.ndim != 2 or b.shape != (W.shape[0],):
+            raise WeightsFileError(f"{path}: layer {i} has W {W.shape} and b {b.shape}")
+        if layers and layers[-1][0].shape[0] != W.shape[1]:
+            raise WeightsFileError(f"{path}: W{i} takes {W.shape[1]} inputs, W{i-1} gives "
+                                   f"{layers[-1][0].shape[0]}")
+        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(b))):
+            raise WeightsFileError(f"{path}: layer {i} has non-finite entries")
+        layers.append((W, b))
+        i += 1
+    if not layers or len(files) != 2 * len(layers):
+        raise WeightsFileError(f"{path}: expected arrays W0, b0, ..., WL, bL; found {sorted(files)}")
+    return layers

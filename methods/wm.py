@@ -1,0 +1,34 @@
+"""``wm``: the KKL observer with a Wang–Manchester network of prior Lipschitz bound ``gamma``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from bench.kkl import KKLFilter
+from bench.train import TrainConfig
+from methods.base import NeuralKKLObserver
+from methods.lbdn import WangManchesterStack
+from systems.base import System
+
+
+class WMObserver(NeuralKKLObserver):
+    name = "wm"
+
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, hidden: list[int],
+                 train: TrainConfig, gamma: float) -> None:
+        super().__init__(system, kkl, seed, hidden, train)
+        self.gamma = float(gamma)
+
+    @classmethod
+    def build_stack(cls, members: list[NeuralKKLObserver]) -> WangManchesterStack:
+        m0 = members[0]
+        gamma = torch.tensor([m.gamma for m in members], dtype=torch.float64)  # type: ignore[attr-defined]
+        return WangManchesterStack(m0.kkl.n_z, m0.hidden, m0.system.n, gamma)
+
+    def init_member(self, stack, k, gen, out_bias) -> None:  # noqa: ANN001
+        stack.init_member(k, gen, out_bias)
+
+    def hyper(self) -> dict[str, Any]:
+        return {"hidden": self.hidden, "gamma": self.gamma}

@@ -1,0 +1,61 @@
+"""The System interface: an autonomous plant x' = f(x), y = h(x) with a scalar output.
+
+Every system is a small frozen dataclass; arrays are 1-D per state and batched on a leading
+axis: ``f(x)`` takes ``x`` of shape ``(..., n)`` and returns the same shape.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class System:
+    """Base class. Subclasses set ``name``, ``n`` and override :meth:`f`, :meth:`jacobian`, :meth:`h`.
+
+    Defaults for the benchmark protocol live beside the model so that a new system is one file:
+    ``t_end`` (training horizon), ``burn_in`` (time dropped before sampling / scoring),
+    ``x0_low``/``x0_high`` (the box the initial conditions are drawn from, uniformly) and the default
+    KKL pair ``kkl_A``/``kkl_B``.
+    """
+
+    name: str = "system"
+    n: int = 1
+    t_end: float = 100.0
+    burn_in: float = 10.0
+    x0_low: tuple[float, ...] = field(default_factory=tuple)
+    x0_high: tuple[float, ...] = field(default_factory=tuple)
+    kkl_A: tuple[tuple[float, ...], ...] = field(default_factory=tuple)
+    kkl_B: tuple[float, ...] = field(default_factory=tuple)
+    source: str = ""
+
+    def f(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        """df/dx at ``x`` of shape ``(..., n)``, returned with shape ``(..., n, n)``."""
+        raise NotImplementedError
+
+    def h(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        """The measured output, shape ``(...,)`` (one output, as in the paper)."""
+        raise NotImplementedError
+
+    def h_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """dh/dx, shape ``(..., n)``. Default: h is a coordinate, found by a unit probe."""
+        e = np.eye(self.n)
+        row = np.array([self.h(e[i]) - self.h(np.zeros(self.n)) for i in range(self.n)])
+        return np.broadcast_to(row, x.shape).copy()
+
+    def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """Initial conditions, uniform in the box ``[x0_low, x0_high]``, shape ``(count, n)``."""
+        low, high = np.asarray(self.x0_low, float), np.asarray(self.x0_high, float)
+        return rng.uniform(low, high, size=(count, self.n))
+
+    def with_params(self, **params: float) -> System:
+        """A copy with some model parameters changed (used to test a model-based observer
+        with a deliberately wrong model)."""
+        from dataclasses import replace
+
+        return replace(self, **params)

@@ -1,0 +1,39 @@
+"""Reversed Duffing oscillator of the KKL literature (Ramos et al. 2020; Buisson-Fenet et al. 2022):
+x1' = x2^3, x2' = -x1, y = x1. Conservative: every orbit is closed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems.base import System
+
+
+@dataclass(frozen=True)
+class Duffing(System):
+    name: str = "duffing"
+    n: int = 2
+    t_end: float = 200.0
+    burn_in: float = 20.0
+    x0_low: tuple[float, ...] = (-1.0, -1.0)
+    x0_high: tuple[float, ...] = (1.0, 1.0)
+    kkl_A: tuple[tuple[float, ...], ...] = tuple(
+        tuple(-float(k) if i == j else 0.0 for j in range(5)) for i, k in enumerate(range(1, 6))
+    )
+    kkl_B: tuple[float, ...] = (1.0,) * 5
+    source: str = "n_z = 2n + 1 = 5 (Brivadis et al. 2023); eigenvalues -1..-5 chosen here"
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        x1, x2 = x[..., 0], x[..., 1]
+        return np.stack([x2**3, -x1], axis=-1)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        x1, x2 = x[..., 0], x[..., 1]
+        zero = np.zeros_like(x1)
+        row1 = np.stack([zero, 3.0 * x2**2], axis=-1)
+        row2 = np.stack([-np.ones_like(x1), zero], axis=-1)
+        return np.stack([row1, row2], axis=-2)
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        return x[..., 0]

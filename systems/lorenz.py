@@ -1,0 +1,55 @@
+"""The Lorenz system in the paper's scaled form (Sec. IV): the classical Lorenz-63 state divided
+by 10, so that x1' = 10(x2 - x1), x2' = x1(28 - 10 x3) - x2, x3' = 10 x1 x2 - (8/3) x3, y = x2."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems.base import System
+
+
+@dataclass(frozen=True)
+class Lorenz(System):
+    name: str = "lorenz"
+    n: int = 3
+    t_end: float = 500.0
+    burn_in: float = 20.0
+    x0_low: tuple[float, ...] = (-2.0, -2.0, 0.5)
+    x0_high: tuple[float, ...] = (2.0, 2.0, 4.5)
+    kkl_A: tuple[tuple[float, ...], ...] = (
+        (-8.0, 0.0, 0.0, 0.0),
+        (0.0, -4.0, 0.0, 0.0),
+        (0.0, 0.0, -2.0, 0.0),
+        (0.0, 0.0, 0.0, -1.0),
+    )
+    kkl_B: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    source: str = "Tang, Sec. IV: A = -diag(8, 4, 2, 1), B = ones (n_z = 4 < 2n + 1 = 7)"
+    sigma: float = 10.0
+    rho: float = 28.0
+    beta: float = 8.0 / 3.0
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
+        return np.stack(
+            [
+                self.sigma * (x2 - x1),
+                x1 * (self.rho - 10.0 * x3) - x2,
+                10.0 * x1 * x2 - self.beta * x3,
+            ],
+            axis=-1,
+        )
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
+        one, zero = np.ones_like(x1), np.zeros_like(x1)
+        rows = [
+            [-self.sigma * one, self.sigma * one, zero],
+            [self.rho - 10.0 * x3, -one, -10.0 * x1],
+            [10.0 * x2, 10.0 * x1, -self.beta * one],
+        ]
+        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        return x[..., 1]

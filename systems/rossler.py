@@ -1,0 +1,41 @@
+"""Rössler system, x1' = -x2 - x3, x2' = x1 + a x2, x3' = b + x3 (x1 - c), y = x2
+(a = b = 0.2, c = 5.7: the chaotic regime)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems.base import System
+
+
+@dataclass(frozen=True)
+class Rossler(System):
+    name: str = "rossler"
+    n: int = 3
+    t_end: float = 500.0
+    burn_in: float = 20.0
+    x0_low: tuple[float, ...] = (-5.0, -5.0, 0.0)
+    x0_high: tuple[float, ...] = (5.0, 5.0, 1.0)
+    kkl_A: tuple[tuple[float, ...], ...] = tuple(
+        tuple(-float(k) if i == j else 0.0 for j in range(7)) for i, k in enumerate(range(1, 8))
+    )
+    kkl_B: tuple[float, ...] = (1.0,) * 7
+    source: str = "n_z = 2n + 1 = 7 (Brivadis et al. 2023); eigenvalues -1..-7 chosen here"
+    a: float = 0.2
+    b: float = 0.2
+    c: float = 5.7
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
+        return np.stack([-x2 - x3, x1 + self.a * x2, self.b + x3 * (x1 - self.c)], axis=-1)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        x1, _x2, x3 = x[..., 0], x[..., 1], x[..., 2]
+        zero, one = np.zeros_like(x1), np.ones_like(x1)
+        rows = [[zero, -one, -one], [one, self.a * one, zero], [x3, zero, x1 - self.c]]
+        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        return x[..., 1]

@@ -1,0 +1,39 @@
+"""Van der Pol oscillator, x1' = x2, x2' = mu (1 - x1^2) x2 - x1, y = x1 (mu = 1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems.base import System
+
+
+@dataclass(frozen=True)
+class VanDerPol(System):
+    name: str = "vanderpol"
+    n: int = 2
+    t_end: float = 200.0
+    burn_in: float = 20.0
+    x0_low: tuple[float, ...] = (-3.0, -3.0)
+    x0_high: tuple[float, ...] = (3.0, 3.0)
+    kkl_A: tuple[tuple[float, ...], ...] = tuple(
+        tuple(-float(k) if i == j else 0.0 for j in range(5)) for i, k in enumerate(range(1, 6))
+    )
+    kkl_B: tuple[float, ...] = (1.0,) * 5
+    source: str = "n_z = 2n + 1 = 5 (Brivadis et al. 2023); eigenvalues -1..-5 chosen here"
+    mu: float = 1.0
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        x1, x2 = x[..., 0], x[..., 1]
+        return np.stack([x2, self.mu * (1.0 - x1**2) * x2 - x1], axis=-1)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        x1, x2 = x[..., 0], x[..., 1]
+        zero, one = np.zeros_like(x1), np.ones_like(x1)
+        row1 = np.stack([zero, one], axis=-1)
+        row2 = np.stack([-2.0 * self.mu * x1 * x2 - one, self.mu * (1.0 - x1**2)], axis=-1)
+        return np.stack([row1, row2], axis=-2)
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        return x[..., 0]

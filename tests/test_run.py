@@ -1,0 +1,141 @@
+"""The Hydra app: compose API, a real subprocess, determinism, bad input, the run directory."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from bench.config import ConfigError, resolve
+from bench.results import COLUMNS, CONTRACT_COLUMNS, load
+from bench.run import CONF_DIR, base_row, execute, run_id
+from methods.lbdn import WangManchesterStack
+from methods.relu_net import load_weights, numpy_forward, relu_forward
+from tests.conftest import FAST, ROOT
+
+
+def composed(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def test_compose_defaults_are_the_papers() -> None:
+    spec = resolve(composed())
+    assert spec.system.name == "lorenz" and spec.method == "wm" and spec.gamma == 10.0
+    assert spec.data.t_end == 500 and spec.data.dt == 0.01 and spec.data.m == 2000
+    assert spec.data.burn_in == 20 and spec.data.val_fraction == 0.2
+    np.testing.assert_array_equal(spec.kkl.A, -np.diag([8.0, 4.0, 2.0, 1.0]))
+    np.testing.assert_array_equal(spec.kkl.B, np.ones(4))
+    assert spec.hidden == [8, 8] and spec.test_noise == spec.noise
+    paper = resolve(composed("train=paper"))
+    assert (paper.train.optimizer, paper.train.lr, paper.train.epochs) == ("sgd", 1e-3, 300)
+
+
+def test_same_config_and_seed_give_the_same_row(tmp_path: Path) -> None:
+    spec = resolve(composed(*FAST, "noise=1", f"results_dir={tmp_path}"))
+    rows = []
+    for name in ("a", "b"):
+        d = tmp_path / name
+        d.mkdir()
+        rows.append(execute(spec, d, base_row(spec, run_id(spec), d, "")))
+    drop = {"run_dir", "created", "fit_seconds"}
+    assert rows[0]["status"] == "ok"
+    assert {k: v for k, v in rows[0].items() if k not in drop} == {
+        k: v for k, v in rows[1].items() if k not in drop}
+    other = resolve(composed(*FAST, "noise=1", "seed=1", f"results_dir={tmp_path}"))
+    assert run_id(other) != run_id(spec)
+
+
+def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:
+    assert run_cli(*fast_overrides, "method=wm", "gamma=10") == 0
+    df = load(tmp_path / "res" / "runs.csv")
+    assert list(df.columns) == COLUMNS and len(df) == 1
+    row = df.iloc[0]
+    assert row.status == "ok" and row.method == "wm" and row.gamma == 10 and row.n_params == 292
+    assert row.test_rmse > 0 and row.train_mse > 0 and row.val_mse > 0
+    run_dir = Path(row.run_dir)
+    for name in (".hydra/config.yaml", "metrics.json", "model.pt", "weights.npz"):
+        assert (run_dir / name).is_file(), name
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["run_id"] == row.run_id and metrics["test_rmse"] == pytest.approx(row.test_rmse)
+    # weights.npz reproduces the trained model (the direct parameters through Definitions 1-2).
+    state = torch.load(run_dir / "model.pt")["direct"]
+    net = WangManchesterStack(4, [8, 8], 3, torch.tensor([10.0], dtype=torch.float64))
+    net.load_state_dict({k: v.unsqueeze(0) for k, v in state.items()})
+    z = torch.randn(1, 300, 4, dtype=torch.float64)
+    with torch.no_grad():
+        expected = relu_forward(z, net.explicit())[0].numpy()
+    np.testing.assert_allclose(numpy_forward(z[0].numpy(), load_weights(run_dir / "weights.npz")),
+                               expected, atol=1e-12)
+    # mlp: gamma empty, same columns.
+    assert run_cli(*fast_overrides, "method=mlp") == 0
+    df = load(tmp_path / "res" / "runs.csv")
+    assert len(df) == 2 and df.iloc[1].method == "mlp" and pd.isna(df.iloc[1].gamma)
+
+
+def test_rerun_skips_ok_runs_and_force_redoes(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:
+    assert run_cli(*fast_overrides) == 0
+    assert run_cli(*fast_overrides) == 0
+    assert len(load(tmp_path / "res")) == 1
+    assert run_cli(*fast_overrides, "force=true") == 0
+    assert len(load(tmp_path / "res")) == 2
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("gamma=0", "gamma"),
+        ("gamma=-1", "gamma"),
+        ("gamma=nan", "gamma"),
+        ("gamma=inf", "gamma"),
+        ("gamma=abc", "gamma"),
+        ("system=nosuch", "system"),
+        ("method=nosuch", "method"),
+        ("kkl.A=[[1,0],[0,-1]]", "kkl.A"),
+        ("kkl.A=[[-1,0],[0,-1]]", "kkl.A"),  # with B = ones: uncontrollable
+        ("noise=-1", "noise"),
+        ("test_noise=-0.5", "test_noise"),
+        ("seed=1.5", "seed"),
+        ("train.epochs=0", "train.epochs"),
+        ("train.lr=-1", "train.lr"),
+        ("data.val_fraction=1.0", "data.val_fraction"),
+        ("method.hidden=[]", "method.hidden"),
+    ],
+)
+def test_bad_input_stops_with_one_line(run_cli, fast_overrides, tmp_path, capsys, override, key) -> None:
+    overrides = list(fast_overrides)
+    if override.startswith("kkl.A"):
+        overrides.append("kkl.B=[1,1]")
+    code = run_cli(*overrides, override)
+    err = capsys.readouterr().err.strip().splitlines()
+    err = [line for line in err if not line.startswith("warning:")]
+    assert code != 0
+    assert len(err) == 1 and err[0].startswith(f"error: {key}"), err
+    assert not (tmp_path / "res" / "runs.csv").exists()
+
+
+def test_resolve_raises_config_error() -> None:
+    with pytest.raises(ConfigError, match="gamma"):
+        resolve(composed("gamma=-3"))
+
+
+def test_real_subprocess_and_multirun(tmp_path: Path) -> None:
+    res = tmp_path / "res"
+    cmd = [sys.executable, "-m", "bench.run", "-m", "method=wm,mlp", *FAST, f"results_dir={res}"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    df = load(res / "runs.csv")
+    assert sorted(df.method) == ["mlp", "wm"] and set(df.status) == {"ok"}
+    assert "[ok] lorenz wm" in out.stdout
+    bad = subprocess.run([sys.executable, "-m", "bench.run", "gamma=-1", f"results_dir={res}"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma: must be > 0, got -1"
+    assert len(load(res / "runs.csv")) == 2
+    assert set(CONTRACT_COLUMNS) <= set(df.columns)
