@@ -47,8 +47,11 @@ class Dataset:
 
     Shapes: ``z_train (m_train, n_z)``, ``x_train (m_train, n)`` and likewise for val;
     ``z_train_clean`` is z at the same instants from the noiseless output (for lip_T);
-    ``t_test (T,)``, ``x_test (n_test, T, n)``, ``y_test (n_test, T)``; ``k_burn`` is the grid
-    index where scoring starts.
+    ``t_test (T,)``, ``x_test (n_test, T, n)``, ``y_test (n_test, T)`` (at ``test_noise``) and
+    ``y_test_clean`` (noiseless); ``k_burn`` is the grid index where scoring starts. ``eps`` is the
+    size of z - T(x) left after the burn-in (Assumption 3), measured as the largest distance, over
+    the sampled instants, between two noiseless filters started apart (z(0) = 0 and z(0) = the
+    filter's final value, a point of T(attractor)).
     """
 
     z_train: np.ndarray
@@ -59,7 +62,9 @@ class Dataset:
     t_test: np.ndarray
     x_test: np.ndarray
     y_test: np.ndarray
+    y_test_clean: np.ndarray
     k_burn: int
+    eps: float
     x_mean: np.ndarray
     noise: float
     test_noise: float
@@ -75,6 +80,7 @@ def make_dataset(
     y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
     z = kkl.filter(y)[0]
     z_clean = kkl.filter(y_clean)[0] if noise > 0 else z
+    z_apart = kkl.filter(y_clean, z0=z_clean[-1])[0]
 
     k_burn = int(round(cfg.burn_in / cfg.dt))
     candidates = np.arange(k_burn, len(t))
@@ -88,6 +94,7 @@ def make_dataset(
 
     t_test = time_grid(cfg.t_test, cfg.dt)
     x_test = simulate(system, system.sample_x0(stream(seed, STREAM_TEST_X0), cfg.n_test), t_test)
+    y_test_clean = system.h(x_test)
     y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
     return Dataset(
         z_train=z[train],
@@ -98,7 +105,9 @@ def make_dataset(
         t_test=t_test,
         x_test=x_test,
         y_test=y_test,
+        y_test_clean=y_test_clean,
         k_burn=k_burn,
+        eps=float(np.linalg.norm(z_apart[idx] - z_clean[idx], axis=1).max()),
         x_mean=x[0, k_burn:].mean(axis=0),
         noise=float(noise),
         test_noise=float(test_noise),

@@ -16,12 +16,15 @@ def state_mse(x_hat: np.ndarray, x: np.ndarray) -> float:
 def evaluate(observer: Observer, data: Dataset) -> dict[str, float]:
     """Run the observer on the test trajectories (started at z = 0 / its initial guess) and
     score after the burn-in: ``test_mse``, ``test_rmse = sqrt(test_mse)`` and, for scale, the
-    RMSE of the trivial predictor x_hat = the training trajectory's mean (``trivial_rmse``)."""
+    RMSE of the trivial predictor x_hat = the training trajectory's mean (``trivial_rmse``), and
+    ``gen_mse``, the same loss from noiseless outputs: the generalized loss R_S of Theorem 1."""
     x_hat = observer.estimate(data.t_test, data.y_test)
     k = data.k_burn
     if not np.all(np.isfinite(x_hat[:, k:])):
         raise FloatingPointError("estimate: non-finite state estimates on the test trajectories")
     test_mse = state_mse(x_hat[:, k:], data.x_test[:, k:])
     trivial = state_mse(np.broadcast_to(data.x_mean, data.x_test[:, k:].shape), data.x_test[:, k:])
+    x_clean = observer.estimate(data.t_test, data.y_test_clean) if data.test_noise > 0 else x_hat
+    gen_mse = state_mse(x_clean[:, k:], data.x_test[:, k:])
     return {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)),
-            "trivial_rmse": float(np.sqrt(trivial))}
+            "trivial_rmse": float(np.sqrt(trivial)), "gen_mse": gen_mse}

@@ -25,15 +25,15 @@ CONTRACT_COLUMNS = [
     "h2_norm", "lip_T", "bound", "fit_seconds", "lip_seconds", "run_dir",
 ]
 EXTRA_COLUMNS = [
-    "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse",
-    "code_version", "torch_version", "created",
+    "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse", "gen_mse",
+    "lip_D", "lip_eps", "sdp_method", "code_version", "torch_version", "created",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 
 FLOAT_COLUMNS = [
     "gamma", "weight", "noise", "test_noise", "train_mse", "val_mse", "test_rmse", "lip_pon",
     "lip_sdp", "lip_lower", "h2_norm", "lip_T", "bound", "fit_seconds", "lip_seconds",
-    "trivial_rmse", "test_mse",
+    "trivial_rmse", "test_mse", "gen_mse", "lip_D", "lip_eps",
 ]
 INT_COLUMNS = ["seed", "n_params", "epochs", "n_z"]
 STRING_COLUMNS = [c for c in COLUMNS if c not in FLOAT_COLUMNS + INT_COLUMNS]

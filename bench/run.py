@@ -24,9 +24,11 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
+from bench.bound import generalization_bound, immersion_lipschitz
 from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
-from bench.data import make_dataset
+from bench.data import Dataset, make_dataset
 from bench.kkl import h2_norm
+from bench.lipschitz import certify
 from bench.metrics import evaluate
 from bench.results import TABLE_NAME, append_row, ok_run_ids
 from bench.version import code_version
@@ -70,6 +72,19 @@ def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str) -> dict[st
     }
 
 
+def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
+    """The Lipschitz columns and Theorem 1's bound of a trained network (issue 4)."""
+    cert = certify(weights, points=data.z_train, seed=spec.seed)
+    h2 = h2_norm(spec.kkl.A, spec.kkl.B)
+    lip_T = immersion_lipschitz(data.z_train_clean, data.x_train)
+    D = float(np.linalg.norm(data.x_train, axis=1).max())
+    bound = generalization_bound(train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2,
+                                 spec.noise, spec.data.dt, spec.alpha, data.eps)
+    return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
+            "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
+            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound}
+
+
 def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
     """Data -> fit -> evaluate; a failure at any stage ends in a row whose status names it."""
     from methods import build_observer
@@ -87,7 +102,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         stage = "evaluate"
         row.update(evaluate(observer, data))
         if spec.method in NEURAL_METHODS:
-            row["h2_norm"] = h2_norm(spec.kkl.A, spec.kkl.B)
+            stage = "certificate"
+            row.update(certificates(spec, observer.weights, data, row["train_mse"]))
         stage = "save"
         observer.save(run_dir)
     except Exception as exc:  # a failure midway is recorded, never lost

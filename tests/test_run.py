@@ -45,7 +45,7 @@ def test_same_config_and_seed_give_the_same_row(tmp_path: Path) -> None:
         d = tmp_path / name
         d.mkdir()
         rows.append(execute(spec, d, base_row(spec, run_id(spec), d, "")))
-    drop = {"run_dir", "created", "fit_seconds"}
+    drop = {"run_dir", "created", "fit_seconds", "lip_seconds"}
     assert rows[0]["status"] == "ok"
     assert {k: v for k, v in rows[0].items() if k not in drop} == {
         k: v for k, v in rows[1].items() if k not in drop}
@@ -60,6 +60,11 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
     row = df.iloc[0]
     assert row.status == "ok" and row.method == "wm" and row.gamma == 10 and row.n_params == 292
     assert row.test_rmse > 0 and row.train_mse > 0 and row.val_mse > 0
+    # Certificates on the trained network (issue 4).
+    assert row.lip_lower <= row.lip_sdp <= row.lip_pon
+    assert row.lip_sdp <= 10.0 * (1 + 1e-5)
+    assert row.h2_norm == pytest.approx(np.sqrt(1 / 16 + 1 / 8 + 1 / 4 + 1 / 2))
+    assert row.lip_T > 0 and row.bound >= row.train_mse and row.lip_seconds > 0
     run_dir = Path(row.run_dir)
     for name in (".hydra/config.yaml", "metrics.json", "model.pt", "weights.npz"):
         assert (run_dir / name).is_file(), name
@@ -78,6 +83,8 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
     assert run_cli(*fast_overrides, "method=mlp") == 0
     df = load(tmp_path / "res" / "runs.csv")
     assert len(df) == 2 and df.iloc[1].method == "mlp" and pd.isna(df.iloc[1].gamma)
+    mlp = df.iloc[1]
+    assert mlp.lip_lower <= mlp.lip_sdp <= mlp.lip_pon
 
 
 def test_rerun_skips_ok_runs_and_force_redoes(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:

@@ -1,0 +1,42 @@
+"""The paper's generalization bound (Theorem 1) and the constants it needs, from data.
+
+R_S(theta) < R_hat_S(theta) + (L_S L_T + 1)^2 Delta(h, sigma, alpha, eps), with (eq. 23)
+
+    Delta = D^2 sqrt(ln(4/alpha) / (2m)) + h^2 s^2 / (1 - alpha/2)
+            + (D + 2 eps) h s / sqrt(1 - alpha/2) + (D + eps) eps,
+
+where s is the white-noise intensity's square root. Our sigma is the per-sample standard deviation
+at the grid step dt, so s = sigma * sqrt(dt) (DESIGN.md: intensity sigma^2 dt).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def immersion_lipschitz(z_clean: np.ndarray, x: np.ndarray, chunk: int = 512) -> float:
+    """lip_T: max over sample pairs of ||z_i - z_j|| / ||x_i - x_j|| on noiseless data."""
+    best = 0.0
+    for a in range(0, len(x), chunk):
+        dx = np.linalg.norm(x[a:a + chunk, None] - x[None], axis=-1)
+        dz = np.linalg.norm(z_clean[a:a + chunk, None] - z_clean[None], axis=-1)
+        ok = dx > 1e-12
+        if ok.any():
+            best = max(best, float((dz[ok] / dx[ok]).max()))
+    return best
+
+
+def delta_term(D: float, m: int, h2: float, sigma: float, dt: float, alpha: float, eps: float) -> float:
+    """Delta(h, sigma, alpha, eps) of Theorem 1 (eq. 23) with s = sigma * sqrt(dt)."""
+    s = sigma * math.sqrt(dt)
+    c = 1.0 - alpha / 2.0
+    return (D**2 * math.sqrt(math.log(4.0 / alpha) / (2.0 * m)) + h2**2 * s**2 / c
+            + (D + 2.0 * eps) * h2 * s / math.sqrt(c) + (D + eps) * eps)
+
+
+def generalization_bound(train_mse: float, lip_S: float, lip_T: float, D: float, m: int,
+                         h2: float, sigma: float, dt: float, alpha: float, eps: float) -> float:
+    """The right-hand side of Theorem 1."""
+    return train_mse + (lip_S * lip_T + 1.0) ** 2 * delta_term(D, m, h2, sigma, dt, alpha, eps)

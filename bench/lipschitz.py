@@ -1,0 +1,427 @@
+"""Lipschitz certificates of a plain ReLU network (read from ``weights.npz``).
+
+- ``lip_pon``: the product of spectral norms prod_l ||W_l||_2 (paper eq. 4), always valid.
+- ``lip_sdp``: LipSDP-Neuron (Fazlyab et al., NeurIPS 2019, Thm. 2 with slopes in [0, 1] and
+  diagonal multipliers T_l = diag(lambda_l) >= 0 per hidden layer). The LMI, in the stacked
+  variables (x_0, x_1, ..., x_L) (input, then each hidden layer's activations), is
+
+      M(rho, T) = [[-rho I,  W_0^T T_1,                               ]
+                   [T_1 W_0, -2 T_1,    W_1^T T_2,                    ]
+                   [         T_2 W_1,   -2 T_2,  ...                  ]
+                   [                    ...,     -2 T_L + W_L^T W_L   ]]  <= 0
+
+  and then ||f||_Lip <= sqrt(rho). The solver's rho is never reported: from its multipliers
+  the smallest rho that makes M <= 0 is recomputed in float64 by the Schur complement,
+  rho(T) = lambda_max(C^T (-H)^-1 C) = ||L^-1 C||_2^2 with -H = L L^T (Cholesky of the hidden
+  block H, C the first block column), then M(rho_c, T) at a slightly larger rho_c is checked
+  negative definite by its eigenvalues, with a margin for their round-off. Multipliers that fail
+  are repaired (lambda + delta max(lambda)); if the solver fails (or the network is large), an
+  interior-point method built for this LMI runs from the product-of-norms multipliers; ``lip_pon`` is the last resort. The
+  smallest proven value is reported.
+- ``lip_lower``: an empirical lower bound, the largest Jacobian spectral norm over the given
+  points and a multi-start gradient ascent on the difference quotient (any pair is a valid lower
+  bound).
+
+The LMI is built from matrix blocks once per architecture (cvxpy Parameters, so a second network
+of the same shape reuses the compiled problem). Weights are first scaled to unit spectral norm
+per layer (ReLU is positively homogeneous, so the bound scales back by prod ||W_l||).
+
+Command line: ``python -m bench.lipschitz PATH/weights.npz``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from methods.relu_net import WeightsFileError, load_weights, numpy_forward
+
+NPWeights = list[tuple[np.ndarray, np.ndarray]]
+EPS = np.finfo(np.float64).eps
+MARGINS = (1e-9, 1e-7, 1e-5)
+
+
+@dataclass
+class Certificate:
+    lip_pon: float
+    lip_sdp: float
+    lip_lower: float | None
+    sdp_method: str  # sdp | sdp+repair | barrier | pon
+    solver_status: str
+    seconds: float
+
+
+def spectral_norms(weights: NPWeights) -> list[float]:
+    return [float(np.linalg.norm(W, 2)) for W, _ in weights]
+
+
+def product_of_norms(weights: NPWeights) -> float:
+    return float(np.prod(spectral_norms(weights)))
+
+
+def _normalized(weights: NPWeights) -> tuple[list[np.ndarray], float]:
+    norms = spectral_norms(weights)
+    if min(norms) == 0.0:
+        return [W for W, _ in weights], 0.0
+    return [W / s for (W, _), s in zip(weights, norms)], float(np.prod(norms))
+
+
+def lmi_blocks(Ws: list[np.ndarray], lams: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The hidden block H and the first block column C of M (float64)."""
+    widths = [W.shape[0] for W in Ws[:-1]]
+    N = sum(widths)
+    n0 = Ws[0].shape[1]
+    H = np.zeros((N, N))
+    C = np.zeros((N, n0))
+    off = np.cumsum([0, *widths])
+    for layer, lam in enumerate(lams):
+        a, b = off[layer], off[layer + 1]
+        H[a:b, a:b] = -2.0 * np.diag(lam)
+        TW = lam[:, None] * Ws[layer]  # T_l W_{l-1}
+        if layer == 0:
+            C[a:b] = TW
+        else:
+            pa, pb = off[layer - 1], off[layer]
+            H[a:b, pa:pb] = TW
+            H[pa:pb, a:b] = TW.T
+    WL = Ws[-1]
+    a = off[-2]
+    H[a:, a:] += WL.T @ WL
+    return H, C
+
+
+def lmi_matrix(Ws: list[np.ndarray], lams: list[np.ndarray], rho: float) -> np.ndarray:
+    H, C = lmi_blocks(Ws, lams)
+    n0 = C.shape[1]
+    return np.block([[-rho * np.eye(n0), C.T], [C, H]])
+
+
+def exact_rho(Ws: list[np.ndarray], lams: list[np.ndarray]) -> float | None:
+    """The smallest rho with M(rho, T) <= 0 for these multipliers, or None if -H is not PD."""
+    if any(np.any(lam < 0) for lam in lams):
+        return None
+    H, C = lmi_blocks(Ws, lams)
+    try:
+        L = np.linalg.cholesky(-H)
+    except np.linalg.LinAlgError:
+        return None
+    from scipy.linalg import solve_triangular
+
+    X = solve_triangular(L, C, lower=True)
+    return float(np.linalg.norm(X, 2) ** 2)
+
+
+def verified_sqrt_rho(Ws: list[np.ndarray], lams: list[np.ndarray]) -> float | None:
+    """sqrt(rho_c) for a rho_c at which M(rho_c, T) is proven negative definite, or None."""
+    rho = exact_rho(Ws, lams)
+    if rho is None or not np.isfinite(rho):
+        return None
+    for margin in MARGINS:
+        rho_c = rho * (1.0 + margin) + 1e-300
+        M = lmi_matrix(Ws, lams, rho_c)
+        eig = np.linalg.eigvalsh(M)
+        # eigvalsh is backward stable: computed eigenvalues are within ~ n eps ||M|| of the true.
+        slack = 10.0 * M.shape[0] * EPS * np.abs(eig).max()
+        if eig.max() < -slack:
+            return float(np.sqrt(rho_c))
+    return None
+
+
+def product_multipliers(Ws: list[np.ndarray]) -> list[np.ndarray]:
+    """Multipliers T_l = t_l I that certify prod ||W_l|| (t_L = ||W_L||^2, t_l = t_{l+1}||W_l||^2),
+    slightly inflated layer by layer so that -H is strictly positive definite."""
+    norms = [np.linalg.norm(W, 2) for W in Ws]
+    L = len(Ws) - 1
+    t = [0.0] * (L + 1)
+    t[L] = norms[L] ** 2 * 1.01
+    for layer in range(L - 1, 0, -1):
+        t[layer] = t[layer + 1] * norms[layer] ** 2 * 1.01
+    return [np.full(Ws[layer - 1].shape[0], t[layer]) for layer in range(1, L + 1)]
+
+
+_PROBLEMS: dict[tuple[int, ...], tuple] = {}
+
+
+def _sdp_problem(shapes: tuple[tuple[int, int], ...]):
+    """The LipSDP-Neuron problem for an architecture, compiled once (cvxpy Parameters)."""
+    import cvxpy as cp
+
+    key = tuple(s for shape in shapes for s in shape)
+    if key in _PROBLEMS:
+        return _PROBLEMS[key]
+    n0 = shapes[0][1]
+    widths = [s[0] for s in shapes[:-1]]
+    Wp = [cp.Parameter(shape) for shape in shapes[:-1]]
+    G = cp.Parameter((widths[-1], widths[-1]), PSD=True)  # W_L^T W_L
+    lams = [cp.Variable(w, nonneg=True) for w in widths]
+    rho = cp.Variable(nonneg=True)
+    n_blocks = len(widths) + 1
+    sizes = [n0, *widths]
+    blocks = [[None] * n_blocks for _ in range(n_blocks)]
+    for i in range(n_blocks):
+        for j in range(n_blocks):
+            blocks[i][j] = np.zeros((sizes[i], sizes[j]))
+    blocks[0][0] = -rho * np.eye(n0)
+    for layer, lam in enumerate(lams):
+        i = layer + 1
+        TW = cp.diag(lam) @ Wp[layer]
+        blocks[i][i - 1] = TW
+        blocks[i - 1][i] = TW.T
+        blocks[i][i] = -2 * cp.diag(lam) + (G if layer == len(lams) - 1 else 0)
+    M = cp.bmat(blocks)
+    prob = cp.Problem(cp.Minimize(rho), [-(M + M.T) / 2 >> 0])
+    _PROBLEMS[key] = (prob, Wp, G, lams)
+    return _PROBLEMS[key]
+
+
+def solve_lipsdp(Ws: list[np.ndarray], solver: str = "CVXOPT") -> tuple[list[np.ndarray] | None, str]:
+    """Multipliers from the SDP (normalized weights), and the solver's status."""
+    import cvxpy as cp
+
+    prob, Wp, G, lams = _sdp_problem(tuple(W.shape for W in Ws))
+    for p, W in zip(Wp, Ws[:-1]):
+        p.value = W
+    G.value = Ws[-1].T @ Ws[-1]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prob.solve(solver=solver)
+    except (cp.error.SolverError, ValueError, ArithmeticError) as exc:
+        return None, f"error:{type(exc).__name__}"
+    if prob.status not in ("optimal", "optimal_inaccurate") or any(lam.value is None for lam in lams):
+        return None, str(prob.status)
+    return [np.maximum(np.asarray(lam.value, dtype=float), 0.0) for lam in lams], str(prob.status)
+
+
+def _lmi_structure(Ws: list[np.ndarray]) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """n0, N, the vectors g_k (columns, n x N) with dM/dlambda_k = e_k g_k^T + g_k e_k^T, and the
+    constant F = blkdiag(0, ..., W_L^T W_L), so that M = -rho E0 E0^T + sum_k lambda_k (e_k g_k^T
+    + g_k e_k^T) + F."""
+    n0 = Ws[0].shape[1]
+    widths = [W.shape[0] for W in Ws[:-1]]
+    N = sum(widths)
+    n = n0 + N
+    starts = np.cumsum([n0, *widths])  # where each hidden layer starts in the stacked vector
+    prev = np.concatenate([[0], starts[:-1]])
+    G = np.zeros((n, N))
+    k = 0
+    for layer, W in enumerate(Ws[:-1]):
+        a = prev[layer]
+        for r in range(W.shape[0]):
+            G[a:a + W.shape[1], k] = W[r]
+            G[n0 + k, k] = -1.0
+            k += 1
+    F = np.zeros((n, n))
+    F[starts[-2]:, starts[-2]:] = Ws[-1].T @ Ws[-1]
+    return n0, N, G, F
+
+
+def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: float = 1e-7,
+                        mu: float = 10.0, max_newton: int = 60) -> list[np.ndarray]:
+    """LipSDP-Neuron by a primal log-barrier interior-point method built for this LMI (Boyd &
+    Vandenberghe, Sec. 11.3): minimize t rho - log det(-M) - sum log lambda by Newton's method
+    for t = t0, mu t0, ... until the duality-gap bound m / t < rel_tol * rho. The Hessian of
+    -log det S (S = -M) is tr(S^-1 S_i S^-1 S_j); with the rank-2 derivatives above it is
+    2 (Z o Z^T + X o Y) with X = E^T P E, Y = G^T P G, Z = E^T P G, P = S^-1: O(n^3) per step,
+    where a generic SDP solver pays O(N n^3). Starts from the (strictly feasible) product-of-norms
+    multipliers ``lams0``."""
+    from scipy.linalg import cho_factor, cho_solve
+
+    n0, N, G, F = _lmi_structure(Ws)
+    n = n0 + N
+    idx = np.arange(n0, n)
+
+    def S_of(rho: float, lam: np.ndarray) -> np.ndarray:
+        S = -F.copy()
+        S[:n0, :n0] += rho * np.eye(n0)
+        GL = G * lam
+        S[idx, :] -= GL.T
+        S[:, idx] -= GL
+        return S
+
+    def phi(t: float, rho: float, lam: np.ndarray) -> float | None:
+        if np.any(lam <= 0):
+            return None
+        try:
+            c = cho_factor(S_of(rho, lam), lower=True)
+        except np.linalg.LinAlgError:
+            return None
+        return t * rho - 2 * np.sum(np.log(np.diag(c[0]))) - np.sum(np.log(lam))
+
+    lam = np.concatenate(lams0).astype(float)
+    rho0 = exact_rho(Ws, lams0)
+    rho = 1.1 * (rho0 if rho0 is not None else 1.0) + 1e-9
+    m = n + N
+    t = m / rho
+    while True:
+        for _ in range(max_newton):
+            P = cho_solve(cho_factor(S_of(rho, lam), lower=True), np.eye(n))
+            PG = P @ G
+            Z, X, Y = PG[idx], P[np.ix_(idx, idx)], G.T @ PG
+            PE0 = P[:, :n0]
+            grad = np.concatenate([[t - np.trace(PE0[:n0])], 2 * np.diag(Z) - 1.0 / lam])
+            H = np.empty((N + 1, N + 1))
+            H[0, 0] = np.sum(PE0[:n0] ** 2)
+            H[0, 1:] = H[1:, 0] = -2 * np.sum((G.T @ PE0) * PE0[idx], axis=1)
+            H[1:, 1:] = 2 * (Z * Z.T + X * Y) + np.diag(1.0 / lam**2)
+            step = -np.linalg.solve(H, grad)
+            dec2 = float(-grad @ step)
+            if dec2 / 2 < 1e-9:
+                break
+            phi0 = phi(t, rho, lam)
+            s = 1.0
+            while s > 1e-12:  # backtracking, staying strictly feasible
+                val = phi(t, rho + s * step[0], lam + s * step[1:])
+                if val is not None and phi0 is not None and val <= phi0 - 0.25 * s * dec2:
+                    break
+                s *= 0.5
+            rho, lam = rho + s * step[0], lam + s * step[1:]
+        if m / t < rel_tol * rho:
+            break
+        t *= mu
+    widths = [W.shape[0] for W in Ws[:-1]]
+    off = np.cumsum([0, *widths])
+    return [lam[off[i]:off[i + 1]] for i in range(len(widths))]
+
+
+def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT",
+                       max_cvxpy_neurons: int = 32) -> tuple[float, str, str]:
+    """(the smallest proven upper bound, how it was proven, the solver's status).
+
+    Networks with at most ``max_cvxpy_neurons`` hidden neurons go to cvxpy (``solver``, CVXOPT by
+    default); larger ones, and any whose solver fails, to :func:`barrier_multipliers`."""
+    pon = product_of_norms(weights)
+    if len(weights) == 1:
+        return pon, "exact-linear", "n/a"
+    Ws, scale = _normalized(weights)
+    if scale == 0.0:
+        return 0.0, "zero-layer", "n/a"
+    candidates: list[tuple[float, str]] = [(1.0, "pon")]  # normalized: prod ||W|| = 1
+    n_hidden = sum(W.shape[0] for W in Ws[:-1])
+    lams, status = (solve_lipsdp(Ws, solver) if n_hidden <= max_cvxpy_neurons
+                    else (None, "skipped:large"))
+    proven = None
+    if lams is not None:
+        proven = verified_sqrt_rho(Ws, lams)
+        if proven is not None:
+            candidates.append((proven, "sdp"))
+        else:
+            for delta in (1e-9, 1e-6, 1e-3):
+                top = max(float(lam.max()) for lam in lams) or 1.0
+                repaired = [lam + delta * top for lam in lams]
+                value = verified_sqrt_rho(Ws, repaired)
+                if value is not None:
+                    candidates.append((value, "sdp+repair"))
+                    proven = value
+                    break
+    if proven is None:
+        try:
+            value = verified_sqrt_rho(Ws, barrier_multipliers(Ws, product_multipliers(Ws)))
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+            value = None
+        if value is not None:
+            candidates.append((value, "barrier"))
+    value, how = min(candidates)
+    if how == "pon":
+        return pon, how, status
+    # Undo the normalization; a relative 4 eps covers the product's round-off.
+    return float(value * scale * (1 + 4 * EPS)), how, status
+
+
+def jacobian_norms(weights: NPWeights, z: np.ndarray) -> np.ndarray:
+    """||df/dz||_2 at each row of z (the activation pattern at z; exact off the kinks)."""
+    h = np.asarray(z, dtype=float)
+    J = np.broadcast_to(np.eye(h.shape[1]), (h.shape[0], h.shape[1], h.shape[1]))
+    for i, (W, b) in enumerate(weights):
+        pre = h @ W.T + b
+        J = np.einsum("oi,pij->poj", W, J)
+        if i < len(weights) - 1:
+            active = pre > 0
+            J = J * active[:, :, None]
+            h = np.maximum(pre, 0.0)
+    return np.linalg.norm(J, 2, axis=(1, 2))
+
+
+def lower_bound(weights: NPWeights, points: np.ndarray, starts: int = 16, steps: int = 100,
+                seed: int = 0) -> float:
+    """max(Jacobian norms over ``points``, difference quotients after gradient ascent)."""
+    import torch
+
+    points = np.asarray(points, dtype=float)
+    jn = jacobian_norms(weights, points)
+    best = float(jn.max())
+    rng = np.random.default_rng(seed)
+    order = np.argsort(jn)[::-1]
+    chosen = np.concatenate([order[: starts // 2], rng.choice(len(points), starts - starts // 2)])
+    scale = points.std(axis=0).mean() + 1e-12
+    z1 = torch.tensor(points[chosen], dtype=torch.float64, requires_grad=True)
+    d = torch.tensor(rng.standard_normal(z1.shape) * 1e-2 * scale, dtype=torch.float64, requires_grad=True)
+    Wt = [(torch.as_tensor(W), torch.as_tensor(b)) for W, b in weights]
+
+    def f(z: torch.Tensor) -> torch.Tensor:
+        h = z
+        for i, (W, b) in enumerate(Wt):
+            h = h @ W.T + b
+            if i < len(Wt) - 1:
+                h = torch.relu(h)
+        return h
+
+    opt = torch.optim.Adam([z1, d], lr=1e-2 * scale)
+    for _ in range(steps):
+        ratio = (f(z1 + d) - f(z1)).norm(dim=1) / d.norm(dim=1).clamp_min(1e-300)
+        opt.zero_grad()
+        (-ratio.sum()).backward()
+        opt.step()
+    a = z1.detach().numpy()
+    b = a + d.detach().numpy()
+    num = np.linalg.norm(numpy_forward(b, weights) - numpy_forward(a, weights), axis=1)
+    den = np.linalg.norm(b - a, axis=1)
+    ok = den > 0
+    if ok.any():
+        best = max(best, float((num[ok] / den[ok]).max()))
+    best = max(best, float(jacobian_norms(weights, np.concatenate([a, b])).max()))
+    return best
+
+
+def certify(weights: NPWeights, points: np.ndarray | None = None, seed: int = 0,
+            solver: str = "CVXOPT") -> Certificate:
+    """All three constants of one network; ``points`` (inputs) for the lower bound."""
+    from threadpoolctl import threadpool_limits
+
+    start = time.perf_counter()
+    with threadpool_limits(1):  # small dense matrices: BLAS threads only contend
+        lip_sdp, how, status = lipsdp_upper_bound(weights, solver)
+    seconds = time.perf_counter() - start
+    if points is None:
+        n0 = weights[0][0].shape[1]
+        points = np.random.default_rng(seed).standard_normal((512, n0))
+    lip_lower = lower_bound(weights, points, seed=seed)
+    return Certificate(product_of_norms(weights), lip_sdp, lip_lower, how, status, seconds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.lipschitz",
+                                     description="Lipschitz certificates of a saved ReLU network.")
+    parser.add_argument("weights", help="path to a weights.npz (arrays W0, b0, ..., WL, bL)")
+    parser.add_argument("--points", help="a .npy of inputs for the lower bound (default: N(0, I))")
+    parser.add_argument("--solver", default="CVXOPT", help="cvxpy solver for LipSDP (default CVXOPT)")
+    args = parser.parse_args(argv)
+    try:
+        weights = load_weights(args.weights)
+        points = np.load(args.points) if args.points else None
+    except (WeightsFileError, OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    cert = certify(weights, points, solver=args.solver)
+    print(f"lip_pon={cert.lip_pon:.6g} lip_sdp={cert.lip_sdp:.6g} lip_lower={cert.lip_lower:.6g} "
+          f"(lip_sdp by {cert.sdp_method}, solver {cert.solver_status}, {cert.seconds:.3f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,135 @@
+"""Certificates: soundness against exact enumeration, scaling, depth, the fallback chain, the CLI."""
+
+from __future__ import annotations
+
+import itertools
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bench.bound import delta_term, generalization_bound, immersion_lipschitz
+from bench.lipschitz import (
+    barrier_multipliers,
+    certify,
+    exact_rho,
+    lipsdp_upper_bound,
+    lower_bound,
+    product_multipliers,
+    product_of_norms,
+    verified_sqrt_rho,
+)
+from methods.relu_net import save_weights
+from tests.conftest import ROOT
+
+
+def random_net(widths: list[int], seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    rng = np.random.default_rng(seed)
+    return [(rng.standard_normal((o, i)) / np.sqrt(i), rng.standard_normal(o) * 0.3)
+            for i, o in zip(widths[:-1], widths[1:])]
+
+
+def max_over_activation_patterns(weights) -> float:
+    """max ||W_L D_L ... D_1 W_0|| over all 0/1 patterns: >= the exact Lipschitz constant (the
+    realizable regions are a subset), and <= LipSDP-Neuron (each D is a slope in [0, 1])."""
+    hidden = [W.shape[0] for W, _ in weights[:-1]]
+    best = 0.0
+    for bits in itertools.product([0.0, 1.0], repeat=sum(hidden)):
+        J = weights[0][0]
+        pos = 0
+        for (W, _), w in zip(weights[1:], hidden):
+            J = W @ (np.array(bits[pos:pos + w])[:, None] * J)
+            pos += w
+        best = max(best, float(np.linalg.norm(J, 2)))
+    return best
+
+
+@pytest.mark.parametrize("widths, seed", [([4, 8, 8, 2], 0), ([4, 8, 8, 2], 1), ([4, 6, 5, 2], 2),
+                                          ([4, 8, 2], 3), ([3, 5, 4, 3, 1], 4)])
+def test_lipsdp_is_sound_and_tighter_than_product(widths: list[int], seed: int) -> None:
+    weights = random_net(widths, seed)
+    exact_upper = max_over_activation_patterns(weights)
+    cert = certify(weights, points=np.random.default_rng(seed).standard_normal((300, widths[0])))
+    assert cert.sdp_method in ("sdp", "sdp+repair")
+    assert cert.lip_sdp >= exact_upper * (1 - 1e-9)
+    assert cert.lip_lower <= exact_upper * (1 + 1e-9)
+    assert cert.lip_lower <= cert.lip_sdp <= cert.lip_pon * (1 + 1e-12)
+    assert cert.lip_sdp < cert.lip_pon  # LipSDP is tighter than the product on random nets
+
+
+def test_scaling_a_layer_scales_the_bound() -> None:
+    weights = random_net([4, 8, 8, 3], 5)
+    base, _, _ = lipsdp_upper_bound(weights)
+    for layer, c in [(0, 3.0), (1, 0.25), (2, 10.0)]:
+        scaled = [(W * c if i == layer else W, b) for i, (W, b) in enumerate(weights)]
+        value, _, _ = lipsdp_upper_bound(scaled)
+        assert value == pytest.approx(c * base, rel=1e-6)
+
+
+def test_one_hidden_layer_and_linear_nets() -> None:
+    weights = random_net([4, 8, 3], 6)
+    value, how, _ = lipsdp_upper_bound(weights)
+    assert how == "sdp" and max_over_activation_patterns(weights) <= value <= product_of_norms(weights)
+    linear = random_net([4, 3], 7)
+    value, how, _ = lipsdp_upper_bound(linear)
+    assert value == pytest.approx(np.linalg.norm(linear[0][0], 2))
+
+
+def test_barrier_method_matches_the_cvxpy_solution() -> None:
+    weights = random_net([4, 8, 8, 3], 8)
+    via_cvxpy, how_a, _ = lipsdp_upper_bound(weights)
+    via_barrier, how_b, _ = lipsdp_upper_bound(weights, max_cvxpy_neurons=0)
+    assert (how_a, how_b) == ("sdp", "barrier")
+    assert via_barrier == pytest.approx(via_cvxpy, rel=1e-5)
+
+
+def test_verification_rejects_bad_multipliers_and_chain_survives_a_failing_solver() -> None:
+    weights = random_net([4, 8, 8, 3], 9)
+    Ws = [W / np.linalg.norm(W, 2) for W, _ in weights]
+    zeros = [np.zeros(8), np.zeros(8)]
+    assert exact_rho(Ws, zeros) is None and verified_sqrt_rho(Ws, zeros) is None
+    assert verified_sqrt_rho(Ws, [-np.ones(8), np.ones(8)]) is None
+    # The product multipliers certify (slightly above) the product of norms (1 when normalized).
+    assert verified_sqrt_rho(Ws, product_multipliers(Ws)) <= 1.02
+    # An unknown solver name: the chain falls back to the barrier method, still sound.
+    value, how, status = lipsdp_upper_bound(weights, solver="NOSUCHSOLVER")
+    assert how == "barrier" and status.startswith("error")
+    assert value >= max_over_activation_patterns(weights) * (1 - 1e-9)
+    lams = barrier_multipliers(Ws, product_multipliers(Ws))
+    assert all(np.all(lam > 0) for lam in lams)
+
+
+def test_lower_bound_finds_the_slope_of_a_linear_region() -> None:
+    weights = random_net([2, 6, 6, 2], 10)
+    lb = lower_bound(weights, np.random.default_rng(0).standard_normal((200, 2)))
+    assert 0 < lb <= max_over_activation_patterns(weights) * (1 + 1e-9)
+
+
+def test_immersion_lipschitz_and_bound_terms() -> None:
+    x = np.random.default_rng(0).standard_normal((50, 3))
+    T = np.array([[2.0, 0, 0], [0, 1.0, 0], [0, 0, 0.5], [1.0, 1.0, 0]])
+    assert immersion_lipschitz(x @ T.T, x) <= np.linalg.norm(T, 2) + 1e-12
+    assert immersion_lipschitz(x @ T.T, x) >= 0.8 * np.linalg.norm(T, 2)
+    d0 = delta_term(D=5.0, m=1600, h2=0.97, sigma=0.0, dt=0.01, alpha=0.05, eps=0.0)
+    assert d0 == pytest.approx(25.0 * np.sqrt(np.log(80.0) / 3200.0))
+    d1 = delta_term(D=5.0, m=1600, h2=0.97, sigma=1.0, dt=0.01, alpha=0.05, eps=0.0)
+    assert d1 > d0
+    assert generalization_bound(0.1, 10.0, 2.0, 5.0, 1600, 0.97, 1.0, 0.01, 0.05, 0.0) == \
+        pytest.approx(0.1 + 21.0**2 * d1)
+
+
+def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
+    weights = random_net([4, 8, 8, 3], 11)
+    save_weights(tmp_path / "weights.npz", weights)
+    out = subprocess.run([sys.executable, "-m", "bench.lipschitz", str(tmp_path / "weights.npz")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "lip_pon=" in out.stdout and "lip_sdp=" in out.stdout and "lip_lower=" in out.stdout
+    (tmp_path / "bad.npz").write_text("not a zip")
+    np.savez(tmp_path / "partial.npz", W0=np.ones((2, 2)))
+    for name in ("missing.npz", "bad.npz", "partial.npz"):
+        bad = subprocess.run([sys.executable, "-m", "bench.lipschitz", str(tmp_path / name)],
+                             cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+        assert bad.stderr.startswith("error:")
