@@ -179,6 +179,23 @@ def resolve(cfg: DictConfig) -> RunSpec:
         hidden = [_integer(f"method.hidden[{i}]", h, minimum=1) for i, h in enumerate(raw)]
     if method == "pon":
         weight = _number("method.weight", method_cfg.get("weight"), nonneg=True)
+    if method in ("ekf", "ukf"):
+        _number("method.q", method_cfg.get("q"), nonneg=True)
+        _number("method.p0", method_cfg.get("p0"), positive=True)
+        _number("method.r_floor", method_cfg.get("r_floor"), positive=True)
+        _integer("method.n_sub", method_cfg.get("n_sub"), minimum=1)
+        if method == "ukf":
+            a = _number("method.alpha", method_cfg.get("alpha"), positive=True)
+            if a > 1:
+                raise ConfigError(f"method.alpha: must be in (0, 1], got {a}")
+        model = method_cfg.get("model") or {}
+        if not isinstance(model, dict):
+            raise ConfigError(f"method.model: must be a mapping of model parameters, got {model!r}")
+        for k, v in model.items():
+            if not hasattr(system, k) or not isinstance(getattr(system, k), float) or k in (
+                    "t_end", "burn_in"):
+                raise ConfigError(f"method.model.{k}: not a model parameter of {name}")
+            _number(f"method.model.{k}", v)
 
     results_dir = Path(str(c.get("results_dir", "outputs")))
     try:

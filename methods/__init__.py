@@ -27,4 +27,14 @@ def build_observer(spec: RunSpec) -> Observer:
         from methods.pon import PONObserver
 
         return PONObserver(hidden=spec.hidden, train=spec.train, weight=spec.weight, **common)
-    raise ValueError(f"method: {spec.method!r} is not implemented yet")
+    if spec.method in ("ekf", "ukf"):
+        kw = {k: spec.method_cfg[k] for k in ("q", "p0", "r_floor", "n_sub", "model", "alpha")
+              if k in spec.method_cfg}
+        if spec.method == "ekf":
+            from methods.ekf import EKFObserver
+
+            return EKFObserver(test_noise=spec.test_noise, **kw, **common)
+        from methods.ukf import UKFObserver
+
+        return UKFObserver(test_noise=spec.test_noise, **kw, **common)
+    raise ValueError(f"method: {spec.method!r} is not implemented")

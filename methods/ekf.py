@@ -1,0 +1,45 @@
+"""``ekf``: the extended Kalman filter (filterpy) with the true model.
+
+Per sample k: update with y_k (H = dh/dx), then predict to k + 1 with the RK4 model Phi and its
+exact Jacobian F = dPhi/dx at the posterior: x <- Phi(x), P <- F P F^T + Q. filterpy's own
+``predict`` is linear (x = F x), so ``predict_x`` is replaced by the nonlinear propagation and F
+is set at every step. x stays a 1-D array throughout.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from methods.kalman_base import KalmanObserver
+from methods.model_step import rk4_step_jacobian
+
+
+class _NonlinearEKF(ExtendedKalmanFilter):
+    next_x: np.ndarray
+
+    def predict_x(self, u: object = 0) -> None:
+        self.x = self.next_x
+
+
+class EKFObserver(KalmanObserver):
+    name = "ekf"
+
+    def new_filter(self) -> _NonlinearEKF:
+        n = self.system.n
+        ekf = _NonlinearEKF(dim_x=n, dim_z=1)
+        ekf.x = self.x0.copy()
+        ekf.P = self.P0.copy()
+        ekf.Q = self.q * np.eye(n)
+        ekf.R = np.array([[self.R]])
+        return ekf
+
+    def update_args(self) -> tuple:
+        return (self.h_jacobian, self.hx)
+
+    def predict_all(self, filters: list[_NonlinearEKF]) -> None:
+        x = np.stack([f.x for f in filters])
+        x_next, F = rk4_step_jacobian(self.model, x, self.dt, self.n_sub)
+        for f, xn, Fi in zip(filters, x_next, F):
+            f.next_x, f.F = xn, Fi
+            f.predict()

@@ -1,0 +1,74 @@
+"""What the EKF and the UKF share: the model, the noise settings and the initial guess.
+
+Settings (``method.*``): ``q`` (process noise Q = q I per step; the true model has none, a
+little keeps the filter from over-trusting its linearization), ``p0`` (P0 = p0 diag(var x) of the
+training trajectory), ``r_floor`` (R = max(sigma_test^2, r_floor): the filter knows the test
+environment's noise level), ``n_sub`` (RK4 sub-steps per dt) and ``model`` (model parameters the
+filter uses instead of the true ones, e.g. ``{rho: 20}``, to test a wrong model). The initial
+guess is the attractor's mean (the training trajectory's, after burn-in).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bench.data import Dataset
+from bench.kkl import KKLFilter
+from methods.base import FitReport, Observer
+from systems.base import System
+
+
+class KalmanObserver(Observer):
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float,
+                 q: float = 1e-4, p0: float = 1.0, r_floor: float = 1e-6, n_sub: int = 1,
+                 model: dict[str, float] | None = None) -> None:
+        super().__init__(system, kkl, seed)
+        self.model = system.with_params(**model) if model else system
+        self.q, self.p0, self.n_sub = float(q), float(p0), int(n_sub)
+        self.R = max(float(test_noise) ** 2, float(r_floor))
+        self.dt = kkl.dt
+        self.x0: np.ndarray | None = None
+        self.P0: np.ndarray | None = None
+
+    def fit(self, data: Dataset) -> FitReport:
+        """Nothing is learned: the initial guess and P0 come from the training trajectory."""
+        self.x0 = np.asarray(data.x_mean, dtype=float)
+        self.P0 = self.p0 * np.diag(np.var(data.x_train, axis=0))
+        return FitReport()
+
+    def h_jacobian(self, x: np.ndarray) -> np.ndarray:
+        return self.model.h_jacobian(x).reshape(1, -1)
+
+    def hx(self, x: np.ndarray) -> np.ndarray:
+        return np.atleast_1d(self.model.h(x))
+
+    def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """One filterpy filter per trajectory, advanced in lockstep so that the model is
+        evaluated once per step for all of them (the same arithmetic as one at a time)."""
+        if self.x0 is None:
+            raise RuntimeError(f"{self.name}: estimate() before fit()")
+        y = np.atleast_2d(np.asarray(y, dtype=float))
+        filters = [self.new_filter() for _ in range(y.shape[0])]
+        out = np.empty((*y.shape, self.system.n))
+        for k in range(y.shape[1]):
+            for i, f in enumerate(filters):
+                f.update(np.array([y[i, k]]), *self.update_args())
+                f.P = 0.5 * (f.P + f.P.T)
+                out[i, k] = f.x
+            if k < y.shape[1] - 1:
+                self.predict_all(filters)
+        return out
+
+    def new_filter(self) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def update_args(self) -> tuple:
+        return ()
+
+    def predict_all(self, filters: list[Any]) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def settings(self) -> dict[str, Any]:
+        return {"q": self.q, "p0": self.p0, "R": self.R, "n_sub": self.n_sub}

@@ -1,0 +1,68 @@
+"""``ukf``: filterpy's unscented Kalman filter with Merwe scaled sigma points and the RK4 model.
+
+The sigma points (of all trajectories' filters at once) are propagated by the same RK4 map as
+the EKF's, vectorized; P is symmetrized after every step and, if its Cholesky factor fails,
+nudged by a small diagonal. Sigma-point spread: alpha = ``method.alpha`` (default 0.5), beta = 2,
+kappa = 3 - n.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+from bench.kkl import KKLFilter
+from methods.kalman_base import KalmanObserver
+from methods.model_step import rk4_step
+from systems.base import System
+
+
+class _PrecomputedUKF(UnscentedKalmanFilter):
+    """predict() uses sigma points propagated outside (``next_sigmas_f``)."""
+
+    next_sigmas_f: np.ndarray
+
+    def compute_process_sigmas(self, dt, fx=None, **fx_args):  # noqa: ANN001, ANN201
+        self.sigmas_f = self.next_sigmas_f
+
+
+class UKFObserver(KalmanObserver):
+    name = "ukf"
+
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float,
+                 alpha: float = 0.5, **kwargs: object) -> None:
+        super().__init__(system, kkl, seed, test_noise, **kwargs)  # type: ignore[arg-type]
+        self.alpha = float(alpha)
+
+    def new_filter(self) -> _PrecomputedUKF:
+        n = self.system.n
+        points = MerweScaledSigmaPoints(n, alpha=self.alpha, beta=2.0, kappa=3.0 - n)
+        ukf = _PrecomputedUKF(dim_x=n, dim_z=1, dt=self.dt, points=points,
+                              fx=lambda x, dt: x, hx=lambda x: np.atleast_1d(self.model.h(x)))
+        ukf.x = self.x0.copy()
+        ukf.P = self.P0.copy()
+        ukf.Q = self.q * np.eye(n)
+        ukf.R = np.array([[self.R]])
+        # The first update needs sigma points at the prior (filterpy: predict before update).
+        ukf.next_sigmas_f = points.sigma_points(ukf.x, ukf.P)
+        ukf.predict()
+        ukf.P = self.P0.copy()
+        return ukf
+
+    def predict_all(self, filters: list[_PrecomputedUKF]) -> None:
+        n = self.system.n
+        jitter = 1e-9 * np.eye(n)
+        sigmas = []
+        for f in filters:
+            for attempt in range(7):
+                try:
+                    sigmas.append(f.points_fn.sigma_points(f.x, f.P))
+                    break
+                except np.linalg.LinAlgError:
+                    f.P = 0.5 * (f.P + f.P.T) + jitter * 10.0**attempt * max(np.trace(f.P), 1.0)
+            else:
+                raise np.linalg.LinAlgError("ukf: covariance lost positive definiteness")
+        propagated = rk4_step(self.model, np.stack(sigmas), self.dt, self.n_sub)
+        for f, s in zip(filters, propagated):
+            f.next_sigmas_f = s
+            f.predict()

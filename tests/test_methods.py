@@ -1,0 +1,71 @@
+"""Every method on every system through one interface; the baselines really use the model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from bench.config import resolve
+from bench.results import COLUMNS
+from bench.run import CONF_DIR, base_row, execute, run_id
+from systems import SYSTEMS
+
+TINY = ["data.t_end=50", "data.m=300", "data.n_test=1", "data.t_test=30", "train.epochs=3",
+        "data.burn_in=10"]
+
+
+def run(tmp_path: Path, *overrides: str) -> dict:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[*overrides, f"results_dir={tmp_path}"])
+    spec = resolve(cfg)
+    d = tmp_path / run_id(spec)
+    d.mkdir(parents=True, exist_ok=True)
+    return execute(spec, d, base_row(spec, run_id(spec), d, ""))
+
+
+@pytest.mark.parametrize("system", sorted(SYSTEMS))
+@pytest.mark.parametrize("method", ["mlp", "wm", "pon", "ekf", "ukf"])
+def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: str) -> None:
+    row = run(tmp_path, *TINY, f"system={system}", f"method={method}", "noise=0.5")
+    assert row["status"] == "ok"
+    assert set(row) <= set(COLUMNS)
+    assert np.isfinite(row["test_rmse"]) and row["test_rmse"] > 0
+    assert (row["gamma"] is not None) == (method == "wm")
+    assert (row["weight"] is not None) == (method == "pon")
+    neural = method in ("mlp", "wm", "pon")
+    assert (row.get("lip_sdp") is not None) == neural
+    assert (row.get("train_mse") is not None) == neural
+
+
+# Enough data and training for a meaningful comparison, still a few seconds each.
+FAIR = ["data.t_end=200", "data.n_test=2", "data.t_test=60", "train.epochs=60", "noise=1"]
+
+
+@pytest.fixture(scope="module")
+def lorenz_noise_1(tmp_path_factory) -> dict[str, dict]:
+    tmp = tmp_path_factory.mktemp("fair")
+    return {m: run(tmp / m, *FAIR, f"method={m}", *(["gamma=30"] if m == "wm" else []))
+            for m in ("ekf", "ukf", "mlp", "wm", "pon")}
+
+
+@pytest.mark.parametrize("method", ["ekf", "ukf", "mlp", "wm", "pon"])
+def test_every_observer_beats_the_trivial_predictor(lorenz_noise_1, method: str) -> None:
+    row = lorenz_noise_1[method]
+    assert row["status"] == "ok"
+    assert row["test_rmse"] < 0.6 * row["trivial_rmse"], (row["test_rmse"], row["trivial_rmse"])
+
+
+def test_pon_weight_shrinks_the_product_of_norms(tmp_path: Path) -> None:
+    light = run(tmp_path / "a", *TINY, "method=pon", "method.weight=0.0", "train.epochs=20")
+    heavy = run(tmp_path / "b", *TINY, "method=pon", "method.weight=0.5", "train.epochs=20")
+    assert heavy["lip_pon"] < light["lip_pon"]
+
+
+def test_ekf_with_a_wrong_model_does_worse(tmp_path: Path) -> None:
+    base = ["method=ekf", "noise=1", "data.t_end=60", "data.n_test=2", "data.t_test=60"]
+    true = run(tmp_path / "a", *base)
+    wrong = run(tmp_path / "b", *base, "+method.model.rho=20.0")
+    assert wrong["test_rmse"] > 1.5 * true["test_rmse"], (true["test_rmse"], wrong["test_rmse"])
