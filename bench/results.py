@@ -66,7 +66,9 @@ def _format(value: Any) -> str:
 
 
 def append_row(table: Path, row: dict[str, Any]) -> None:
-    """Append one row (unknown keys are an error; missing ones are left empty)."""
+    """Append one row (unknown keys are an error; missing ones are left empty). A previous row of
+    the same ``run_id`` (a failed attempt, a forced redo, or a twin job that ran at the same
+    time) is replaced, so every run stands in the table exactly once."""
     unknown = set(row) - set(COLUMNS)
     if unknown:
         raise ValueError(f"append_row: unknown columns {sorted(unknown)}")
@@ -78,14 +80,16 @@ def append_row(table: Path, row: dict[str, Any]) -> None:
             if header != COLUMNS:
                 raise ResultsFormatError(f"{table}: its columns differ from this suite's; "
                                          "write to another results_dir")
+        kept = [r for r in csv.reader(io.StringIO(old))][1:] if old else []
+        kept = [r for r in kept if r and r[0] != str(row.get("run_id"))]
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        if not old:
-            writer.writerow(COLUMNS)
+        writer.writerow(COLUMNS)
+        writer.writerows(kept)
         writer.writerow([_format(row.get(c)) for c in COLUMNS])
         tmp = table.with_name(f".{table.name}.{os.getpid()}.tmp")
         with open(tmp, "w") as fh:
-            fh.write(old + buf.getvalue())
+            fh.write(buf.getvalue())
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, table)

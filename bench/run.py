@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import itertools
 import json
 import math
 import sys
@@ -21,9 +22,12 @@ import hydra
 import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
+from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig
+from omegaconf.errors import ConfigAttributeError
 
+import bench.schema  # noqa: F401 - registers the structured-config schemas
 from bench.bound import generalization_bound, immersion_lipschitz
 from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
 from bench.data import Dataset, make_dataset
@@ -187,8 +191,77 @@ def check_group_choices(argv: list[str]) -> None:
                     sys.exit(2)
 
 
+MAX_VALIDATED_COMBINATIONS = 2000
+
+
+def _hydra_error_line(exc: BaseException) -> str:
+    """One line from a Hydra/OmegaConf composition error, naming the key."""
+    cause = exc.__cause__ or exc
+    key = getattr(cause, "full_key", None)
+    first = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+    if key:
+        if isinstance(cause, ConfigAttributeError):
+            return f"{key}: unknown key ({first}); to add a key use +{key}=VALUE"
+        return f"{key}: {first}"
+    return " ".join(str(exc).split())
+
+
+def validate_argv(argv: list[str]) -> None:
+    """Compose and check every run a command line asks for (each combination of a sweep) before
+    any of them starts; a bad input ends the process with one line and exit code 2."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    check_group_choices(argv)
+    args = [a for a in argv if not a.startswith("-")]
+    try:
+        parsed = OverridesParser.create().parse_overrides(args)
+    except HydraException as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+        sys.exit(2)
+    choices: list[list[str]] = []
+    for o in parsed:
+        if o.key_or_group.startswith("hydra"):
+            continue
+        if o.is_sweep_override():
+            key = o.get_key_element()
+            choices.append([f"{key}={v}" for v in o.sweep_string_iterator()])
+        else:
+            choices.append([o.input_line])
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        for n, combo in enumerate(itertools.product(*choices)):
+            if n >= MAX_VALIDATED_COMBINATIONS:
+                break
+            try:
+                cfg = compose(config_name="config", overrides=list(combo))
+            except (HydraException, OmegaConfBaseException) as exc:
+                print(f"error: {_hydra_error_line(exc)}", file=sys.stderr)
+                sys.exit(2)
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    resolve(cfg)
+            except ConfigError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                sys.exit(2)
+
+
+class SweepFailureReport(Callback):
+    """At the end of a multirun: say how many runs failed and exit non-zero if any did."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        path = Path(config.hydra.sweep.dir) / "failed_runs.txt"
+        if path.exists():
+            lines = [line for line in path.read_text().splitlines() if line.strip()]
+            if lines:
+                print(f"{len(lines)} run(s) of this sweep failed; see {path}", file=sys.stderr)
+                sys.exit(1)
+
+
 def cli() -> None:
-    check_group_choices(sys.argv[1:])
+    validate_argv(sys.argv[1:])
     task()
 
 

@@ -13,6 +13,7 @@ from systems.base import System
 
 RTOL = 1e-10
 ATOL = 1e-10
+BLOW_UP = 1e6  # |x| beyond this ends the integration as a blow-up
 
 
 class SimulationError(RuntimeError):
@@ -36,7 +37,15 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     def rhs(_t: float, flat: np.ndarray) -> np.ndarray:
         return system.f(flat.reshape(batch, n)).ravel()
 
-    sol = solve_ivp(rhs, (t[0], t[-1]), x0.ravel(), method="DOP853", t_eval=t, rtol=RTOL, atol=ATOL)
+    def blow_up(_t: float, flat: np.ndarray) -> float:
+        return BLOW_UP - np.max(np.abs(flat))
+
+    blow_up.terminal = True  # type: ignore[attr-defined]
+    sol = solve_ivp(rhs, (t[0], t[-1]), x0.ravel(), method="DOP853", t_eval=t, rtol=RTOL, atol=ATOL,
+                    events=blow_up)
+    if sol.status == 1:
+        raise SimulationError(f"simulation of {system.name} blew up (|x| > {BLOW_UP:g}) at t = "
+                              f"{sol.t_events[0][0]:.4g}")
     if sol.status != 0 or sol.y.shape[1] != len(t) or not np.all(np.isfinite(sol.y)):
         raise SimulationError(f"simulation of {system.name} failed: {sol.message}")
     return sol.y.reshape(batch, n, len(t)).transpose(0, 2, 1)

@@ -1,6 +1,7 @@
 # kkl-bench: the default run is the paper's Lorenz case study (Tang, Sec. IV) with a
 # Wang-Manchester observer at gamma = 10, trained noiselessly.
 defaults:
+  - config_schema
   - _self_
   - system: lorenz
   - method: wm
@@ -39,3 +40,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    failures:
+      _target_: bench.run.SweepFailureReport

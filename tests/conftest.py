@@ -27,9 +27,12 @@ def run_cli(monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
     """Run ``python -m bench.run ARGS`` in-process; returns the exit code (0 when it returns)."""
     from bench.run import cli
 
+    calls = [0]
+
     def _run(*args: str) -> int:
-        argv = ["bench.run", *args, f"hydra.run.dir={tmp_path / 'hydra-run'}",
-                f"hydra.sweep.dir={tmp_path / 'hydra-sweep'}"]
+        calls[0] += 1
+        argv = ["bench.run", *args, f"hydra.run.dir={tmp_path / f'hydra-run-{calls[0]}'}",
+                f"hydra.sweep.dir={tmp_path / f'hydra-sweep-{calls[0]}'}"]
         monkeypatch.setattr(sys, "argv", argv)
         try:
             cli()

@@ -89,10 +89,14 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
 
 def test_rerun_skips_ok_runs_and_force_redoes(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:
     assert run_cli(*fast_overrides) == 0
+    first = load(tmp_path / "res")
     assert run_cli(*fast_overrides) == 0
     assert len(load(tmp_path / "res")) == 1
     assert run_cli(*fast_overrides, "force=true") == 0
-    assert len(load(tmp_path / "res")) == 2
+    redone = load(tmp_path / "res")
+    # force redoes the run and its new row replaces the old one: each run stands once.
+    assert len(redone) == 1 and redone.run_id[0] == first.run_id[0]
+    assert redone.run_dir[0] != first.run_dir[0]
 
 
 @pytest.mark.parametrize(
@@ -114,12 +118,23 @@ def test_rerun_skips_ok_runs_and_force_redoes(run_cli, fast_overrides: list[str]
         ("train.lr=-1", "train.lr"),
         ("data.val_fraction=1.0", "data.val_fraction"),
         ("method.hidden=[]", "method.hidden"),
+        ("foo=1", "foo"),
+        ("method.weight=0.1", "method.weight"),  # wm has no weight
+        ("data.m=abc", "data.m"),
+        ("data.burn_in=600", "data.burn_in"),
+        ("kkl.A=[[-1,0,0],[0,-2,0]]", "kkl.A"),
+        ("train.optimizer=lbfgs", "train.optimizer"),
+        ("train=nosuch", "train"),
+        ("results_dir=/proc/forbidden", "results_dir"),
+        ("gamma=1,-1", "gamma"),  # one bad value stops the whole sweep
     ],
 )
 def test_bad_input_stops_with_one_line(run_cli, fast_overrides, tmp_path, capsys, override, key) -> None:
     overrides = list(fast_overrides)
-    if override.startswith("kkl.A"):
+    if override.startswith("kkl.A=[[1") or override.startswith("kkl.A=[[-1,0],"):
         overrides.append("kkl.B=[1,1]")
+    if override.startswith("results_dir"):
+        overrides = [o for o in overrides if not o.startswith("results_dir")]
     code = run_cli(*overrides, override)
     err = capsys.readouterr().err.strip().splitlines()
     err = [line for line in err if not line.startswith("warning:")]
@@ -143,6 +158,6 @@ def test_real_subprocess_and_multirun(tmp_path: Path) -> None:
     assert "[ok] lorenz wm" in out.stdout
     bad = subprocess.run([sys.executable, "-m", "bench.run", "gamma=-1", f"results_dir={res}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma: must be > 0, got -1"
+    assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma: must be > 0, got -1.0"
     assert len(load(res / "runs.csv")) == 2
     assert set(CONTRACT_COLUMNS) <= set(df.columns)

@@ -1,3 +1,7 @@
 # Unconstrained ReLU MLP
+defaults:
+  - /schema/method/mlp@_here_
+  - _self_
+
 name: mlp
 hidden: [8, 8]

@@ -1,4 +1,8 @@
 # Unscented Kalman filter (filterpy, Merwe scaled sigma points), same model and noise settings.
+defaults:
+  - /schema/method/ukf@_here_
+  - _self_
+
 name: ukf
 q: 1.0e-4
 p0: 1.0

@@ -1,3 +1,10 @@
 # systems/rossler.py
+defaults:
+  - /schema/system/system@_here_
+  - _self_
+
 name: rossler
-params: {}
+params:
+  a: 0.2
+  b: 0.2
+  c: 5.7

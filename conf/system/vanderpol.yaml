@@ -1,3 +1,8 @@
 # systems/vanderpol.py
+defaults:
+  - /schema/system/system@_here_
+  - _self_
+
 name: vanderpol
-params: {}
+params:
+  mu: 1.0

@@ -1,4 +1,8 @@
 # The suite's default: Adam with a cosine schedule from lr to lr * lr_final
+defaults:
+  - /schema/train/train@_here_
+  - _self_
+
 optimizer: adam
 lr: 0.01
 epochs: 300

@@ -1,5 +1,9 @@
 # The paper's training (Sec. IV): SGD, learning rate 1e-3, 300 epochs. The paper does not give
 # the batch size; 64 is this suite's choice.
+defaults:
+  - /schema/train/train@_here_
+  - _self_
+
 optimizer: sgd
 lr: 0.001
 epochs: 300

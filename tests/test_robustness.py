@@ -1,0 +1,103 @@
+"""Failures midway become rows; sweeps go on and report; a killed sweep reruns cleanly; tables
+are typed and foreign tables refused; parallel appends never lose or interleave rows."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import bench.run
+from bench.results import COLUMNS, ResultsFormatError, append_row, load
+from tests.conftest import FAST, ROOT
+
+
+def test_simulation_blow_up_is_a_failed_row(run_cli, fast_overrides, tmp_path) -> None:
+    assert run_cli(*fast_overrides, "system.params.beta=-5.0") == 1
+    df = load(tmp_path / "res")
+    assert len(df) == 1 and df.status[0] == "failed:data"
+
+
+def test_nan_loss_is_a_failed_row(run_cli, fast_overrides, tmp_path) -> None:
+    assert run_cli(*fast_overrides, "method=mlp", "train=paper", "train.lr=1e8", "train.epochs=3") == 1
+    df = load(tmp_path / "res")
+    assert df.status[0] == "failed:fit"
+
+
+def test_certificate_failure_is_a_failed_row(run_cli, fast_overrides, tmp_path, monkeypatch) -> None:
+    def broken(*args, **kwargs):
+        raise RuntimeError("no certificate")
+
+    monkeypatch.setattr(bench.run, "certify", broken)
+    assert run_cli(*fast_overrides) == 1
+    df = load(tmp_path / "res")
+    assert df.status[0] == "failed:certificate" and df.train_mse[0] > 0
+
+
+def test_sweep_goes_on_after_a_failure_and_reports_it(run_cli, fast_overrides, tmp_path, capsys) -> None:
+    code = run_cli("-m", *fast_overrides, "system.params.beta=-5.0,2.6666666666666665")
+    assert code == 1
+    assert "1 run(s) of this sweep failed" in capsys.readouterr().err
+    df = load(tmp_path / "res")
+    assert sorted(df.status) == ["failed:data", "ok"]
+    # Rerunning retries the failed run (still failing here) and skips the ok one.
+    assert run_cli("-m", *fast_overrides, "system.params.beta=-5.0,2.6666666666666665") == 1
+    again = load(tmp_path / "res")
+    assert len(again) == 2 and again.run_id.is_unique
+
+
+def _append_many(table: str, worker: int, count: int) -> None:
+    for i in range(count):
+        append_row(Path(table), {"run_id": f"w{worker}-{i}", "status": "ok", "system": "lorenz",
+                                 "method": "mlp", "seed": i, "test_rmse": 0.1 * i})
+
+
+def test_parallel_appends_keep_every_row(tmp_path: Path) -> None:
+    table = tmp_path / "runs.csv"
+    procs = [mp.Process(target=_append_many, args=(str(table), w, 40)) for w in range(4)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    df = load(table)
+    assert len(df) == 160 and df.run_id.is_unique and list(df.columns) == COLUMNS
+
+
+def test_load_types_columns_and_refuses_foreign_tables(tmp_path: Path) -> None:
+    append_row(tmp_path / "runs.csv", {"run_id": "a", "status": "ok", "seed": 3, "gamma": 1.5})
+    df = load(tmp_path)
+    assert df.seed.dtype == "Int64" and df.gamma.dtype == "float64" and pd.isna(df.lip_sdp[0])
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(ResultsFormatError, match="not a kkl-bench table"):
+        load(tmp_path / "other.csv")
+
+
+def test_killed_multirun_reruns_to_each_run_exactly_once(tmp_path: Path) -> None:
+    res = tmp_path / "res"
+    cmd = [sys.executable, "-m", "bench.run", "-m", "seed=0,1,2,3,4,5", *FAST, f"results_dir={res}",
+           f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    table = res / "runs.csv"
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        if table.exists() and len(table.read_text().splitlines()) >= 3:  # header + 2 rows
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = load(table)
+    assert 2 <= len(partial) < 6
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.count("[skip]") == len(partial)
+    final = load(table)
+    assert len(final) == 6 and final.run_id.is_unique and set(final.status) == {"ok"}
+    assert sorted(final.seed) == [0, 1, 2, 3, 4, 5]
