@@ -48,6 +48,7 @@ class RunSpec:
     method_cfg: dict[str, Any] = field(default_factory=dict)
     force: bool = False
     alpha: float = 0.05
+    cache: bool = True
 
 
 def _number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -210,8 +211,11 @@ def resolve(cfg: DictConfig) -> RunSpec:
     force = c.get("force", False)
     if not isinstance(force, bool):
         raise ConfigError(f"force: must be true or false, got {force!r}")
+    cache = c.get("cache", True)
+    if not isinstance(cache, bool):
+        raise ConfigError(f"cache: must be true or false, got {cache!r}")
     return RunSpec(
         system=system, method=method, gamma=gamma if method == "wm" else None, weight=weight,
         noise=noise, test_noise=test_noise, seed=seed, results_dir=results_dir, data=data,
-        train=train, kkl=kkl, hidden=hidden, method_cfg=method_cfg, force=force, alpha=alpha,
+        train=train, kkl=kkl, hidden=hidden, method_cfg=method_cfg, force=force, alpha=alpha, cache=cache,
     )

@@ -28,14 +28,17 @@ from omegaconf import DictConfig
 from omegaconf.errors import ConfigAttributeError
 
 import bench.schema  # noqa: F401 - registers the structured-config schemas
+from bench import simulate as simulate_module
 from bench.bound import generalization_bound, immersion_lipschitz
 from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
 from bench.data import Dataset, make_dataset
+from bench.fitcache import load_fit, save_fit
 from bench.kkl import h2_norm
 from bench.lipschitz import certify
 from bench.metrics import evaluate
 from bench.results import TABLE_NAME, append_row, ok_run_ids
 from bench.version import code_version
+from methods.base import NeuralKKLObserver
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("system", "method", "train")
@@ -57,10 +60,21 @@ def spec_identity(spec: RunSpec) -> dict[str, Any]:
     }
 
 
+def _hash(obj: Any, digits: int) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:digits]
+
+
 def run_id(spec: RunSpec) -> str:
     """A 12-hex-digit hash of the resolved config and the code version."""
-    blob = json.dumps(spec_identity(spec), sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+    return _hash(spec_identity(spec), 12)
+
+
+def training_id(spec: RunSpec) -> str:
+    """What defines a training: the run's identity without its test environment."""
+    ident = spec_identity(spec)
+    ident.pop("test_noise")
+    ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test")}
+    return _hash(ident, 20)
 
 
 def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str) -> dict[str, Any]:
@@ -95,11 +109,20 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
 
     info: dict[str, Any] = {}
     stage = "data"
+    simulate_module.CACHE_DIR = spec.results_dir / ".cache" if spec.cache else None
     try:
         data = make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
         stage = "fit"
         observer = build_observer(spec)
-        report = observer.fit(data)
+        cache_dir = spec.results_dir / ".cache" if spec.cache else None
+        report = None
+        if cache_dir is not None and isinstance(observer, NeuralKKLObserver):
+            report = load_fit(cache_dir, training_id(spec), observer)
+            info["fit_cached"] = report is not None
+        if report is None:
+            report = observer.fit(data)
+            if cache_dir is not None and isinstance(observer, NeuralKKLObserver):
+                save_fit(cache_dir, training_id(spec), observer, report)
         row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
                    fit_seconds=report.fit_seconds)
         info["history"] = report.history
@@ -147,9 +170,10 @@ def task(cfg: DictConfig) -> str:
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
-    for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
     hc = HydraConfig.get()
+    if hc.mode != RunMode.MULTIRUN or hc.job.num == 0:  # once per sweep, not once per job
+        for w in caught:
+            print(f"warning: {w.message}", file=sys.stderr)
     run_dir = Path(hc.runtime.output_dir)
     rid = run_id(spec)
     table = spec.results_dir / TABLE_NAME

@@ -85,6 +85,7 @@ class ConfigSchema:
     results_dir: str = "outputs"
     experiment: str = ""
     force: bool = False
+    cache: bool = True
     alpha: float = 0.05
     threads: int = 1
     data: DataSchema = field(default_factory=DataSchema)

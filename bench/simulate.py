@@ -6,6 +6,10 @@ scipy's ``solve_ivp`` (DOP853, rtol = atol = 1e-10) and sampled on ``t_k = k * d
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -26,12 +30,46 @@ def time_grid(t_end: float, dt: float) -> np.ndarray:
     return np.arange(steps + 1) * dt
 
 
+# Trajectories are cached, in memory and (when set) on disk, keyed by everything that defines
+# them: the system and its parameters, the initial conditions, the grid and the tolerances. A
+# sweep then simulates each trajectory once, whatever the noise, gamma or method of its runs.
+CACHE_DIR: Path | None = None
+_MEMORY: dict[str, np.ndarray] = {}
+
+
+def _cache_key(system: System, x0: np.ndarray, t: np.ndarray) -> str:
+    blob = repr((system, x0.tobytes(), x0.shape, float(t[0]), float(t[-1]), len(t), RTOL, ATOL))
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
 def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """States on the grid ``t`` from initial conditions ``x0`` of shape ``(batch, n)``.
+    """States on the grid ``t`` from initial conditions ``x0`` of shape ``(batch, n)`` (cached).
 
     Returns an array of shape ``(batch, len(t), n)``.
     """
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    key = _cache_key(system, x0, t)
+    if key in _MEMORY:
+        return _MEMORY[key]
+    path = CACHE_DIR / f"traj-{key}.npy" if CACHE_DIR is not None else None
+    if path is not None and path.exists():
+        try:
+            _MEMORY[key] = np.load(path)
+            return _MEMORY[key]
+        except (OSError, ValueError):
+            pass  # a torn file from a killed job: simulate again
+    x = _integrate(system, x0, t)
+    _MEMORY[key] = x
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as fh:
+            np.save(fh, x)
+        os.replace(tmp, path)
+    return x
+
+
+def _integrate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     batch, n = x0.shape
 
     def rhs(_t: float, flat: np.ndarray) -> np.ndarray:

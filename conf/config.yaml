@@ -16,6 +16,7 @@ seed: 0
 results_dir: outputs # runs.csv and run directories go here
 experiment: ""       # a tag written into the row (bench.paper uses it for the figures)
 force: false         # true: redo a run that already has an ok row
+cache: true          # reuse simulated trajectories and trained networks from ${results_dir}/.cache
 alpha: 0.05          # confidence level of the generalization bound (Theorem 1)
 threads: 1           # torch threads per run (a sweep runs one job per core)
 

@@ -21,16 +21,16 @@ def cayley(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor
     """The Cayley transform of eq. (5): ``M = [(I+Z)^-1 (I-Z)]^T``, ``N = [-2 Y (I+Z)^-1]^T``,
     with ``Z = X - X^T + Y^T Y``. Batched over the leading axis; solves, never inverses.
 
+    (I+Z)^-1 and (I-Z) commute, so M = (I+Z^T)^-1 (I-Z^T) and N = -2 (I+Z^T)^-1 Y^T: one solve
+    with the matrix I + Z^T and the right-hand sides [I - Z^T, Y^T] side by side.
+
     Shapes: ``X (K, d, d)``, ``Y (K, c, d)`` -> ``M (K, d, d)``, ``N (K, d, c)``.
     """
     d = X.shape[-1]
     eye = torch.eye(d, dtype=X.dtype, device=X.device).expand_as(X)
-    Z = X - X.transpose(-1, -2) + Y.transpose(-1, -2) @ Y
-    I_plus_Z = eye + Z
-    A = torch.linalg.solve(I_plus_Z, eye - Z)  # (I+Z)^-1 (I-Z)
-    # N = [-2 Y (I+Z)^-1]^T = -2 (I+Z)^-T Y^T
-    N = -2.0 * torch.linalg.solve(I_plus_Z.transpose(-1, -2), Y.transpose(-1, -2))
-    return A.transpose(-1, -2), N
+    Zt = (X - X.transpose(-1, -2) + Y.transpose(-1, -2) @ Y).transpose(-1, -2)
+    sol = torch.linalg.solve(eye + Zt, torch.cat([eye - Zt, Y.transpose(-1, -2)], dim=-1))
+    return sol[..., :d], -2.0 * sol[..., d:]
 
 
 class WangManchesterStack(nn.Module):

@@ -1,0 +1,38 @@
+"""A disk cache of trained networks, keyed by what defines a training (the run's identity less
+its test environment), so that runs differing only in ``test_noise`` train once, a batched
+sweep can train ahead for every process, and a killed sweep keeps what it trained."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from methods.base import FitReport, NeuralKKLObserver
+
+
+def fit_path(cache_dir: Path, key: str) -> Path:
+    return cache_dir / f"fit-{key}.pt"
+
+
+def save_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver, report: FitReport) -> None:
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    path = fit_path(cache_dir, key)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    torch.save({"weights": observer.weights, "state": observer.state, "report": asdict(report)}, tmp)
+    os.replace(tmp, path)
+
+
+def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitReport | None:
+    path = fit_path(cache_dir, key)
+    if not path.exists():
+        return None
+    try:
+        blob = torch.load(path, weights_only=False)
+    except Exception:  # a torn or foreign file: train again
+        return None
+    observer.weights = blob["weights"]
+    observer.state = blob["state"]
+    return FitReport(**blob["report"])

@@ -1,0 +1,94 @@
+"""Batched training of a sweep (issue 6): every network the sweep needs and the fit cache lacks
+is trained in stacks of one architecture (``methods.base.fit_together``), each member with its
+own data, initialization and minibatch order, and written to the fit cache; the sweep's jobs
+then only evaluate. Stacks are spread over processes to use every core."""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import asdict
+from typing import Any
+
+from omegaconf import DictConfig, open_dict
+
+from bench.config import NEURAL_METHODS, RunSpec, resolve
+from bench.data import make_dataset
+from bench.fitcache import fit_path, save_fit
+from bench.results import TABLE_NAME, ok_run_ids
+
+
+def specs_of_sweep(config_loader: Any, config: DictConfig, job_overrides: Sequence[Sequence[str]]) -> list[RunSpec]:
+    """The checked spec of every job of a sweep (configs composed as Hydra will compose them)."""
+    specs = []
+    for overrides in job_overrides:
+        cfg = config_loader.load_sweep_config(config, list(overrides))
+        with open_dict(cfg):
+            del cfg["hydra"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            specs.append(resolve(cfg))
+    return specs
+
+
+def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
+    import torch
+
+    from bench import simulate as simulate_module
+    from methods import build_observer
+    from methods.base import fit_together
+
+    torch.set_num_threads(1)
+    simulate_module.CACHE_DIR = specs[0].results_dir / ".cache"
+    datasets = [make_dataset(s.system, s.kkl, s.data, s.noise, s.test_noise, s.seed) for s in specs]
+    observers = [build_observer(s) for s in specs]
+    start = time.perf_counter()
+    reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
+    for spec, key, obs, rep in zip(specs, keys, observers, reports):
+        save_fit(spec.results_dir / ".cache", key, obs, rep)  # type: ignore[arg-type]
+    return time.perf_counter() - start
+
+
+def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[str, Any]:
+    """Train, in stacks, the networks of ``specs`` that have neither an ok row nor a cached fit."""
+    from bench.run import run_id, training_id
+
+    todo: dict[str, RunSpec] = {}
+    for spec in specs:
+        if spec.method not in NEURAL_METHODS or not spec.cache:
+            continue
+        if not spec.force and run_id(spec) in ok_run_ids(spec.results_dir / TABLE_NAME):
+            continue
+        key = training_id(spec)
+        if not fit_path(spec.results_dir / ".cache", key).exists():
+            todo.setdefault(key, spec)
+    groups: dict[Any, list[str]] = defaultdict(list)
+    for key, spec in todo.items():
+        arch = (spec.method, tuple(spec.hidden), tuple(sorted(asdict(spec.train).items())),
+                spec.data.m, spec.data.val_fraction, spec.kkl.n_z, spec.system.n, str(spec.results_dir))
+        groups[arch].append(key)
+    chunks: list[list[str]] = []
+    for keys in groups.values():
+        n_chunks = max(-(-len(keys) // max_stack), min(n_jobs, len(keys) // 8 or 1))
+        size = -(-len(keys) // n_chunks)
+        chunks += [keys[i:i + size] for i in range(0, len(keys), size)]
+    if not chunks:
+        return {"trained": 0, "stacks": 0, "seconds": 0.0}
+    start = time.perf_counter()
+    print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
+          f"{min(n_jobs, len(chunks))} processes", file=sys.stderr)
+    jobs = [([todo[k] for k in chunk], chunk, f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)")
+            for i, chunk in enumerate(chunks)]
+    if n_jobs > 1 and len(jobs) > 1:
+        from joblib import Parallel, delayed
+
+        Parallel(n_jobs=min(n_jobs, len(jobs)))(delayed(_train_chunk)(*job) for job in jobs)
+    else:
+        for job in jobs:
+            _train_chunk(*job)
+    seconds = time.perf_counter() - start
+    print(f"[prefit] done in {seconds:.1f} s", file=sys.stderr)
+    return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}
