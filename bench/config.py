@@ -49,6 +49,9 @@ class RunSpec:
     force: bool = False
     alpha: float = 0.05
     cache: bool = True
+    experiment: str = ""
+    save_estimates: bool = False
+    save_sample: bool = False
 
 
 def _number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -218,4 +221,6 @@ def resolve(cfg: DictConfig) -> RunSpec:
         system=system, method=method, gamma=gamma if method == "wm" else None, weight=weight,
         noise=noise, test_noise=test_noise, seed=seed, results_dir=results_dir, data=data,
         train=train, kkl=kkl, hidden=hidden, method_cfg=method_cfg, force=force, alpha=alpha, cache=cache,
+        experiment=str(c.get('experiment') or ''), save_estimates=bool(c.get('save_estimates')),
+        save_sample=bool(c.get('save_sample')),
     )

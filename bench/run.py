@@ -56,7 +56,7 @@ def spec_identity(spec: RunSpec) -> dict[str, Any]:
         "noise": spec.noise, "test_noise": spec.test_noise, "seed": spec.seed,
         "data": asdict(spec.data), "train": asdict(spec.train) if spec.method in NEURAL_METHODS else None,
         "kkl_A": spec.kkl.A.tolist(), "kkl_B": spec.kkl.B.tolist(), "alpha": spec.alpha,
-        "code": code_version(),
+        "experiment": spec.experiment, "code": code_version(),
     }
 
 
@@ -73,6 +73,7 @@ def training_id(spec: RunSpec) -> str:
     """What defines a training: the run's identity without its test environment."""
     ident = spec_identity(spec)
     ident.pop("test_noise")
+    ident.pop("experiment")
     ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test")}
     return _hash(ident, 20)
 
@@ -133,6 +134,12 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
             row.update(certificates(spec, observer.weights, data, row["train_mse"]))
         stage = "save"
         observer.save(run_dir)
+        if spec.save_estimates:
+            np.savez(run_dir / "estimates.npz", t=data.t_test, x=data.x_test[0],
+                     x_hat=observer.estimate(data.t_test, data.y_test[:1])[0], k_burn=data.k_burn)
+        if spec.save_sample:
+            np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
+                     x=np.concatenate([data.x_train, data.x_val]))
     except Exception as exc:  # a failure midway is recorded, never lost
         row["status"] = f"failed:{stage}"
         info["error"] = f"{type(exc).__name__}: {exc}"
@@ -183,7 +190,7 @@ def task(cfg: DictConfig) -> str:
         return "skipped"
     torch.set_num_threads(int(cfg.get("threads", 1)))
     np.seterr(all="ignore")
-    row = execute(spec, run_dir, base_row(spec, rid, run_dir, str(cfg.get("experiment") or "")))
+    row = execute(spec, run_dir, base_row(spec, rid, run_dir, spec.experiment))
     append_row(table, row)
     print(summary(row))
     if row["status"] != "ok":
@@ -238,6 +245,10 @@ def validate_argv(argv: list[str]) -> None:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    if any(a in ("--cfg", "-c", "--help", "-h", "--hydra-help", "--info", "-i", "--shell-completion",
+                 "-sc", "--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn",
+                 "--experimental-rerun") for a in argv):
+        return  # Hydra's own informational / redirected modes
     check_group_choices(argv)
     args = [a for a in argv if not a.startswith("-")]
     try:

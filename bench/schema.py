@@ -84,6 +84,8 @@ class ConfigSchema:
     seed: int = 0
     results_dir: str = "outputs"
     experiment: str = ""
+    save_estimates: bool = False
+    save_sample: bool = False
     force: bool = False
     cache: bool = True
     alpha: float = 0.05

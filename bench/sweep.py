@@ -9,7 +9,6 @@ import sys
 import time
 import warnings
 from collections import defaultdict
-from collections.abc import Sequence
 from dataclasses import asdict
 from typing import Any
 
@@ -21,17 +20,14 @@ from bench.fitcache import fit_path, save_fit
 from bench.results import TABLE_NAME, ok_run_ids
 
 
-def specs_of_sweep(config_loader: Any, config: DictConfig, job_overrides: Sequence[Sequence[str]]) -> list[RunSpec]:
-    """The checked spec of every job of a sweep (configs composed as Hydra will compose them)."""
-    specs = []
-    for overrides in job_overrides:
-        cfg = config_loader.load_sweep_config(config, list(overrides))
-        with open_dict(cfg):
-            del cfg["hydra"]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            specs.append(resolve(cfg))
-    return specs
+def spec_of(job_config: DictConfig) -> RunSpec:
+    """The checked spec of one job's composed config (its ``hydra`` node set aside)."""
+    cfg = job_config.copy()
+    with open_dict(cfg):
+        del cfg["hydra"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return resolve(cfg)
 
 
 def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:

@@ -6,6 +6,7 @@ defaults:
   - system: lorenz
   - method: wm
   - train: adam
+  - override hydra/sweeper: kkl
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
 
@@ -15,6 +16,8 @@ test_noise: null     # sigma of the test environment; null = same as noise
 seed: 0
 results_dir: outputs # runs.csv and run directories go here
 experiment: ""       # a tag written into the row (bench.paper uses it for the figures)
+save_estimates: false # keep the first test trajectory and its estimate in the run dir (estimates.npz)
+save_sample: false   # keep the training sample (z_i, x_i) in the run dir (sample.npz)
 force: false         # true: redo a run that already has an ok row
 cache: true          # reuse simulated trajectories and trained networks from ${results_dir}/.cache
 alpha: 0.05          # confidence level of the generalization bound (Theorem 1)

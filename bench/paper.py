@@ -1,0 +1,95 @@
+"""``python -m bench.paper``: reproduce the paper's case study from scratch.
+
+Runs the sweeps of ``conf/experiment/fig*.yaml`` through the batched launcher (networks trained
+as stacks, both cores), then collects the tables under ``results/paper/`` (``runs.csv`` in the
+runs.csv schema, the ``experiment`` column telling the figures apart; ``sample.csv`` and
+``trajectories.csv`` for Figs. 1 and 4), draws the figures (``bench.plot``) and writes
+``REPORT.md`` (``bench.report``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.results import COLUMNS, load
+
+EXPERIMENTS = ["fig1", "fig3", "fig4", "fig2", "fig2_ref", "fig3_ref"]
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> dict[str, float]:
+    seconds = {}
+    for name in experiments:
+        start = time.perf_counter()
+        cmd = [sys.executable, "-m", "bench.run", "-m", f"+experiment={name}", "hydra/launcher=batched",
+               f"results_dir={work_dir}", f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra]
+        print(f"[paper] {name}: {' '.join(cmd[2:])}", file=sys.stderr, flush=True)
+        out = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL)
+        seconds[name] = time.perf_counter() - start
+        if out.returncode != 0:
+            print(f"[paper] {name}: some runs failed (exit {out.returncode}); their rows say why",
+                  file=sys.stderr)
+    return seconds
+
+
+def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFrame:
+    """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4."""
+    df = load(work_dir)
+    df = df[df.experiment.isin(experiments)].copy()
+    df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out_dir / "runs.csv", index=False, columns=COLUMNS)
+    fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
+    if len(fig1):
+        s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz")
+        cols = {f"x{i + 1}": s["x"][:, i] for i in range(s["x"].shape[1])}
+        cols |= {f"z{i + 1}": s["z"][:, i] for i in range(s["z"].shape[1])}
+        pd.DataFrame(cols).to_csv(out_dir / "sample.csv", index=False)
+    frames = []
+    for _, row in df[(df.experiment == "fig4") & (df.status == "ok")].iterrows():
+        e = np.load(Path(row.run_dir) / "estimates.npz")
+        k0 = int(e["k_burn"])
+        k1 = k0 + int(round(10.0 / (e["t"][1] - e["t"][0])))  # 10 time units, as the paper shows
+        part = {"test_noise": row.test_noise, "t": e["t"][k0:k1]}
+        for i in range(e["x"].shape[1]):
+            part[f"x{i + 1}"] = e["x"][k0:k1, i]
+            part[f"x{i + 1}_hat"] = e["x_hat"][k0:k1, i]
+        frames.append(pd.DataFrame(part))
+    if frames:
+        pd.concat(frames).to_csv(out_dir / "trajectories.csv", index=False)
+    return df
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
+    parser.add_argument("--results-dir", default=str(ROOT / "results" / "paper"),
+                        help="where the tables, figures and REPORT.md go (default results/paper)")
+    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "paper"),
+                        help="the sweeps' results_dir: run directories and caches (default outputs/paper)")
+    parser.add_argument("--only", nargs="*", default=EXPERIMENTS, help="experiments to run")
+    parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
+    parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
+    args = parser.parse_args(argv)
+    out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    start = time.perf_counter()
+    seconds = {} if args.skip_runs else run_sweeps(work_dir, args.only, args.overrides)
+    df = collect(work_dir, out_dir, EXPERIMENTS)
+    from bench.plot import plot_all
+    from bench.report import write_report
+
+    figures = plot_all(out_dir)
+    wall = time.perf_counter() - start
+    write_report(out_dir, df, seconds, wall)
+    print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,249 @@
+"""``python -m bench.perf``: side-by-side timings in one process, printed as ratios and written
+to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not the seconds).
+
+1. Training a 35-network sweep (7 gammas x 5 seeds): one stack versus one network at a time
+   (this suite's loop with K = 1), and versus a per-network model in the style of the authors'
+   PyTorch layers (a module per sandwich layer, ``torch.inverse`` in the Cayley transform).
+2. LipSDP: this suite's path (the LMI from blocks, compiled once, CVXOPT, verified) versus a
+   plain element-wise cvxpy formulation compiled for every network; 2 x 64 by CVXOPT and by the
+   structured barrier method; 2 x 256.
+3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+ROOT = Path(__file__).resolve().parent.parent
+ROWS: list[dict] = []
+
+
+def record(bench: str, variant: str, seconds: float, ratio: float | None = None, note: str = "") -> None:
+    ROWS.append({"benchmark": bench, "variant": variant, "seconds": round(seconds, 5),
+                 "ratio": None if ratio is None else round(ratio, 3), "note": note})
+    r = f"  ratio {ratio:.2f}x" if ratio is not None else ""
+    print(f"{bench:>10} | {variant:<44} {seconds:9.4f} s{r}  {note}")
+
+
+class AuthorStyleSandwich(torch.nn.Module):
+    """A sandwich layer as the authors' PyTorch code writes it (one module per layer, one network
+    per model, the Cayley transform with torch.inverse)."""
+
+    def __init__(self, cin: int, cout: int, output: bool = False) -> None:
+        super().__init__()
+        self.W = torch.nn.Parameter(torch.randn(cin + cout, cout, dtype=torch.float64) * 0.3)
+        self.b = torch.nn.Parameter(torch.zeros(cout, dtype=torch.float64))
+        self.psi = torch.nn.Parameter(torch.zeros(cout, dtype=torch.float64))
+        self.cout, self.output = cout, output
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        X, Y = self.W[: self.cout], self.W[self.cout:]
+        Z = X - X.T + Y.T @ Y
+        iIpZ = torch.inverse(torch.eye(self.cout, dtype=torch.float64) + Z)
+        A = iIpZ @ (torch.eye(self.cout, dtype=torch.float64) - Z)
+        B = -2 * Y @ iIpZ
+        if self.output:
+            return h @ B + self.b
+        psi = torch.exp(self.psi)
+        u = math.sqrt(2) * (h @ B) / psi + self.b
+        return math.sqrt(2) * (torch.relu(u) * psi) @ A.T
+
+
+def _author_train(z: torch.Tensor, x: torch.Tensor, epochs: int, batch: int, gamma: float) -> None:
+    net = torch.nn.Sequential(AuthorStyleSandwich(4, 8), AuthorStyleSandwich(8, 8),
+                              AuthorStyleSandwich(8, 3, output=True))
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    g = math.sqrt(gamma)
+    for _ in range(epochs):
+        perm = torch.randperm(len(z))
+        for i in range(0, len(z), batch):
+            idx = perm[i:i + batch]
+            loss = ((g * net(g * z[idx]) - x[idx]) ** 2).sum(-1).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+
+def bench_training(epochs: int) -> None:
+    from bench.data import DataConfig, make_dataset
+    from bench.kkl import KKLFilter
+    from bench.train import TrainConfig
+    from methods.base import fit_together
+    from methods.wm import WMObserver
+    from systems import get_system
+
+    torch.set_num_threads(1)
+    system = get_system("lorenz")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
+    cfg = DataConfig(t_end=100, burn_in=20, n_test=1, t_test=30)
+    data = [make_dataset(system, kkl, cfg, 0.0, 0.0, seed) for seed in range(5)]
+    gammas = [1, 3, 10, 30, 100, 300, 1000]
+    train = TrainConfig(epochs=epochs)
+    members = [(g, s) for g in gammas for s in range(5)]
+
+    def observers():
+        return [WMObserver(system, kkl, s, [8, 8], train, gamma=g) for g, s in members]
+
+    t0 = time.perf_counter()
+    fit_together(observers(), [data[s] for _, s in members], progress=False)
+    stacked = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for obs, (_, s) in zip(observers(), members):
+        fit_together([obs], [data[s]], progress=False)
+    alone = time.perf_counter() - t0
+    z = torch.as_tensor(data[0].z_train)
+    x = torch.as_tensor(data[0].x_train)
+    n_author = 3
+    t0 = time.perf_counter()
+    for g, _ in members[:n_author]:
+        _author_train(z, x, epochs, train.batch_size, g)
+    author = (time.perf_counter() - t0) / n_author * len(members)
+    note = f"{len(members)} wm networks, {epochs} epochs of 1600 samples, batch 64"
+    record("train", "one stack of 35 (per network)", stacked / len(members), None, note)
+    record("train", "one at a time, this suite's loop (per network)", alone / len(members),
+           alone / stacked, "ratio = one-at-a-time / stacked")
+    record("train", "one at a time, authors' style layers (per net)", author / len(members),
+           author / stacked, f"extrapolated from {n_author} networks")
+
+
+def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
+    """LipSDP-Neuron written entry by entry (the plain formulation), compiled for every net."""
+    import cvxpy as cp
+
+    W0, W1, W2 = (W for W, _ in weights)
+    n0, n1, n2 = W0.shape[1], W0.shape[0], W1.shape[0]
+    n = n0 + n1 + n2
+    lam1, lam2, rho = cp.Variable(n1), cp.Variable(n2), cp.Variable()
+    G = W2.T @ W2
+    entries = [[0 for _ in range(n)] for _ in range(n)]
+    for i in range(n0):
+        entries[i][i] = -rho
+    for a in range(n1):
+        for j in range(n0):
+            entries[n0 + a][j] = lam1[a] * W0[a, j]
+            entries[j][n0 + a] = lam1[a] * W0[a, j]
+        entries[n0 + a][n0 + a] = -2 * lam1[a]
+    for a in range(n2):
+        for j in range(n1):
+            entries[n0 + n1 + a][n0 + j] = lam2[a] * W1[a, j]
+            entries[n0 + j][n0 + n1 + a] = lam2[a] * W1[a, j]
+        for c in range(n2):
+            entries[n0 + n1 + a][n0 + n1 + c] = entries[n0 + n1 + a][n0 + n1 + c] + G[a, c]
+        entries[n0 + n1 + a][n0 + n1 + a] = entries[n0 + n1 + a][n0 + n1 + a] - 2 * lam2[a]
+    M = cp.bmat([[cp.reshape(e, (1, 1), order="F") if not isinstance(e, (int, float)) else
+                  np.array([[float(e)]]) for e in row] for row in entries])
+    prob = cp.Problem(cp.Minimize(rho), [lam1 >= 0, lam2 >= 0, -(M + M.T) / 2 >> 0])
+    prob.solve(solver="CVXOPT")
+    return float(np.sqrt(prob.value))
+
+
+def bench_lipsdp() -> None:
+    from threadpoolctl import threadpool_limits
+
+    from bench.lipschitz import _normalized, lipsdp_upper_bound, solve_lipsdp, verified_sqrt_rho
+
+    rng = np.random.default_rng(0)
+
+    def net(w: int, depth: int = 2):
+        ws = [4] + [w] * depth + [3]
+        return [(rng.standard_normal((o, i)) / np.sqrt(i), rng.standard_normal(o)) for i, o in zip(ws[:-1], ws[1:])]
+
+    with threadpool_limits(1):
+        nets = [net(8) for _ in range(6)]
+        lipsdp_upper_bound(nets[0])  # compile once
+        t0 = time.perf_counter()
+        ours = [lipsdp_upper_bound(n)[0] for n in nets[1:]]
+        fast = (time.perf_counter() - t0) / 5
+        t0 = time.perf_counter()
+        plain = [_elementwise_lipsdp(n) for n in nets[1:3]]
+        slow = (time.perf_counter() - t0) / 2
+        agree = max(abs(a - b) / b for a, b in zip(ours[:2], plain))
+        record("lipsdp", "2x8, this suite (compiled once, verified)", fast, None, "per network")
+        record("lipsdp", "2x8, element-wise cvxpy, compiled per network", slow, slow / fast,
+               f"values agree to {agree:.1e} (relative)")
+        n64 = net(64)
+        Ws, scale = _normalized(n64)
+        t0 = time.perf_counter()
+        lams, _ = solve_lipsdp(Ws)
+        ref = verified_sqrt_rho(Ws, lams) * scale
+        t_cvx = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        val, how, _ = lipsdp_upper_bound(n64)
+        t_bar = time.perf_counter() - t0
+        record("lipsdp", "2x64, cvxpy/CVXOPT", t_cvx, None, f"value {ref:.6g}")
+        record("lipsdp", f"2x64, this suite ({how})", t_bar, t_cvx / t_bar,
+               f"value {val:.6g}, {100 * (val - ref) / ref:+.2e} % from the CVXOPT optimum")
+        n256 = net(256)
+        t0 = time.perf_counter()
+        val, how, _ = lipsdp_upper_bound(n256)
+        record("lipsdp", f"2x256, this suite ({how})", time.perf_counter() - t0, None,
+               f"value {val:.6g}, peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+def bench_data() -> None:
+    from bench import simulate
+    from bench.data import DataConfig, make_dataset
+    from bench.kkl import KKLFilter
+    from systems import get_system
+
+    system = get_system("lorenz")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
+    simulate._MEMORY.clear()
+    simulate.CACHE_DIR = None
+    t0 = time.perf_counter()
+    make_dataset(system, kkl, DataConfig(), 1.0, 1.0, 123)
+    cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    make_dataset(system, kkl, DataConfig(), 5.0, 0.3, 123)
+    warm = time.perf_counter() - t0
+    record("data", "paper data set, cold (t in [0, 500] + 5 test runs)", cold)
+    record("data", "same seed, other noise (trajectories cached)", warm, cold / warm)
+
+
+def bench_run() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "bench.run", f"results_dir={tmp}",
+                              f"hydra.run.dir={tmp}/run"], cwd=ROOT, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    record("run", "python -m bench.run (paper default, wm gamma=10)", wall, None,
+           f"{status}; peak RSS of the run {peak:.0f} MiB")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.perf", description=__doc__.splitlines()[0])
+    parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
+    parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
+    parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
+    args = parser.parse_args(argv)
+    bench_training(args.epochs)
+    bench_lipsdp()
+    bench_data()
+    if not args.skip_run:
+        bench_run()
+    record("memory", "peak RSS of this process", 0.0, None,
+           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["benchmark", "variant", "seconds", "ratio", "note"])
+        w.writeheader()
+        w.writerows(ROWS)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

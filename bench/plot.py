@@ -1,0 +1,179 @@
+"""``python -m bench.plot [DIR]``: the paper's figures (and a fifth) from the CSVs in DIR alone
+(default ``results/paper``): ``runs.csv``, ``sample.csv``, ``trajectories.csv``.
+
+Every point is the mean over seeds with the spread (min to max) shaded; reference methods are
+dashed horizontal lines."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from bench.results import load  # noqa: E402
+
+FIGURES = ["fig_1_sample", "fig_2_training", "fig_3_noisy_environments", "fig_4_trajectories",
+           "fig_5_bound"]
+
+
+def _band(ax, df: pd.DataFrame, x: str, y: str, **kw) -> None:  # noqa: ANN001
+    g = df.groupby(x)[y]
+    mean, lo, hi = g.mean(), g.min(), g.max()
+    line, = ax.plot(mean.index, mean.values, marker=kw.pop("marker", "o"), **kw)
+    ax.fill_between(mean.index, lo.values, hi.values, color=line.get_color(), alpha=0.18, lw=0)
+
+
+def _save(fig, out_dir: Path, name: str) -> list[Path]:  # noqa: ANN001
+    paths = [out_dir / f"{name}.png", out_dir / f"{name}.pdf"]
+    fig.savefig(paths[0], dpi=130, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+def fig_sample(out_dir: Path) -> list[Path]:
+    s = pd.read_csv(out_dir / "sample.csv")
+    fig = plt.figure(figsize=(10, 4.2))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    ax.scatter(s.x1, s.x2, s.x3, s=2, c="k")
+    ax.set(xlabel="x1", ylabel="x2", zlabel="x3", title="(a) x sample")
+    ax = fig.add_subplot(1, 2, 2, projection="3d")
+    sc = ax.scatter(s.z2, s.z3, s.z4, s=2, c=s.z1, cmap="viridis")
+    ax.set(xlabel="z2", ylabel="z3", zlabel="z4", title="(b) z sample (colour: z1)")
+    fig.colorbar(sc, ax=ax, shrink=0.6, label="z1")
+    return _save(fig, out_dir, FIGURES[0])
+
+
+def fig_training(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+    wm = df[(df.experiment == "fig2") & (df.status == "ok")]
+    ref = df[(df.experiment == "fig2_ref") & (df.status == "ok")]
+    sigmas = sorted(wm.noise.unique())
+    fig, axes = plt.subplots(1, len(sigmas), figsize=(4.6 * len(sigmas), 3.8), squeeze=False)
+    for ax, sigma in zip(axes[0], sigmas):
+        d = wm[wm.noise == sigma]
+        _band(ax, d, "gamma", "train_mse", color="C0", marker="v", label="training loss")
+        _band(ax, d, "gamma", "val_mse", color="C0", marker="o", ls="--", label="validation loss")
+        for method, color in (("mlp", "C3"), ("pon", "C4")):
+            r = ref[(ref.noise == sigma) & (ref.method == method)]
+            if len(r):
+                ax.axhline(r.val_mse.mean(), color=color, ls=":", label=f"{method} validation")
+        ax.set(xscale="log", yscale="log", xlabel="prior bound γ", ylabel="loss (mean ‖x̂ − x‖²)",
+               title=f"σ = {sigma:g}")
+        ax2 = ax.twinx()
+        gam = sorted(d.gamma.unique())
+        ax2.plot(gam, gam, "o-", color="C2", label="prior bound γ")
+        _band(ax2, d, "gamma", "lip_sdp", color="C2", marker="v", ls="--", label="posterior (LipSDP)")
+        ax2.set(yscale="log", ylabel="Lipschitz constant")
+        if sigma == sigmas[0]:
+            h1, l1 = ax.get_legend_handles_labels()
+            h2, l2 = ax2.get_legend_handles_labels()
+            ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper center")
+    fig.suptitle("Fig. 2: losses and Lipschitz constants versus the prior bound (5 seeds)")
+    fig.tight_layout()
+    return _save(fig, out_dir, FIGURES[1])
+
+
+def fig_noisy(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+    wm = df[(df.experiment == "fig3") & (df.status == "ok")]
+    ref = df[(df.experiment == "fig3_ref") & (df.status == "ok")]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [3, 1.4]})
+    ax = axes[0]
+    for i, sigma in enumerate(sorted(wm.test_noise.unique())):
+        _band(ax, wm[wm.test_noise == sigma], "gamma", "test_mse", color=f"C{i}", label=f"σ = {sigma:g}")
+        e = ref[(ref.test_noise == sigma) & (ref.method == "ekf")]
+        if len(e):
+            ax.axhline(e.test_mse.mean(), color=f"C{i}", ls=":", lw=1)
+    ax.set(xscale="log", yscale="log", xlabel="prior bound γ", ylabel="test loss (mean ‖x̂ − x‖²)",
+           title="wm trained noiselessly; dotted: EKF in the same environment")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    for method, marker in (("mlp", "s"), ("pon", "D"), ("ekf", "^")):
+        r = ref[ref.method == method]
+        if len(r):
+            _band(ax, r, "test_noise", "test_mse", marker=marker, label=method)
+    best = wm.groupby(["test_noise", "gamma"]).test_mse.mean().groupby("test_noise").min()
+    ax.plot(best.index, best.values, "k*-", label="wm, best γ")
+    ax.set(xscale="log", yscale="log", xlabel="environment σ", title="references")
+    ax.legend(fontsize=8)
+    fig.suptitle("Fig. 3: errors of noiselessly trained observers in noisy environments (5 seeds)")
+    fig.tight_layout()
+    return _save(fig, out_dir, FIGURES[2])
+
+
+def fig_trajectories(out_dir: Path) -> list[Path]:
+    tr = pd.read_csv(out_dir / "trajectories.csv")
+    sigmas = sorted(tr.test_noise.unique())
+    n = sum(1 for c in tr.columns if c.startswith("x") and not c.endswith("_hat"))
+    fig, axes = plt.subplots(n, len(sigmas), figsize=(3.3 * len(sigmas), 1.9 * n), sharex=True,
+                             squeeze=False)
+    for j, sigma in enumerate(sigmas):
+        d = tr[tr.test_noise == sigma]
+        for i in range(n):
+            ax = axes[i, j]
+            ax.plot(d.t, d[f"x{i + 1}"], "k", lw=1, label="true")
+            ax.plot(d.t, d[f"x{i + 1}_hat"], "C1", lw=0.8, label="estimate")
+            if j == 0:
+                ax.set_ylabel(f"x{i + 1}")
+            if i == 0:
+                ax.set_title(f"σ = {sigma:g}")
+        axes[-1, j].set_xlabel("t")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 4: the γ = 10 noiselessly trained observer in noisy environments (seed 0)")
+    fig.tight_layout()
+    return _save(fig, out_dir, FIGURES[3])
+
+
+def fig_bound(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+    wm = df[(df.experiment == "fig2") & (df.status == "ok")]
+    sigmas = sorted(wm.noise.unique())
+    fig, axes = plt.subplots(1, len(sigmas), figsize=(4.4 * len(sigmas), 3.6), squeeze=False)
+    for ax, sigma in zip(axes[0], sigmas):
+        d = wm[wm.noise == sigma]
+        _band(ax, d, "gamma", "bound", color="C3", label="Theorem 1 bound")
+        _band(ax, d, "gamma", "gen_mse", color="C0", label="measured R_S (noiseless test)")
+        _band(ax, d, "gamma", "train_mse", color="C0", ls="--", marker="v", label="R̂_S (training)")
+        ax.set(xscale="log", yscale="log", xlabel="prior bound γ", title=f"σ = {sigma:g}")
+    axes[0, 0].set_ylabel("loss")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 5 (new): the generalization bound against the measured generalized loss")
+    fig.tight_layout()
+    return _save(fig, out_dir, FIGURES[4])
+
+
+def plot_all(out_dir: str | Path) -> list[Path]:
+    """Every figure whose table is present in ``out_dir``."""
+    out_dir = Path(out_dir)
+    df = load(out_dir / "runs.csv")
+    paths: list[Path] = []
+    if (out_dir / "sample.csv").exists():
+        paths += fig_sample(out_dir)
+    if (df.experiment == "fig2").any():
+        paths += fig_training(df, out_dir)
+        paths += fig_bound(df, out_dir)
+    if (df.experiment == "fig3").any():
+        paths += fig_noisy(df, out_dir)
+    if (out_dir / "trajectories.csv").exists():
+        paths += fig_trajectories(out_dir)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    out_dir = Path(argv[0]) if argv else Path(__file__).resolve().parent.parent / "results" / "paper"
+    try:
+        paths = plot_all(out_dir)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for p in paths:
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,165 @@
+"""``results/paper/REPORT.md``: one row per claim of the paper's case study (Sec. IV), with what
+the paper says, what this suite measured (from ``runs.csv``) and a verdict by a stated rule."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.version import code_version
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.3g}"
+
+
+def _means(d: pd.DataFrame, by: str, col: str) -> pd.Series:
+    return d.groupby(by)[col].mean()
+
+
+def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
+    """(claim, the paper, measured, verdict) rows."""
+    ok = df[df.status == "ok"]
+    f2, f3, f4 = (ok[ok.experiment == e] for e in ("fig2", "fig3", "fig4"))
+    ref2, ref3 = ok[ok.experiment == "fig2_ref"], ok[ok.experiment == "fig3_ref"]
+    rows = []
+    seeds = f"{f2.seed.nunique()} seeds" if len(f2) else "no runs"
+    wm_all = ok[ok.method == "wm"]
+
+    if len(wm_all):
+        n = int(wm_all.n_params.iloc[0])
+        rows.append(("The 2 x 8 Wang-Manchester network has 292 parameters", "292 parameters",
+                     f"n_params = {n}", "reproduced" if n == 292 else "not reproduced"))
+        sec = wm_all.lip_seconds.median()
+        rows.append(("LipSDP (cvxpy) takes about 1.5 s for this network", "about 1.5 s",
+                     f"median {sec:.3f} s over {len(wm_all)} trained networks (verified bound; "
+                     f"cvxpy/CVXOPT)", "reproduced (faster)" if sec <= 1.5 else "not reproduced"))
+    if len(f2):
+        ratio = (f2.lip_sdp / f2.gamma).max()
+        rows.append(("Posterior LipSDP constants lie below the prior bound",
+                     "L_S < gamma for every gamma", f"max lip_sdp / gamma = {ratio:.4f} over "
+                     f"{len(f2)} runs ({seeds})", "reproduced" if ratio <= 1 + 1e-5 else "not reproduced"))
+        mono = []
+        for s, d in f2.groupby("noise"):
+            m = _means(d, "gamma", "lip_sdp")
+            mono.append((s, bool(np.all(np.diff(m.values) >= -1e-9)), m))
+        text = "; ".join(f"σ={s:g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items())
+                         for s, _, m in mono)
+        rows.append(("The posterior constant increases with the prior bound",
+                     "L_S rises with gamma", f"mean lip_sdp by gamma: {text}",
+                     "reproduced" if all(flag for _, flag, _ in mono) else "partly (not monotone everywhere)"))
+        top = f2[f2.gamma == f2.gamma.max()]
+        mx = top.lip_sdp.max()
+        rows.append(("The posterior constant lags ever more behind the prior bound: at gamma = 1000 "
+                     "it does not exceed 300", "L_S <= 300 at gamma = 1000",
+                     f"lip_sdp at gamma = {top.gamma.max():g}: mean {_fmt(top.lip_sdp.mean())}, max "
+                     f"{_fmt(mx)}", "reproduced" if mx <= 300 else "not reproduced"))
+        under, over, best = [], [], {}
+        for s, d in f2.groupby("noise"):
+            v = _means(d, "gamma", "val_mse")
+            t = _means(d, "gamma", "train_mse")
+            best[s] = v.idxmin()
+            under.append((s, v.iloc[0] > v.min() and t.iloc[0] > t.min(), v.iloc[0], v.min()))
+            over.append((s, v.iloc[-1] / v.min()))
+        rows.append(("Small gamma underfits: relaxing it lowers training and validation loss",
+                     "losses fall as gamma grows from 1",
+                     "; ".join(f"σ={s:g}: val {_fmt(a)} at γ=1 vs min {_fmt(b)}" for s, _, a, b in under),
+                     "reproduced" if all(f for _, f, _, _ in under) else "not reproduced"))
+        rises = [r for _, r in over]
+        grows = all(np.diff(rises) > 0)
+        rows.append(("Large gamma overfits (losses rise again), more so at larger noise",
+                     "val loss rises past an optimum; stronger at larger sigma",
+                     "val(γ=max)/min over γ: " + ", ".join(f"σ={s:g}: {r:.3f}" for s, r in over),
+                     "reproduced" if all(r > 1.01 for r in rises) and grows else
+                     ("partly" if any(r > 1.01 for r in rises) else "not reproduced")))
+        paper_best = {1.0: 100.0, 5.0: 30.0, 10.0: 10.0}
+        match = all(paper_best.get(s) == g for s, g in best.items())
+        decreasing = all(np.diff([best[s] for s in sorted(best)]) <= 0)
+        rows.append(("The best gamma depends on the noise: 100 at sigma = 1, 30 at 5, 10 at 10",
+                     "100 / 30 / 10", "argmin of mean val loss: " + ", ".join(
+                         f"σ={s:g}: γ={g:g}" for s, g in sorted(best.items())),
+                     "reproduced" if match else ("partly (best γ falls with σ)" if decreasing
+                                                 else "not reproduced")))
+        b = f2.bound / f2.gen_mse
+        rows.append(("Theorem 1: R_S < R_hat_S + (L_S L_T + 1)^2 Delta (qualitative, conservative)",
+                     "an upper bound, said to be conservative",
+                     f"bound / measured R_S: min {_fmt(b.min())}, median {_fmt(b.median())} "
+                     f"(lip_T median {_fmt(f2.lip_T.median())})",
+                     "holds (vacuous in size)" if b.min() >= 1 else "violated"))
+    if len(f3):
+        low = f3[f3.test_noise == f3.test_noise.min()]
+        m = _means(low, "gamma", "test_mse")
+        k = int(np.argmin(m.values))
+        rows.append(("Noiselessly trained, low test noise: a larger L_S lowers the error over a large range",
+                     "roughly monotone decrease in gamma",
+                     f"σ={low.test_noise.min():g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()),
+                     "reproduced" if k >= 3 and np.all(np.diff(m.values[:k + 1]) <= 0) else "not reproduced"))
+        parts, strong = [], []
+        for s, d in f3.groupby("test_noise"):
+            mm = _means(d, "gamma", "test_mse")
+            parts.append(f"σ={s:g}: best γ={mm.idxmin():g}, max/min {mm.max() / mm.min():.2f}")
+            if s >= 3:
+                strong.append(mm.idxmin() < mm.index.max())
+        rows.append(("At high test noise (sigma >= 3) the bound matters strongly and must be tuned",
+                     "strong dependence, interior optimum", "; ".join(parts),
+                     "reproduced" if strong and all(strong) else "not reproduced"))
+        if len(ref3):
+            e = ref3[ref3.method == "ekf"].groupby("test_noise").test_mse.mean()
+            w = f3.groupby(["test_noise", "gamma"]).test_mse.mean().groupby("test_noise").min()
+            rows.append(("(beyond the paper) The EKF with the true model as a reference",
+                         "not in the paper", "test loss EKF vs best wm: " + ", ".join(
+                             f"σ={s:g}: {_fmt(e.get(s, np.nan))} vs {_fmt(w[s])}" for s in w.index),
+                         "measured"))
+    if len(f4):
+        r = f4.set_index("test_noise").test_rmse.sort_index()
+        rows.append(("Fig. 4: at low sigma the estimates track the states; the error grows with sigma",
+                     "qualitative", "test RMSE (γ=10, seed 0): " + ", ".join(
+                         f"σ={s:g}: {_fmt(v)}" for s, v in r.items()),
+                     "reproduced" if np.all(np.diff(r.values) > 0) else "not reproduced"))
+    if len(ref2):
+        m = ref2.groupby(["noise", "method"]).val_mse.mean().unstack()
+        w = f2.groupby(["noise", "gamma"]).val_mse.mean().groupby("noise").min()
+        rows.append(("(beyond the paper) Unconstrained and product-of-norms MLPs at the same noise",
+                     "not in the paper", "; ".join(
+                         f"σ={s:g}: val mlp {_fmt(m.loc[s, 'mlp'])}, pon {_fmt(m.loc[s, 'pon'])}, "
+                         f"best wm {_fmt(w[s])}" for s in m.index), "measured"))
+    return rows
+
+
+def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float], wall: float) -> Path:
+    lines = [
+        "# Reproduction report: Tang, Lipschitz-bounded KKL observers (Sec. IV, Lorenz)",
+        "",
+        f"Written by `python -m bench.paper` (code {code_version()}); every number below is computed "
+        "from `runs.csv` in this folder by `bench/report.py`, with the verdict rule in that file. "
+        f"{len(df)} runs, {int((df.status == 'ok').sum())} ok.",
+        "",
+        "Setup: the paper's protocol (t in [0, 500], dt = 0.01, m = 2000 samples in [20, 500], 80/20 "
+        "split, A = -diag(8, 4, 2, 1), B = 1, 2 x 8 hidden units) with this suite's default training "
+        "(Adam, lr 1e-2 cosine-annealed, 300 epochs, batch 64; the paper used SGD with lr 1e-3, "
+        "which trains the WM network far less in 300 epochs: see the README). Noise σ is per sample "
+        "at dt (continuous intensity σ²·dt). Test sets: 3 fresh trajectories, 40 time units scored "
+        "after a 20-unit burn-in. Every point: 5 seeds.",
+        "",
+        "| claim | the paper | measured | verdict |",
+        "|---|---|---|---|",
+    ]
+    for c, p, m, v in claims(df):
+        lines.append(f"| {c} | {p} | {m} | {v} |")
+    lines += ["", "## Why numbers differ", "",
+              "- The paper reports one run per point and does not give its batch size, initial "
+              "conditions or noise convention; we use 5 seeds, batch 64, a box of initial "
+              "conditions around the attractor, and σ per sample at dt.",
+              "- Our default optimizer is Adam (the paper's SGD at lr 1e-3 is `train=paper`); the "
+              "loss levels, and hence where over- and underfitting set in, depend on it.",
+              "- The theorem's bound uses lip_T estimated from sample pairs, which is large for this "
+              "n_z = 4 filter (below the 2n + 1 = 7 of the existence result): the bound is far above "
+              "the measured loss, as the paper's Remark 1 anticipates.",
+              "", "## Wall time", "",
+              f"Total {wall:.0f} s on this machine; per sweep: "
+              + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items()) + "."]
+    path = out_dir / "REPORT.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,11 @@
+# @package _global_
+# Reference lines of Fig. 2: the plain MLP and the product-of-norms regularized MLP.
+defaults:
+  - paper_data
+experiment: fig2_ref
+hydra:
+  sweeper:
+    params:
+      method: mlp,pon
+      noise: 1,5,10
+      seed: 0,1,2,3,4

@@ -1,0 +1,12 @@
+# @package _global_
+# Reference lines of Fig. 3: MLP, pon (trained noiselessly) and the EKF, in the same environments.
+defaults:
+  - paper_data
+experiment: fig3_ref
+noise: 0.0
+hydra:
+  sweeper:
+    params:
+      method: mlp,pon,ekf
+      test_noise: 0.1,0.3,1,3,10
+      seed: 0,1,2,3,4
