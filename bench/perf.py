@@ -95,6 +95,10 @@ def bench_training(epochs: int) -> None:
     def observers():
         return [WMObserver(system, kkl, s, [8, 8], train, gamma=g) for g, s in members]
 
+    warm = TrainConfig(epochs=1)  # warm both paths up (allocator, first-call costs) before timing
+    fit_together([WMObserver(system, kkl, s, [8, 8], warm, gamma=g) for g, s in members],
+                 [data[s] for _, s in members], progress=False)
+    fit_together([WMObserver(system, kkl, 0, [8, 8], warm, gamma=10.0)], [data[0]], progress=False)
     t0 = time.perf_counter()
     fit_together(observers(), [data[s] for _, s in members], progress=False)
     stacked = time.perf_counter() - t0

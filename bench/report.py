@@ -66,7 +66,9 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
         rows.append(("Small gamma underfits: relaxing it lowers training and validation loss",
                      "losses fall as gamma grows from 1",
                      "; ".join(f"σ={s:g}: val {_fmt(a)} at γ=1 vs min {_fmt(b)}" for s, _, a, b in under),
-                     "reproduced" if all(f for _, f, _, _ in under) else "not reproduced"))
+                     "reproduced" if all(f for _, f, _, _ in under) else
+                     ("partly (" + ", ".join(f"σ={s:g}" for s, f, _, _ in under if f) + " only)"
+                      if any(f for _, f, _, _ in under) else "not reproduced")))
         rises = [r for _, r in over]
         grows = all(np.diff(rises) > 0)
         rows.append(("Large gamma overfits (losses rise again), more so at larger noise",

@@ -93,10 +93,11 @@ def train_stack(
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:
         perm = torch.stack([torch.randperm(m, generator=g) for g in gens])  # (K, m)
+        z_perm, x_perm = z_train[rows, perm], x_train[rows, perm]  # one gather per epoch
         epoch_loss = torch.zeros(K, dtype=torch.float64)
         for start_i in range(0, m, cfg.batch_size):
-            idx = perm[:, start_i : start_i + cfg.batch_size]
-            zb, xb = z_train[rows, idx], x_train[rows, idx]
+            zb = z_perm[:, start_i : start_i + cfg.batch_size]
+            xb = x_perm[:, start_i : start_i + cfg.batch_size]
             weights = model.explicit()  # recomputed every step: never a stale weight
             loss_k = (relu_forward(zb, weights) - xb).pow(2).sum(-1).mean(-1)
             objective = loss_k
@@ -107,7 +108,7 @@ def train_stack(
                 raise FloatingPointError(f"non-finite training loss at epoch {_epoch}")
             objective.sum().backward()
             opt.step()
-            epoch_loss += loss_k.detach() * idx.shape[1]
+            epoch_loss += loss_k.detach() * zb.shape[1]
         if sched is not None:
             sched.step()
         with torch.no_grad():

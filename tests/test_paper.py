@@ -1,0 +1,53 @@
+"""The shipped reproduction: figures regenerate from the shipped CSVs; the report's claims are
+computed from them; the cluster path (submitit, local executor) really runs a sweep."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench.plot import FIGURES, plot_all
+from bench.report import claims
+from bench.results import load
+from tests.conftest import ROOT
+
+SHIPPED = ROOT / "results" / "paper"
+TABLES = ["runs.csv", "sample.csv", "trajectories.csv"]
+
+
+def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
+    for name in TABLES:
+        shutil.copy(SHIPPED / name, tmp_path / name)
+    paths = plot_all(tmp_path)
+    for fig in FIGURES:
+        for ext in ("png", "pdf"):
+            p = tmp_path / f"{fig}.{ext}"
+            assert p in paths and p.stat().st_size > 1000, p
+        assert (SHIPPED / f"{fig}.png").exists(), f"{fig}.png is not shipped"
+
+
+def test_shipped_table_and_report_agree() -> None:
+    df = load(SHIPPED / "runs.csv")
+    assert set(df.experiment) >= {"fig1", "fig2", "fig2_ref", "fig3", "fig3_ref", "fig4"}
+    fig2 = df[df.experiment == "fig2"]
+    assert fig2.seed.nunique() >= 5 and fig2.gamma.nunique() == 7
+    rows = claims(df)
+    assert len(rows) >= 10
+    report = (SHIPPED / "REPORT.md").read_text()
+    for claim, _, measured, verdict in rows:
+        assert f"| {claim} | " in report and f"| {measured} | {verdict} |" in report
+
+
+@pytest.mark.parametrize("launcher", ["submitit_local"])
+def test_cluster_launcher_runs_a_sweep(tmp_path: Path, launcher: str) -> None:
+    res = tmp_path / "res"
+    cmd = [sys.executable, "-m", "bench.run", "-m", "+experiment=smoke", f"hydra/launcher={launcher}",
+           f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    df = load(res)
+    assert len(df) == 4 and set(df.status) == {"ok"} and df.run_id.is_unique
