@@ -8,6 +8,7 @@ is simulated or written before this passes.
 from __future__ import annotations
 
 import math
+import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -204,9 +205,8 @@ def resolve(cfg: DictConfig) -> RunSpec:
     results_dir = Path(str(c.get("results_dir", "outputs")))
     try:
         results_dir.mkdir(parents=True, exist_ok=True)
-        probe = results_dir / ".write-probe"
-        probe.write_text("")
-        probe.unlink()
+        with tempfile.NamedTemporaryFile(dir=results_dir, prefix=".write-probe-"):
+            pass  # a unique name: parallel jobs must not remove each other's probe
     except OSError as exc:
         raise ConfigError(f"results_dir: must be a writable directory, got {str(results_dir)!r} "
                           f"({exc.strerror})") from None

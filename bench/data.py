@@ -70,10 +70,26 @@ class Dataset:
     test_noise: float
 
 
+_DATASETS: dict[str, Dataset] = {}
+
+
 def make_dataset(
     system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
 ) -> Dataset:
-    """Simulate, measure, filter and sample by the paper's protocol."""
+    """Simulate, measure, filter and sample by the paper's protocol (memoized per process: the
+    runs of a sweep that share system, filter, data settings, noise levels and seed share it)."""
+    key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), float(test_noise),
+                int(seed)))
+    if key not in _DATASETS:
+        if len(_DATASETS) >= 64:
+            _DATASETS.clear()
+        _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed)
+    return _DATASETS[key]
+
+
+def _make_dataset(
+    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
+) -> Dataset:
     t = time_grid(cfg.t_end, cfg.dt)
     x = simulate(system, system.sample_x0(stream(seed, STREAM_TRAIN_X0), 1), t)
     y_clean = system.h(x)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
+from scipy.signal import lfilter
 
 
 class KKLError(ValueError):
@@ -96,6 +97,14 @@ class KKLFilter:
         batch, T = y2.shape
         z = np.empty((batch, T, self.n_z))
         z[:, 0] = 0.0 if z0 is None else z0
+        if np.count_nonzero(Ad - np.diag(np.diag(Ad))) == 0:
+            # Diagonal A: n_z scalar recursions z_{k+1} = a z_k + b y_k, run by lfilter in C.
+            start = np.broadcast_to(z[:, 0], (batch, self.n_z))
+            for i, (a, b) in enumerate(zip(np.diag(Ad), Bd)):
+                # out[k] = b y_k + a out[k-1] with out[-1] = z_0: out[k] = z_{k+1}.
+                out, _ = lfilter([b], [1.0, -a], y2[:, :-1], axis=1, zi=a * start[:, i:i + 1])
+                z[:, 1:, i] = out
+            return z[0] if single else z
         AdT = Ad.T
         for k in range(T - 1):
             z[:, k + 1] = z[:, k] @ AdT + y2[:, k, None] * Bd

@@ -20,7 +20,8 @@ import pandas as pd
 
 from bench.results import COLUMNS, load
 
-EXPERIMENTS = ["fig1", "fig3", "fig4", "fig2", "fig2_ref", "fig3_ref"]
+# fig3 first: it trains the gamma = 10, seed 0 network that fig1 and fig4 then take from the cache.
+EXPERIMENTS = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -33,7 +34,9 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> dict
         print(f"[paper] {name}: {' '.join(cmd[2:])}", file=sys.stderr, flush=True)
         out = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL)
         seconds[name] = time.perf_counter() - start
-        if out.returncode != 0:
+        if out.returncode == 2:
+            print(f"[paper] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
+        elif out.returncode != 0:
             print(f"[paper] {name}: some runs failed (exit {out.returncode}); their rows say why",
                   file=sys.stderr)
     return seconds
@@ -77,9 +80,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
+    overrides = []
+    for o in args.overrides:  # results_dir=PATH (Hydra style) redirects the outputs, too
+        if o.startswith("results_dir="):
+            args.results_dir = o.split("=", 1)[1]
+        else:
+            overrides.append(o)
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
     start = time.perf_counter()
-    seconds = {} if args.skip_runs else run_sweeps(work_dir, args.only, args.overrides)
+    seconds = {} if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
     df = collect(work_dir, out_dir, EXPERIMENTS)
     from bench.plot import plot_all
     from bench.report import write_report

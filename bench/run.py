@@ -91,11 +91,19 @@ def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str) -> dict[st
     }
 
 
+_LIP_T: dict[tuple[bytes, bytes], float] = {}
+
+
 def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
     """The Lipschitz columns and Theorem 1's bound of a trained network (issue 4)."""
     cert = certify(weights, points=data.z_train, seed=spec.seed)
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
-    lip_T = immersion_lipschitz(data.z_train_clean, data.x_train)
+    key = (data.x_train.tobytes(), data.z_train_clean.tobytes())
+    if key not in _LIP_T:  # lip_T depends on the noiseless sample only: once per training set
+        if len(_LIP_T) > 64:
+            _LIP_T.clear()
+        _LIP_T[key] = immersion_lipschitz(data.z_train_clean, data.x_train)
+    lip_T = _LIP_T[key]
     D = float(np.linalg.norm(data.x_train, axis=1).max())
     bound = generalization_bound(train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2,
                                  spec.noise, spec.data.dt, spec.alpha, data.eps)

@@ -32,6 +32,18 @@ def test_zoh_matches_fine_integration() -> None:
     assert np.max(np.abs(euler - ref)) > 1e-5
 
 
+def test_diagonal_fast_path_equals_the_general_recursion() -> None:
+    kkl = KKLFilter.from_config(A, B, 0.01)
+    Ad, Bd = kkl.discrete
+    y = np.random.default_rng(2).standard_normal((2, 300))
+    z0 = np.array([0.5, -1.0, 2.0, 0.1])
+    ref = np.zeros((2, 300, 4))
+    ref[:, 0] = z0
+    for k in range(299):
+        ref[:, k + 1] = ref[:, k] @ Ad.T + y[:, k, None] * Bd
+    np.testing.assert_allclose(kkl.filter(y, z0=z0), ref, rtol=1e-12, atol=1e-14)
+
+
 def test_filter_batches_and_shapes() -> None:
     kkl = KKLFilter.from_config(A, B, 0.01)
     y = np.random.default_rng(1).standard_normal((3, 50))
