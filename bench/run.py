@@ -118,25 +118,24 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
 
     info: dict[str, Any] = {}
     stage = "data"
-    simulate_module.CACHE_DIR = spec.results_dir / ".cache" if spec.cache else None
+    cache_dir = spec.results_dir / ".cache" if spec.cache else None
+    simulate_module.CACHE_DIR = cache_dir
     try:
         data = make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
         stage = "fit"
         observer = build_observer(spec)
-        cache_dir = spec.results_dir / ".cache" if spec.cache else None
-        report = None
-        if cache_dir is not None and isinstance(observer, NeuralKKLObserver):
-            report = load_fit(cache_dir, training_id(spec), observer)
-            info["fit_cached"] = report is not None
+        cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
+        report = load_fit(cache_dir, training_id(spec), observer) if cacheable else None
+        info["fit_cached"] = report is not None
         if report is None:
             report = observer.fit(data)
-            if cache_dir is not None and isinstance(observer, NeuralKKLObserver):
+            if cacheable:
                 save_fit(cache_dir, training_id(spec), observer, report)
         row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
                    fit_seconds=report.fit_seconds)
         info["history"] = report.history
         stage = "evaluate"
-        row.update(evaluate(observer, data))
+        row.update(evaluate(observer, data, generalized=spec.method in NEURAL_METHODS))
         if spec.method in NEURAL_METHODS:
             stage = "certificate"
             row.update(certificates(spec, observer.weights, data, row["train_mse"]))
