@@ -1,5 +1,5 @@
 """The shipped reproduction: figures regenerate from the shipped CSVs; the report's claims are
-computed from them; the cluster path (submitit, local executor) really runs a sweep."""
+computed from them; the cluster path (submitit, local executor) and the joblib launcher really run a sweep."""
 
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ def test_shipped_table_and_report_agree() -> None:
         assert f"| {claim} | " in report and f"| {measured} | {verdict} |" in report
 
 
-@pytest.mark.parametrize("launcher", ["submitit_local"])
+@pytest.mark.parametrize("launcher", ["submitit_local", "local_parallel"])
 def test_cluster_launcher_runs_a_sweep(tmp_path: Path, launcher: str) -> None:
     res = tmp_path / "res"
     cmd = [sys.executable, "-m", "bench.run", "-m", "+experiment=smoke", f"hydra/launcher={launcher}",
