@@ -5,10 +5,12 @@ Each YAML option of a group names its schema in its defaults list (``- /schema/m
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, fields, make_dataclass
+from typing import Any, get_type_hints
 
 from hydra.core.config_store import ConfigStore
+
+from bench.train import TrainConfig
 
 
 @dataclass
@@ -46,14 +48,14 @@ class UKFSchema(KalmanSchema):
     alpha: float = 0.5
 
 
-@dataclass
-class TrainSchema:
-    optimizer: str = "adam"
-    lr: float = 1e-2
-    epochs: int = 300
-    batch_size: int = 64
-    schedule: str = "cosine"
-    lr_final: float = 0.01
+def _mutable_schema(record: type, name: str) -> type:
+    """A schema with the fields, types and defaults of a run-time record (OmegaConf would treat
+    the frozen record itself as read-only, so that no override could change it)."""
+    hints = get_type_hints(record)
+    return make_dataclass(name, [(f.name, hints[f.name], field(default=f.default)) for f in fields(record)])
+
+
+TrainSchema = _mutable_schema(TrainConfig, "TrainSchema")
 
 
 @dataclass
