@@ -48,6 +48,30 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     return time.perf_counter() - start
 
 
+def _make_data(spec: RunSpec) -> None:
+    from bench import simulate as simulate_module
+
+    simulate_module.CACHE_DIR = spec.results_dir / ".cache"
+    make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
+
+
+def _simulate_once(specs: list[RunSpec], n_jobs: int) -> None:
+    """Simulate each distinct seed's trajectories once, seeds spread over the processes, into the
+    trajectory cache, before the stacks start (they would otherwise all simulate the same seeds
+    at the same time)."""
+    distinct: dict[str, RunSpec] = {}
+    for spec in specs:
+        distinct.setdefault(repr((spec.system, spec.data, spec.seed, str(spec.results_dir))), spec)
+    jobs = list(distinct.values())
+    if n_jobs > 1 and len(jobs) > 1:
+        from joblib import Parallel, delayed
+
+        Parallel(n_jobs=min(n_jobs, len(jobs)))(delayed(_make_data)(s) for s in jobs)
+    else:
+        for spec in jobs:
+            _make_data(spec)
+
+
 def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[str, Any]:
     """Train, in stacks, the networks of ``specs`` that have neither an ok row nor a cached fit."""
     from bench.run import run_id, training_id
@@ -74,6 +98,7 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
     if not chunks:
         return {"trained": 0, "stacks": 0, "seconds": 0.0}
     start = time.perf_counter()
+    _simulate_once(list(todo.values()), n_jobs)
     print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
           f"{min(n_jobs, len(chunks))} processes", file=sys.stderr)
     jobs = [([todo[k] for k in chunk], chunk, f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)")
