@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from methods.relu_net import WeightsFileError, load_weights, numpy_forward
+from methods.relu_net import WeightsFileError, load_weights, numpy_forward, relu_forward
 
 NPWeights = list[tuple[np.ndarray, np.ndarray]]
 EPS = np.finfo(np.float64).eps
@@ -71,34 +71,45 @@ def _normalized(weights: NPWeights) -> tuple[list[np.ndarray], float]:
     return [W / s for (W, _), s in zip(weights, norms)], float(np.prod(norms))
 
 
-def lmi_blocks(Ws: list[np.ndarray], lams: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The hidden block H and the first block column C of M (float64)."""
+def _lmi_structure(Ws: list[np.ndarray]) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """n0, N, the vectors g_k (columns, n x N) with dM/dlambda_k = e_k g_k^T + g_k e_k^T, and the
+    constant F = blkdiag(0, ..., W_L^T W_L), so that M = -rho E0 E0^T + sum_k lambda_k (e_k g_k^T
+    + g_k e_k^T) + F."""
+    n0 = Ws[0].shape[1]
     widths = [W.shape[0] for W in Ws[:-1]]
     N = sum(widths)
-    n0 = Ws[0].shape[1]
-    H = np.zeros((N, N))
-    C = np.zeros((N, n0))
-    off = np.cumsum([0, *widths])
-    for layer, lam in enumerate(lams):
-        a, b = off[layer], off[layer + 1]
-        H[a:b, a:b] = -2.0 * np.diag(lam)
-        TW = lam[:, None] * Ws[layer]  # T_l W_{l-1}
-        if layer == 0:
-            C[a:b] = TW
-        else:
-            pa, pb = off[layer - 1], off[layer]
-            H[a:b, pa:pb] = TW
-            H[pa:pb, a:b] = TW.T
-    WL = Ws[-1]
-    a = off[-2]
-    H[a:, a:] += WL.T @ WL
-    return H, C
+    n = n0 + N
+    starts = np.cumsum([n0, *widths])  # where each hidden layer starts in the stacked vector
+    prev = np.concatenate([[0], starts[:-1]])
+    G = np.zeros((n, N))
+    k = 0
+    for layer, W in enumerate(Ws[:-1]):
+        a = prev[layer]
+        for r in range(W.shape[0]):
+            G[a:a + W.shape[1], k] = W[r]
+            G[n0 + k, k] = -1.0
+            k += 1
+    F = np.zeros((n, n))
+    F[starts[-2]:, starts[-2]:] = Ws[-1].T @ Ws[-1]
+    return n0, N, G, F
 
 
 def lmi_matrix(Ws: list[np.ndarray], lams: list[np.ndarray], rho: float) -> np.ndarray:
-    H, C = lmi_blocks(Ws, lams)
-    n0 = C.shape[1]
-    return np.block([[-rho * np.eye(n0), C.T], [C, H]])
+    """M(rho, T) of the LipSDP-Neuron LMI (float64), from :func:`_lmi_structure`."""
+    n0, _, G, F = _lmi_structure(Ws)
+    GL = G * np.concatenate(lams)
+    M = F.copy()
+    M[:n0, :n0] -= rho * np.eye(n0)
+    M[n0:, :] += GL.T
+    M[:, n0:] += GL
+    return M
+
+
+def lmi_blocks(Ws: list[np.ndarray], lams: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The hidden block H and the first block column C of M (float64)."""
+    n0 = Ws[0].shape[1]
+    M = lmi_matrix(Ws, lams, 0.0)
+    return M[n0:, n0:], M[n0:, :n0]
 
 
 def exact_rho(Ws: list[np.ndarray], lams: list[np.ndarray]) -> float | None:
@@ -198,29 +209,6 @@ def solve_lipsdp(Ws: list[np.ndarray], solver: str = "CVXOPT") -> tuple[list[np.
     return [np.maximum(np.asarray(lam.value, dtype=float), 0.0) for lam in lams], str(prob.status)
 
 
-def _lmi_structure(Ws: list[np.ndarray]) -> tuple[int, int, np.ndarray, np.ndarray]:
-    """n0, N, the vectors g_k (columns, n x N) with dM/dlambda_k = e_k g_k^T + g_k e_k^T, and the
-    constant F = blkdiag(0, ..., W_L^T W_L), so that M = -rho E0 E0^T + sum_k lambda_k (e_k g_k^T
-    + g_k e_k^T) + F."""
-    n0 = Ws[0].shape[1]
-    widths = [W.shape[0] for W in Ws[:-1]]
-    N = sum(widths)
-    n = n0 + N
-    starts = np.cumsum([n0, *widths])  # where each hidden layer starts in the stacked vector
-    prev = np.concatenate([[0], starts[:-1]])
-    G = np.zeros((n, N))
-    k = 0
-    for layer, W in enumerate(Ws[:-1]):
-        a = prev[layer]
-        for r in range(W.shape[0]):
-            G[a:a + W.shape[1], k] = W[r]
-            G[n0 + k, k] = -1.0
-            k += 1
-    F = np.zeros((n, n))
-    F[starts[-2]:, starts[-2]:] = Ws[-1].T @ Ws[-1]
-    return n0, N, G, F
-
-
 def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: float = 1e-7,
                         mu: float = 10.0, max_newton: int = 60) -> list[np.ndarray]:
     """LipSDP-Neuron by a primal log-barrier interior-point method built for this LMI (Boyd &
@@ -232,17 +220,17 @@ def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: 
     multipliers ``lams0``."""
     from scipy.linalg import cho_factor, cho_solve
 
-    n0, N, G, F = _lmi_structure(Ws)
+    n0, N, G, _ = _lmi_structure(Ws)
     n = n0 + N
     idx = np.arange(n0, n)
+    widths = [W.shape[0] for W in Ws[:-1]]
+    off = np.cumsum([0, *widths])
+
+    def split(lam: np.ndarray) -> list[np.ndarray]:
+        return [lam[off[i]:off[i + 1]] for i in range(len(widths))]
 
     def S_of(rho: float, lam: np.ndarray) -> np.ndarray:
-        S = -F.copy()
-        S[:n0, :n0] += rho * np.eye(n0)
-        GL = G * lam
-        S[idx, :] -= GL.T
-        S[:, idx] -= GL
-        return S
+        return -lmi_matrix(Ws, split(lam), rho)
 
     def phi(t: float, rho: float, lam: np.ndarray) -> float | None:
         if np.any(lam <= 0):
@@ -284,9 +272,7 @@ def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: 
         if m / t < rel_tol * rho:
             break
         t *= mu
-    widths = [W.shape[0] for W in Ws[:-1]]
-    off = np.cumsum([0, *widths])
-    return [lam[off[i]:off[i + 1]] for i in range(len(widths))]
+    return split(lam)
 
 
 def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT",
@@ -361,15 +347,10 @@ def lower_bound(weights: NPWeights, points: np.ndarray, starts: int = 16, steps:
     scale = points.std(axis=0).mean() + 1e-12
     z1 = torch.tensor(points[chosen], dtype=torch.float64, requires_grad=True)
     d = torch.tensor(rng.standard_normal(z1.shape) * 1e-2 * scale, dtype=torch.float64, requires_grad=True)
-    Wt = [(torch.as_tensor(W), torch.as_tensor(b)) for W, b in weights]
+    Wt = [(torch.as_tensor(W)[None], torch.as_tensor(b)[None]) for W, b in weights]  # a stack of one
 
     def f(z: torch.Tensor) -> torch.Tensor:
-        h = z
-        for i, (W, b) in enumerate(Wt):
-            h = h @ W.T + b
-            if i < len(Wt) - 1:
-                h = torch.relu(h)
-        return h
+        return relu_forward(z[None], Wt)[0]
 
     opt = torch.optim.Adam([z1, d], lr=1e-2 * scale)
     for _ in range(steps):
