@@ -39,6 +39,22 @@ class StackModel(nn.Module):
     def explicit(self) -> Weights:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def loss_and_grads(self, z: torch.Tensor, x: torch.Tensor,
+                       regularizer: Callable[[Weights], torch.Tensor] | None = None
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One step's per-network loss (eq. 10) and objective (loss + regularizer), ``(K,)``
+        each, with the gradient of the summed objective left in every parameter's ``.grad``
+        (by autograd here; a stack may override this with a hand-written backward pass).
+        Non-finite objectives leave the gradients unset."""
+        for p in self.parameters():
+            p.grad = None
+        weights = self.explicit()  # recomputed every step: never a stale weight
+        loss = per_network_mse(weights, z, x)
+        objective = loss if regularizer is None else loss + regularizer(weights)
+        if torch.isfinite(objective).all():
+            objective.sum().backward()
+        return loss.detach(), objective.detach()
+
 
 @dataclass
 class TrainResult:
@@ -56,11 +72,15 @@ def per_network_mse(weights: Weights, z: torch.Tensor, x: torch.Tensor) -> torch
 
 
 def make_optimizer(params: list[nn.Parameter], cfg: TrainConfig) -> torch.optim.Optimizer:
-    if cfg.optimizer == "sgd":
-        return torch.optim.SGD(params, lr=cfg.lr, foreach=True)
-    if cfg.optimizer == "adam":
-        return torch.optim.Adam(params, lr=cfg.lr, foreach=True)
-    raise ValueError(f"train.optimizer: unknown optimizer {cfg.optimizer!r}; allowed: sgd, adam")
+    """SGD or Adam over all parameters of the stack: one fused update kernel where this torch
+    has one for the CPU, else the multi-tensor (foreach) implementation; both element-wise."""
+    kinds = {"sgd": torch.optim.SGD, "adam": torch.optim.Adam}
+    if cfg.optimizer not in kinds:
+        raise ValueError(f"train.optimizer: unknown optimizer {cfg.optimizer!r}; allowed: sgd, adam")
+    try:
+        return kinds[cfg.optimizer](params, lr=cfg.lr, fused=True)
+    except (RuntimeError, TypeError):  # torch without a fused CPU kernel
+        return kinds[cfg.optimizer](params, lr=cfg.lr, foreach=True)
 
 
 def train_stack(
@@ -89,35 +109,35 @@ def train_stack(
             opt, T_max=cfg.epochs, eta_min=cfg.lr * cfg.lr_final
         )
     rows = torch.arange(K).unsqueeze(1)
-    history: list[dict[str, list[float]]] = [{"train": [], "val": []} for _ in range(K)]
+    sizes = torch.tensor([len(range(i, min(i + cfg.batch_size, m))) for i in range(0, m, cfg.batch_size)],
+                         dtype=torch.float64).unsqueeze(1)
+    train_hist, val_hist = [], []
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:
         perm = torch.stack([torch.randperm(m, generator=g) for g in gens])  # (K, m)
         z_perm, x_perm = z_train[rows, perm], x_train[rows, perm]  # one gather per epoch
-        epoch_loss = torch.zeros(K, dtype=torch.float64)
+        losses, objectives = [], []
         for start_i in range(0, m, cfg.batch_size):
             zb = z_perm[:, start_i : start_i + cfg.batch_size]
             xb = x_perm[:, start_i : start_i + cfg.batch_size]
-            weights = model.explicit()  # recomputed every step: never a stale weight
-            loss_k = (relu_forward(zb, weights) - xb).pow(2).sum(-1).mean(-1)
-            objective = loss_k
-            if regularizer is not None:
-                objective = objective + regularizer(weights)
-            opt.zero_grad(set_to_none=True)
-            if not torch.isfinite(objective).all():
-                raise FloatingPointError(f"non-finite training loss at epoch {_epoch}")
-            objective.sum().backward()
-            opt.step()
-            epoch_loss += loss_k.detach() * zb.shape[1]
+            loss_k, objective = model.loss_and_grads(zb, xb, regularizer)
+            opt.step()  # (a non-finite objective is caught at the end of the epoch)
+            losses.append(loss_k)
+            objectives.append(objective)
+        if not torch.isfinite(torch.stack(objectives)).all():
+            raise FloatingPointError(f"non-finite training loss at epoch {_epoch}")
+        epoch_loss = (torch.stack(losses) * sizes).sum(0) / m  # (K,): the mean over the epoch
         if sched is not None:
             sched.step()
         with torch.no_grad():
             val = per_network_mse(model.explicit(), z_val, x_val)
-        for k in range(K):
-            history[k]["train"].append(float(epoch_loss[k] / m))
-            history[k]["val"].append(float(val[k]))
+        train_hist.append(epoch_loss)
+        val_hist.append(val)
         if progress:
-            bar.set_postfix(train=f"{float(epoch_loss.mean() / m):.4g}", val=f"{float(val.mean()):.4g}")
+            bar.set_postfix(train=f"{float(epoch_loss.mean()):.4g}", val=f"{float(val.mean()):.4g}")
+    tr = torch.stack(train_hist).T.tolist() if train_hist else [[] for _ in range(K)]
+    va = torch.stack(val_hist).T.tolist() if val_hist else [[] for _ in range(K)]
+    history = [{"train": tr[k], "val": va[k]} for k in range(K)]
     with torch.no_grad():
         weights = model.explicit()
         train_mse = per_network_mse(weights, z_train, x_train)

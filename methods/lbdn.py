@@ -2,9 +2,10 @@
 
 Free ("direct") parameters per sandwich layer l (input width c, output width d):
 ``X (K, d, d), Y (K, c, d), s (K, d), b (K, d)``; the output half-sandwich layer has
-``X (K, n, n), Y (K, c, n), b (K, n)``. One pure function, :func:`direct_to_explicit`, maps them
-to the weights of the equivalent plain ReLU network; training differentiates through it at every
-step (nothing is cached across optimizer steps).
+``X (K, n, n), Y (K, c, n), b (K, n)``. :meth:`WangManchesterStack.explicit` maps them to the
+weights of the equivalent plain ReLU network; training differentiates through it at every step
+(nothing is cached across optimizer steps), by a hand-written adjoint that tests check against
+autograd through the same forward (:func:`direct_to_explicit`).
 """
 
 from __future__ import annotations
@@ -14,26 +15,37 @@ import math
 import torch
 from torch import nn
 
-from methods.relu_net import Weights
+from bench.train import StackModel
+from methods.relu_net import Weights, mse_and_grads
 
 
 def cayley(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """The Cayley transform of eq. (5): ``M = [(I+Z)^-1 (I-Z)]^T``, ``N = [-2 Y (I+Z)^-1]^T``,
     with ``Z = X - X^T + Y^T Y``. Batched over the leading axis; solves, never inverses.
 
-    (I+Z)^-1 and (I-Z) commute, so M = (I+Z^T)^-1 (I-Z^T) and N = -2 (I+Z^T)^-1 Y^T: one solve
-    with the matrix I + Z^T and the right-hand sides [I - Z^T, Y^T] side by side.
-
     Shapes: ``X (K, d, d)``, ``Y (K, c, d)`` -> ``M (K, d, d)``, ``N (K, d, c)``.
+    """
+    M, N, _ = _cayley(X, Y)
+    return M, N
+
+
+def _cayley(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """``M, N`` of :func:`cayley` and ``P = (I + Z^T)^-1``.
+
+    (I+Z)^-1 and (I-Z) commute, and (I+Z)^-1 (I-Z) = 2 (I+Z)^-1 - I, so with P = (I+Z^T)^-1:
+    M = 2P - I and N = -2 P Y^T, from one solve with the matrix I + Z^T and the right-hand
+    sides [I, Y^T] side by side.
     """
     d = X.shape[-1]
     eye = torch.eye(d, dtype=X.dtype, device=X.device).expand_as(X)
-    Zt = (X - X.transpose(-1, -2) + Y.transpose(-1, -2) @ Y).transpose(-1, -2)
-    sol = torch.linalg.solve(eye + Zt, torch.cat([eye - Zt, Y.transpose(-1, -2)], dim=-1))
-    return sol[..., :d], -2.0 * sol[..., d:]
+    Yt = Y.transpose(-1, -2)
+    A = torch.baddbmm(X.transpose(-1, -2) - X, Yt, Y) + eye  # I + Z^T
+    sol = torch.linalg.solve_ex(A, torch.cat([eye, Yt], dim=-1))[0]  # A is never singular
+    P = sol[..., :d]
+    return 2.0 * P - eye, -2.0 * sol[..., d:], P
 
 
-class WangManchesterStack(nn.Module):
+class WangManchesterStack(StackModel):
     """K Wang–Manchester networks ``z -> x`` with Lipschitz bound ``gamma[k]`` each.
 
     h^0 = sqrt(gamma) z; h^{l+1} = Xi(h^l) (sandwich, eq. 5); x = sqrt(gamma) N^nu h^nu + b^nu.
@@ -77,28 +89,138 @@ class WangManchesterStack(nn.Module):
                     self.b[i][k] = out_bias
 
     def explicit(self) -> Weights:
-        return direct_to_explicit(self)
+        """The plain ReLU weights of all K networks; differentiable (by the hand-written adjoint
+        of :class:`_DirectToExplicit`, checked against autograd in tests/test_wm.py)."""
+        L = len(self.widths) - 1
+        Ws = _DirectToExplicit.apply(self.gamma.sqrt(), L, *self.X, *self.Y, *self.s)
+        return list(zip(Ws, self.b, strict=True))
+
+    def loss_and_grads(self, z: torch.Tensor, x: torch.Tensor, regularizer=None):  # noqa: ANN001
+        """The training step's losses and gradients without a recorded graph: the explicit
+        weights, backpropagation through the ReLU network written out, then the adjoint of the
+        direct -> explicit map (the same numbers as autograd, in fewer operations)."""
+        if regularizer is not None:
+            return super().loss_and_grads(z, x, regularizer)
+        sqrt_gamma = self.gamma.sqrt()
+        X, Y, s, b = self._lists()
+        with torch.no_grad():
+            Ws, saved = _explicit_forward(sqrt_gamma, X, Y, s)
+            loss, grads = mse_and_grads(z, x, list(zip(Ws, b, strict=True)))
+            G_X, G_Y, G_s = _explicit_adjoint(sqrt_gamma, Y, saved, [g for g, _ in grads])
+        for params, gs in ((X, G_X), (Y, G_Y), (s, G_s), (b, [g for _, g in grads])):
+            for param, g in zip(params, gs, strict=True):
+                # autograd's layout contract (grad strides = param strides): fused optimizers
+                # read the gradient as if laid out like the parameter
+                param.grad = g.contiguous()
+        return loss, loss
+
+    def _lists(self) -> tuple[list[nn.Parameter], ...]:
+        """The parameters as plain lists, made once (iterating an nn.ParameterList costs
+        microseconds per item, at every step)."""
+        if getattr(self, "_plain", None) is None:
+            self._plain = (list(self.X), list(self.Y), list(self.s), list(self.b))
+        return self._plain
 
 
 def direct_to_explicit(net: WangManchesterStack) -> Weights:
-    """Weights of the plain ReLU networks equal to the stacked WM networks.
+    """:meth:`WangManchesterStack.explicit` by plain torch operations (autograd differentiates
+    through them): the reference the hand-written adjoint is tested against."""
+    Ws, _ = _explicit_forward(net.gamma.sqrt(), list(net.X), list(net.Y), list(net.s))
+    return list(zip(Ws, net.b, strict=True))
 
-    With u_l = sqrt2 Psi_l^-1 N_l h_l + b_l and h_{l+1} = sqrt2 M_l^T Psi_l relu(u_l):
-    W_0 = sqrt(2 gamma) Psi_0^-1 N_0;  W_l = 2 Psi_l^-1 N_l M_{l-1}^T Psi_{l-1};
-    W_L = sqrt(2 gamma) N_L M_{L-1}^T Psi_{L-1}.
+
+def _explicit_forward(sqrt_gamma: torch.Tensor, Xs: list[torch.Tensor], Ys: list[torch.Tensor],
+                      ss: list[torch.Tensor]) -> tuple[list[torch.Tensor], list[tuple]]:
+    """Weights of the plain ReLU networks equal to the stacked WM networks, and what the adjoint
+    needs. With u_l = sqrt2 Psi_l^-1 N_l h_l + b_l and h_{l+1} = sqrt2 M_l^T Psi_l relu(u_l)
+    (eq. 5; h_0 = sqrt(gamma) z, x = sqrt(gamma) N_L h_L + b_L):
+
+    W_0 = sqrt(2 gamma) Psi_0^-1 N_0;  W_l = sqrt2 Psi_l^-1 N_l C_l;  W_L = sqrt(gamma) N_L C_L,
+    where C_l = sqrt2 M_{l-1}^T Psi_{l-1} maps the previous relu to h_l.
     """
-    sqrt_gamma = net.gamma.sqrt().view(-1, 1, 1)
-    sqrt2 = math.sqrt(2.0)
-    L = len(net.widths) - 1
-    eye = torch.eye(net.widths[0], dtype=torch.float64, device=net.gamma.device)
-    carry = sqrt_gamma * eye  # the linear map from the last relu (or the input) to h^l
-    weights: Weights = []
+    sg = sqrt_gamma.view(-1, 1, 1)
+    L = len(Xs)
+    Ws: list[torch.Tensor] = []
+    saved: list[tuple] = []
+    C = None  # None stands for sqrt(gamma) I (the input layer)
     for i in range(L):
-        M, N = cayley(net.X[i], net.Y[i])
+        M, N, P = _cayley(Xs[i], Ys[i])
+        NC = sg * N if C is None else torch.bmm(N, C)
         if i < L - 1:
-            psi = torch.exp(net.s[i])  # (K, d)
-            weights.append((sqrt2 * (N / psi.unsqueeze(-1)) @ carry, net.b[i]))
-            carry = sqrt2 * M.transpose(-1, -2) * psi.unsqueeze(-2)  # sqrt2 M^T Psi
+            psi = torch.exp(ss[i])  # (K, d)
+            W = (SQRT2 * NC) / psi.unsqueeze(-1)
+            saved.append((P, N, C, psi, M, W))
+            C = SQRT2 * M.transpose(-1, -2) * psi.unsqueeze(-2)
         else:
-            weights.append((sqrt_gamma * (N @ carry), net.b[i]))
-    return weights
+            W = sg * NC
+            saved.append((P, N, C, None, None, W))
+        Ws.append(W)
+    return Ws, saved
+
+
+SQRT2 = math.sqrt(2.0)
+
+
+def _explicit_adjoint(sqrt_gamma: torch.Tensor, Ys: list[torch.Tensor], saved: list[tuple],
+                      G_Ws: list[torch.Tensor | None]) -> tuple[list, list, list]:
+    """Reverse-mode derivative of :func:`_explicit_forward`: from the gradients ``G_W`` of the
+    weights to those of ``X, Y, s`` (G_* are gradients, ' is the transpose). Per layer, backwards:
+
+      W = sqrt2 Psi^-1 N C:     G_N = sqrt2 Psi^-1 G_W C',   G_C = sqrt2 N' Psi^-1 G_W,
+                                G_psi = -rowsum(G_W * W) / psi;
+      C_next = sqrt2 M' Psi:    G_M = sqrt2 Psi G_Cnext',    G_psi += sqrt2 colsum(G_Cnext * M');
+      M = 2P - I, N = -2P Y':   G_P = 2 G_M - 2 G_N Y,       G_Y = -2 G_N' P;
+      P = A^-1, A = I + Z':     G_A = -P' G_P P';
+      Z' = X' - X + Y'Y:        G_X = G_A' - G_A,            G_Y += Y (G_A + G_A');
+      psi = exp(s):             G_s = G_psi * psi.
+    """
+    sg = sqrt_gamma.view(-1, 1, 1)
+    L = len(saved)
+    G_X: list[torch.Tensor | None] = [None] * L
+    G_Y: list[torch.Tensor | None] = [None] * L
+    G_s: list[torch.Tensor | None] = [None] * (L - 1)
+    G_C = None  # gradient of the C that layer i produces (and layer i + 1 consumes)
+    for i in reversed(range(L)):
+        P, N, C, psi, M, W = saved[i]
+        G_W = G_Ws[i] if G_Ws[i] is not None else torch.zeros_like(W)
+        G_P = None
+        if i == L - 1:
+            G_NC = sg * G_W
+        else:
+            G_NC = (SQRT2 * G_W) / psi.unsqueeze(-1)
+            G_psi = -(G_W * W).sum(-1) / psi
+            if G_C is not None:
+                G_P = (2.0 * SQRT2) * (G_C * psi.unsqueeze(-2)).transpose(-1, -2)  # 2 G_M
+                G_psi = G_psi + SQRT2 * (G_C * M.transpose(-1, -2)).sum(-2)
+            G_s[i] = G_psi * psi
+        if C is None:
+            G_N, G_C = sg * G_NC, None
+        else:
+            G_N = torch.bmm(G_NC, C.transpose(-1, -2))
+            G_C = torch.bmm(N.transpose(-1, -2), G_NC)
+        Y = Ys[i]
+        G_P = -2.0 * torch.bmm(G_N, Y) if G_P is None else G_P - 2.0 * torch.bmm(G_N, Y)
+        Pt = P.transpose(-1, -2)
+        G_A = -torch.bmm(torch.bmm(Pt, G_P), Pt)
+        G_At = G_A.transpose(-1, -2)
+        G_X[i] = G_At - G_A
+        G_Y[i] = torch.bmm(Y, G_A + G_At) - 2.0 * torch.bmm(G_N.transpose(-1, -2), P)
+    return G_X, G_Y, G_s
+
+
+class _DirectToExplicit(torch.autograd.Function):
+    """Direct parameters -> explicit weights, differentiated by :func:`_explicit_adjoint`
+    instead of a recorded graph (autograd through :func:`_explicit_forward` is the reference)."""
+
+    @staticmethod
+    def forward(ctx, sqrt_gamma: torch.Tensor, L: int, *params: torch.Tensor):  # noqa: ANN001, ANN205
+        Xs, Ys, ss = list(params[:L]), list(params[L:2 * L]), list(params[2 * L:])
+        Ws, saved = _explicit_forward(sqrt_gamma, Xs, Ys, ss)
+        ctx.sqrt_gamma, ctx.Ys, ctx.saved = sqrt_gamma, Ys, saved
+        return tuple(Ws)
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, *G_Ws: torch.Tensor):  # noqa: ANN001, ANN205
+        G_X, G_Y, G_s = _explicit_adjoint(ctx.sqrt_gamma, ctx.Ys, ctx.saved, list(G_Ws))
+        return (None, None, *G_X, *G_Y, *G_s)

@@ -7,11 +7,12 @@ import math
 import torch
 from torch import nn
 
+from bench.train import StackModel
 from methods.base import NeuralKKLObserver
 from methods.relu_net import Weights
 
 
-class MLPStack(nn.Module):
+class MLPStack(StackModel):
     """K plain ReLU MLPs with weights ``W_l (K, out, in)`` and biases ``b_l (K, out)``."""
 
     def __init__(self, widths: list[int], K: int) -> None:

@@ -25,6 +25,31 @@ def relu_forward(z: torch.Tensor, weights: Weights) -> torch.Tensor:
     return h
 
 
+def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
+                  ) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Tensor]]]:
+    """Every network's loss (eq. 10: the mean over the batch of ||x_hat - x||^2), ``(K,)``, and
+    the gradient of their sum with respect to each ``W_l, b_l``, by backpropagation written out
+    (what autograd computes, in a third of the operations; tests/test_wm.py compares the two).
+    """
+    hs = [z]
+    h = z
+    L = len(weights)
+    for i, (W, b) in enumerate(weights):
+        h = torch.baddbmm(b.unsqueeze(1), h, W.transpose(1, 2))
+        if i < L - 1:
+            h = torch.relu(h)
+        hs.append(h)
+    r = h - x
+    loss = r.pow(2).sum(-1).mean(-1)
+    g = r * (2.0 / z.shape[1])  # d loss / d x_hat
+    grads: list[tuple[torch.Tensor, torch.Tensor]] = [None] * L  # type: ignore[list-item]
+    for i in reversed(range(L)):
+        grads[i] = (torch.bmm(g.transpose(1, 2), hs[i]), g.sum(1))
+        if i > 0:
+            g = torch.ops.aten.threshold_backward(torch.bmm(g, weights[i][0]), hs[i], 0.0)
+    return loss, grads
+
+
 def numpy_forward(z: np.ndarray, weights: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     """One plain network on ``z (..., in)`` in numpy float64."""
     h = np.asarray(z, dtype=float)

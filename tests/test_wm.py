@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from methods.lbdn import WangManchesterStack, cayley
-from methods.relu_net import load_weights, numpy_forward, relu_forward, save_weights
+from bench.train import StackModel, TrainConfig, train_stack
+from methods.lbdn import WangManchesterStack, cayley, direct_to_explicit
+from methods.relu_net import load_weights, mse_and_grads, numpy_forward, relu_forward, save_weights
 
 
 def random_stack(gammas: list[float], seed: int, hidden=(8, 8), n_in=4, n_out=3, scale=1.0):
@@ -96,3 +97,58 @@ def test_weights_npz_round_trip(tmp_path) -> None:
     loaded = load_weights(tmp_path / "weights.npz")
     assert all(w.dtype == np.float64 for pair in loaded for w in pair)
     np.testing.assert_allclose(numpy_forward(z[0].numpy(), loaded), out, atol=1e-12)
+
+
+@pytest.mark.parametrize("hidden", [(8, 8), (5,), (), (16, 4, 9)])
+def test_hand_written_adjoint_equals_autograd(hidden: tuple[int, ...]) -> None:
+    """explicit() differentiates by the hand-written adjoint; direct_to_explicit by autograd
+    through the same forward. Their gradients agree for random parameters and cotangents."""
+    net = random_stack([0.5, 10.0, 300.0], 5, hidden=hidden)
+    gen = torch.Generator().manual_seed(6)
+    cot = [torch.randn(W.shape, generator=gen, dtype=torch.float64) for W, _ in direct_to_explicit(net)]
+
+    def grads(weights):
+        net.zero_grad(set_to_none=True)
+        sum((W * G).sum() for (W, _), G in zip(weights, cot)).backward()
+        return [p.grad.clone() for p in [*net.X, *net.Y, *net.s]]
+
+    for a, b in zip(grads(net.explicit()), grads(direct_to_explicit(net))):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)
+
+
+def test_written_out_backprop_equals_autograd() -> None:
+    gen = torch.Generator().manual_seed(7)
+    z = torch.randn(4, 50, 4, dtype=torch.float64, generator=gen)
+    x = torch.randn(4, 50, 3, dtype=torch.float64, generator=gen)
+    ws = [(torch.randn(4, o, i, dtype=torch.float64, generator=gen).requires_grad_(),
+           torch.randn(4, o, dtype=torch.float64, generator=gen).requires_grad_())
+          for i, o in ((4, 8), (8, 6), (6, 3))]
+    loss = (relu_forward(z, ws) - x).pow(2).sum(-1).mean(-1)
+    loss.sum().backward()
+    loss2, grads = mse_and_grads(z, x, [(W.detach(), b.detach()) for W, b in ws])
+    torch.testing.assert_close(loss2, loss.detach(), rtol=1e-13, atol=0)
+    for (W, b), (gW, gb) in zip(ws, grads):
+        torch.testing.assert_close(gW, W.grad, rtol=1e-12, atol=1e-14)
+        torch.testing.assert_close(gb, b.grad, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("optimizer", ["adam", "sgd"])
+def test_training_by_the_written_out_step_equals_training_by_autograd(optimizer: str) -> None:
+    """WangManchesterStack.loss_and_grads (no graph) against StackModel's autograd step over a
+    whole short training, through the fused optimizers (which need grads laid out as params)."""
+    gen = torch.Generator().manual_seed(8)
+    z = torch.randn(3, 200, 4, dtype=torch.float64, generator=gen)
+    x = torch.sin(z[..., :3]) * 2
+    results = []
+    for written_out in (True, False):
+        net = WangManchesterStack(4, [8, 8], 3, torch.tensor([1.0, 30.0, 300.0], dtype=torch.float64))
+        g = torch.Generator().manual_seed(0)
+        for k in range(3):
+            net.init_member(k, g, torch.zeros(3, dtype=torch.float64))
+        if not written_out:
+            net.loss_and_grads = lambda zz, xx, reg=None, net=net: StackModel.loss_and_grads(net, zz, xx, reg)
+        cfg = TrainConfig(optimizer=optimizer, lr=1e-2, epochs=5, batch_size=32)
+        train_stack(net, z[:, :160], x[:, :160], z[:, 160:], x[:, 160:], cfg, [1, 2, 3], progress=False)
+        results.append([p.detach().clone() for p in net.parameters()])
+    for a, b in zip(*results):
+        torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-11)
