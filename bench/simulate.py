@@ -75,11 +75,14 @@ def _integrate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     def rhs(_t: float, flat: np.ndarray) -> np.ndarray:
         return system.f(flat.reshape(batch, n)).ravel()
 
+    def rhs_one(_t: float, x: np.ndarray) -> np.ndarray:  # one trajectory: f's float path
+        return system.f(x)
+
     def blow_up(_t: float, flat: np.ndarray) -> float:
         return BLOW_UP - np.max(np.abs(flat))
 
     blow_up.terminal = True  # type: ignore[attr-defined]
-    sol = solve_ivp(rhs, (t[0], t[-1]), x0.ravel(), method="DOP853", t_eval=t, rtol=RTOL, atol=ATOL,
+    sol = solve_ivp(rhs_one if batch == 1 else rhs, (t[0], t[-1]), x0.ravel(), method="DOP853", t_eval=t, rtol=RTOL, atol=ATOL,
                     events=blow_up)
     if sol.status == 1:
         raise SimulationError(f"simulation of {system.name} blew up (|x| > {BLOW_UP:g}) at t = "

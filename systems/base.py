@@ -11,6 +11,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def components(x: np.ndarray) -> list:
+    """The state components of ``x (..., n)`` for writing ``f`` once for every shape: plain floats
+    for a single state (the ODE right-hand side of one trajectory, called ~10^5 times per
+    simulation: Python float arithmetic is ~10x faster than numpy's on 1-element arrays and
+    rounds identically, IEEE double either way), arrays ``x[..., i]`` otherwise."""
+    if x.ndim == 1:
+        return x.tolist()
+    return [x[..., i] for i in range(x.shape[-1])]
+
+
+def assemble(parts: list, x: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`components`: ``f``'s value with the shape of ``x``."""
+    if x.ndim == 1:
+        return np.array(parts, dtype=float)
+    return np.stack(np.broadcast_arrays(*parts), axis=-1)
+
+
 @dataclass(frozen=True)
 class System:
     """Base class. Subclasses set ``name``, ``n`` and override :meth:`f`, :meth:`jacobian`, :meth:`h`.

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System
+from systems.base import System, assemble, components
 
 
 @dataclass(frozen=True)
@@ -31,15 +31,9 @@ class Lorenz(System):
     beta: float = 8.0 / 3.0
 
     def f(self, x: np.ndarray) -> np.ndarray:
-        x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
-        return np.stack(
-            [
-                self.sigma * (x2 - x1),
-                x1 * (self.rho - 10.0 * x3) - x2,
-                10.0 * x1 * x2 - self.beta * x3,
-            ],
-            axis=-1,
-        )
+        x1, x2, x3 = components(x)
+        return assemble([self.sigma * (x2 - x1), x1 * (self.rho - 10.0 * x3) - x2,
+                         10.0 * x1 * x2 - self.beta * x3], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]

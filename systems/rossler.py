@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System
+from systems.base import System, assemble, components
 
 
 @dataclass(frozen=True)
@@ -28,8 +28,8 @@ class Rossler(System):
     c: float = 5.7
 
     def f(self, x: np.ndarray) -> np.ndarray:
-        x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
-        return np.stack([-x2 - x3, x1 + self.a * x2, self.b + x3 * (x1 - self.c)], axis=-1)
+        x1, x2, x3 = components(x)
+        return assemble([-x2 - x3, x1 + self.a * x2, self.b + x3 * (x1 - self.c)], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         x1, _x2, x3 = x[..., 0], x[..., 1], x[..., 2]

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System
+from systems.base import System, assemble, components
 
 
 @dataclass(frozen=True)
@@ -25,8 +25,8 @@ class VanDerPol(System):
     mu: float = 1.0
 
     def f(self, x: np.ndarray) -> np.ndarray:
-        x1, x2 = x[..., 0], x[..., 1]
-        return np.stack([x2, self.mu * (1.0 - x1**2) * x2 - x1], axis=-1)
+        x1, x2 = components(x)
+        return assemble([x2, self.mu * (1.0 - x1 * x1) * x2 - x1], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         x1, x2 = x[..., 0], x[..., 1]

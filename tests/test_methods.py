@@ -27,6 +27,22 @@ def run(tmp_path: Path, *overrides: str) -> dict:
 
 
 @pytest.mark.parametrize("system", sorted(SYSTEMS))
+def test_system_f_is_one_function_on_every_shape(system: str) -> None:
+    """f of one state (the float path the ODE solver calls) equals f of a batch, bit for bit,
+    and the Jacobian matches central differences."""
+    sys_ = SYSTEMS[system]()
+    x = sys_.sample_x0(np.random.default_rng(0), 7)
+    batch = sys_.f(x)
+    assert batch.shape == x.shape
+    for i in range(len(x)):
+        assert np.array_equal(sys_.f(x[i]), batch[i])
+    J = sys_.jacobian(x)
+    eps = 1e-6
+    fd = np.stack([(sys_.f(x + eps * e) - sys_.f(x - eps * e)) / (2 * eps) for e in np.eye(sys_.n)], -1)
+    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("system", sorted(SYSTEMS))
 @pytest.mark.parametrize("method", ["mlp", "wm", "pon", "ekf", "ukf"])
 def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: str) -> None:
     row = run(tmp_path, *TINY, f"system={system}", f"method={method}", "noise=0.5")
