@@ -4,12 +4,14 @@ sweep can train ahead for every process, and a killed sweep keeps what it traine
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import asdict
 from pathlib import Path
 
 import torch
 
+from bench.lipschitz import Certificate
 from methods.base import FitReport, NeuralKKLObserver
 
 
@@ -36,3 +38,27 @@ def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitRepor
     observer.weights = blob["weights"]
     observer.state = blob["state"]
     return FitReport(**blob["report"])
+
+
+def _cert_path(cache_dir: Path, key: str) -> Path:
+    return cache_dir / f"cert-{key}.json"
+
+
+def save_certificate(cache_dir: Path, key: str, cert: Certificate) -> None:
+    """Keep a trained network's certificate (computed and verified by ``certify``) beside its
+    fit: the runs that share the training (other test noises) report it without re-solving."""
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    path = _cert_path(cache_dir, key)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(asdict(cert)))
+    os.replace(tmp, path)
+
+
+def load_certificate(cache_dir: Path, key: str) -> Certificate | None:
+    path = _cert_path(cache_dir, key)
+    if not path.exists():
+        return None
+    try:
+        return Certificate(**json.loads(path.read_text()))
+    except (OSError, ValueError, TypeError):  # torn or foreign: certify again
+        return None

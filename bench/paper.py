@@ -1,7 +1,7 @@
 """``python -m bench.paper``: reproduce the paper's case study from scratch.
 
 Runs the sweeps of ``conf/experiment/fig*.yaml`` through the batched launcher (networks trained
-as stacks, both cores), then collects the tables under ``results/paper/`` (``runs.csv`` in the
+as stacks, both cores), one after another in one process, then collects the tables under ``results/paper/`` (``runs.csv`` in the
 runs.csv schema, the ``experiment`` column telling the figures apart; ``sample.csv`` and
 ``trajectories.csv`` for Figs. 1 and 4), draws the figures (``bench.plot``) and writes
 ``REPORT.md`` (``bench.report``).
@@ -10,7 +10,7 @@ runs.csv schema, the ``experiment`` column telling the figures apart; ``sample.c
 from __future__ import annotations
 
 import argparse
-import subprocess
+import os
 import sys
 import time
 from pathlib import Path
@@ -26,20 +26,51 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> dict[str, float]:
+    """Run the experiments' sweeps one after another in this process (``bench.run``'s command
+    line, in-process: imports, the worker processes and their caches are shared by all six).
+    The one-line summary of every run goes to ``work_dir/paper.log``; progress and errors to
+    stderr."""
+    from bench.run import cli
+
     seconds = {}
-    for name in experiments:
-        start = time.perf_counter()
-        cmd = [sys.executable, "-m", "bench.run", "-m", f"+experiment={name}", "hydra/launcher=batched",
-               f"results_dir={work_dir}", f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra]
-        print(f"[paper] {name}: {' '.join(cmd[2:])}", file=sys.stderr, flush=True)
-        out = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL)
-        seconds[name] = time.perf_counter() - start
-        if out.returncode == 2:
-            print(f"[paper] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
-        elif out.returncode != 0:
-            print(f"[paper] {name}: some runs failed (exit {out.returncode}); their rows say why",
-                  file=sys.stderr)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    log = open(work_dir / "paper.log", "a")  # noqa: SIM115 - held for the whole reproduction
+    saved_stdout = os.dup(1)
+    sys.stdout.flush()
+    os.dup2(log.fileno(), 1)  # the workers inherit it, too
+    try:
+        for name in experiments:
+            start = time.perf_counter()
+            argv = ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work_dir}",
+                    f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra]
+            print(f"[paper] {name}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
+            code = _run_cli(cli, argv)
+            seconds[name] = time.perf_counter() - start
+            if code == 2:
+                print(f"[paper] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
+            elif code != 0:
+                print(f"[paper] {name}: some runs failed (exit {code}); their rows say why",
+                      file=sys.stderr)
+            print(f"[paper] {name}: {seconds[name]:.1f} s", file=sys.stderr, flush=True)
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved_stdout, 1)
+        os.close(saved_stdout)
+        log.close()
     return seconds
+
+
+def _run_cli(cli, argv: list[str]) -> int:  # noqa: ANN001
+    """``python -m bench.run ARGV`` in this process; its exit code."""
+    saved = sys.argv
+    sys.argv = ["bench.run", *argv]
+    try:
+        cli()
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    finally:
+        sys.argv = saved
+    return 0
 
 
 def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFrame:

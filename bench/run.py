@@ -32,9 +32,9 @@ from bench import simulate as simulate_module
 from bench.bound import generalization_bound, immersion_lipschitz
 from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
 from bench.data import Dataset, make_dataset
-from bench.fitcache import load_fit, save_fit
+from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.kkl import h2_norm
-from bench.lipschitz import certify
+from bench.lipschitz import Certificate, certify
 from bench.metrics import evaluate
 from bench.results import TABLE_NAME, append_row, ok_run_ids
 from bench.version import code_version
@@ -94,9 +94,23 @@ def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str) -> dict[st
 _LIP_T: dict[tuple[bytes, bytes], float] = {}
 
 
+def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certificate:
+    """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64),
+    computed once per training: with the cache on, a run that shares the training with an
+    earlier one (another test noise, or the batched sweep's prefit) reads them back."""
+    cache_dir = spec.results_dir / ".cache" if spec.cache else None
+    key = training_id(spec)
+    cert = load_certificate(cache_dir, key) if cache_dir is not None else None
+    if cert is None:
+        cert = certify(weights, points=data.z_train, seed=spec.seed)
+        if cache_dir is not None:
+            save_certificate(cache_dir, key, cert)
+    return cert
+
+
 def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
     """The Lipschitz columns and Theorem 1's bound of a trained network (issue 4)."""
-    cert = certify(weights, points=data.z_train, seed=spec.seed)
+    cert = network_certificate(spec, weights, data)
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
     key = (data.x_train.tobytes(), data.z_train_clean.tobytes())
     if key not in _LIP_T:  # lip_T depends on the noiseless sample only: once per training set

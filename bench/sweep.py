@@ -31,9 +31,12 @@ def spec_of(job_config: DictConfig) -> RunSpec:
 
 
 def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
+    """Train one stack, write each member's fit and certificate to the cache (the certificate
+    once per network here, not once per run that shares it)."""
     import torch
 
     from bench import simulate as simulate_module
+    from bench.run import network_certificate
     from methods import build_observer
     from methods.base import fit_together
 
@@ -45,6 +48,8 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
     for spec, key, obs, rep in zip(specs, keys, observers, reports):
         save_fit(spec.results_dir / ".cache", key, obs, rep)  # type: ignore[arg-type]
+    for spec, obs, data in zip(specs, observers, datasets):
+        network_certificate(spec, obs.weights, data)
     return time.perf_counter() - start
 
 

@@ -6,6 +6,7 @@ axis: ``f(x)`` takes ``x`` of shape ``(..., n)`` and returns the same shape.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +26,20 @@ def assemble(parts: list, x: np.ndarray) -> np.ndarray:
     """The inverse of :func:`components`: ``f``'s value with the shape of ``x``."""
     if x.ndim == 1:
         return np.array(parts, dtype=float)
-    return np.stack(np.broadcast_arrays(*parts), axis=-1)
+    out = np.empty(x.shape)
+    for i, part in enumerate(parts):
+        out[..., i] = part
+    return out
+
+
+def assemble_matrix(rows: list[list], x: np.ndarray) -> np.ndarray:
+    """A Jacobian ``(..., n, n)`` from its entries (floats or arrays over the batch of ``x``),
+    filled in place (a nest of ``np.stack`` costs ~40 us per call in the Kalman filters)."""
+    out = np.empty((*x.shape[:-1], len(rows), len(rows[0])))
+    for i, row in enumerate(rows):
+        for j, entry in enumerate(row):
+            out[..., i, j] = entry
+    return out
 
 
 @dataclass(frozen=True)
@@ -60,10 +74,13 @@ class System:
         raise NotImplementedError
 
     def h_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """dh/dx, shape ``(..., n)``. Default: h is a coordinate, found by a unit probe."""
+        """dh/dx, shape ``(..., n)``. Default: h is linear (a coordinate), found by unit probes."""
+        return np.broadcast_to(self._h_row, x.shape).copy()
+
+    @functools.cached_property
+    def _h_row(self) -> np.ndarray:
         e = np.eye(self.n)
-        row = np.array([self.h(e[i]) - self.h(np.zeros(self.n)) for i in range(self.n)])
-        return np.broadcast_to(row, x.shape).copy()
+        return np.array([self.h(e[i]) - self.h(np.zeros(self.n)) for i in range(self.n)])
 
     def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
         """Initial conditions, uniform in the box ``[x0_low, x0_high]``, shape ``(count, n)``."""

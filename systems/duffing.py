@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System, assemble, components
+from systems.base import System, assemble, assemble_matrix, components
 
 
 @dataclass(frozen=True)
@@ -29,11 +29,8 @@ class Duffing(System):
         return assemble([x2 * x2 * x2, -x1], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        x1, x2 = x[..., 0], x[..., 1]
-        zero = np.zeros_like(x1)
-        row1 = np.stack([zero, 3.0 * x2**2], axis=-1)
-        row2 = np.stack([-np.ones_like(x1), zero], axis=-1)
-        return np.stack([row1, row2], axis=-2)
+        _x1, x2 = components(x)
+        return assemble_matrix([[0.0, 3.0 * x2 * x2], [-1.0, 0.0]], x)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 0]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System, assemble, components
+from systems.base import System, assemble, assemble_matrix, components
 
 
 @dataclass(frozen=True)
@@ -36,14 +36,10 @@ class Lorenz(System):
                          10.0 * x1 * x2 - self.beta * x3], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        x1, x2, x3 = x[..., 0], x[..., 1], x[..., 2]
-        one, zero = np.ones_like(x1), np.zeros_like(x1)
-        rows = [
-            [-self.sigma * one, self.sigma * one, zero],
-            [self.rho - 10.0 * x3, -one, -10.0 * x1],
-            [10.0 * x2, 10.0 * x1, -self.beta * one],
-        ]
-        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+        x1, x2, x3 = components(x)
+        return assemble_matrix([[-self.sigma, self.sigma, 0.0],
+                                [self.rho - 10.0 * x3, -1.0, -10.0 * x1],
+                                [10.0 * x2, 10.0 * x1, -self.beta]], x)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 1]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System, assemble, components
+from systems.base import System, assemble, assemble_matrix, components
 
 
 @dataclass(frozen=True)
@@ -32,10 +32,8 @@ class Rossler(System):
         return assemble([-x2 - x3, x1 + self.a * x2, self.b + x3 * (x1 - self.c)], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        x1, _x2, x3 = x[..., 0], x[..., 1], x[..., 2]
-        zero, one = np.zeros_like(x1), np.ones_like(x1)
-        rows = [[zero, -one, -one], [one, self.a * one, zero], [x3, zero, x1 - self.c]]
-        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+        x1, _x2, x3 = components(x)
+        return assemble_matrix([[0.0, -1.0, -1.0], [1.0, self.a, 0.0], [x3, 0.0, x1 - self.c]], x)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 1]

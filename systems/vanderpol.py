@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from systems.base import System, assemble, components
+from systems.base import System, assemble, assemble_matrix, components
 
 
 @dataclass(frozen=True)
@@ -29,11 +29,9 @@ class VanDerPol(System):
         return assemble([x2, self.mu * (1.0 - x1 * x1) * x2 - x1], x)
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        x1, x2 = x[..., 0], x[..., 1]
-        zero, one = np.zeros_like(x1), np.ones_like(x1)
-        row1 = np.stack([zero, one], axis=-1)
-        row2 = np.stack([-2.0 * self.mu * x1 * x2 - one, self.mu * (1.0 - x1**2)], axis=-1)
-        return np.stack([row1, row2], axis=-2)
+        x1, x2 = components(x)
+        return assemble_matrix([[0.0, 1.0],
+                                [-2.0 * self.mu * x1 * x2 - 1.0, self.mu * (1.0 - x1 * x1)]], x)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 0]
