@@ -16,16 +16,18 @@ import math
 import numpy as np
 
 
-def immersion_lipschitz(z_clean: np.ndarray, x: np.ndarray, chunk: int = 512) -> float:
-    """lip_T: max over sample pairs of ||z_i - z_j|| / ||x_i - x_j|| on noiseless data."""
+def immersion_lipschitz(z_clean: np.ndarray, x: np.ndarray, chunk: int = 256) -> float:
+    """lip_T: max over sample pairs of ||z_i - z_j|| / ||x_i - x_j|| on noiseless data (the
+    squared ratio is maximized, one square root at the end; differences are formed exactly,
+    never by the cancelling |a|^2 + |b|^2 - 2 a.b)."""
     best = 0.0
     for a in range(0, len(x), chunk):
-        dx = np.linalg.norm(x[a:a + chunk, None] - x[None], axis=-1)
-        dz = np.linalg.norm(z_clean[a:a + chunk, None] - z_clean[None], axis=-1)
-        ok = dx > 1e-12
+        dx2 = np.square(x[a:a + chunk, None] - x[None]).sum(-1)
+        dz2 = np.square(z_clean[a:a + chunk, None] - z_clean[None]).sum(-1)
+        ok = dx2 > 1e-24
         if ok.any():
-            best = max(best, float((dz[ok] / dx[ok]).max()))
-    return best
+            best = max(best, float((dz2[ok] / dx2[ok]).max()))
+    return math.sqrt(best)
 
 
 def delta_term(D: float, m: int, h2: float, sigma: float, dt: float, alpha: float, eps: float) -> float:

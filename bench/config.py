@@ -94,7 +94,18 @@ def _matrix(key: str, value: Any) -> np.ndarray:
 
 
 def _plain(cfg: Any) -> Any:
-    if isinstance(cfg, (DictConfig, ListConfig)):
+    """The run's keys as plain Python values; Hydra's own ``hydra`` node (when the config has
+    one, as a sweep job's does) is not part of a run and is left out, unresolved."""
+    if isinstance(cfg, DictConfig):
+        out = {}
+        for key in cfg:
+            if key == "hydra":
+                continue
+            value = cfg[key]
+            out[key] = (OmegaConf.to_container(value, resolve=True)
+                        if isinstance(value, (DictConfig, ListConfig)) else value)
+        return out
+    if isinstance(cfg, ListConfig):
         return OmegaConf.to_container(cfg, resolve=True)
     return cfg
 

@@ -12,7 +12,7 @@ from collections import defaultdict
 from dataclasses import asdict
 from typing import Any
 
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig
 
 from bench.config import NEURAL_METHODS, RunSpec, resolve
 from bench.data import make_dataset
@@ -21,13 +21,10 @@ from bench.results import TABLE_NAME, ok_run_ids
 
 
 def spec_of(job_config: DictConfig) -> RunSpec:
-    """The checked spec of one job's composed config (its ``hydra`` node set aside)."""
-    cfg = job_config.copy()
-    with open_dict(cfg):
-        del cfg["hydra"]
+    """The checked spec of one job's composed config (``resolve`` sets its ``hydra`` node aside)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return resolve(cfg)
+        return resolve(job_config)
 
 
 def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import OverrideType
 from hydra.core.singleton import Singleton
@@ -77,7 +76,6 @@ def _run_share(share: list[tuple[int, DictConfig]], hydra_context: Any, task_fun
     Singleton.set_state(singleton_state)
     out = []
     for i, cfg in share:
-        HydraConfig.instance().set_config(cfg)
         ret = run_job(hydra_context=hydra_context, task_function=task_function, config=cfg,
                       job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
         out.append((i, "ok" if ret.status == JobStatus.COMPLETED else repr(ret._return_value)))
