@@ -99,26 +99,32 @@ def bench_training(epochs: int) -> None:
     fit_together([WMObserver(system, kkl, s, [8, 8], warm, gamma=g) for g, s in members],
                  [data[s] for _, s in members], progress=False)
     fit_together([WMObserver(system, kkl, 0, [8, 8], warm, gamma=10.0)], [data[0]], progress=False)
-    t0 = time.perf_counter()
-    fit_together(observers(), [data[s] for _, s in members], progress=False)
-    stacked = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    for obs, (_, s) in zip(observers(), members):
-        fit_together([obs], [data[s]], progress=False)
-    alone = time.perf_counter() - t0
     z = torch.as_tensor(data[0].z_train)
     x = torch.as_tensor(data[0].x_train)
     n_author = 3
-    t0 = time.perf_counter()
-    for g, _ in members[:n_author]:
-        _author_train(z, x, epochs, train.batch_size, g)
-    author = (time.perf_counter() - t0) / n_author * len(members)
-    note = f"{len(members)} wm networks, {epochs} epochs of 1600 samples, batch 64"
-    record("train", "one stack of 35 (per network)", stacked / len(members), None, note)
-    record("train", "one at a time, this suite's loop (per network)", alone / len(members),
-           alone / stacked, "ratio = one-at-a-time / stacked")
+    stacked = alone = author = math.inf
+    for _ in range(2):  # interleaved repeats, the fastest of each kept (a shared, noisy machine)
+        t0 = time.perf_counter()
+        fit_together(observers(), [data[s] for _, s in members], progress=False)
+        stacked = min(stacked, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for obs, (_, s) in zip(observers(), members):
+            fit_together([obs], [data[s]], progress=False)
+        alone = min(alone, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for g, _ in members[:n_author]:
+            _author_train(z, x, epochs, train.batch_size, g)
+        author = min(author, (time.perf_counter() - t0) / n_author * len(members))
+    steps = epochs * math.ceil(len(z) / train.batch_size)
+    note = f"{len(members)} wm networks, {epochs} epochs of {len(z)} samples, batch {train.batch_size}"
+    record("train", "one stack of 35 (per network)", stacked / len(members), None,
+           f"{note}; {1e3 * stacked / steps:.2f} ms per step of the stack")
     record("train", "one at a time, authors' style layers (per net)", author / len(members),
-           author / stacked, f"extrapolated from {n_author} networks")
+           author / stacked, f"ratio = one-at-a-time / stacked; {1e3 * author / len(members) / steps:.2f} "
+           f"ms per step; extrapolated from {n_author} networks")
+    record("train", "one at a time, this suite's loop (per network)", alone / len(members),
+           alone / stacked, f"{1e3 * alone / len(members) / steps:.2f} ms per step (K = 1: the same "
+           "hand-written step, fused Adam)")
 
 
 def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
