@@ -11,6 +11,7 @@ autograd through the same forward (:func:`direct_to_explicit`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import torch
 from torch import nn
@@ -95,7 +96,9 @@ class WangManchesterStack(StackModel):
         Ws = _DirectToExplicit.apply(self.gamma.sqrt(), L, *self.X, *self.Y, *self.s)
         return list(zip(Ws, self.b, strict=True))
 
-    def loss_and_grads(self, z: torch.Tensor, x: torch.Tensor, regularizer=None):  # noqa: ANN001
+    def loss_and_grads(self, z: torch.Tensor, x: torch.Tensor,
+                       regularizer: Callable[[Weights], torch.Tensor] | None = None
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
         """The training step's losses and gradients without a recorded graph: the explicit
         weights, backpropagation through the ReLU network written out, then the adjoint of the
         direct -> explicit map (the same numbers as autograd, in fewer operations)."""
