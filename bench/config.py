@@ -54,6 +54,11 @@ class RunSpec:
     save_estimates: bool = False
     save_sample: bool = False
 
+    @property
+    def cache_dir(self) -> Path | None:
+        """Where trajectories, fits and certificates are cached (``cache=false``: nowhere)."""
+        return self.results_dir / ".cache" if self.cache else None
+
 
 def _number(key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -15,16 +16,22 @@ from bench.lipschitz import Certificate
 from methods.base import FitReport, NeuralKKLObserver
 
 
+def _write_atomically(path: Path, write: Callable[[Path], object]) -> None:
+    """``write(tmp)`` to a temporary name beside ``path``, then rename: a reader (or a job killed
+    midway) never sees a torn file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
 def fit_path(cache_dir: Path, key: str) -> Path:
     return cache_dir / f"fit-{key}.pt"
 
 
 def save_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver, report: FitReport) -> None:
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    path = fit_path(cache_dir, key)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save({"weights": observer.weights, "state": observer.state, "report": asdict(report)}, tmp)
-    os.replace(tmp, path)
+    blob = {"weights": observer.weights, "state": observer.state, "report": asdict(report)}
+    _write_atomically(fit_path(cache_dir, key), lambda tmp: torch.save(blob, tmp))
 
 
 def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitReport | None:
@@ -47,11 +54,7 @@ def _cert_path(cache_dir: Path, key: str) -> Path:
 def save_certificate(cache_dir: Path, key: str, cert: Certificate) -> None:
     """Keep a trained network's certificate (computed and verified by ``certify``) beside its
     fit: the runs that share the training (other test noises) report it without re-solving."""
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    path = _cert_path(cache_dir, key)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(asdict(cert)))
-    os.replace(tmp, path)
+    _write_atomically(_cert_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps(asdict(cert))))
 
 
 def load_certificate(cache_dir: Path, key: str) -> Certificate | None:

@@ -98,7 +98,7 @@ def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certific
     """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64),
     computed once per training: with the cache on, a run that shares the training with an
     earlier one (another test noise, or the batched sweep's prefit) reads them back."""
-    cache_dir = spec.results_dir / ".cache" if spec.cache else None
+    cache_dir = spec.cache_dir
     key = training_id(spec)
     cert = load_certificate(cache_dir, key) if cache_dir is not None else None
     if cert is None:
@@ -132,19 +132,20 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
 
     info: dict[str, Any] = {}
     stage = "data"
-    cache_dir = spec.results_dir / ".cache" if spec.cache else None
+    cache_dir = spec.cache_dir
     simulate_module.CACHE_DIR = cache_dir
     try:
         data = make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
         stage = "fit"
         observer = build_observer(spec)
         cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
-        report = load_fit(cache_dir, training_id(spec), observer) if cacheable else None
+        key = training_id(spec)
+        report = load_fit(cache_dir, key, observer) if cacheable else None
         info["fit_cached"] = report is not None
         if report is None:
             report = observer.fit(data)
             if cacheable:
-                save_fit(cache_dir, training_id(spec), observer, report)
+                save_fit(cache_dir, key, observer, report)
         row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
                    fit_seconds=report.fit_seconds)
         info["history"] = report.history

@@ -82,8 +82,8 @@ def _integrate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
         return BLOW_UP - np.max(np.abs(flat))
 
     blow_up.terminal = True  # type: ignore[attr-defined]
-    sol = solve_ivp(rhs_one if batch == 1 else rhs, (t[0], t[-1]), x0.ravel(), method="DOP853", t_eval=t, rtol=RTOL, atol=ATOL,
-                    events=blow_up)
+    sol = solve_ivp(rhs_one if batch == 1 else rhs, (t[0], t[-1]), x0.ravel(), method="DOP853",
+                    t_eval=t, rtol=RTOL, atol=ATOL, events=blow_up)
     if sol.status == 1:
         raise SimulationError(f"simulation of {system.name} blew up (|x| > {BLOW_UP:g}) at t = "
                               f"{sol.t_events[0][0]:.4g}")

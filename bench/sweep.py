@@ -38,13 +38,13 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     from methods.base import fit_together
 
     torch.set_num_threads(1)
-    simulate_module.CACHE_DIR = specs[0].results_dir / ".cache"
+    simulate_module.CACHE_DIR = specs[0].cache_dir
     datasets = [make_dataset(s.system, s.kkl, s.data, s.noise, s.test_noise, s.seed) for s in specs]
     observers = [build_observer(s) for s in specs]
     start = time.perf_counter()
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
     for spec, key, obs, rep in zip(specs, keys, observers, reports):
-        save_fit(spec.results_dir / ".cache", key, obs, rep)  # type: ignore[arg-type]
+        save_fit(spec.cache_dir, key, obs, rep)  # type: ignore[arg-type]
     for spec, obs, data in zip(specs, observers, datasets):
         network_certificate(spec, obs.weights, data)
     return time.perf_counter() - start
@@ -53,7 +53,7 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
 def _make_data(spec: RunSpec) -> None:
     from bench import simulate as simulate_module
 
-    simulate_module.CACHE_DIR = spec.results_dir / ".cache"
+    simulate_module.CACHE_DIR = spec.cache_dir
     make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
 
 
@@ -85,7 +85,7 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
         if not spec.force and run_id(spec) in ok_run_ids(spec.results_dir / TABLE_NAME):
             continue
         key = training_id(spec)
-        if not fit_path(spec.results_dir / ".cache", key).exists():
+        if not fit_path(spec.cache_dir, key).exists():
             todo.setdefault(key, spec)
     groups: dict[Any, list[str]] = defaultdict(list)
     for key, spec in todo.items():

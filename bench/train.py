@@ -109,8 +109,8 @@ def train_stack(
             opt, T_max=cfg.epochs, eta_min=cfg.lr * cfg.lr_final
         )
     rows = torch.arange(K).unsqueeze(1)
-    sizes = torch.tensor([len(range(i, min(i + cfg.batch_size, m))) for i in range(0, m, cfg.batch_size)],
-                         dtype=torch.float64).unsqueeze(1)
+    sizes = torch.tensor([min(cfg.batch_size, m - i) for i in range(0, m, cfg.batch_size)],
+                         dtype=torch.float64).unsqueeze(1)  # samples per minibatch
     train_hist, val_hist = [], []
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:

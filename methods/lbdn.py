@@ -19,6 +19,8 @@ from torch import nn
 from bench.train import StackModel
 from methods.relu_net import Weights, mse_and_grads
 
+SQRT2 = math.sqrt(2.0)
+
 
 def cayley(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """The Cayley transform of eq. (5): ``M = [(I+Z)^-1 (I-Z)]^T``, ``N = [-2 Y (I+Z)^-1]^T``,
@@ -160,8 +162,6 @@ def _explicit_forward(sqrt_gamma: torch.Tensor, Xs: list[torch.Tensor], Ys: list
         Ws.append(W)
     return Ws, saved
 
-
-SQRT2 = math.sqrt(2.0)
 
 
 def _explicit_adjoint(sqrt_gamma: torch.Tensor, Ys: list[torch.Tensor], saved: list[tuple],

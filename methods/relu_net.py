@@ -17,29 +17,27 @@ Weights = list[tuple[torch.Tensor, torch.Tensor]]
 
 def relu_forward(z: torch.Tensor, weights: Weights) -> torch.Tensor:
     """Apply stacked networks: ``z (K, B, in) -> (K, B, out)``."""
-    h = z
+    return relu_activations(z, weights)[-1]
+
+
+def relu_activations(z: torch.Tensor, weights: Weights) -> list[torch.Tensor]:
+    """The input and every layer's output (after its ReLU; the last one linear), in order."""
+    hs = [z]
     for i, (W, b) in enumerate(weights):
-        h = torch.baddbmm(b.unsqueeze(1), h, W.transpose(1, 2))
-        if i < len(weights) - 1:
-            h = torch.relu(h)
-    return h
+        h = torch.baddbmm(b.unsqueeze(1), hs[-1], W.transpose(1, 2))
+        hs.append(torch.relu(h) if i < len(weights) - 1 else h)
+    return hs
 
 
 def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
                   ) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Tensor]]]:
     """Every network's loss (eq. 10: the mean over the batch of ||x_hat - x||^2), ``(K,)``, and
     the gradient of their sum with respect to each ``W_l, b_l``, by backpropagation written out
-    (what autograd computes, in a third of the operations; tests/test_wm.py compares the two).
+    (what autograd computes, without recording a graph; tests/test_wm.py compares the two).
     """
-    hs = [z]
-    h = z
+    hs = relu_activations(z, weights)
     L = len(weights)
-    for i, (W, b) in enumerate(weights):
-        h = torch.baddbmm(b.unsqueeze(1), h, W.transpose(1, 2))
-        if i < L - 1:
-            h = torch.relu(h)
-        hs.append(h)
-    r = h - x
+    r = hs[-1] - x
     loss = r.pow(2).sum(-1).mean(-1)
     g = r * (2.0 / z.shape[1])  # d loss / d x_hat
     grads: list[tuple[torch.Tensor, torch.Tensor]] = [None] * L  # type: ignore[list-item]
