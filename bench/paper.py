@@ -13,6 +13,7 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +26,16 @@ EXPERIMENTS = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> dict[str, float]:
+def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tuple[dict[str, float], int]:
     """Run the experiments' sweeps one after another in this process (``bench.run``'s command
     line, in-process: imports, the worker processes and their caches are shared by all six).
     The one-line summary of every run goes to ``work_dir/paper.log``; progress and errors to
-    stderr."""
+    stderr. Returns the seconds per sweep and the worst exit code: a bad input (2) stops at the
+    first sweep, before any run; failed runs (1) do not stop the others."""
     from bench.run import cli
 
-    seconds = {}
+    seconds: dict[str, float] = {}
+    worst = 0
     work_dir.mkdir(parents=True, exist_ok=True)
     log = open(work_dir / "paper.log", "a")  # noqa: SIM115 - held for the whole reproduction
     saved_stdout = os.dup(1)
@@ -46,9 +49,11 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> dict
             print(f"[paper] {name}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
             code = _run_cli(cli, argv)
             seconds[name] = time.perf_counter() - start
+            worst = max(worst, code)
             if code == 2:
                 print(f"[paper] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
-            elif code != 0:
+                break
+            if code != 0:
                 print(f"[paper] {name}: some runs failed (exit {code}); their rows say why",
                       file=sys.stderr)
             print(f"[paper] {name}: {seconds[name]:.1f} s", file=sys.stderr, flush=True)
@@ -57,10 +62,10 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> dict
         os.dup2(saved_stdout, 1)
         os.close(saved_stdout)
         log.close()
-    return seconds
+    return seconds, worst
 
 
-def _run_cli(cli, argv: list[str]) -> int:  # noqa: ANN001
+def _run_cli(cli: Callable[[], None], argv: list[str]) -> int:
     """``python -m bench.run ARGV`` in this process; its exit code."""
     saved = sys.argv
     sys.argv = ["bench.run", *argv]
@@ -107,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="where the tables, figures and REPORT.md go (default results/paper)")
     parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "paper"),
                         help="the sweeps' results_dir: run directories and caches (default outputs/paper)")
-    parser.add_argument("--only", nargs="*", default=EXPERIMENTS, help="experiments to run")
+    parser.add_argument("--only", nargs="*", default=EXPERIMENTS, choices=EXPERIMENTS, metavar="EXPERIMENT",
+                        help=f"experiments to run (of {', '.join(EXPERIMENTS)})")
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
@@ -119,7 +125,9 @@ def main(argv: list[str] | None = None) -> int:
             overrides.append(o)
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
     start = time.perf_counter()
-    seconds = {} if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
+    seconds, code = ({}, 0) if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
+    if code == 2:
+        return 2  # a bad input: nothing ran, nothing to collect
     df = collect(work_dir, out_dir, EXPERIMENTS)
     from bench.plot import plot_all
     from bench.report import write_report
@@ -128,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - start
     write_report(out_dir, df, seconds, wall)
     print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

@@ -51,3 +51,16 @@ def test_cluster_launcher_runs_a_sweep(tmp_path: Path, launcher: str) -> None:
     assert out.returncode == 0, out.stderr[-2000:]
     df = load(res)
     assert len(df) == 4 and set(df.status) == {"ok"} and df.run_id.is_unique
+
+
+@pytest.mark.parametrize("args", [["gamma=-1", "--only", "fig1"], ["--only", "fig9"]])
+def test_paper_stops_at_a_bad_input(tmp_path: Path, args: list[str]) -> None:
+    """A bad override or experiment: a one-line error, exit code 2, no row and no report."""
+    out = subprocess.run([sys.executable, "-m", "bench.paper", "--work-dir", str(tmp_path / "work"),
+                          "--results-dir", str(tmp_path / "res"), *args], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2, out.stderr
+    errors = [line for line in out.stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1 and ("gamma" in errors[0] or "fig9" in errors[0]), out.stderr
+    assert not (tmp_path / "work" / "runs.csv").exists()
+    assert not (tmp_path / "res").exists()
