@@ -67,7 +67,10 @@ class TrainResult:
 
 
 def per_network_mse(weights: Weights, z: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-    """Mean over samples of ||x_hat - x||^2 for every network: ``(K,)``."""
+    """Mean over samples of ||x_hat - x||^2 for every network: ``(K,)``. Without autograd
+    (validation) the same numbers are computed in place, allocating one tensor per layer."""
+    if not torch.is_grad_enabled():
+        return relu_forward(z, weights, inplace=True).sub_(x).square_().sum(-1).mean(-1)
     return (relu_forward(z, weights) - x).pow(2).sum(-1).mean(-1)
 
 
@@ -81,6 +84,42 @@ def make_optimizer(params: list[nn.Parameter], cfg: TrainConfig) -> torch.optim.
         return kinds[cfg.optimizer](params, lr=cfg.lr, fused=True)
     except (RuntimeError, TypeError):  # torch without a fused CPU kernel
         return kinds[cfg.optimizer](params, lr=cfg.lr, foreach=True)
+
+
+def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
+    """``opt.step``, or for torch's fused Adam (no weight decay, amsgrad or maximize) the two
+    kernels its ``step`` ends in, called directly: ``_foreach_add_`` on the step counts, then
+    ``_fused_adam_`` with the group's current lr (so a scheduler still acts). The same update
+    bit for bit (tests/test_train_stepper.py), without the ~0.1 ms of per-call bookkeeping
+    (hooks, profiler range, ``_init_group``) that a stack of tiny networks pays at every step.
+    The first call, and any call with a missing gradient, go through ``opt.step`` itself.
+    """
+    group = opt.param_groups[0] if len(opt.param_groups) == 1 else {}
+    fast = (isinstance(opt, torch.optim.Adam) and group.get("fused") and hasattr(torch, "_fused_adam_")
+            and not (group["amsgrad"] or group["maximize"] or group["weight_decay"]
+                     or group.get("decoupled_weight_decay") or group.get("capturable")
+                     or group.get("differentiable")))
+    if not fast:
+        return lambda: opt.step()  # looked up at each call: a scheduler wraps opt.step later
+    params = list(group["params"])
+    beta1, beta2 = group["betas"]
+    kernel_args: list[list[torch.Tensor]] = []
+
+    def step() -> None:
+        grads = [p.grad for p in params]
+        if not kernel_args or any(g is None for g in grads):
+            opt.step()  # creates the state on the first call; skips parameters without grads
+            if all(p in opt.state for p in params):
+                kernel_args[:] = [[opt.state[p][key] for p in params]
+                                  for key in ("exp_avg", "exp_avg_sq", "step")]
+            return
+        exp_avgs, exp_avg_sqs, steps = kernel_args
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
+                           lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=0.0,
+                           eps=group["eps"], maximize=False)
+
+    return step
 
 
 def train_stack(
@@ -103,25 +142,29 @@ def train_stack(
     K, m, _ = z_train.shape
     gens = [torch.Generator().manual_seed(int(s)) for s in batch_seeds]
     opt = make_optimizer(list(model.parameters()), cfg)
+    step = make_stepper(opt)
     sched = None
     if cfg.schedule == "cosine":
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(
             opt, T_max=cfg.epochs, eta_min=cfg.lr * cfg.lr_final
         )
-    rows = torch.arange(K).unsqueeze(1)
+    offsets = (torch.arange(K) * m).unsqueeze(1)  # row k of the flattened (K * m, .) data
+    z_flat, x_flat = z_train.reshape(K * m, -1), x_train.reshape(K * m, -1)
     sizes = torch.tensor([min(cfg.batch_size, m - i) for i in range(0, m, cfg.batch_size)],
                          dtype=torch.float64).unsqueeze(1)  # samples per minibatch
     train_hist, val_hist = [], []
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:
         perm = torch.stack([torch.randperm(m, generator=g) for g in gens])  # (K, m)
-        z_perm, x_perm = z_train[rows, perm], x_train[rows, perm]  # one gather per epoch
+        rows = (perm + offsets).view(-1)  # one gather per epoch and tensor
+        z_perm = z_flat.index_select(0, rows).view(K, m, -1)
+        x_perm = x_flat.index_select(0, rows).view(K, m, -1)
         losses, objectives = [], []
         for start_i in range(0, m, cfg.batch_size):
             zb = z_perm[:, start_i : start_i + cfg.batch_size]
             xb = x_perm[:, start_i : start_i + cfg.batch_size]
             loss_k, objective = model.loss_and_grads(zb, xb, regularizer)
-            opt.step()  # (a non-finite objective is caught at the end of the epoch)
+            step()  # (a non-finite objective is caught at the end of the epoch)
             losses.append(loss_k)
             objectives.append(objective)
         if not torch.isfinite(torch.stack(objectives)).all():

@@ -10,6 +10,7 @@ autograd through the same forward (:func:`direct_to_explicit`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -28,24 +29,31 @@ def cayley(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor
 
     Shapes: ``X (K, d, d)``, ``Y (K, c, d)`` -> ``M (K, d, d)``, ``N (K, d, c)``.
     """
-    M, N, _ = _cayley(X, Y)
-    return M, N
+    P, Q = _cayley_solve(X, Y)
+    return 2.0 * P - _eye(X), -2.0 * Q
 
 
-def _cayley(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """``M, N`` of :func:`cayley` and ``P = (I + Z^T)^-1``.
+@functools.lru_cache(maxsize=64)
+def _identity(K: int, d: int, dtype: torch.dtype) -> torch.Tensor:
+    """``I_d`` broadcast to ``(K, d, d)`` (a view, never written to), made once per shape."""
+    return torch.eye(d, dtype=dtype).expand(K, d, d)
 
-    (I+Z)^-1 and (I-Z) commute, and (I+Z)^-1 (I-Z) = 2 (I+Z)^-1 - I, so with P = (I+Z^T)^-1:
-    M = 2P - I and N = -2 P Y^T, from one solve with the matrix I + Z^T and the right-hand
-    sides [I, Y^T] side by side.
+
+def _eye(X: torch.Tensor) -> torch.Tensor:
+    return _identity(X.shape[0], X.shape[-1], X.dtype)
+
+
+def _cayley_solve(X: torch.Tensor, Y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``P = (I + Z^T)^-1`` and ``Q = P Y^T``, from one solve with the right-hand sides
+    ``[I, Y^T]`` side by side. Then (I+Z)^-1 and (I-Z) commute and (I+Z)^-1 (I-Z) = 2 (I+Z)^-1 - I,
+    so :func:`cayley`'s ``M = 2P - I`` and ``N = -2Q``.
     """
     d = X.shape[-1]
-    eye = torch.eye(d, dtype=X.dtype, device=X.device).expand_as(X)
+    eye = _eye(X)
     Yt = Y.transpose(-1, -2)
     A = torch.baddbmm(X.transpose(-1, -2) - X, Yt, Y) + eye  # I + Z^T
     sol = torch.linalg.solve_ex(A, torch.cat([eye, Yt], dim=-1))[0]  # A is never singular
-    P = sol[..., :d]
-    return 2.0 * P - eye, -2.0 * sol[..., d:], P
+    return sol[..., :d], sol[..., d:]
 
 
 class WangManchesterStack(StackModel):
@@ -141,7 +149,11 @@ def _explicit_forward(sqrt_gamma: torch.Tensor, Xs: list[torch.Tensor], Ys: list
     (eq. 5; h_0 = sqrt(gamma) z, x = sqrt(gamma) N_L h_L + b_L):
 
     W_0 = sqrt(2 gamma) Psi_0^-1 N_0;  W_l = sqrt2 Psi_l^-1 N_l C_l;  W_L = sqrt(gamma) N_L C_L,
-    where C_l = sqrt2 M_{l-1}^T Psi_{l-1} maps the previous relu to h_l.
+    where C_l = sqrt2 M_{l-1}^T Psi_{l-1} maps the previous relu to h_l. In terms of
+    :func:`_cayley_solve`'s P and Q (N = -2Q, M = 2P - I), with the scalars folded into vectors:
+
+    W_l = diag(rho_l) Q_l C_l,  rho_l = -2 sqrt2 / psi_l (rho_L = -2 sqrt(gamma)),
+    C_{l+1} = (P_l^T - I/2) diag(c_l),  c_l = 2 sqrt2 psi_l,  and C_0 = sqrt(gamma) I.
     """
     sg = sqrt_gamma.view(-1, 1, 1)
     L = len(Xs)
@@ -149,19 +161,21 @@ def _explicit_forward(sqrt_gamma: torch.Tensor, Xs: list[torch.Tensor], Ys: list
     saved: list[tuple] = []
     C = None  # None stands for sqrt(gamma) I (the input layer)
     for i in range(L):
-        M, N, P = _cayley(Xs[i], Ys[i])
-        NC = sg * N if C is None else torch.bmm(N, C)
+        P, Q = _cayley_solve(Xs[i], Ys[i])
+        QC = sg * Q if C is None else torch.bmm(Q, C)
         if i < L - 1:
             psi = torch.exp(ss[i])  # (K, d)
-            W = (SQRT2 * NC) / psi.unsqueeze(-1)
-            saved.append((P, N, C, psi, M, W))
-            C = SQRT2 * M.transpose(-1, -2) * psi.unsqueeze(-2)
+            rho = ((-2.0 * SQRT2) / psi).unsqueeze(-1)
+            c = (2.0 * SQRT2) * psi
+            W = QC * rho
+            saved.append((P, Q, C, rho, c, W))
+            C = torch.sub(P.transpose(-1, -2), _eye(P), alpha=0.5) * c.unsqueeze(-2)
         else:
-            W = sg * NC
-            saved.append((P, N, C, None, None, W))
+            rho = -2.0 * sg
+            W = QC * rho
+            saved.append((P, Q, C, rho, None, W))
         Ws.append(W)
     return Ws, saved
-
 
 
 def _explicit_adjoint(sqrt_gamma: torch.Tensor, Ys: list[torch.Tensor], saved: list[tuple],
@@ -169,13 +183,12 @@ def _explicit_adjoint(sqrt_gamma: torch.Tensor, Ys: list[torch.Tensor], saved: l
     """Reverse-mode derivative of :func:`_explicit_forward`: from the gradients ``G_W`` of the
     weights to those of ``X, Y, s`` (G_* are gradients, ' is the transpose). Per layer, backwards:
 
-      W = sqrt2 Psi^-1 N C:     G_N = sqrt2 Psi^-1 G_W C',   G_C = sqrt2 N' Psi^-1 G_W,
-                                G_psi = -rowsum(G_W * W) / psi;
-      C_next = sqrt2 M' Psi:    G_M = sqrt2 Psi G_Cnext',    G_psi += sqrt2 colsum(G_Cnext * M');
-      M = 2P - I, N = -2P Y':   G_P = 2 G_M - 2 G_N Y,       G_Y = -2 G_N' P;
-      P = A^-1, A = I + Z':     G_A = -P' G_P P';
-      Z' = X' - X + Y'Y:        G_X = G_A' - G_A,            G_Y += Y (G_A + G_A');
-      psi = exp(s):             G_s = G_psi * psi.
+      W = diag(rho) Q C:            G_Q = diag(rho) G_W C',   G_C = Q' diag(rho) G_W;
+      C_next = (P' - I/2) diag(c):  G_P = (G_Cnext diag(c))';
+      s (through rho and c):        G_s = colsum(G_Cnext * C_next) - rowsum(G_W * W);
+      Q = P Y':                     G_P += G_Q Y,             G_Y = G_Q' P;
+      P = A^-1, A = I + Z':         G_A = -H with H = P' G_P P';
+      Z' = X' - X + Y'Y:            G_X = H - H',             G_Y -= Y (H + H').
     """
     sg = sqrt_gamma.view(-1, 1, 1)
     L = len(saved)
@@ -184,30 +197,27 @@ def _explicit_adjoint(sqrt_gamma: torch.Tensor, Ys: list[torch.Tensor], saved: l
     G_s: list[torch.Tensor | None] = [None] * (L - 1)
     G_C = None  # gradient of the C that layer i produces (and layer i + 1 consumes)
     for i in reversed(range(L)):
-        P, N, C, psi, M, W = saved[i]
+        P, Q, C, rho, c, W = saved[i]
         G_W = G_Ws[i] if G_Ws[i] is not None else torch.zeros_like(W)
+        G_QC = G_W * rho
         G_P = None
-        if i == L - 1:
-            G_NC = sg * G_W
-        else:
-            G_NC = (SQRT2 * G_W) / psi.unsqueeze(-1)
-            G_psi = -(G_W * W).sum(-1) / psi
+        if i < L - 1:
+            G_s[i] = -(G_W * W).sum(-1)
             if G_C is not None:
-                G_P = (2.0 * SQRT2) * (G_C * psi.unsqueeze(-2)).transpose(-1, -2)  # 2 G_M
-                G_psi = G_psi + SQRT2 * (G_C * M.transpose(-1, -2)).sum(-2)
-            G_s[i] = G_psi * psi
+                G_s[i] = G_s[i] + (G_C * saved[i + 1][2]).sum(-2)
+                G_P = (G_C * c.unsqueeze(-2)).transpose(-1, -2)
         if C is None:
-            G_N, G_C = sg * G_NC, None
+            G_Q, G_C = sg * G_QC, None
         else:
-            G_N = torch.bmm(G_NC, C.transpose(-1, -2))
-            G_C = torch.bmm(N.transpose(-1, -2), G_NC)
+            G_Q = torch.bmm(G_QC, C.transpose(-1, -2))
+            G_C = torch.bmm(Q.transpose(-1, -2), G_QC)
         Y = Ys[i]
-        G_P = -2.0 * torch.bmm(G_N, Y) if G_P is None else G_P - 2.0 * torch.bmm(G_N, Y)
+        G_P = torch.bmm(G_Q, Y) if G_P is None else torch.baddbmm(G_P, G_Q, Y)
         Pt = P.transpose(-1, -2)
-        G_A = -torch.bmm(torch.bmm(Pt, G_P), Pt)
-        G_At = G_A.transpose(-1, -2)
-        G_X[i] = G_At - G_A
-        G_Y[i] = torch.bmm(Y, G_A + G_At) - 2.0 * torch.bmm(G_N.transpose(-1, -2), P)
+        H = torch.bmm(torch.bmm(Pt, G_P), Pt)
+        Ht = H.transpose(-1, -2)
+        G_X[i] = H - Ht
+        G_Y[i] = torch.baddbmm(torch.bmm(G_Q.transpose(-1, -2), P), Y, H + Ht, alpha=-1.0)
     return G_X, G_Y, G_s
 
 

@@ -15,17 +15,20 @@ import torch
 Weights = list[tuple[torch.Tensor, torch.Tensor]]
 
 
-def relu_forward(z: torch.Tensor, weights: Weights) -> torch.Tensor:
+def relu_forward(z: torch.Tensor, weights: Weights, inplace: bool = False) -> torch.Tensor:
     """Apply stacked networks: ``z (K, B, in) -> (K, B, out)``."""
-    return relu_activations(z, weights)[-1]
+    return relu_activations(z, weights, inplace)[-1]
 
 
-def relu_activations(z: torch.Tensor, weights: Weights) -> list[torch.Tensor]:
-    """The input and every layer's output (after its ReLU; the last one linear), in order."""
+def relu_activations(z: torch.Tensor, weights: Weights, inplace: bool = False) -> list[torch.Tensor]:
+    """The input and every layer's output (after its ReLU; the last one linear), in order.
+    ``inplace`` applies each ReLU in the layer's own output (the same numbers, no new tensor)."""
     hs = [z]
     for i, (W, b) in enumerate(weights):
         h = torch.baddbmm(b.unsqueeze(1), hs[-1], W.transpose(1, 2))
-        hs.append(torch.relu(h) if i < len(weights) - 1 else h)
+        if i < len(weights) - 1:
+            h = h.relu_() if inplace else torch.relu(h)
+        hs.append(h)
     return hs
 
 
@@ -35,7 +38,7 @@ def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
     the gradient of their sum with respect to each ``W_l, b_l``, by backpropagation written out
     (what autograd computes, without recording a graph; tests/test_wm.py compares the two).
     """
-    hs = relu_activations(z, weights)
+    hs = relu_activations(z, weights, inplace=True)  # the backward pass needs only relu(u) > 0
     L = len(weights)
     r = hs[-1] - x
     loss = r.pow(2).sum(-1).mean(-1)
