@@ -92,7 +92,8 @@ def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
     ``_fused_adam_`` with the group's current lr (so a scheduler still acts). The same update
     bit for bit (tests/test_train_stepper.py), without the ~0.1 ms of per-call bookkeeping
     (hooks, profiler range, ``_init_group``) that a stack of tiny networks pays at every step.
-    The first call, and any call with a missing gradient, go through ``opt.step`` itself.
+    The first call, any call with a missing gradient, and every call after this torch's kernel
+    refused the arguments once (tested with a stand-in) go through ``opt.step`` itself.
     """
     group = opt.param_groups[0] if len(opt.param_groups) == 1 else {}
     fast = (isinstance(opt, torch.optim.Adam) and group.get("fused") and hasattr(torch, "_fused_adam_")
@@ -104,20 +105,26 @@ def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
     params = list(group["params"])
     beta1, beta2 = group["betas"]
     kernel_args: list[list[torch.Tensor]] = []
+    refused = [False]  # set for good if this torch's kernel does not take these arguments
 
     def step() -> None:
         grads = [p.grad for p in params]
-        if not kernel_args or any(g is None for g in grads):
+        if refused[0] or not kernel_args or any(g is None for g in grads):
             opt.step()  # creates the state on the first call; skips parameters without grads
-            if all(p in opt.state for p in params):
+            if not (refused[0] or kernel_args) and all(p in opt.state for p in params):
                 kernel_args[:] = [[opt.state[p][key] for p in params]
                                   for key in ("exp_avg", "exp_avg_sq", "step")]
             return
         exp_avgs, exp_avg_sqs, steps = kernel_args
         torch._foreach_add_(steps, 1)
-        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
-                           lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=0.0,
-                           eps=group["eps"], maximize=False)
+        try:
+            torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
+                               lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=0.0,
+                               eps=group["eps"], maximize=False)
+        except (TypeError, RuntimeError):  # refused while parsing its arguments: nothing changed
+            torch._foreach_sub_(steps, 1)
+            refused[0] = True
+            opt.step()
 
     return step
 

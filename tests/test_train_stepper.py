@@ -34,6 +34,23 @@ def test_fast_adam_step_equals_adam_step_bit_for_bit() -> None:
     assert not torch.equal(start, _run(True)[0])
 
 
+def test_a_refused_kernel_call_falls_back_to_adam_step(monkeypatch) -> None:
+    ref = _run(False)
+    kernel = torch._fused_adam_
+    refusals = []
+
+    def strict(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - a torch wanting grad_scale
+        if "grad_scale" not in kwargs:  # Adam.step passes it, the fast step does not
+            refusals.append(1)
+            raise TypeError("_fused_adam_() missing required argument 'grad_scale'")
+        return kernel(*args, **kwargs)
+
+    monkeypatch.setattr(torch, "_fused_adam_", strict)
+    fast = _run(True)
+    assert all(torch.equal(a, b) for a, b in zip(ref, fast, strict=True))
+    assert len(refusals) == 1  # tried once, then Adam.step for good
+
+
 def test_stepper_is_plain_step_for_sgd() -> None:
     p = torch.nn.Parameter(torch.zeros(3, dtype=torch.float64))
     opt = make_optimizer([p], TrainConfig(optimizer="sgd", lr=0.5))
