@@ -11,12 +11,17 @@ noise leaves the training data unchanged.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+import bench.simulate as simulate_module
 from bench.kkl import KKLFilter
 from bench.simulate import measure, simulate, time_grid
 from systems.base import System
+
+if TYPE_CHECKING:
+    from bench.config import RunSpec
 
 # Independent random streams of one seed (np.random.default_rng([seed, stream])).
 STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_NOISE = range(5)
@@ -85,6 +90,13 @@ def make_dataset(
             _DATASETS.clear()
         _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed)
     return _DATASETS[key]
+
+
+def dataset_for(spec: RunSpec) -> Dataset:
+    """The data set of one run, its trajectories cached in the run's cache directory (none when
+    the run's ``cache`` is off)."""
+    simulate_module.CACHE_DIR = spec.cache_dir
+    return make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
 
 
 def _make_dataset(

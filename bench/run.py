@@ -28,10 +28,9 @@ from omegaconf import DictConfig
 from omegaconf.errors import ConfigAttributeError
 
 import bench.schema  # noqa: F401 - registers the structured-config schemas
-from bench import simulate as simulate_module
 from bench.bound import generalization_bound, immersion_lipschitz
 from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
-from bench.data import Dataset, make_dataset
+from bench.data import Dataset, dataset_for
 from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.kkl import h2_norm
 from bench.lipschitz import Certificate, certify
@@ -133,9 +132,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
     info: dict[str, Any] = {}
     stage = "data"
     cache_dir = spec.cache_dir
-    simulate_module.CACHE_DIR = cache_dir
     try:
-        data = make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
+        data = dataset_for(spec)
         stage = "fit"
         observer = build_observer(spec)
         cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)

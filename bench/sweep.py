@@ -15,7 +15,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from bench.config import NEURAL_METHODS, RunSpec, resolve
-from bench.data import make_dataset
+from bench.data import dataset_for
 from bench.fitcache import fit_path, save_fit
 from bench.results import TABLE_NAME, ok_run_ids
 
@@ -32,14 +32,12 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     once per network here, not once per run that shares it)."""
     import torch
 
-    from bench import simulate as simulate_module
     from bench.run import network_certificate
     from methods import build_observer
     from methods.base import fit_together
 
     torch.set_num_threads(1)
-    simulate_module.CACHE_DIR = specs[0].cache_dir
-    datasets = [make_dataset(s.system, s.kkl, s.data, s.noise, s.test_noise, s.seed) for s in specs]
+    datasets = [dataset_for(s) for s in specs]
     observers = [build_observer(s) for s in specs]
     start = time.perf_counter()
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
@@ -50,11 +48,8 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     return time.perf_counter() - start
 
 
-def _make_data(spec: RunSpec) -> None:
-    from bench import simulate as simulate_module
-
-    simulate_module.CACHE_DIR = spec.cache_dir
-    make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
+def _simulate(spec: RunSpec) -> None:
+    dataset_for(spec)  # into the caches; the data set itself is not sent back to the parent
 
 
 def _simulate_once(specs: list[RunSpec], n_jobs: int) -> None:
@@ -68,10 +63,10 @@ def _simulate_once(specs: list[RunSpec], n_jobs: int) -> None:
     if n_jobs > 1 and len(jobs) > 1:
         from joblib import Parallel, delayed
 
-        Parallel(n_jobs=min(n_jobs, len(jobs)))(delayed(_make_data)(s) for s in jobs)
+        Parallel(n_jobs=min(n_jobs, len(jobs)))(delayed(_simulate)(s) for s in jobs)
     else:
         for spec in jobs:
-            _make_data(spec)
+            _simulate(spec)
 
 
 def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[str, Any]:
