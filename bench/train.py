@@ -104,16 +104,17 @@ def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
         return lambda: opt.step()  # looked up at each call: a scheduler wraps opt.step later
     params = list(group["params"])
     beta1, beta2 = group["betas"]
-    kernel_args: list[list[torch.Tensor]] = []
-    refused = [False]  # set for good if this torch's kernel does not take these arguments
+    kernel_args: list[list[torch.Tensor]] | None = None  # exp_avg, exp_avg_sq, step per param
+    refused = False  # set for good if this torch's kernel does not take these arguments
 
     def step() -> None:
+        nonlocal kernel_args, refused
         grads = [p.grad for p in params]
-        if refused[0] or not kernel_args or any(g is None for g in grads):
+        if refused or kernel_args is None or any(g is None for g in grads):
             opt.step()  # creates the state on the first call; skips parameters without grads
-            if not (refused[0] or kernel_args) and all(p in opt.state for p in params):
-                kernel_args[:] = [[opt.state[p][key] for p in params]
-                                  for key in ("exp_avg", "exp_avg_sq", "step")]
+            if not refused and kernel_args is None and all(p in opt.state for p in params):
+                kernel_args = [[opt.state[p][key] for p in params]
+                               for key in ("exp_avg", "exp_avg_sq", "step")]
             return
         exp_avgs, exp_avg_sqs, steps = kernel_args
         torch._foreach_add_(steps, 1)
@@ -123,7 +124,7 @@ def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
                                eps=group["eps"], maximize=False)
         except (TypeError, RuntimeError):  # refused while parsing its arguments: nothing changed
             torch._foreach_sub_(steps, 1)
-            refused[0] = True
+            refused = True
             opt.step()
 
     return step
