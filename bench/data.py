@@ -10,13 +10,14 @@ noise leaves the training data unchanged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 import bench.simulate as simulate_module
 from bench.kkl import KKLFilter
+from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
 from bench.simulate import measure, simulate, time_grid
 from systems.base import System
 
@@ -34,16 +35,34 @@ def stream(seed: int, which: int) -> np.random.Generator:
 
 
 @dataclass(frozen=True)
-class DataConfig:
-    """The ``data.*`` keys. ``t_test`` is the length of each test trajectory (burn-in included)."""
+class DataConfig(Record):
+    """The ``data.*`` keys. ``t_end`` and ``burn_in`` left null take the system's defaults
+    (:meth:`for_system`); ``t_test`` is the length of each test trajectory (burn-in included)."""
 
-    t_end: float = 500.0
-    dt: float = 0.01
-    m: int = 2000
-    burn_in: float = 20.0
-    val_fraction: float = 0.2
-    n_test: int = 5
-    t_test: float = 120.0
+    t_end: float | None = positive(None, "training horizon (null: the system's)")
+    dt: float = positive(0.01, "the sampling step of simulation, output and filter")
+    m: int = at_least(2, 2000, "instants sampled from the training trajectory")
+    burn_in: float | None = nonneg(None, "time dropped before sampling and scoring (null: the system's)")
+    val_fraction: float = setting(0.2, gt=0, lt=1, doc="share of the m samples held out for validation")
+    n_test: int = at_least(1, 5, "fresh test trajectories")
+    t_test: float = positive(120.0, "length of each test trajectory")
+
+    def for_system(self, system: System, key: str = "data") -> DataConfig:
+        """The record with the system's defaults filled in and every cross-key rule checked."""
+        t_end = system.t_end if self.t_end is None else self.t_end
+        burn_in = system.burn_in if self.burn_in is None else self.burn_in
+        if burn_in >= t_end:
+            raise ConfigError(f"{key}.burn_in: must be below {key}.t_end = {t_end}, got {burn_in}")
+        n_grid = int(round((t_end - burn_in) / self.dt)) + 1
+        if self.m > n_grid:
+            raise ConfigError(f"{key}.m: at most {n_grid} grid points lie in [burn_in, t_end], got {self.m}")
+        n_val = int(round(self.val_fraction * self.m))
+        if n_val < 1 or self.m - n_val < 1:
+            raise ConfigError(f"{key}.val_fraction: must leave both splits non-empty (with {key}.m = "
+                              f"{self.m}), got {self.val_fraction}")
+        if self.t_test <= burn_in:
+            raise ConfigError(f"{key}.t_test: must exceed {key}.burn_in = {burn_in}, got {self.t_test}")
+        return replace(self, t_end=float(t_end), burn_in=float(burn_in))
 
 
 @dataclass

@@ -1,6 +1,13 @@
-"""A disk cache of trained networks, keyed by what defines a training (the run's identity less
-its test environment), so that runs differing only in ``test_noise`` train once, a batched
-sweep can train ahead for every process, and a killed sweep keeps what it trained."""
+"""A disk cache of trained networks and of their certificates.
+
+A fit is keyed by its training identity (``bench.identity.training_id``: the run's identity
+less its test environment, with the sources of the system, the data pipeline and the method), so
+that runs differing only in ``test_noise`` train once, a batched sweep can train ahead for every
+process, and a killed sweep keeps what it trained. A certificate is keyed by the weights' bytes
+(``bench.identity.certificate_key``). Entries are read without pickle (``torch.load`` with
+``weights_only=True``, JSON): a cache directory shared by others cannot run code here, and an
+entry that does not load as plain tensors and numbers is recomputed.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +23,7 @@ from bench.lipschitz import Certificate
 from methods.base import FitReport, NeuralKKLObserver
 
 
-def _write_atomically(path: Path, write: Callable[[Path], object]) -> None:
+def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
     """``write(tmp)`` to a temporary name beside ``path``, then rename: a reader (or a job killed
     midway) never sees a torn file."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -30,8 +37,10 @@ def fit_path(cache_dir: Path, key: str) -> Path:
 
 
 def save_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver, report: FitReport) -> None:
-    blob = {"weights": observer.weights, "state": observer.state, "report": asdict(report)}
-    _write_atomically(fit_path(cache_dir, key), lambda tmp: torch.save(blob, tmp))
+    assert observer.weights is not None
+    blob = {"weights": [[torch.from_numpy(W), torch.from_numpy(b)] for W, b in observer.weights],
+            "state": observer.state, "report": asdict(report)}
+    write_atomically(fit_path(cache_dir, key), lambda tmp: torch.save(blob, tmp))
 
 
 def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitReport | None:
@@ -39,12 +48,14 @@ def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitRepor
     if not path.exists():
         return None
     try:
-        blob = torch.load(path, weights_only=False)
-    except Exception:  # a torn or foreign file: train again
+        blob = torch.load(path, weights_only=True)  # no pickle: tensors, numbers, lists, dicts
+        weights = [(W.numpy().copy(), b.numpy().copy()) for W, b in blob["weights"]]
+        state = dict(blob["state"])
+        report = FitReport(**blob["report"])
+    except Exception:  # a torn, foreign or unsafe file: train again
         return None
-    observer.weights = blob["weights"]
-    observer.state = blob["state"]
-    return FitReport(**blob["report"])
+    observer.weights, observer.state = weights, state
+    return report
 
 
 def _cert_path(cache_dir: Path, key: str) -> Path:
@@ -52,9 +63,9 @@ def _cert_path(cache_dir: Path, key: str) -> Path:
 
 
 def save_certificate(cache_dir: Path, key: str, cert: Certificate) -> None:
-    """Keep a trained network's certificate (computed and verified by ``certify``) beside its
-    fit: the runs that share the training (other test noises) report it without re-solving."""
-    _write_atomically(_cert_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps(asdict(cert))))
+    """Keep a network's certificate (computed and verified by ``certify``): the runs that share
+    the network (other test noises) report it without re-solving."""
+    write_atomically(_cert_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps(asdict(cert))))
 
 
 def load_certificate(cache_dir: Path, key: str) -> Certificate | None:

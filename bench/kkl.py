@@ -7,11 +7,18 @@ read off one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] dt``.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 from scipy.signal import lfilter
+
+from bench.records import ConfigError, Record, setting
+
+if TYPE_CHECKING:
+    from systems.base import System
 
 
 class KKLError(ValueError):
@@ -109,3 +116,32 @@ class KKLFilter:
         for k in range(T - 1):
             z[:, k + 1] = z[:, k] @ AdT + y2[:, k, None] * Bd
         return z[0] if single else z
+
+
+@dataclass(frozen=True)
+class KKLConfig(Record):
+    """The ``kkl.*`` keys: the filter pair as nested lists; null takes the system's default."""
+
+    A: Any = setting(None, doc="n_z x n_z Hurwitz matrix (null: the system's)")
+    B: Any = setting(None, doc="length-n_z vector with (A, B) controllable (null: the system's)")
+
+    def filter_for(self, system: System, dt: float) -> KKLFilter:
+        """The checked filter of a run (a :class:`ConfigError` naming kkl.A or kkl.B otherwise);
+        warns when n_z is below the 2n + 1 of the KKL existence result."""
+        A = system.kkl_A if self.A is None else self.A
+        B = system.kkl_B if self.B is None else self.B
+        try:
+            kkl = KKLFilter.from_config(A, B, dt)
+        except KKLError as exc:
+            raise ConfigError(str(exc)) from None
+        if kkl.n_z < 2 * system.n + 1:
+            warnings.warn(
+                f"kkl.A: n_z = {kkl.n_z} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "
+                "(Brivadis et al. 2023); the KKL map may not be injective",
+                NZWarning, stacklevel=2,
+            )
+        return kkl
+
+
+class NZWarning(UserWarning):
+    """n_z below 2n + 1 (silence it with ``warnings`` filters or ``PYTHONWARNINGS``)."""

@@ -26,7 +26,7 @@ The LMI is built from matrix blocks once per architecture (cvxpy Parameters, so 
 of the same shape reuses the compiled problem). Weights are first scaled to unit spectral norm
 per layer (ReLU is positively homogeneous, so the bound scales back by prod ||W_l||).
 
-Command line: ``python -m bench.lipschitz PATH/weights.npz``.
+Command line: ``python -m bench.lipschitz PATH/weights.npz`` (or a run directory).
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ import sys
 import time
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -388,12 +389,16 @@ def certify(weights: NPWeights, points: np.ndarray | None = None, seed: int = 0,
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.lipschitz",
                                      description="Lipschitz certificates of a saved ReLU network.")
-    parser.add_argument("weights", help="path to a weights.npz (arrays W0, b0, ..., WL, bL)")
+    parser.add_argument("weights", help="a weights.npz (arrays W0, b0, ..., WL, bL), or a run directory "
+                        "that holds one (RESULTS_DIR/by_id/RUN_ID)")
     parser.add_argument("--points", help="a .npy of inputs for the lower bound (default: N(0, I))")
     parser.add_argument("--solver", default="CVXOPT", help="cvxpy solver for LipSDP (default CVXOPT)")
     args = parser.parse_args(argv)
+    path = Path(args.weights)
+    if path.is_dir():
+        path = path / "weights.npz"
     try:
-        weights = load_weights(args.weights)
+        weights = load_weights(path)
         points = np.load(args.points) if args.points else None
     except (WeightsFileError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -78,10 +78,10 @@ def _author_train(z: torch.Tensor, x: torch.Tensor, epochs: int, batch: int, gam
 def bench_training(epochs: int) -> None:
     from bench.data import DataConfig, make_dataset
     from bench.kkl import KKLFilter
+    from bench.registry import get_system
     from bench.train import TrainConfig
     from methods.base import fit_together
     from methods.wm import WMObserver
-    from systems import get_system
 
     torch.set_num_threads(1)
     system = get_system("lorenz")
@@ -205,17 +205,17 @@ def bench_data() -> None:
     from bench import simulate
     from bench.data import DataConfig, make_dataset
     from bench.kkl import KKLFilter
-    from systems import get_system
+    from bench.registry import get_system
 
     system = get_system("lorenz")
     kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
     simulate._MEMORY.clear()
     simulate.CACHE_DIR = None
     t0 = time.perf_counter()
-    make_dataset(system, kkl, DataConfig(), 1.0, 1.0, 123)
+    make_dataset(system, kkl, DataConfig().for_system(system), 1.0, 1.0, 123)
     cold = time.perf_counter() - t0
     t0 = time.perf_counter()
-    make_dataset(system, kkl, DataConfig(), 5.0, 0.3, 123)
+    make_dataset(system, kkl, DataConfig().for_system(system), 5.0, 0.3, 123)
     warm = time.perf_counter() - t0
     record("data", "paper data set, cold (t in [0, 500] + 5 test runs)", cold)
     record("data", "same seed, other noise (trajectories cached)", warm, cold / warm)

@@ -1,8 +1,15 @@
 """The tidy results table: one row per run in ``${results_dir}/runs.csv``.
 
-Appends are atomic and serialized: under an exclusive ``fcntl`` lock the table is read, the row
-added and the whole file written to a temporary name and renamed over the old one, so parallel
-jobs never interleave and a job killed at any moment leaves a table that parses.
+Columns: the contract of DESIGN.md, this suite's extras, and one column per setting named by its
+dotted config key (``system.params.rho``, ``method.q``, ``train.lr``, ``data.m``, ``kkl.A``; a
+user's system or method brings its own). The header grows when a row brings a setting column the
+table lacks.
+
+Appends cost O(1) in the table's size: under an exclusive ``fcntl`` lock one line is appended
+and synced, so parallel jobs never interleave. A run that is run again (a failed attempt, a
+forced redo, a twin job) appends a new row; readers keep the last row of each ``run_id``, so
+every run stands in the table once. The file is rewritten (atomically: a temporary file renamed
+over it, keeping only each run's last row) only when the header grows, or by :func:`compact`.
 """
 
 from __future__ import annotations
@@ -26,23 +33,35 @@ CONTRACT_COLUMNS = [
 ]
 EXTRA_COLUMNS = [
     "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse", "gen_mse",
-    "lip_D", "lip_eps", "sdp_method", "code_version", "torch_version", "created",
+    "lip_D", "lip_eps", "sdp_method", "alpha", "threads", "cache", "force", "save_estimates",
+    "save_sample", "code_version", "source_hash", "torch_version", "created",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
+SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.")
 
 FLOAT_COLUMNS = [
     "gamma", "weight", "noise", "test_noise", "train_mse", "val_mse", "test_rmse", "lip_pon",
     "lip_sdp", "lip_lower", "h2_norm", "lip_T", "bound", "fit_seconds", "lip_seconds",
-    "trivial_rmse", "test_mse", "gen_mse", "lip_D", "lip_eps",
+    "trivial_rmse", "test_mse", "gen_mse", "lip_D", "lip_eps", "alpha",
 ]
-INT_COLUMNS = ["seed", "n_params", "epochs", "n_z"]
-STRING_COLUMNS = [c for c in COLUMNS if c not in FLOAT_COLUMNS + INT_COLUMNS]
+INT_COLUMNS = ["seed", "n_params", "epochs", "n_z", "threads"]
+BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample"]
+STRING_COLUMNS = [c for c in COLUMNS if c not in FLOAT_COLUMNS + INT_COLUMNS + BOOL_COLUMNS]
 
 TABLE_NAME = "runs.csv"
 
 
 class ResultsFormatError(ValueError):
-    """A table whose columns this suite does not know."""
+    """A table whose columns or rows this suite does not know."""
+
+
+def is_setting_column(name: str) -> bool:
+    return name.startswith(SETTING_PREFIXES) and len(name.split(".")[-1]) > 0
+
+
+def header_for(columns: set[str] | list[str]) -> list[str]:
+    """The canonical column order: the fixed columns, then the setting columns sorted."""
+    return COLUMNS + sorted(c for c in set(columns) if c not in COLUMNS)
 
 
 @contextmanager
@@ -65,62 +84,183 @@ def _format(value: Any) -> str:
     return str(value)
 
 
+def _line(header: list[str], row: dict[str, Any]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([_format(row.get(c)) for c in header])
+    return buf.getvalue()
+
+
+def _read_header(table: Path) -> list[str] | None:
+    if not table.exists() or table.stat().st_size == 0:
+        return None
+    with open(table, newline="") as fh:
+        header = next(csv.reader(fh), None)
+    if header is None:
+        return None
+    if header[:len(COLUMNS)] != COLUMNS or not all(is_setting_column(c) for c in header[len(COLUMNS):]):
+        raise ResultsFormatError(f"{table}: its columns differ from this suite's; write to another results_dir")
+    return header
+
+
+def _write_table(table: Path, header: list[str], rows: list[dict[str, Any]]) -> None:
+    tmp = table.with_name(f".{table.name}.{os.getpid()}.tmp")
+    with open(tmp, "w") as fh:
+        fh.write(",".join(header) + "\n")
+        for row in rows:
+            fh.write(_line(header, row))
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, table)
+
+
+def _drop_torn_tail(table: Path) -> None:
+    """A job killed inside its write can leave a last line without its newline: cut it."""
+    with open(table, "rb+") as fh:
+        fh.seek(0, os.SEEK_END)
+        size = fh.tell()
+        if size == 0:
+            return
+        fh.seek(size - 1)
+        if fh.read(1) == b"\n":
+            return
+        data = open(table, "rb").read()
+        fh.truncate(data.rfind(b"\n") + 1)
+
+
 def append_row(table: Path, row: dict[str, Any]) -> None:
-    """Append one row (unknown keys are an error; missing ones are left empty). A previous row of
-    the same ``run_id`` (a failed attempt, a forced redo, or a twin job that ran at the same
-    time) is replaced, so every run stands in the table exactly once."""
-    unknown = set(row) - set(COLUMNS)
+    """Append one row (unknown keys are an error; missing ones are left empty), O(1) in the
+    table's size unless the row brings a new setting column."""
+    unknown = [k for k in row if k not in COLUMNS and not is_setting_column(k)]
     if unknown:
         raise ValueError(f"append_row: unknown columns {sorted(unknown)}")
     table.parent.mkdir(parents=True, exist_ok=True)
     with locked(table):
-        old = table.read_text() if table.exists() else ""
-        if old:
-            header = old.splitlines()[0].split(",")
-            if header != COLUMNS:
-                raise ResultsFormatError(f"{table}: its columns differ from this suite's; "
-                                         "write to another results_dir")
-        kept = [r for r in csv.reader(io.StringIO(old))][1:] if old else []
-        kept = [r for r in kept if r and r[0] != str(row.get("run_id"))]
-        buf = io.StringIO()
-        writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(COLUMNS)
-        writer.writerows(kept)
-        writer.writerow([_format(row.get(c)) for c in COLUMNS])
-        tmp = table.with_name(f".{table.name}.{os.getpid()}.tmp")
-        with open(tmp, "w") as fh:
-            fh.write(buf.getvalue())
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, table)
+        header = _read_header(table)
+        if header is None:
+            _write_table(table, header_for(row), [row])
+            return
+        if set(row) <= set(header):
+            _drop_torn_tail(table)
+            with open(table, "a") as fh:
+                fh.write(_line(header, row))
+                fh.flush()
+                os.fsync(fh.fileno())
+            return
+        rows = latest_rows(_raw_rows(table, strict=True)[0])
+        _write_table(table, header_for(set(header) | set(row)), [*rows, row])
 
 
-def load(path: str | Path) -> pd.DataFrame:
-    """Read a runs table with typed columns; refuse a file whose columns are not this suite's."""
+def _raw_rows(table: Path, strict: bool) -> tuple[list[dict[str, str]], int]:
+    """The table's rows as strings, in file order; rows that do not parse (a wrong number of
+    fields, an unknown status, a torn last line) raise, or are dropped and counted."""
+    text = table.read_text()
+    lines = list(csv.reader(io.StringIO(text)))
+    if not lines:
+        return [], 0
+    header = lines[0]
+    rows, bad = [], 0
+    torn_tail = not text.endswith("\n")
+    for n, fields in enumerate(lines[1:], start=2):
+        if not fields:
+            continue
+        problem = None
+        if len(fields) != len(header):
+            problem = f"{len(fields)} fields for {len(header)} columns"
+        else:
+            status = fields[1]
+            if status != "ok" and not status.startswith("failed"):
+                problem = f"unknown status {status!r}"
+        if problem and n == len(lines) and torn_tail:
+            bad += 1  # the torn tail of a killed append is never a row
+            continue
+        if problem:
+            if strict:
+                raise ResultsFormatError(f"{table}: row {n} does not parse ({problem}); "
+                                         "load(..., strict=False) drops such rows")
+            bad += 1
+            continue
+        rows.append(dict(zip(header, fields)))
+    return rows, bad
+
+
+def latest_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The last row of each run_id, in the order of first appearance."""
+    last: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        last.pop(r["run_id"], None)
+        last[r["run_id"]] = r
+    return list(last.values())
+
+
+def compact(path: str | Path) -> int:
+    """Rewrite a table with only the last row of each run (what :func:`load` reads anyway);
+    returns the number of rows dropped."""
+    table = _table_path(path)
+    with locked(table):
+        header = _read_header(table)
+        if header is None:
+            return 0
+        raw, _ = _raw_rows(table, strict=True)
+        rows = latest_rows(raw)
+        _write_table(table, header, rows)
+        return len(raw) - len(rows)
+
+
+def _table_path(path: str | Path) -> Path:
     path = Path(path)
-    if path.is_dir():
-        path = path / TABLE_NAME
+    return path / TABLE_NAME if path.is_dir() else path
+
+
+def load(path: str | Path, strict: bool = True) -> pd.DataFrame:
+    """Read a runs table with typed columns, one row per run (its last). A file whose columns
+    are not this suite's is refused; so is one with rows that do not parse, unless
+    ``strict=False``, which drops them (their count in ``df.attrs["dropped_rows"]``)."""
+    path = _table_path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no results table")
-    df = pd.read_csv(path, dtype=str, keep_default_na=False)
-    missing = [c for c in CONTRACT_COLUMNS if c not in df.columns]
-    unknown = [c for c in df.columns if c not in COLUMNS]
+    with open(path, newline="") as fh:
+        header = next(csv.reader(fh), [])
+    missing = [c for c in CONTRACT_COLUMNS if c not in header]
+    unknown = [c for c in header if c not in COLUMNS and not is_setting_column(c)]
     if missing or unknown:
         raise ResultsFormatError(
             f"{path}: not a kkl-bench table (missing columns {missing}, unknown columns {unknown})"
         )
-    for c in FLOAT_COLUMNS:
-        if c in df:
-            df[c] = pd.to_numeric(df[c].replace("", None), errors="raise").astype("float64")
-    for c in INT_COLUMNS:
-        if c in df:
-            df[c] = pd.to_numeric(df[c].replace("", None), errors="raise").astype("Int64")
+    raw, dropped = _raw_rows(path, strict)
+    df = pd.DataFrame(latest_rows(raw), columns=header, dtype=str)
+    for c in df.columns:
+        values = df[c].replace("", None)
+        try:
+            if c in FLOAT_COLUMNS:
+                df[c] = pd.to_numeric(values, errors="raise").astype("float64")
+            elif c in INT_COLUMNS:
+                df[c] = pd.to_numeric(values, errors="raise").astype("Int64")
+            elif c in BOOL_COLUMNS:
+                df[c] = values.map({"True": True, "False": False, None: None}).astype("boolean")
+            elif c not in STRING_COLUMNS:  # a setting: numeric if every value is
+                numeric = pd.to_numeric(values, errors="coerce")
+                if numeric.notna().sum() == values.notna().sum():
+                    df[c] = numeric
+        except (ValueError, TypeError) as exc:
+            bad = next((i for i, v in enumerate(values) if v is not None and not _parses(v, c)), 0)
+            raise ResultsFormatError(f"{path}: column {c} of run {df.run_id.iloc[bad]} does not parse "
+                                     f"({exc})") from None
+    df.attrs["dropped_rows"] = dropped
     return df
 
 
+def _parses(value: str, column: str) -> bool:
+    try:
+        float(value)
+        return True
+    except ValueError:
+        return column in BOOL_COLUMNS and value in ("True", "False")
+
+
 def ok_run_ids(table: Path) -> set[str]:
-    """run_ids with an ``ok`` row (for resuming a sweep)."""
+    """run_ids whose last row is ``ok`` (for resuming a sweep)."""
     if not table.exists():
         return set()
     with open(table, newline="") as fh:
-        return {r["run_id"] for r in csv.DictReader(fh) if r.get("status") == "ok"}
+        last = {r["run_id"]: r.get("status") for r in csv.DictReader(fh) if r.get("run_id")}
+    return {rid for rid, status in last.items() if status == "ok"}

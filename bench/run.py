@@ -7,13 +7,8 @@ one row appended to ``${results_dir}/runs.csv``; the run directory keeps ``.hydr
 
 from __future__ import annotations
 
-import datetime as _dt
-import hashlib
-import itertools
-import json
-import math
+import os
 import sys
-import traceback
 import warnings
 from pathlib import Path
 from typing import Any
@@ -24,197 +19,96 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError
 
-import bench.schema  # noqa: F401 - registers the structured-config schemas
-from bench.bound import generalization_bound, immersion_lipschitz
-from bench.config import NEURAL_METHODS, ConfigError, RunSpec, resolve
-from bench.data import Dataset, dataset_for
-from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
-from bench.kkl import h2_norm
-from bench.lipschitz import Certificate, certify
-from bench.metrics import evaluate
+import bench.schema  # noqa: F401 - registers the structured-config schema
+from bench.config import ConfigError, RunSpec, resolve
+from bench.identity import run_id
+from bench.pipeline import base_row, execute, resolved_config
+from bench.registry import CONF_DIR, EXTENSIBLE_GROUPS, options, searchpath_from_argv
 from bench.results import TABLE_NAME, append_row, ok_run_ids
-from bench.version import code_version
-from methods.base import NeuralKKLObserver
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 GROUPS = ("system", "method", "train")
+BY_ID = "by_id"
 
 
-def spec_identity(spec: RunSpec) -> dict[str, Any]:
-    """What defines a run's result (paths and bookkeeping keys excluded)."""
-    from dataclasses import asdict
-
-    system_params = {k: v for k, v in asdict(spec.system).items()
-                     if isinstance(v, (int, float)) and k not in ("n",)}
-    return {
-        "system": spec.system.name, "system_params": system_params, "method": spec.method,
-        "method_cfg": spec.method_cfg, "gamma": spec.gamma, "weight": spec.weight,
-        "noise": spec.noise, "test_noise": spec.test_noise, "seed": spec.seed,
-        "data": asdict(spec.data), "train": asdict(spec.train) if spec.method in NEURAL_METHODS else None,
-        "kkl_A": spec.kkl.A.tolist(), "kkl_B": spec.kkl.B.tolist(), "alpha": spec.alpha,
-        "experiment": spec.experiment, "code": code_version(),
-    }
-
-
-def _hash(obj: Any, digits: int) -> str:
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:digits]
-
-
-def run_id(spec: RunSpec) -> str:
-    """A 12-hex-digit hash of the resolved config and the code version."""
-    return _hash(spec_identity(spec), 12)
-
-
-def training_id(spec: RunSpec) -> str:
-    """What defines a training: the run's identity without its test environment."""
-    ident = spec_identity(spec)
-    ident.pop("test_noise")
-    ident.pop("experiment")
-    ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test")}
-    return _hash(ident, 20)
-
-
-def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str) -> dict[str, Any]:
-    return {
-        "run_id": rid, "status": "ok", "system": spec.system.name, "method": spec.method,
-        "gamma": spec.gamma, "weight": spec.weight, "noise": spec.noise,
-        "test_noise": spec.test_noise, "seed": spec.seed, "run_dir": str(run_dir),
-        "experiment": experiment, "hidden": "-".join(map(str, spec.hidden)) or None,
-        "optimizer": spec.train.optimizer if spec.method in NEURAL_METHODS else None,
-        "epochs": spec.train.epochs if spec.method in NEURAL_METHODS else None,
-        "n_z": spec.kkl.n_z, "code_version": code_version(), "torch_version": torch.__version__,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-    }
-
-
-_LIP_T: dict[tuple[bytes, bytes], float] = {}
-
-
-def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certificate:
-    """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64),
-    computed once per training: with the cache on, a run that shares the training with an
-    earlier one (another test noise, or the batched sweep's prefit) reads them back."""
-    cache_dir = spec.cache_dir
-    key = training_id(spec)
-    cert = load_certificate(cache_dir, key) if cache_dir is not None else None
-    if cert is None:
-        cert = certify(weights, points=data.z_train, seed=spec.seed)
-        if cache_dir is not None:
-            save_certificate(cache_dir, key, cert)
-    return cert
-
-
-def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
-    """The Lipschitz columns and Theorem 1's bound of a trained network (issue 4)."""
-    cert = network_certificate(spec, weights, data)
-    h2 = h2_norm(spec.kkl.A, spec.kkl.B)
-    key = (data.x_train.tobytes(), data.z_train_clean.tobytes())
-    if key not in _LIP_T:  # lip_T depends on the noiseless sample only: once per training set
-        if len(_LIP_T) > 64:
-            _LIP_T.clear()
-        _LIP_T[key] = immersion_lipschitz(data.z_train_clean, data.x_train)
-    lip_T = _LIP_T[key]
-    D = float(np.linalg.norm(data.x_train, axis=1).max())
-    bound = generalization_bound(train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2,
-                                 spec.noise, spec.data.dt, spec.alpha, data.eps)
-    return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
-            "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
-            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound}
-
-
-def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
-    """Data -> fit -> evaluate; a failure at any stage ends in a row whose status names it."""
-    from methods import build_observer
-
-    info: dict[str, Any] = {}
-    stage = "data"
-    cache_dir = spec.cache_dir
-    try:
-        data = dataset_for(spec)
-        stage = "fit"
-        observer = build_observer(spec)
-        cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
-        key = training_id(spec)
-        report = load_fit(cache_dir, key, observer) if cacheable else None
-        info["fit_cached"] = report is not None
-        if report is None:
-            report = observer.fit(data)
-            if cacheable:
-                save_fit(cache_dir, key, observer, report)
-        row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
-                   fit_seconds=report.fit_seconds)
-        info["history"] = report.history
-        stage = "evaluate"
-        row.update(evaluate(observer, data, generalized=spec.method in NEURAL_METHODS))
-        if spec.method in NEURAL_METHODS:
-            stage = "certificate"
-            row.update(certificates(spec, observer.weights, data, row["train_mse"]))
-        stage = "save"
-        observer.save(run_dir)
-        if spec.save_estimates:
-            np.savez(run_dir / "estimates.npz", t=data.t_test, x=data.x_test[0],
-                     x_hat=observer.estimate(data.t_test, data.y_test[:1])[0], k_burn=data.k_burn)
-        if spec.save_sample:
-            np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
-                     x=np.concatenate([data.x_train, data.x_val]))
-    except Exception as exc:  # a failure midway is recorded, never lost
-        row["status"] = f"failed:{stage}"
-        info["error"] = f"{type(exc).__name__}: {exc}"
-        info["traceback"] = traceback.format_exc()
-        print(f"[{row['status']}] {info['error']}", file=sys.stderr)
-    for key in ("train_mse", "val_mse", "test_rmse"):
-        v = row.get(key)
-        if v is not None and not math.isfinite(v):
-            row["status"] = f"failed:{stage}"
-    metrics = {**row, "hyper": spec.method_cfg, "data": vars(spec.data), "kkl_A": spec.kkl.A.tolist(),
-               "kkl_B": spec.kkl.B.tolist(), **info}
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
-    return row
-
-
-def summary(row: dict[str, Any]) -> str:
+def summary(row: dict[str, Any], swept: list[str] | None = None, link: Path | None = None) -> str:
+    """The one-line summary of a run: what ran (with the keys its sweep varies), its numbers,
+    and where its directory is."""
     def fmt(key: str) -> str:
         v = row.get(key)
         return f"{key}={v:.4g}" if isinstance(v, float) else f"{key}=-"
 
-    gamma = f" gamma={row['gamma']:g}" if row.get("gamma") is not None else ""
-    weight = f" weight={row['weight']:g}" if row.get("weight") is not None else ""
-    return (f"[{row['status']}] {row['system']} {row['method']}{gamma}{weight} noise={row['noise']:g} "
-            f"test_noise={row['test_noise']:g} seed={row['seed']}: {fmt('train_mse')} "
+    shown = ["gamma", "weight", "noise", "test_noise", "seed"]
+    parts = [f"{k}={_short(row[k])}" for k in shown if row.get(k) is not None]
+    parts += [f"{k}={_short(row.get(k))}" for k in (swept or []) if k not in shown and k in row]
+    return (f"[{row['status']}] {row['system']} {row['method']} {' '.join(parts)}: {fmt('train_mse')} "
             f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')} fit={row.get('fit_seconds') or 0:.1f}s "
-            f"-> {row['run_id']}")
+            f"-> {row['run_id']} {link or row['run_dir']}")
+
+
+def _short(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def swept_keys(overrides: list[str]) -> list[str]:
+    """The row columns that a job's sweep overrides set (``method.q=1e-4`` -> ``method.q``)."""
+    from bench.pipeline import LEGACY_COLUMNS
+
+    keys = []
+    for o in overrides:
+        key = o.split("=", 1)[0].lstrip("+~")
+        if key.startswith("hydra") or key in GROUPS or key == "experiment":
+            continue
+        keys.append(LEGACY_COLUMNS.get(key, key))
+    return keys
+
+
+def link_run_dir(spec: RunSpec, rid: str, run_dir: Path) -> Path:
+    """``${results_dir}/by_id/RUN_ID`` -> the run's directory (replaced atomically when the run
+    is redone), so that a row's run_id leads to its directory without a lookup."""
+    link = spec.results_dir / BY_ID / rid
+    link.parent.mkdir(parents=True, exist_ok=True)
+    tmp = link.with_name(f".{rid}.{os.getpid()}.tmp")
+    if tmp.is_symlink() or tmp.exists():
+        tmp.unlink()
+    os.symlink(os.path.relpath(run_dir.resolve(), link.parent.resolve()), tmp)
+    os.replace(tmp, link)
+    return link
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def task(cfg: DictConfig) -> str:
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+        warnings.simplefilter("default")
         try:
             spec = resolve(cfg)
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
     hc = HydraConfig.get()
-    if hc.mode != RunMode.MULTIRUN or hc.job.num == 0:  # once per sweep, not once per job
+    multirun = hc.mode == RunMode.MULTIRUN
+    if not multirun or hc.job.num == 0:  # once per sweep, not once per job
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)
     run_dir = Path(hc.runtime.output_dir)
     rid = run_id(spec)
     table = spec.results_dir / TABLE_NAME
     if not spec.force and rid in ok_run_ids(table):
-        print(f"[skip] {spec.system.name} {spec.method} seed={spec.seed}: run {rid} already has an "
+        print(f"[skip] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} already has an "
               f"ok row in {table} (force=true redoes it)")
         return "skipped"
-    torch.set_num_threads(int(cfg.get("threads", 1)))
+    torch.set_num_threads(spec.run.threads)
     np.seterr(all="ignore")
-    row = execute(spec, run_dir, base_row(spec, rid, run_dir, spec.experiment))
+    OmegaConf.save(OmegaConf.create(resolved_config(spec)), run_dir / "run.yaml")
+    row = execute(spec, run_dir, base_row(spec, rid, run_dir))
     append_row(table, row)
-    print(summary(row))
+    link = link_run_dir(spec, rid, run_dir)
+    swept = swept_keys(list(hc.overrides.task)) if not multirun else sweep_keys(hc)
+    print(summary(row, swept, link))
     if row["status"] != "ok":
-        if hc.mode == RunMode.MULTIRUN:
+        if multirun:
             with open(Path(hc.sweep.dir) / "failed_runs.txt", "a") as fh:
                 fh.write(f"{rid} {row['status']} {run_dir}\n")
         else:
@@ -222,19 +116,47 @@ def task(cfg: DictConfig) -> str:
     return row["status"]
 
 
-def _available(group: str) -> list[str]:
-    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+_SWEEP_KEYS: dict[str, list[str]] = {}
+
+
+def sweep_keys(hc: Any) -> list[str]:
+    """The keys a multirun varies (its experiment file's ``hydra.sweeper.params`` and the
+    command line's sweeps, read once per sweep from its ``multirun.yaml``)."""
+    sweep_dir = str(hc.sweep.dir)
+    if sweep_dir not in _SWEEP_KEYS:
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        args = [f"{k}={v}" for k, v in (hc.sweeper.get("params") or {}).items()]
+        try:
+            master = OmegaConf.load(Path(sweep_dir) / "multirun.yaml")
+            args += list(master.hydra.overrides.task)
+        except Exception:  # a launcher without the file: the experiment's keys only
+            pass
+        try:
+            parsed = OverridesParser.create().parse_overrides(args)
+            keys = [o.get_key_element() for o in parsed if o.is_sweep_override()]
+        except Exception:
+            keys = []
+        _SWEEP_KEYS[sweep_dir] = swept_keys([f"{k}=" for k in dict.fromkeys(keys)])
+    return _SWEEP_KEYS[sweep_dir]
+
+
+def allowed_choices(group: str, searchpath: list[str]) -> list[str]:
+    return sorted(options(group, searchpath)) if group in EXTENSIBLE_GROUPS else sorted(
+        p.stem for p in (CONF_DIR / group).glob("*.yaml"))
 
 
 def check_group_choices(argv: list[str]) -> None:
-    """One-line errors for an unknown config-group choice (Hydra's own message spans lines)."""
+    """One-line errors for an unknown config-group choice (Hydra's own message spans lines),
+    naming every allowed value, those of ``hydra.searchpath`` folders too."""
+    searchpath = searchpath_from_argv(argv)
     for arg in argv:
         if arg.startswith("-") or "=" not in arg:
             continue
         key, value = arg.split("=", 1)
         key = key.lstrip("+~")
         if key in GROUPS:
-            allowed = _available(key)
+            allowed = allowed_choices(key, searchpath)
             for choice in value.split(","):
                 if choice and choice not in allowed:
                     print(f"error: {key}: must be one of {', '.join(allowed)}; got {choice!r}",
@@ -242,24 +164,27 @@ def check_group_choices(argv: list[str]) -> None:
                     sys.exit(2)
 
 
-MAX_VALIDATED_COMBINATIONS = 2000
-
-
-def _hydra_error_line(exc: BaseException) -> str:
+def hydra_error_line(exc: BaseException) -> str:
     """One line from a Hydra/OmegaConf composition error, naming the key."""
     cause = exc.__cause__ or exc
     key = getattr(cause, "full_key", None)
     first = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
     if key:
         if isinstance(cause, ConfigAttributeError):
-            return f"{key}: unknown key ({first}); to add a key use +{key}=VALUE"
+            return f"{key}: unknown key"
         return f"{key}: {first}"
-    return " ".join(str(exc).split())
+    text = " ".join(str(exc).split())
+    if text.startswith("Could not override '"):
+        key = text[len("Could not override '"):].split("'", 1)[0]
+        return f"{key}: unknown key"
+    return text
 
 
 def validate_argv(argv: list[str]) -> None:
-    """Compose and check every run a command line asks for (each combination of a sweep) before
-    any of them starts; a bad input ends the process with one line and exit code 2."""
+    """Compose and check the run a command line asks for before it starts; a bad input ends
+    the process with one line and exit code 2. A sweep's every job (the command line's and its
+    experiment file's) is checked by the sweeper (``hydra/sweeper=kkl``) before the first runs,
+    whatever the launcher; here its first combination is composed, for Hydra's own errors."""
     from hydra import compose, initialize_config_dir
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
@@ -276,31 +201,36 @@ def validate_argv(argv: list[str]) -> None:
     except HydraException as exc:
         print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
         sys.exit(2)
-    choices: list[list[str]] = []
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    first = []
     for o in parsed:
-        if o.key_or_group.startswith("hydra"):
+        if o.is_sweep_override() and not multirun and not o.key_or_group.startswith("hydra"):
+            print(f"error: {o.get_key_element()}: several values ({o.input_line.split('=', 1)[1]}) "
+                  "sweep only in a multirun (-m)", file=sys.stderr)
+            sys.exit(2)
+        if o.key_or_group.startswith("hydra") and not o.key_or_group.startswith("hydra.searchpath"):
             continue
         if o.is_sweep_override():
-            key = o.get_key_element()
-            choices.append([f"{key}={v}" for v in o.sweep_string_iterator()])
+            values = list(o.sweep_string_iterator()) if o.is_discrete_sweep() else []
+            if values:
+                first.append(f"{o.get_key_element()}={values[0]}")
         else:
-            choices.append([o.input_line])
+            first.append(o.input_line)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        for n, combo in enumerate(itertools.product(*choices)):
-            if n >= MAX_VALIDATED_COMBINATIONS:
-                break
-            try:
-                cfg = compose(config_name="config", overrides=list(combo))
-            except (HydraException, OmegaConfBaseException) as exc:
-                print(f"error: {_hydra_error_line(exc)}", file=sys.stderr)
-                sys.exit(2)
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    resolve(cfg)
-            except ConfigError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                sys.exit(2)
+        try:
+            cfg = compose(config_name="config", overrides=first)
+        except (HydraException, OmegaConfBaseException) as exc:
+            print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
+            sys.exit(2)
+        if any(o.is_sweep_override() for o in parsed):
+            return  # the sweeper checks every job
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                resolve(cfg)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
 
 
 class SweepFailureReport(Callback):

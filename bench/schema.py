@@ -1,109 +1,46 @@
-"""Structured-config schemas (Hydra ConfigStore): keys and types are checked when the config is
-composed, before anything runs; value ranges are checked by :mod:`bench.config`.
+"""The structured-config schema Hydra composes into (ConfigStore ``config_schema``), derived from
+the records, so that a default is written once, in its record.
 
-Each YAML option of a group names its schema in its defaults list (``- /schema/method/wm``)."""
+The top-level keys and the fixed groups (``train``, ``data``, ``kkl``) get their keys and
+defaults from :class:`bench.config.RunConfig`, :class:`bench.train.TrainConfig`,
+:class:`bench.data.DataConfig` and :class:`bench.kkl.KKLConfig`. The ``system`` and ``method``
+nodes are open mappings (not in struct mode): their keys are their record's, which Hydra does
+not know before the YAML names it, so ``bench.config.resolve`` checks them (an unknown key is
+refused there, with or without ``+``). Every node is typed ``Any`` here: types and ranges are
+checked by the records, with one-line messages.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, make_dataclass
-from typing import Any, get_type_hints
+from dataclasses import field, make_dataclass
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
 
+from bench.config import RunConfig
+from bench.data import DataConfig
+from bench.kkl import KKLConfig
+from bench.records import schema_of
 from bench.train import TrainConfig
 
 
-@dataclass
-class SystemSchema:
-    name: str = "lorenz"
-    params: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass
-class NeuralMethodSchema:
-    name: str = "wm"
-    hidden: list[int] = field(default_factory=lambda: [8, 8])
-
-
-@dataclass
-class PONSchema(NeuralMethodSchema):
-    name: str = "pon"
-    weight: float = 1e-3
-
-
-@dataclass
-class KalmanSchema:
-    name: str = "ekf"
-    q: float = 1e-3
-    p0: float = 1.0
-    r_floor: float = 1e-6
-    n_sub: int = 1
-    model: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass
-class UKFSchema(KalmanSchema):
-    name: str = "ukf"
-    q: float = 1e-4
-    alpha: float = 0.5
-
-
-def _mutable_schema(record: type, name: str) -> type:
-    """A schema with the fields, types and defaults of a run-time record (OmegaConf would treat
-    the frozen record itself as read-only, so that no override could change it)."""
-    hints = get_type_hints(record)
-    return make_dataclass(name, [(f.name, hints[f.name], field(default=f.default)) for f in fields(record)])
-
-
-TrainSchema = _mutable_schema(TrainConfig, "TrainSchema")
-
-
-@dataclass
-class DataSchema:
-    t_end: float | None = None
-    dt: float = 0.01
-    m: int = 2000
-    burn_in: float | None = None
-    val_fraction: float = 0.2
-    n_test: int = 5
-    t_test: float = 120.0
-
-
-@dataclass
-class KKLSchema:
-    A: Any | None = None
-    B: Any | None = None
-
-
-@dataclass
-class ConfigSchema:
-    system: Any = None
-    method: Any = None
-    train: Any = None
-    gamma: float = 10.0
-    noise: float = 0.0
-    test_noise: float | None = None
-    seed: int = 0
-    results_dir: str = "outputs"
-    experiment: str = ""
-    save_estimates: bool = False
-    save_sample: bool = False
-    force: bool = False
-    cache: bool = True
-    alpha: float = 0.05
-    threads: int = 1
-    data: DataSchema = field(default_factory=DataSchema)
-    kkl: KKLSchema = field(default_factory=KKLSchema)
+def config_schema():  # noqa: ANN201 - an OmegaConf DictConfig
+    top = schema_of(RunConfig, "RunSchema")
+    fixed = {"train": schema_of(TrainConfig, "TrainSchema"), "data": schema_of(DataConfig, "DataSchema"),
+             "kkl": schema_of(KKLConfig, "KKLSchema")}
+    root = make_dataclass("ConfigSchema", [
+        *[(name, cls, field(default_factory=cls)) for name, cls in fixed.items()],
+        ("system", dict, field(default_factory=dict)),
+        ("method", dict, field(default_factory=dict)),
+    ], bases=(top,))
+    node = OmegaConf.structured(root)
+    for group in ("system", "method"):
+        OmegaConf.set_struct(node[group], False)
+    return node
 
 
 def register() -> None:
-    cs = ConfigStore.instance()
-    cs.store(name="config_schema", node=ConfigSchema)
-    cs.store(group="schema/system", name="system", node=SystemSchema)
-    for name, node in [("mlp", NeuralMethodSchema), ("wm", NeuralMethodSchema), ("pon", PONSchema),
-                       ("ekf", KalmanSchema), ("ukf", UKFSchema)]:
-        cs.store(group="schema/method", name=name, node=node)
-    cs.store(group="schema/train", name="train", node=TrainSchema)
+    ConfigStore.instance().store(name="config_schema", node=config_schema())
 
 
 register()

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from bench.identity import system_source
 from systems.base import System
 
 RTOL = 1e-10
@@ -31,14 +32,16 @@ def time_grid(t_end: float, dt: float) -> np.ndarray:
 
 
 # Trajectories are cached, in memory and (when set) on disk, keyed by everything that defines
-# them: the system and its parameters, the initial conditions, the grid and the tolerances. A
-# sweep then simulates each trajectory once, whatever the noise, gamma or method of its runs.
+# them: the system, its parameters and its source code (with this module's), the initial
+# conditions, the grid and the tolerances. A sweep then simulates each trajectory once, whatever
+# the noise, gamma or method of its runs, and an edit of the system's f simulates anew.
 CACHE_DIR: Path | None = None
 _MEMORY: dict[str, np.ndarray] = {}
 
 
 def _cache_key(system: System, x0: np.ndarray, t: np.ndarray) -> str:
-    blob = repr((system, x0.tobytes(), x0.shape, float(t[0]), float(t[-1]), len(t), RTOL, ATOL))
+    blob = repr((system, system_source(system), x0.tobytes(), x0.shape, float(t[0]), float(t[-1]), len(t),
+                 RTOL, ATOL))
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 

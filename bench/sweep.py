@@ -1,4 +1,4 @@
-"""Batched training of a sweep (issue 6): every network the sweep needs and the fit cache lacks
+"""Batched training of a sweep: every network the sweep needs and the fit cache lacks
 is trained in stacks of one architecture (``methods.base.fit_together``), each member with its
 own data, initialization and minibatch order, and written to the fit cache; the sweep's jobs
 then only evaluate. Stacks are spread over processes to use every core."""
@@ -14,7 +14,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from bench.config import NEURAL_METHODS, RunSpec, resolve
+from bench.config import RunSpec, resolve
 from bench.data import dataset_for
 from bench.fitcache import fit_path, save_fit
 from bench.results import TABLE_NAME, ok_run_ids
@@ -32,13 +32,12 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     once per network here, not once per run that shares it)."""
     import torch
 
-    from bench.run import network_certificate
-    from methods import build_observer
+    from bench.pipeline import network_certificate
     from methods.base import fit_together
 
     torch.set_num_threads(1)
     datasets = [dataset_for(s) for s in specs]
-    observers = [build_observer(s) for s in specs]
+    observers = [s.build_observer() for s in specs]
     start = time.perf_counter()
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
     for spec, key, obs, rep in zip(specs, keys, observers, reports):
@@ -71,20 +70,26 @@ def _simulate_once(specs: list[RunSpec], n_jobs: int) -> None:
 
 def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[str, Any]:
     """Train, in stacks, the networks of ``specs`` that have neither an ok row nor a cached fit."""
-    from bench.run import run_id, training_id
+    from bench.identity import run_id, training_id
+    from methods.base import NeuralMethodConfig
 
     todo: dict[str, RunSpec] = {}
+    done: dict[Any, set[str]] = {}
     for spec in specs:
-        if spec.method not in NEURAL_METHODS or not spec.cache:
+        if not isinstance(spec.method, NeuralMethodConfig) or not spec.cache:
             continue
-        if not spec.force and run_id(spec) in ok_run_ids(spec.results_dir / TABLE_NAME):
+        table = spec.results_dir / TABLE_NAME
+        if table not in done:
+            done[table] = ok_run_ids(table)  # once per table, not once per spec
+        if not spec.force and run_id(spec) in done[table]:
             continue
         key = training_id(spec)
         if not fit_path(spec.cache_dir, key).exists():
             todo.setdefault(key, spec)
     groups: dict[Any, list[str]] = defaultdict(list)
     for key, spec in todo.items():
-        arch = (spec.method, tuple(spec.hidden), tuple(sorted(asdict(spec.train).items())),
+        method = {k: v for k, v in spec.method.values().items() if k not in ("gamma", "weight")}
+        arch = (type(spec.method), repr(method), tuple(sorted(asdict(spec.train).items())),
                 spec.data.m, spec.data.val_fraction, spec.kkl.n_z, spec.system.n, str(spec.results_dir))
         groups[arch].append(key)
     chunks: list[list[str]] = []

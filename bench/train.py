@@ -13,24 +13,27 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import torch
 from torch import nn
 from tqdm.auto import tqdm
 
+from bench.records import Record, at_least, positive
 from methods.relu_net import Weights, relu_forward
 
 
 @dataclass(frozen=True)
-class TrainConfig:
-    """The ``train.*`` keys. ``schedule`` is ``none`` or ``cosine`` (annealed to lr * lr_final)."""
+class TrainConfig(Record):
+    """The ``train.*`` keys (the defaults are the suite's ``train=adam``; ``train=paper`` is the
+    paper's SGD). ``schedule`` is ``none`` or ``cosine`` (annealed from lr to lr * lr_final)."""
 
-    optimizer: str = "adam"
-    lr: float = 1e-2
-    epochs: int = 300
-    batch_size: int = 64
-    schedule: str = "cosine"
-    lr_final: float = 0.01
+    optimizer: Literal["sgd", "adam"] = "adam"
+    lr: float = positive(1e-2)
+    epochs: int = at_least(1, 300)
+    batch_size: int = at_least(1, 64)
+    schedule: Literal["none", "cosine"] = "cosine"
+    lr_final: float = positive(0.01)
 
 
 class StackModel(nn.Module):

@@ -1,5 +1,10 @@
 # kkl-bench: the default run is the paper's Lorenz case study (Tang, Sec. IV) with a
 # Wang-Manchester observer at gamma = 10, trained noiselessly.
+#
+# Every key's default lives in one config record (bench/records.py): the top-level keys in
+# bench.config.RunConfig, train.* in bench.train.TrainConfig, data.* in bench.data.DataConfig,
+# kkl.* in bench.kkl.KKLConfig, system.params.* in the System class that system._target_ names,
+# method.* in the MethodConfig that method._target_ names. docs/configuration.md lists them all.
 defaults:
   - config_schema
   - _self_
@@ -9,32 +14,6 @@ defaults:
   - override hydra/sweeper: kkl
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
-
-gamma: 10.0          # prior Lipschitz bound of wm (must be > 0; unused by other methods)
-noise: 0.0           # sigma: std of the measurement noise per sample at dt (intensity sigma^2 dt)
-test_noise: null     # sigma of the test environment; null = same as noise
-seed: 0
-results_dir: outputs # runs.csv and run directories go here
-experiment: ""       # a tag written into the row (bench.paper uses it for the figures)
-save_estimates: false # keep the first test trajectory and its estimate in the run dir (estimates.npz)
-save_sample: false   # keep the training sample (z_i, x_i) in the run dir (sample.npz)
-force: false         # true: redo a run that already has an ok row
-cache: true          # reuse simulated trajectories and trained networks from ${results_dir}/.cache
-alpha: 0.05          # confidence level of the generalization bound (Theorem 1)
-threads: 1           # torch threads per run (a sweep runs one job per core)
-
-data:
-  t_end: null        # null = the system's default (lorenz: 500)
-  dt: 0.01
-  m: 2000
-  burn_in: null      # null = the system's default (lorenz: 20)
-  val_fraction: 0.2
-  n_test: 5
-  t_test: 120.0
-
-kkl:
-  A: null            # null = the system's default (lorenz: -diag(8, 4, 2, 1))
-  B: null            # null = the system's default (lorenz: ones(4))
 
 hydra:
   run:

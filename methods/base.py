@@ -18,6 +18,7 @@ import torch
 
 from bench.data import STREAM_BATCHES, STREAM_INIT, Dataset, stream
 from bench.kkl import KKLFilter
+from bench.records import ConfigError, Record, setting
 from bench.train import StackModel, TrainConfig, train_stack
 from methods.relu_net import Weights, numpy_forward, save_weights
 from systems.base import System
@@ -33,6 +34,48 @@ class FitReport:
     n_params: int | None = None
     fit_seconds: float = 0.0
     history: dict[str, list[float]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What a method's record needs besides its own keys to build the run's observer."""
+
+    system: System
+    kkl: KKLFilter
+    seed: int
+    train: TrainConfig
+    test_noise: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class MethodConfig(Record):
+    """A method's config record: its fields are the ``method.*`` keys with their defaults, and
+    :meth:`build` is its factory. ``conf/method/NAME.yaml`` names it by ``_target_``.
+
+    ``name`` is the method's name in the table; ``trains`` says whether the ``train.*`` keys
+    apply (and so belong to the run's identity and row); ``neural`` whether the observer is a
+    ReLU network with certificates (``weights``)."""
+
+    name: ClassVar[str] = ""
+    trains: ClassVar[bool] = False
+
+    def build(self, ctx: BuildContext) -> Observer:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def check_system(self, system: System, key: str) -> None:
+        """Checks against the run's system (a :class:`ConfigError` naming the key); default: none."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class NeuralMethodConfig(MethodConfig):
+    """The record of a KKL method whose T_dagger is a ReLU network trained on (z_i, x_i)."""
+
+    trains: ClassVar[bool] = True
+    hidden: list[int] = setting([8, 8], ge=1, doc="hidden widths")
+
+    def check(self, key: str) -> None:
+        if not self.hidden:
+            raise ConfigError(f"{key}.hidden: must be a non-empty list of widths, got []")
 
 
 class Observer(ABC):

@@ -8,10 +8,14 @@ is set at every step. x stays a 1-D array throughout.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from methods.kalman_base import KalmanObserver
+from methods.base import BuildContext
+from methods.kalman_base import KalmanConfig, KalmanObserver
 from methods.model_step import rk4_step_jacobian
 
 
@@ -20,6 +24,16 @@ class _NonlinearEKF(ExtendedKalmanFilter):
 
     def predict_x(self, u: object = 0) -> None:
         self.x = self.next_x
+
+
+@dataclass(frozen=True, kw_only=True)
+class EKFConfig(KalmanConfig):
+    """``method=ekf`` (q = 1e-3: tuned on seed 100, see the README)."""
+
+    name: ClassVar[str] = "ekf"
+
+    def build(self, ctx: BuildContext) -> EKFObserver:
+        return EKFObserver(**self.kalman_kwargs(ctx))
 
 
 class EKFObserver(KalmanObserver):

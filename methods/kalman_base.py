@@ -10,19 +10,43 @@ guess is the attractor's mean (the training trajectory's, after burn-in).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from bench.data import Dataset
 from bench.kkl import KKLFilter
-from methods.base import FitReport, Observer
+from bench.records import ConfigError, at_least, nonneg, positive, setting
+from methods.base import FitReport, MethodConfig, Observer
 from systems.base import System
 
 
+@dataclass(frozen=True, kw_only=True)
+class KalmanConfig(MethodConfig):
+    """The keys the EKF and the UKF share (see the module docstring)."""
+
+    q: float = nonneg(1e-3, "process noise Q = q I per step")
+    p0: float = positive(1.0, "P0 = p0 diag(var x) of the training trajectory")
+    r_floor: float = positive(1e-6, "R = max(test_noise^2, r_floor)")
+    n_sub: int = at_least(1, 1, "RK4 sub-steps per dt")
+    model: dict[str, float] = setting({}, doc="model parameters the filter uses instead of the true ones")
+
+    def check_system(self, system: System, key: str) -> None:
+        allowed = system.param_names()
+        for name in self.model:
+            if name not in allowed:
+                raise ConfigError(f"{key}.model.{name}: not a model parameter of {system.name}; "
+                                  f"allowed: {', '.join(allowed) or 'none'}")
+
+    def kalman_kwargs(self, ctx: Any) -> dict[str, Any]:
+        return dict(system=ctx.system, kkl=ctx.kkl, seed=ctx.seed, test_noise=ctx.test_noise, q=self.q,
+                    p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model)
+
+
 class KalmanObserver(Observer):
-    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float,
-                 q: float = 1e-4, p0: float = 1.0, r_floor: float = 1e-6, n_sub: int = 1,
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float, *,
+                 q: float, p0: float, r_floor: float, n_sub: int,
                  model: dict[str, float] | None = None) -> None:
         super().__init__(system, kkl, seed)
         self.model = system.with_params(**model) if model else system

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import ClassVar
 
 import torch
 from torch import nn
 
 from bench.train import StackModel
-from methods.base import NeuralKKLObserver
+from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.relu_net import Weights
 
 
@@ -41,6 +43,16 @@ class MLPStack(StackModel):
 
     def explicit(self) -> Weights:
         return list(zip(self.W, self.b, strict=False))
+
+
+@dataclass(frozen=True, kw_only=True)
+class MLPConfig(NeuralMethodConfig):
+    """``method=mlp``: only the widths."""
+
+    name: ClassVar[str] = "mlp"
+
+    def build(self, ctx: BuildContext) -> MLPObserver:
+        return MLPObserver(ctx.system, ctx.kkl, ctx.seed, self.hidden, ctx.train)
 
 
 class MLPObserver(NeuralKKLObserver):

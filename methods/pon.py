@@ -7,13 +7,15 @@ through the SVD), not a power-iteration estimate.
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 
 from bench.kkl import KKLFilter
+from bench.records import nonneg
 from bench.train import TrainConfig
-from methods.base import NeuralKKLObserver
+from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.mlp import MLPObserver
 from methods.relu_net import Weights
 from systems.base import System
@@ -25,6 +27,17 @@ def product_of_norms(weights: Weights) -> torch.Tensor:
     for W, _ in weights:
         out = out * torch.linalg.matrix_norm(W, ord=2)
     return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class PONConfig(NeuralMethodConfig):
+    """``method=pon``: ``weight`` is lambda of the regularizer."""
+
+    name: ClassVar[str] = "pon"
+    weight: float = nonneg(1e-3, "lambda of loss + lambda * prod_l ||W_l||_2")
+
+    def build(self, ctx: BuildContext) -> PONObserver:
+        return PONObserver(ctx.system, ctx.kkl, ctx.seed, self.hidden, ctx.train, self.weight)
 
 
 class PONObserver(MLPObserver):

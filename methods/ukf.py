@@ -8,11 +8,16 @@ kappa = 3 - n.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from bench.kkl import KKLFilter
-from methods.kalman_base import KalmanObserver
+from bench.records import nonneg, setting
+from methods.base import BuildContext
+from methods.kalman_base import KalmanConfig, KalmanObserver
 from methods.model_step import rk4_step
 from systems.base import System
 
@@ -26,11 +31,23 @@ class _PrecomputedUKF(UnscentedKalmanFilter):
         self.sigmas_f = self.next_sigmas_f
 
 
+@dataclass(frozen=True, kw_only=True)
+class UKFConfig(KalmanConfig):
+    """``method=ukf`` (q = 1e-4: tuned on seed 100, see the README)."""
+
+    name: ClassVar[str] = "ukf"
+    q: float = nonneg(1e-4, "process noise Q = q I per step")
+    alpha: float = setting(0.5, gt=0, le=1, doc="sigma-point spread")
+
+    def build(self, ctx: BuildContext) -> UKFObserver:
+        return UKFObserver(**self.kalman_kwargs(ctx), alpha=self.alpha)
+
+
 class UKFObserver(KalmanObserver):
     name = "ukf"
 
-    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float,
-                 alpha: float = 0.5, **kwargs: object) -> None:
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float, *,
+                 alpha: float, **kwargs: object) -> None:
         super().__init__(system, kkl, seed, test_noise, **kwargs)  # type: ignore[arg-type]
         self.alpha = float(alpha)
 

@@ -2,15 +2,28 @@
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import torch
 
 from bench.kkl import KKLFilter
+from bench.records import positive
 from bench.train import TrainConfig
-from methods.base import NeuralKKLObserver
+from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.lbdn import WangManchesterStack
 from systems.base import System
+
+
+@dataclass(frozen=True, kw_only=True)
+class WMConfig(NeuralMethodConfig):
+    """``method=wm``: ``gamma`` is the prior bound (the YAML sets it to the top-level ``gamma``)."""
+
+    name: ClassVar[str] = "wm"
+    gamma: float = positive(doc="prior Lipschitz bound (Definitions 1-2)")
+
+    def build(self, ctx: BuildContext) -> WMObserver:
+        return WMObserver(ctx.system, ctx.kkl, ctx.seed, self.hidden, ctx.train, self.gamma)
 
 
 class WMObserver(NeuralKKLObserver):

@@ -7,7 +7,7 @@ axis: ``f(x)`` takes ``x`` of shape ``(..., n)`` and returns the same shape.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -86,6 +86,16 @@ class System:
         """Initial conditions, uniform in the box ``[x0_low, x0_high]``, shape ``(count, n)``."""
         low, high = np.asarray(self.x0_low, float), np.asarray(self.x0_high, float)
         return rng.uniform(low, high, size=(count, self.n))
+
+    @classmethod
+    def param_names(cls) -> list[str]:
+        """The model parameters (``system.params.*``): the fields a subclass adds to this base."""
+        base = {f.name for f in fields(System)}
+        return [f.name for f in fields(cls) if f.name not in base]
+
+    def params(self) -> dict[str, float]:
+        """The model parameters' values."""
+        return {name: getattr(self, name) for name in self.param_names()}
 
     def with_params(self, **params: float) -> System:
         """A copy with some model parameters changed (used to test a model-based observer

@@ -9,9 +9,12 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from bench.config import resolve
-from bench.results import COLUMNS
-from bench.run import CONF_DIR, base_row, execute, run_id
-from systems import SYSTEMS
+from bench.identity import run_id
+from bench.pipeline import base_row, execute
+from bench.registry import CONF_DIR, get_system, options
+from bench.results import COLUMNS, is_setting_column
+
+SYSTEMS = sorted(options("system"))
 
 TINY = ["data.t_end=50", "data.m=300", "data.n_test=1", "data.t_test=30", "train.epochs=3",
         "data.burn_in=10"]
@@ -26,11 +29,11 @@ def run(tmp_path: Path, *overrides: str) -> dict:
     return execute(spec, d, base_row(spec, run_id(spec), d, ""))
 
 
-@pytest.mark.parametrize("system", sorted(SYSTEMS))
+@pytest.mark.parametrize("system", SYSTEMS)
 def test_system_f_is_one_function_on_every_shape(system: str) -> None:
     """f of one state (the float path the ODE solver calls) equals f of a batch, bit for bit,
     and the Jacobian matches central differences."""
-    sys_ = SYSTEMS[system]()
+    sys_ = get_system(system)
     x = sys_.sample_x0(np.random.default_rng(0), 7)
     batch = sys_.f(x)
     assert batch.shape == x.shape
@@ -42,12 +45,12 @@ def test_system_f_is_one_function_on_every_shape(system: str) -> None:
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-6)
 
 
-@pytest.mark.parametrize("system", sorted(SYSTEMS))
+@pytest.mark.parametrize("system", SYSTEMS)
 @pytest.mark.parametrize("method", ["mlp", "wm", "pon", "ekf", "ukf"])
 def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: str) -> None:
     row = run(tmp_path, *TINY, f"system={system}", f"method={method}", "noise=0.5")
     assert row["status"] == "ok"
-    assert set(row) <= set(COLUMNS)
+    assert all(c in COLUMNS or is_setting_column(c) for c in row)
     assert np.isfinite(row["test_rmse"]) and row["test_rmse"] > 0
     assert (row["gamma"] is not None) == (method == "wm")
     assert (row["weight"] is not None) == (method == "pon")

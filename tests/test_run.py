@@ -14,8 +14,10 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from bench.config import ConfigError, resolve
+from bench.identity import run_id
+from bench.pipeline import base_row, execute
+from bench.registry import CONF_DIR
 from bench.results import COLUMNS, CONTRACT_COLUMNS, load
-from bench.run import CONF_DIR, base_row, execute, run_id
 from methods.lbdn import WangManchesterStack
 from methods.relu_net import load_weights, numpy_forward, relu_forward
 from tests.conftest import FAST, ROOT
@@ -28,12 +30,12 @@ def composed(*overrides: str):
 
 def test_compose_defaults_are_the_papers() -> None:
     spec = resolve(composed())
-    assert spec.system.name == "lorenz" and spec.method == "wm" and spec.gamma == 10.0
+    assert spec.system.name == "lorenz" and spec.method_name == "wm" and spec.gamma == 10.0
     assert spec.data.t_end == 500 and spec.data.dt == 0.01 and spec.data.m == 2000
     assert spec.data.burn_in == 20 and spec.data.val_fraction == 0.2
     np.testing.assert_array_equal(spec.kkl.A, -np.diag([8.0, 4.0, 2.0, 1.0]))
     np.testing.assert_array_equal(spec.kkl.B, np.ones(4))
-    assert spec.hidden == [8, 8] and spec.test_noise == spec.noise
+    assert spec.method.hidden == [8, 8] and spec.test_noise == spec.noise
     paper = resolve(composed("train=paper"))
     assert (paper.train.optimizer, paper.train.lr, paper.train.epochs) == ("sgd", 1e-3, 300)
 
@@ -56,7 +58,7 @@ def test_same_config_and_seed_give_the_same_row(tmp_path: Path) -> None:
 def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:
     assert run_cli(*fast_overrides, "method=wm", "gamma=10") == 0
     df = load(tmp_path / "res" / "runs.csv")
-    assert list(df.columns) == COLUMNS and len(df) == 1
+    assert list(df.columns)[:len(COLUMNS)] == COLUMNS and len(df) == 1
     row = df.iloc[0]
     assert row.status == "ok" and row.method == "wm" and row.gamma == 10 and row.n_params == 292
     assert row.test_rmse > 0 and row.train_mse > 0 and row.val_mse > 0

@@ -10,13 +10,13 @@ import pytest
 
 from bench.data import DataConfig, make_dataset
 from bench.kkl import KKLFilter
+from bench.registry import get_system
 from bench.results import load
 from bench.train import TrainConfig
 from methods.base import fit_together
 from methods.mlp import MLPObserver
 from methods.pon import PONObserver
 from methods.wm import WMObserver
-from systems import get_system
 from tests.conftest import FAST, ROOT
 
 CFG = DataConfig(t_end=50, burn_in=10, m=300, n_test=1, t_test=20)

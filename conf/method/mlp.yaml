@@ -1,7 +1,2 @@
-# Unconstrained ReLU MLP
-defaults:
-  - /schema/method/mlp@_here_
-  - _self_
-
-name: mlp
-hidden: [8, 8]
+# Unconstrained ReLU MLP (methods/mlp.py)
+_target_: methods.mlp.MLPConfig

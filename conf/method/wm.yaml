@@ -1,7 +1,3 @@
-# Wang-Manchester Lipschitz-bounded network (bound: the top-level key gamma)
-defaults:
-  - /schema/method/wm@_here_
-  - _self_
-
-name: wm
-hidden: [8, 8]
+# Wang-Manchester Lipschitz-bounded network (methods/wm.py); its bound is the top-level gamma.
+_target_: methods.wm.WMConfig
+gamma: ${gamma}

@@ -1,7 +1,2 @@
-# systems/duffing.py
-defaults:
-  - /schema/system/system@_here_
-  - _self_
-
-name: duffing
-params: {}
+# Reversed Duffing oscillator, y = x1 (systems/duffing.py)
+_target_: systems.duffing.Duffing

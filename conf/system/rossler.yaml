@@ -1,10 +1,2 @@
-# systems/rossler.py
-defaults:
-  - /schema/system/system@_here_
-  - _self_
-
-name: rossler
-params:
-  a: 0.2
-  b: 0.2
-  c: 5.7
+# Rossler system, y = x2 (systems/rossler.py)
+_target_: systems.rossler.Rossler

@@ -1,8 +1,2 @@
-# systems/vanderpol.py
-defaults:
-  - /schema/system/system@_here_
-  - _self_
-
-name: vanderpol
-params:
-  mu: 1.0
+# Van der Pol oscillator, y = x1 (systems/vanderpol.py)
+_target_: systems.vanderpol.VanDerPol

@@ -1,11 +1,2 @@
-# The suite's default: Adam with a cosine schedule from lr to lr * lr_final
-defaults:
-  - /schema/train/train@_here_
-  - _self_
-
-optimizer: adam
-lr: 0.01
-epochs: 300
-batch_size: 64
-schedule: cosine
-lr_final: 0.01
+# The suite's default training: the defaults of bench.train.TrainConfig (Adam, lr 1e-2,
+# cosine-annealed to lr * 0.01 over 300 epochs, batch 64). Nothing to set here.

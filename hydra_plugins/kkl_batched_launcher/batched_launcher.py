@@ -69,16 +69,25 @@ def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence
     return configs
 
 
+class JobFailed(RuntimeError):
+    """A job's exception, carried back from a worker process with its own type and message."""
+
+
 def _run_share(share: list[tuple[int, DictConfig]], hydra_context: Any, task_function: Any,
-               singleton_state: dict[Any, Any]) -> list[tuple[int, str]]:
-    """Run a share of the jobs in one worker process, as Hydra's launchers run a job."""
+               singleton_state: dict[Any, Any]) -> list[tuple[int, bool, Any]]:
+    """Run a share of the jobs in one worker process, as Hydra's launchers run a job; returns
+    (index, completed, the task's return value or the job's exception)."""
     setup_globals()
     Singleton.set_state(singleton_state)
     out = []
     for i, cfg in share:
         ret = run_job(hydra_context=hydra_context, task_function=task_function, config=cfg,
                       job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
-        out.append((i, "ok" if ret.status == JobStatus.COMPLETED else repr(ret._return_value)))
+        if ret.status == JobStatus.COMPLETED:
+            out.append((i, True, ret._return_value))
+        else:
+            exc = ret._return_value
+            out.append((i, False, JobFailed(f"{type(exc).__name__}: {exc}")))
     return out
 
 
@@ -101,9 +110,17 @@ class BatchedLauncher(Launcher):
         assert self.config is not None and self.hydra_context is not None
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         from bench.config import ConfigError
+        from hydra_plugins.kkl_batched_launcher.fast_sweeper import CHECKED
 
-        self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
-                                        initial_job_idx)
+        if all(tuple(o) in CHECKED for o in job_overrides):  # composed and checked by the sweeper
+            self.job_configs = [CHECKED[tuple(o)] for o in job_overrides]
+            for idx, cfg in enumerate(self.job_configs, start=initial_job_idx):
+                with open_dict(cfg):
+                    cfg.hydra.job.id = idx
+                    cfg.hydra.job.num = idx
+        else:
+            self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
+                                            initial_job_idx)
         try:
             specs = [spec_of(c) for c in self.job_configs]
         except ConfigError as exc:
@@ -123,11 +140,13 @@ class BatchedLauncher(Launcher):
         else:
             results = _run_share(shares[0], self.hydra_context, self.task_function, state) if shares else []
         returns = []
-        for i, status in sorted(results):
+        for i, completed, value in sorted(results, key=lambda r: r[0]):
             ret = JobReturn()
             ret.cfg = self.job_configs[i]
             ret.overrides = list(job_overrides[i])
-            ret.status = JobStatus.COMPLETED if status == "ok" else JobStatus.FAILED
-            ret.return_value = status
+            ret.status = JobStatus.COMPLETED if completed else JobStatus.FAILED
+            ret.return_value = value  # a failed job's exception: Hydra raises it with its message
+            if not completed:
+                print(f"error: job {i} ({' '.join(ret.overrides)}) failed: {value}", file=sys.stderr)
             returns.append(ret)
         return returns

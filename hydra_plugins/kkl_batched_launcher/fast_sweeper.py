@@ -1,8 +1,14 @@
-"""``hydra/sweeper=kkl`` (the suite's default): Hydra's basic sweeper without its second
-composition of every job before launching (``validate_batch_is_legal``). bench.run already
-checks every combination of the command line before the sweep starts, and each job is composed
-and checked when it runs, so the extra pass only doubled the cost of a large sweep."""
+"""``hydra/sweeper=kkl`` (the suite's default): Hydra's basic sweeper that composes and checks
+every job of the sweep (the command line's sweeps and the experiment file's
+``hydra.sweeper.params``, any number of them) before the first one is launched, whatever the
+launcher. A bad value anywhere stops the sweep with one line and exit code 2, before any row.
 
+Hydra's own check (``validate_batch_is_legal``) composes each job from scratch (about 0.2 s a
+job) and checks only that it composes; this one shares one composition per choice of config
+groups (:func:`compose_jobs`) and checks every job's records (``bench.config.resolve``)."""
+
+import sys
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,7 +25,48 @@ class FastSweeperConf:
 
 ConfigStore.instance().store(group="hydra/sweeper", name="kkl", node=FastSweeperConf, provider="kkl-bench")
 
+# The configs this process composed and checked, by their job overrides (the batched launcher
+# reuses them instead of composing again).
+CHECKED: dict[tuple[str, ...], Any] = {}
+
 
 class FastSweeper(BasicSweeper):
+    def sweep(self, arguments: list[str]) -> Any:
+        self._check_all(arguments)
+        return super().sweep(arguments)
+
+    def _check_all(self, arguments: list[str]) -> None:
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+        from hydra.errors import HydraException
+        from omegaconf.errors import OmegaConfBaseException
+
+        from bench.config import ConfigError, resolve
+        from bench.run import hydra_error_line
+        from hydra_plugins.kkl_batched_launcher.batched_launcher import compose_jobs
+
+        params = [*self._parse_config(), *arguments]
+        try:
+            parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+            batches = self.split_arguments(parser.parse_overrides(params), None)
+        except HydraException as exc:
+            print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+            sys.exit(2)
+        jobs = [job for batch in batches for job in batch]
+        CHECKED.clear()
+        try:
+            configs = compose_jobs(self.hydra_context.config_loader, self.config, jobs, 0)
+        except (HydraException, OmegaConfBaseException) as exc:
+            print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
+            sys.exit(2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for job, cfg in zip(jobs, configs):
+                try:
+                    resolve(cfg)
+                except ConfigError as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    sys.exit(2)
+                CHECKED[tuple(job)] = cfg
+
     def validate_batch_is_legal(self, batch: Any) -> None:
-        return None
+        return None  # every job was composed and checked before the first batch

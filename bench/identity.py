@@ -1,0 +1,190 @@
+"""What a result is: hashes of the resolved config and of the source code that produced it.
+
+A run's identity is its resolved records (paths and bookkeeping keys left out) plus the hash of
+the source files that define its system, its method and the pipeline (each module's own file and
+every module of this suite or of the user's folders it imports, found by reading their
+``import`` statements; the standard library and installed packages are the environment, recorded
+by their version columns). A README edit or a commit changes nothing; an edit of a system's
+``f``, committed or not, changes the ids of that system's runs and the keys of their caches.
+
+Each cache entry is keyed by exactly what produced it:
+
+- a trajectory: the system (class, parameters), its source, the simulation's source, the
+  initial conditions and the grid (:func:`bench.simulate.simulate`);
+- a fit: the training identity (:func:`training_id`: the run's identity less its test
+  environment) with the sources of the system, the data pipeline and the method;
+- a certificate: the weights' bytes, the points of the lower bound and the certificate's source.
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import importlib.util
+import json
+import sys
+import sysconfig
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from bench.config import RunSpec
+
+# The pipeline's stages: a run's result depends on these modules (and what they import).
+DATA_MODULES = ("bench.simulate", "bench.kkl", "bench.data")
+FIT_MODULES = (*DATA_MODULES, "bench.train", "methods.base")
+RUN_MODULES = (*FIT_MODULES, "bench.pipeline")
+CERTIFICATE_MODULES = ("bench.lipschitz",)
+
+_ENVIRONMENT = tuple(str(Path(p).resolve()) for p in {
+    sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")})
+
+
+def _module_file(name: str) -> Path | None:
+    """The source file of a module of this suite or of a user's folder (``None`` for the
+    standard library, installed packages, builtins and modules that do not exist)."""
+    if name in sys.builtin_module_names or name.split(".")[0] in sys.stdlib_module_names:
+        return None
+    module = sys.modules.get(name)
+    origin = getattr(module, "__file__", None) if module is not None else None
+    if origin is None:
+        try:
+            spec = importlib.util.find_spec(name)
+        except (ImportError, ValueError, AttributeError):
+            return None
+        origin = spec.origin if spec is not None else None
+    if not origin or not origin.endswith(".py"):
+        return None
+    path = Path(origin).resolve()
+    if any(str(path).startswith(env) for env in _ENVIRONMENT):
+        return None
+    return path
+
+
+def _imports(path: Path, module: str) -> set[str]:
+    """Modules named by the import statements of a file (outside ``if TYPE_CHECKING:``)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                for orelse in child.orelse:
+                    visit(orelse)
+                continue
+            if isinstance(child, ast.Import):
+                found.update(a.name for a in child.names)
+            elif isinstance(child, ast.ImportFrom):
+                base = child.module or ""
+                if child.level:
+                    parts = package.split(".")
+                    parent = ".".join(parts[: len(parts) - child.level + 1])
+                    base = f"{parent}.{base}" if base else parent
+                found.add(base)
+                found.update(f"{base}.{a.name}" for a in child.names)  # a submodule, if it is one
+            visit(child)
+
+    visit(tree)
+    return found
+
+
+@functools.cache
+def _closure(module: str) -> frozenset[tuple[str, Path]]:
+    """``module`` and every non-environment module it imports, transitively."""
+    seen: dict[str, Path] = {}
+    todo = [module]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        path = _module_file(name)
+        if path is None:
+            continue
+        seen[name] = path
+        todo.extend(n for n in _imports(path, name) if n not in seen)
+        parent = name.rpartition(".")[0]
+        if parent:
+            todo.append(parent)  # a package's __init__ runs on import
+    return frozenset(seen.items())
+
+
+@functools.cache
+def _file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def source_hash(modules: Iterable[str]) -> str:
+    """A hash of the source files of ``modules`` and everything of the suite's or the user's
+    they import (file contents, by module name: moving a checkout changes nothing)."""
+    files: dict[str, str] = {}
+    for module in modules:
+        for name, path in _closure(module):
+            files[name] = _file_digest(path)
+    return hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest()[:16]
+
+
+def class_modules(cls: type) -> list[str]:
+    """The modules that define a class and its bases (the base classes hold shared code)."""
+    return [c.__module__ for c in cls.__mro__ if c.__module__ not in ("builtins", "abc")]
+
+
+def system_source(system: Any) -> str:
+    return source_hash([*class_modules(type(system)), "bench.simulate"])
+
+
+def _hash(obj: Any, digits: int) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:digits]
+
+
+def config_identity(spec: RunSpec) -> dict[str, Any]:
+    """The resolved config of a run that defines its result (paths and bookkeeping left out)."""
+    return {
+        "system": {"_target_": spec.system_target, **spec.system.params()},
+        "method": {"_target_": spec.method_target, **spec.method.values()},
+        "train": spec.train.values() if spec.trains else None,
+        "data": spec.data.values(),
+        "kkl": {"A": spec.kkl.A.tolist(), "B": spec.kkl.B.tolist()},
+        "noise": spec.noise, "test_noise": spec.test_noise, "seed": spec.seed,
+        "alpha": spec.alpha, "experiment": spec.experiment,
+    }
+
+
+def run_source(spec: RunSpec) -> str:
+    """The hash of the sources that produce a run's row."""
+    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)), *RUN_MODULES])
+
+
+def fit_source(spec: RunSpec) -> str:
+    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)), *FIT_MODULES])
+
+
+def run_id(spec: RunSpec) -> str:
+    """12 hex digits: the resolved config and the source of the code that produces the run."""
+    return _hash({"config": config_identity(spec), "code": run_source(spec)}, 12)
+
+
+def training_id(spec: RunSpec) -> str:
+    """What defines a training: the run's identity without its test environment, with the
+    sources of the system, the data pipeline and the method."""
+    ident = config_identity(spec)
+    for key in ("test_noise", "experiment", "alpha"):
+        ident.pop(key)
+    ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test")}
+    return _hash({"config": ident, "code": fit_source(spec)}, 20)
+
+
+def certificate_key(weights: list, points: Any, seed: int) -> str:
+    """A certificate's cache key: the weights' bytes, the lower bound's points and seed, and
+    the certificate code's source."""
+    h = hashlib.sha256()
+    for W, b in weights:
+        h.update(W.tobytes())
+        h.update(repr(W.shape).encode())
+        h.update(b.tobytes())
+    if points is not None:
+        h.update(points.tobytes())
+    h.update(f"{seed}:{source_hash(CERTIFICATE_MODULES)}".encode())
+    return h.hexdigest()[:24]

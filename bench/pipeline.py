@@ -1,0 +1,165 @@
+"""One run of a checked :class:`bench.config.RunSpec`: data -> fit -> evaluate -> certificates,
+and the row it writes (every setting of the run has a column, see :func:`setting_columns`)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import sys
+import traceback
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from bench.bound import generalization_bound, immersion_lipschitz
+from bench.data import Dataset, dataset_for
+from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
+from bench.identity import certificate_key, run_source, training_id
+from bench.kkl import h2_norm
+from bench.lipschitz import Certificate, certify
+from bench.metrics import evaluate
+from bench.records import flatten
+from bench.version import code_version
+from methods.base import NeuralKKLObserver
+
+if TYPE_CHECKING:
+    from bench.config import RunSpec
+
+# Settings whose column predates the dotted names (DESIGN.md's contract and the first wave's
+# extras): the method's gamma and weight, its widths, the optimizer and the epochs.
+LEGACY_COLUMNS = {"method.gamma": "gamma", "method.weight": "weight", "method.hidden": "hidden",
+                  "train.optimizer": "optimizer", "train.epochs": "epochs"}
+
+
+def setting_columns(spec: RunSpec) -> dict[str, Any]:
+    """Every setting of the run, one column each: the top-level keys by name (``alpha``,
+    ``threads``, ...), the groups' keys by their dotted config key (``system.params.rho``,
+    ``method.q``, ``method.model.rho``, ``train.lr``, ``data.m``, ``kkl.A``), the few in
+    :data:`LEGACY_COLUMNS` under their older names. ``train.*`` is empty for methods that do
+    not train."""
+    run = spec.run.values()
+    cols: dict[str, Any] = {k: v for k, v in run.items() if k not in ("gamma", "results_dir")}
+    cols["test_noise"] = spec.test_noise
+    cols.update(flatten("system.params", spec.system.params()))
+    method = flatten("method", spec.method.values())
+    if "method.hidden" in method:
+        method["method.hidden"] = "-".join(map(str, spec.method.values()["hidden"]))
+    cols.update(method)
+    if spec.trains:
+        cols.update(flatten("train", spec.train.values()))
+    cols.update(flatten("data", spec.data.values()))
+    cols.update({"kkl.A": flatten("", {"A": spec.kkl.A.tolist()})["A"],
+                 "kkl.B": flatten("", {"B": spec.kkl.B.tolist()})["B"]})
+    return {LEGACY_COLUMNS.get(k, k): v for k, v in cols.items()}
+
+
+def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str | None = None) -> dict[str, Any]:
+    """The row's identity and settings before anything runs (status ``ok`` until a stage fails)."""
+    row = {
+        "run_id": rid, "status": "ok", "system": spec.system.name, "method": spec.method_name,
+        "gamma": spec.gamma, "weight": spec.weight, "noise": spec.noise,
+        "test_noise": spec.test_noise, "seed": spec.seed, "run_dir": str(run_dir),
+        "hidden": None, "optimizer": None, "epochs": None,
+        "n_z": spec.kkl.n_z, "code_version": code_version(), "source_hash": run_source(spec),
+        "torch_version": torch.__version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    row.update(setting_columns(spec))
+    if experiment is not None:
+        row["experiment"] = experiment
+    return row
+
+
+_LIP_T: dict[tuple[bytes, bytes], float] = {}
+
+
+def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certificate:
+    """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64),
+    computed once per network: with the cache on, a run whose network has the same bytes (another
+    test noise, or the batched sweep's prefit) reads them back."""
+    cache_dir = spec.cache_dir
+    key = certificate_key(weights, data.z_train, spec.seed)
+    cert = load_certificate(cache_dir, key) if cache_dir is not None else None
+    if cert is None:
+        cert = certify(weights, points=data.z_train, seed=spec.seed)
+        if cache_dir is not None:
+            save_certificate(cache_dir, key, cert)
+    return cert
+
+
+def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
+    """The Lipschitz columns and Theorem 1's bound of a trained network."""
+    cert = network_certificate(spec, weights, data)
+    h2 = h2_norm(spec.kkl.A, spec.kkl.B)
+    key = (data.x_train.tobytes(), data.z_train_clean.tobytes())
+    if key not in _LIP_T:  # lip_T depends on the noiseless sample only: once per training set
+        if len(_LIP_T) > 64:
+            _LIP_T.clear()
+        _LIP_T[key] = immersion_lipschitz(data.z_train_clean, data.x_train)
+    lip_T = _LIP_T[key]
+    D = float(np.linalg.norm(data.x_train, axis=1).max())
+    bound = generalization_bound(train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2,
+                                 spec.noise, spec.data.dt, spec.alpha, data.eps)
+    return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
+            "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
+            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound}
+
+
+def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
+    """Data -> fit -> evaluate; a failure at any stage ends in a row whose status names it."""
+    info: dict[str, Any] = {}
+    stage = "data"
+    cache_dir = spec.cache_dir
+    try:
+        data = dataset_for(spec)
+        stage = "fit"
+        observer = spec.build_observer()
+        cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
+        key = training_id(spec)
+        report = load_fit(cache_dir, key, observer) if cacheable else None
+        info["fit_cached"] = report is not None
+        if report is None:
+            report = observer.fit(data)
+            if cacheable:
+                save_fit(cache_dir, key, observer, report)
+        row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
+                   fit_seconds=report.fit_seconds)
+        info["history"] = report.history
+        stage = "evaluate"
+        neural = isinstance(observer, NeuralKKLObserver)
+        row.update(evaluate(observer, data, generalized=neural))
+        if neural:
+            stage = "certificate"
+            row.update(certificates(spec, observer.weights, data, row["train_mse"]))
+        stage = "save"
+        observer.save(run_dir)
+        if spec.run.save_estimates:
+            np.savez(run_dir / "estimates.npz", t=data.t_test, x=data.x_test[0],
+                     x_hat=observer.estimate(data.t_test, data.y_test[:1])[0], k_burn=data.k_burn)
+        if spec.run.save_sample:
+            np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
+                     x=np.concatenate([data.x_train, data.x_val]))
+    except Exception as exc:  # a failure midway is recorded, never lost
+        row["status"] = f"failed:{stage}"
+        info["error"] = f"{type(exc).__name__}: {exc}"
+        info["traceback"] = traceback.format_exc()
+        print(f"[{row['status']}] {info['error']}", file=sys.stderr)
+    for key in ("train_mse", "val_mse", "test_rmse"):
+        v = row.get(key)
+        if v is not None and not math.isfinite(v):
+            row["status"] = f"failed:{stage}"
+    metrics = {**row, "config": resolved_config(spec), **info}
+    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
+    return row
+
+
+def resolved_config(spec: RunSpec) -> dict[str, Any]:
+    """The run's whole resolved config, every record with its defaults (``run.yaml``)."""
+    return {**spec.run.values(), "test_noise": spec.test_noise,
+            "system": {"_target_": spec.system_target, "params": spec.system.params()},
+            "method": {"_target_": spec.method_target, **spec.method.values()},
+            "train": spec.train.values(), "data": spec.data.values(),
+            "kkl": {"A": spec.kkl.A.tolist(), "B": spec.kkl.B.tolist()}}
