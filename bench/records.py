@@ -13,6 +13,7 @@ keys. Every failure is a :class:`ConfigError` of one line: ``key: what is allowe
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -165,7 +166,7 @@ def build(cls: type[R], key: str, values: Mapping[str, Any] | None, *, owner: st
     """A checked ``cls`` from the mapping of config group ``key`` (defaults for missing keys);
     ``owner`` names the record in the unknown-key message (e.g. the method's name)."""
     values = dict(values or {})
-    hints = get_type_hints(cls)
+    hints = _type_hints(cls)
     known = {f.name: f for f in fields(cls) if f.init}
     unknown = [k for k in values if k not in known]
     if unknown:
@@ -181,6 +182,11 @@ def build(cls: type[R], key: str, values: Mapping[str, Any] | None, *, owner: st
     record = cls(**kwargs)
     record.check(key)
     return record
+
+
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    return get_type_hints(cls)
 
 
 def _join(prefix: str, name: str) -> str:

@@ -36,19 +36,35 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     from methods.base import fit_together
 
     torch.set_num_threads(1)
-    datasets = [dataset_for(s) for s in specs]
+    kept = []
+    for spec, key in zip(specs, keys):
+        try:
+            kept.append((spec, key, dataset_for(spec)))
+        except Exception:  # noqa: BLE001 - the job records it as its own failed row
+            continue
+    if not kept:
+        return 0.0
+    specs, keys, datasets = (list(t) for t in zip(*kept))
     observers = [s.build_observer() for s in specs]
     start = time.perf_counter()
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
     for spec, key, obs, rep in zip(specs, keys, observers, reports):
         save_fit(spec.cache_dir, key, obs, rep)  # type: ignore[arg-type]
     for spec, obs, data in zip(specs, observers, datasets):
-        network_certificate(spec, obs.weights, data)
+        try:
+            network_certificate(spec, obs.weights, data)
+        except Exception:  # noqa: BLE001 - the job certifies again and records a failure
+            pass
     return time.perf_counter() - start
 
 
 def _simulate(spec: RunSpec) -> None:
-    dataset_for(spec)  # into the caches; the data set itself is not sent back to the parent
+    """Into the caches; the data set itself is not sent back to the parent. A simulation that
+    fails (a blow-up) is left to its job, which records it as a failed row."""
+    try:
+        dataset_for(spec)
+    except Exception:  # noqa: BLE001
+        pass
 
 
 def _simulate_once(specs: list[RunSpec], n_jobs: int) -> None:

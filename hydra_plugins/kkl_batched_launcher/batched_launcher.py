@@ -45,8 +45,12 @@ def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence
     parser = OverridesParser.create(config_loader=config_loader)
     bases: dict[tuple[str, ...], DictConfig] = {}
     configs = []
+    parsed_lines: dict[str, Any] = {}  # parsing costs ~0.6 ms an override: once per distinct one
     for idx, overrides in enumerate(job_overrides, start=start):
-        parsed = parser.parse_overrides(list(overrides))
+        for line in overrides:
+            if line not in parsed_lines:
+                parsed_lines[line] = parser.parse_overrides([line])[0]
+        parsed = [parsed_lines[line] for line in overrides]
         groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group, config_loader))
         values = [o for o in parsed if not _is_group(o.key_or_group, config_loader)]
         if any(o.type == OverrideType.DEL for o in values):
@@ -110,17 +114,8 @@ class BatchedLauncher(Launcher):
         assert self.config is not None and self.hydra_context is not None
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         from bench.config import ConfigError
-        from hydra_plugins.kkl_batched_launcher.fast_sweeper import CHECKED
-
-        if all(tuple(o) in CHECKED for o in job_overrides):  # composed and checked by the sweeper
-            self.job_configs = [CHECKED[tuple(o)] for o in job_overrides]
-            for idx, cfg in enumerate(self.job_configs, start=initial_job_idx):
-                with open_dict(cfg):
-                    cfg.hydra.job.id = idx
-                    cfg.hydra.job.num = idx
-        else:
-            self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
-                                            initial_job_idx)
+        self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
+                                        initial_job_idx)
         try:
             specs = [spec_of(c) for c in self.job_configs]
         except ConfigError as exc:

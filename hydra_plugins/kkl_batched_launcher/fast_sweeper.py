@@ -7,13 +7,17 @@ Hydra's own check (``validate_batch_is_legal``) composes each job from scratch (
 job) and checks only that it composes; this one shares one composition per choice of config
 groups (:func:`compose_jobs`) and checks every job's records (``bench.config.resolve``)."""
 
+import copy
+import re
 import sys
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf, open_dict
 
 
 @dataclass
@@ -25,9 +29,83 @@ class FastSweeperConf:
 
 ConfigStore.instance().store(group="hydra/sweeper", name="kkl", node=FastSweeperConf, provider="kkl-bench")
 
-# The configs this process composed and checked, by their job overrides (the batched launcher
-# reuses them instead of composing again).
-CHECKED: dict[tuple[str, ...], Any] = {}
+
+
+def job_run_configs(config_loader: Any, master: Any, jobs: list[list[str]]) -> Iterator[dict[str, Any]]:
+    """Each job's run config (without Hydra's node) as plain resolved values: one Hydra
+    composition per choice of config groups, then each job's values set into a copy of that
+    composition's plain dict (a few hundred microseconds a job, where copying the composed
+    config with its Hydra node costs about 10 ms). Deletions (``~key``) are honoured."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import OverrideType
+
+    from hydra_plugins.kkl_batched_launcher.batched_launcher import _is_group
+
+    parser = OverridesParser.create(config_loader=config_loader)
+    parsed_lines: dict[str, Any] = {}
+    bases: dict[tuple[str, ...], dict[str, Any]] = {}
+    for job in jobs:
+        for line in job:
+            if line not in parsed_lines:
+                parsed_lines[line] = parser.parse_overrides([line])[0]
+        parsed = [parsed_lines[line] for line in job]
+        groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group, config_loader))
+        if groups not in bases:
+            cfg = config_loader.load_sweep_config(master, list(groups))
+            with open_dict(cfg):
+                del cfg["hydra"]
+            bases[groups] = OmegaConf.to_container(cfg, resolve=False)
+        d = copy.deepcopy(bases[groups])
+        for o in parsed:
+            if _is_group(o.key_or_group, config_loader) or o.key_or_group.startswith("hydra"):
+                continue
+            *parents, leaf = o.key_or_group.split(".")
+            node = d
+            for p in parents:
+                node = node.setdefault(p, {}) if isinstance(node, dict) else {}
+            if not isinstance(node, dict):
+                continue
+            if o.type == OverrideType.DEL:
+                node.pop(leaf, None)
+            else:
+                node[leaf] = o.value()
+        yield _resolved(d)
+
+
+_SIMPLE_INTERPOLATION = re.compile(r"^\$\{([A-Za-z_][\w.]*)\}$")
+
+
+def _resolved(d: dict[str, Any]) -> dict[str, Any]:
+    """``d`` with its interpolations resolved: plain ``${key.path}`` references directly, any
+    other kind (resolvers, string templates) by OmegaConf."""
+    fallback = False
+
+    def lookup(path: str, depth: int = 0) -> Any:
+        node: Any = d
+        for part in path.split("."):
+            node = node[part]
+        return value(node, depth + 1)
+
+    def value(v: Any, depth: int = 0) -> Any:
+        nonlocal fallback
+        if isinstance(v, str) and "${" in v:
+            m = _SIMPLE_INTERPOLATION.match(v)
+            if m is None or depth > 16:
+                fallback = True
+                return v
+            try:
+                return lookup(m.group(1), depth)
+            except (KeyError, TypeError):
+                fallback = True
+                return v
+        if isinstance(v, dict):
+            return {k: value(x, depth) for k, x in v.items()}
+        if isinstance(v, list):
+            return [value(x, depth) for x in v]
+        return v
+
+    out = value(d)
+    return OmegaConf.to_container(OmegaConf.create(d), resolve=True) if fallback else out
 
 
 class FastSweeper(BasicSweeper):
@@ -42,7 +120,6 @@ class FastSweeper(BasicSweeper):
 
         from bench.config import ConfigError, resolve
         from bench.run import hydra_error_line
-        from hydra_plugins.kkl_batched_launcher.batched_launcher import compose_jobs
 
         params = [*self._parse_config(), *arguments]
         try:
@@ -52,21 +129,17 @@ class FastSweeper(BasicSweeper):
             print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
             sys.exit(2)
         jobs = [job for batch in batches for job in batch]
-        CHECKED.clear()
-        try:
-            configs = compose_jobs(self.hydra_context.config_loader, self.config, jobs, 0)
-        except (HydraException, OmegaConfBaseException) as exc:
-            print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
-            sys.exit(2)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            for job, cfg in zip(jobs, configs):
-                try:
+            try:
+                for cfg in job_run_configs(self.hydra_context.config_loader, self.config, jobs):
                     resolve(cfg)
-                except ConfigError as exc:
-                    print(f"error: {exc}", file=sys.stderr)
-                    sys.exit(2)
-                CHECKED[tuple(job)] = cfg
+            except (HydraException, OmegaConfBaseException) as exc:
+                print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
+                sys.exit(2)
+            except ConfigError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                sys.exit(2)
 
     def validate_batch_is_legal(self, batch: Any) -> None:
         return None  # every job was composed and checked before the first batch
