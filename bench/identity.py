@@ -4,8 +4,9 @@ A run's identity is its resolved records (paths and bookkeeping keys left out) p
 the source files that define its system, its method and the pipeline (each module's own file and
 every module of this suite or of the user's folders it imports, found by reading their
 ``import`` statements; the standard library and installed packages are the environment, recorded
-by their version columns). A README edit or a commit changes nothing; an edit of a system's
-``f``, committed or not, changes the ids of that system's runs and the keys of their caches.
+by their version columns). Files are hashed by their syntax tree less docstrings: a README edit,
+a commit, a comment or a docstring changes nothing; an edit of a system's ``f``, committed or
+not, changes the ids of that system's runs and the keys of their caches.
 
 Each cache entry is keyed by exactly what produced it:
 
@@ -113,7 +114,16 @@ def _closure(module: str) -> frozenset[tuple[str, Path]]:
 
 @functools.cache
 def _file_digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """The hash of a file's code: its syntax tree without docstrings, so that editing a comment,
+    a docstring or the layout changes no identity, while any change of what runs does."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree, include_attributes=False).encode()).hexdigest()
 
 
 def source_hash(modules: Iterable[str]) -> str:

@@ -19,7 +19,7 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from bench.records import Record, at_least, positive
+from bench.records import Record, at_least, positive, setting
 from methods.relu_net import Weights, relu_forward
 
 
@@ -28,12 +28,12 @@ class TrainConfig(Record):
     """The ``train.*`` keys (the defaults are the suite's ``train=adam``; ``train=paper`` is the
     paper's SGD). ``schedule`` is ``none`` or ``cosine`` (annealed from lr to lr * lr_final)."""
 
-    optimizer: Literal["sgd", "adam"] = "adam"
-    lr: float = positive(1e-2)
-    epochs: int = at_least(1, 300)
-    batch_size: int = at_least(1, 64)
-    schedule: Literal["none", "cosine"] = "cosine"
-    lr_final: float = positive(0.01)
+    optimizer: Literal["sgd", "adam"] = setting("adam", doc="torch's SGD or Adam (fused CPU kernels)")
+    lr: float = positive(1e-2, "learning rate")
+    epochs: int = at_least(1, 300, "passes over the training samples (the paper's 300)")
+    batch_size: int = at_least(1, 64, "samples per step (the paper gives none)")
+    schedule: Literal["none", "cosine"] = setting("cosine", doc="cosine: annealed from lr to lr * lr_final")
+    lr_final: float = positive(0.01, "the cosine schedule's final factor")
 
 
 class StackModel(nn.Module):

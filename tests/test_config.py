@@ -239,3 +239,9 @@ def test_an_edit_of_f_gives_fresh_numbers_without_any_flag(tmp_path: Path) -> No
     assert second.source_hash != first.source_hash
     assert second.trivial_rmse != first.trivial_rmse  # new trajectories, not the cached ones
     assert second.train_mse != first.train_mse
+
+
+def test_the_configuration_page_is_current() -> None:
+    from bench.configdoc import OUT, page
+
+    assert OUT.read_text() == page(), "run python -m bench.configdoc"
