@@ -157,7 +157,7 @@ def _member_state(stack: StackModel, k: int) -> dict[str, torch.Tensor]:
 def fit_together(
     members: list[NeuralKKLObserver], datasets: list[Dataset], progress: bool = True, desc: str = "train"
 ) -> list[FitReport]:
-    """Train several observers of one class and architecture as one stack (issue 6's batched
+    """Train several observers of one class and architecture as one stack (the batched
     training; a single run is a stack of one). Each member keeps its own data, initialization
     and minibatch order."""
     cls = type(members[0])

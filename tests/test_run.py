@@ -62,7 +62,7 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
     row = df.iloc[0]
     assert row.status == "ok" and row.method == "wm" and row.gamma == 10 and row.n_params == 292
     assert row.test_rmse > 0 and row.train_mse > 0 and row.val_mse > 0
-    # Certificates on the trained network (issue 4).
+    # Certificates on the trained network.
     assert row.lip_lower <= row.lip_sdp <= row.lip_pon
     assert row.lip_sdp <= 10.0 * (1 + 1e-5)
     assert row.h2_norm == pytest.approx(np.sqrt(1 / 16 + 1 / 8 + 1 / 4 + 1 / 2))
