@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 
 # Independent random streams of one seed (np.random.default_rng([seed, stream])).
 STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_NOISE = range(5)
+STREAM_VAL_X0, STREAM_VAL_NOISE = 5, 6
 STREAM_INIT, STREAM_BATCHES = 10, 11
 
 
@@ -116,6 +117,18 @@ def dataset_for(spec: RunSpec) -> Dataset:
     the run's ``cache`` is off)."""
     simulate_module.CACHE_DIR = spec.cache_dir
     return make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
+
+
+def validation_trajectory(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """For methods without validation samples (the model-based filters): one fresh trajectory of
+    ``data.t_test`` from the seed's own validation stream, measured at the training noise level
+    (the environment a model is selected in). Returns ``(t, x (1, T, n), y (1, T), k_burn)``."""
+    simulate_module.CACHE_DIR = spec.cache_dir
+    cfg, system = spec.data, spec.system
+    t = time_grid(cfg.t_test, cfg.dt)
+    x = simulate(system, system.sample_x0(stream(spec.seed, STREAM_VAL_X0), 1), t)
+    y = measure(system, x, spec.noise, stream(spec.seed, STREAM_VAL_NOISE))
+    return t, x, y, int(round(cfg.burn_in / cfg.dt))
 
 
 def _make_dataset(

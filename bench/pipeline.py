@@ -15,15 +15,15 @@ import numpy as np
 import torch
 
 from bench.bound import generalization_bound, immersion_lipschitz
-from bench.data import Dataset, dataset_for
+from bench.data import Dataset, dataset_for, validation_trajectory
 from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.identity import certificate_key, run_source, training_id
 from bench.kkl import h2_norm
 from bench.lipschitz import Certificate, certify
-from bench.metrics import evaluate
+from bench.metrics import evaluate, state_mse
 from bench.records import flatten
 from bench.version import code_version
-from methods.base import NeuralKKLObserver
+from methods.base import NeuralKKLObserver, Observer
 
 if TYPE_CHECKING:
     from bench.config import RunSpec
@@ -129,9 +129,11 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
                    fit_seconds=report.fit_seconds)
         info["history"] = report.history
         stage = "evaluate"
-        neural = isinstance(observer, NeuralKKLObserver)
-        row.update(evaluate(observer, data, generalized=neural))
-        if neural:
+        network = getattr(observer, "weights", None) is not None  # a ReLU network: certificates
+        row.update(evaluate(observer, data, generalized=network))
+        if row.get("val_mse") is None:  # no validation samples (the filters): a validation run
+            row["val_mse"] = validation_mse(observer, spec)
+        if network:
             stage = "certificate"
             row.update(certificates(spec, observer.weights, data, row["train_mse"]))
         stage = "save"
@@ -154,6 +156,13 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
     metrics = {**row, "config": resolved_config(spec), **info}
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
     return row
+
+
+def validation_mse(observer: Observer, spec: RunSpec) -> float:
+    """The paper's loss on the seed's validation trajectory after its burn-in (methods without
+    validation samples: so that every method has a val_mse to tune on, e.g. by Optuna)."""
+    t, x, y, k = validation_trajectory(spec)
+    return state_mse(observer.estimate(t, y)[:, k:], x[:, k:])
 
 
 def resolved_config(spec: RunSpec) -> dict[str, Any]:

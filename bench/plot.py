@@ -28,10 +28,16 @@ def _band(ax, df: pd.DataFrame, x: str, y: str, **kw) -> None:  # noqa: ANN001
     ax.fill_between(mean.index, lo.values, hi.values, color=line.get_color(), alpha=0.18, lw=0)
 
 
+# No creation date or version stamp in the files: regenerated from the same tables, every figure
+# is the same bytes (a shipped figure shows as changed only when its numbers do).
+PNG_METADATA = {"Software": None}
+PDF_METADATA = {"Creator": None, "Producer": None, "CreationDate": None}
+
+
 def _save(fig, out_dir: Path, name: str) -> list[Path]:  # noqa: ANN001
     paths = [out_dir / f"{name}.png", out_dir / f"{name}.pdf"]
-    fig.savefig(paths[0], dpi=130, bbox_inches="tight")
-    fig.savefig(paths[1], bbox_inches="tight")
+    fig.savefig(paths[0], dpi=130, bbox_inches="tight", metadata=PNG_METADATA)
+    fig.savefig(paths[1], bbox_inches="tight", metadata=PDF_METADATA)
     plt.close(fig)
     return paths
 
@@ -163,8 +169,14 @@ def plot_all(out_dir: str | Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    out_dir = Path(argv[0]) if argv else Path(__file__).resolve().parent.parent / "results" / "paper"
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m bench.plot", description=(
+        "Draw the paper's figures (PNG and PDF) from the CSVs of a results folder: runs.csv, "
+        "sample.csv, trajectories.csv."))
+    parser.add_argument("dir", nargs="?", default=str(Path(__file__).resolve().parent.parent / "results" / "paper"),
+                        help="the folder with the CSVs, where the figures are written (default: results/paper)")
+    out_dir = Path(parser.parse_args(sys.argv[1:] if argv is None else argv).dir)
     try:
         paths = plot_all(out_dir)
     except (FileNotFoundError, ValueError) as exc:

@@ -257,10 +257,11 @@ def _parses(value: str, column: str) -> bool:
         return column in BOOL_COLUMNS and value in ("True", "False")
 
 
-def ok_run_ids(table: Path) -> set[str]:
-    """run_ids whose last row is ``ok`` (for resuming a sweep)."""
-    if not table.exists():
-        return set()
-    with open(table, newline="") as fh:
-        last = {r["run_id"]: r.get("status") for r in csv.DictReader(fh) if r.get("run_id")}
-    return {rid for rid, status in last.items() if status == "ok"}
+def ok_run_ids(table: Path) -> dict[str, float]:
+    """The run_ids whose last row is ``ok``, with their validation loss (NaN where empty), for
+    resuming a sweep. A table that does not parse raises :class:`ResultsFormatError` (a run
+    must not append to it)."""
+    if not table.exists() or _read_header(table) is None:
+        return {}
+    rows = latest_rows(_raw_rows(table, strict=True)[0])
+    return {r["run_id"]: float(r.get("val_mse") or "nan") for r in rows if r.get("status") == "ok"}

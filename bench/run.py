@@ -27,7 +27,7 @@ from bench.config import ConfigError, RunSpec, resolve
 from bench.identity import run_id
 from bench.pipeline import base_row, execute, resolved_config
 from bench.registry import CONF_DIR, EXTENSIBLE_GROUPS, options, searchpath_from_argv
-from bench.results import TABLE_NAME, append_row, ok_run_ids
+from bench.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
 
 GROUPS = ("system", "method", "train")
 BY_ID = "by_id"
@@ -42,7 +42,7 @@ def summary(row: dict[str, Any], swept: list[str] | None = None, link: Path | No
 
     shown = ["gamma", "weight", "noise", "test_noise", "seed"]
     parts = [f"{k}={_short(row[k])}" for k in shown if row.get(k) is not None]
-    parts += [f"{k}={_short(row.get(k))}" for k in (swept or []) if k not in shown and k in row]
+    parts += [f"{k}={_short(row[k])}" for k in (swept or []) if k not in shown and row.get(k) is not None]
     return (f"[{row['status']}] {row['system']} {row['method']} {' '.join(parts)}: {fmt('train_mse')} "
             f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')} fit={row.get('fit_seconds') or 0:.1f}s "
             f"-> {row['run_id']} {link or row['run_dir']}")
@@ -79,9 +79,10 @@ def link_run_dir(spec: RunSpec, rid: str, run_dir: Path) -> Path:
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-def task(cfg: DictConfig) -> str:
+def task(cfg: DictConfig) -> float:
+    """One run; returns its validation loss (``val_mse``; NaN for a failed run), the value a
+    tuning sweeper (``hydra/sweeper=optuna``) minimizes."""
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("default")
         try:
             spec = resolve(cfg)
         except ConfigError as exc:
@@ -95,10 +96,15 @@ def task(cfg: DictConfig) -> str:
     run_dir = Path(hc.runtime.output_dir)
     rid = run_id(spec)
     table = spec.results_dir / TABLE_NAME
-    if not spec.force and rid in ok_run_ids(table):
+    try:
+        done = ok_run_ids(table)
+    except ResultsFormatError as exc:  # a table this run cannot append to: nothing is written
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    if not spec.force and rid in done:
         print(f"[skip] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} already has an "
               f"ok row in {table} (force=true redoes it)")
-        return "skipped"
+        return done[rid]
     torch.set_num_threads(spec.run.threads)
     np.seterr(all="ignore")
     OmegaConf.save(OmegaConf.create(resolved_config(spec)), run_dir / "run.yaml")
@@ -113,7 +119,12 @@ def task(cfg: DictConfig) -> str:
                 fh.write(f"{rid} {row['status']} {run_dir}\n")
         else:
             sys.exit(1)
-    return row["status"]
+    return objective(row)
+
+
+def objective(row: dict[str, Any]) -> float:
+    v = row.get("val_mse")
+    return float(v) if row.get("status") == "ok" and v is not None else float("nan")
 
 
 _SWEEP_KEYS: dict[str, list[str]] = {}

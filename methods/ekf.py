@@ -14,9 +14,11 @@ from typing import ClassVar
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
+from bench.records import ConfigError
 from methods.base import BuildContext
 from methods.kalman_base import KalmanConfig, KalmanObserver
 from methods.model_step import rk4_step_jacobian
+from systems.base import System
 
 
 class _NonlinearEKF(ExtendedKalmanFilter):
@@ -31,6 +33,12 @@ class EKFConfig(KalmanConfig):
     """``method=ekf`` (q = 1e-3: tuned on seed 100, see the README)."""
 
     name: ClassVar[str] = "ekf"
+
+    def check_system(self, system: System, key: str) -> None:
+        super().check_system(system, key)
+        if not system.has_jacobian():
+            raise ConfigError(f"method: ekf needs the Jacobian of f, and system {system.name} defines no "
+                              "jacobian (add one, or use method=ukf)")
 
     def build(self, ctx: BuildContext) -> EKFObserver:
         return EKFObserver(**self.kalman_kwargs(ctx))

@@ -63,11 +63,17 @@ class System:
     source: str = ""
 
     def f(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        """The vector field x' = f(x), ``(..., n) -> (..., n)``."""
         raise NotImplementedError
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
-        """df/dx at ``x`` of shape ``(..., n)``, returned with shape ``(..., n, n)``."""
-        raise NotImplementedError
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """df/dx at ``x`` of shape ``(..., n)``, returned with shape ``(..., n, n)`` (optional:
+        only the EKF needs it)."""
+        raise NotImplementedError(f"system {self.name} defines no jacobian")
+
+    @classmethod
+    def has_jacobian(cls) -> bool:
+        return cls.jacobian is not System.jacobian
 
     def h(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         """The measured output, shape ``(...,)`` (one output, as in the paper)."""

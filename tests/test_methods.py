@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
+from bench.checks import assert_f_batches, assert_jacobian_matches
 from bench.config import resolve
 from bench.identity import run_id
 from bench.pipeline import base_row, execute
@@ -34,15 +35,22 @@ def test_system_f_is_one_function_on_every_shape(system: str) -> None:
     """f of one state (the float path the ODE solver calls) equals f of a batch, bit for bit,
     and the Jacobian matches central differences."""
     sys_ = get_system(system)
-    x = sys_.sample_x0(np.random.default_rng(0), 7)
-    batch = sys_.f(x)
-    assert batch.shape == x.shape
-    for i in range(len(x)):
-        assert np.array_equal(sys_.f(x[i]), batch[i])
-    J = sys_.jacobian(x)
-    eps = 1e-6
-    fd = np.stack([(sys_.f(x + eps * e) - sys_.f(x - eps * e)) / (2 * eps) for e in np.eye(sys_.n)], -1)
-    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-6)
+    assert_f_batches(sys_)
+    assert_jacobian_matches(sys_)
+
+
+def test_the_jacobian_check_catches_a_wrong_jacobian() -> None:
+    from dataclasses import dataclass
+
+    from systems.vanderpol import VanDerPol
+
+    @dataclass(frozen=True)
+    class Wrong(VanDerPol):
+        def jacobian(self, x):  # noqa: ANN001, ANN202
+            return 1.01 * super().jacobian(x)
+
+    with pytest.raises(AssertionError, match="jacobian differs"):
+        assert_jacobian_matches(Wrong())
 
 
 @pytest.mark.parametrize("system", SYSTEMS)

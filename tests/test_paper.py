@@ -27,7 +27,8 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
         for ext in ("png", "pdf"):
             p = tmp_path / f"{fig}.{ext}"
             assert p in paths and p.stat().st_size > 1000, p
-        assert (SHIPPED / f"{fig}.png").exists(), f"{fig}.png is not shipped"
+            # Byte for byte the shipped file: no date or version stamp in PNG or PDF.
+            assert p.read_bytes() == (SHIPPED / f"{fig}.{ext}").read_bytes(), f"{fig}.{ext} differs"
 
 
 def test_shipped_table_and_report_agree() -> None:
