@@ -19,6 +19,7 @@ import bench.simulate as simulate_module
 from bench.kkl import KKLFilter
 from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
 from bench.simulate import measure, simulate, time_grid
+from bench.stages import stage
 from systems.base import System
 
 if TYPE_CHECKING:
@@ -108,7 +109,8 @@ def make_dataset(
     if key not in _DATASETS:
         if len(_DATASETS) >= 64:
             _DATASETS.clear()
-        _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed)
+        with stage("data"):
+            _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed)
     return _DATASETS[key]
 
 

@@ -16,6 +16,7 @@ from scipy.linalg import expm, solve_continuous_lyapunov
 from scipy.signal import lfilter
 
 from bench.records import ConfigError, Record, setting
+from bench.stages import stage
 
 if TYPE_CHECKING:
     from systems.base import System
@@ -97,6 +98,10 @@ class KKLFilter:
 
         Returns ``(batch, T, n_z)`` (or ``(T, n_z)``); ``z_k`` depends on ``y_0 .. y_{k-1}``.
         """
+        with stage("filtering"):
+            return self._filter(y, z0)
+
+    def _filter(self, y: np.ndarray, z0: np.ndarray | None) -> np.ndarray:
         Ad, Bd = self.discrete
         y = np.asarray(y, dtype=float)
         single = y.ndim == 1

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from bench.data import Dataset
+from bench.stages import stage
 from methods.base import Observer
 
 
@@ -14,12 +17,21 @@ def state_mse(x_hat: np.ndarray, x: np.ndarray) -> float:
 
 
 def evaluate(observer: Observer, data: Dataset, generalized: bool = True) -> dict[str, float | None]:
+    with stage("evaluation"):
+        return _evaluate(observer, data, generalized)
+
+
+def _evaluate(observer: Observer, data: Dataset, generalized: bool) -> dict[str, float | None]:
     """Run the observer on the test trajectories (started at z = 0 / its initial guess) and
     score after the burn-in: ``test_mse``, ``test_rmse = sqrt(test_mse)`` and, for scale, the
     RMSE of the trivial predictor x_hat = the training trajectory's mean (``trivial_rmse``), and
-    ``gen_mse``, the same loss from noiseless outputs: the generalized loss R_S of Theorem 1
+    ``estimate_seconds_per_step``, the estimate's wall time per time step of one trajectory
+    (the whole observer online: filter plus network, or predict plus update), and ``gen_mse``,
+    the same loss from noiseless outputs: the generalized loss R_S of Theorem 1
     (``generalized=False`` skips it: the model-based filters are not what the theorem bounds)."""
+    start = time.perf_counter()
     x_hat = observer.estimate(data.t_test, data.y_test)
+    per_step = (time.perf_counter() - start) / data.y_test.size  # filter + map, or predict + update
     k = data.k_burn
     if not np.all(np.isfinite(x_hat[:, k:])):
         raise FloatingPointError("estimate: non-finite state estimates on the test trajectories")
@@ -29,5 +41,5 @@ def evaluate(observer: Observer, data: Dataset, generalized: bool = True) -> dic
     if generalized:
         x_clean = observer.estimate(data.t_test, data.y_test_clean) if data.test_noise > 0 else x_hat
         gen_mse = state_mse(x_clean[:, k:], data.x_test[:, k:])
-    return {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)),
+    return {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
             "trivial_rmse": float(np.sqrt(trivial)), "gen_mse": gen_mse}

@@ -7,7 +7,9 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
 2. LipSDP: this suite's path (the LMI from blocks, compiled once, CVXOPT, verified) versus a
    plain element-wise cvxpy formulation compiled for every network; 2 x 64 by CVXOPT and by the
    structured barrier method; 2 x 256.
-3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory.
+3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory;
+6. the 35-run sweep end to end with its stage profile, against the authors'-style training alone;
+7. appending a row to a table of 10 000 rows against one of 100.
 """
 
 from __future__ import annotations
@@ -233,12 +235,96 @@ def bench_run() -> None:
            f"{status}; peak RSS of the run {peak:.0f} MiB")
 
 
+SWEEP = ["gamma=1,3,10,30,100,300,1000", "seed=0,1,2,3,4"]
+
+
+def bench_sweep(author_epochs: int = 300) -> None:
+    """The 35-run sweep (the paper's data and epochs) end to end from an empty results folder,
+    with a stage profile (``bench.stages``: seconds summed over the sweep's processes), against
+    the training alone of the same 35 networks one at a time in the authors'-style loop."""
+    import os
+
+    from bench.stages import read
+
+    with tempfile.TemporaryDirectory() as tmp:
+        profile = Path(tmp) / "stages.jsonl"
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *SWEEP,
+                              f"results_dir={tmp}/res", f"hydra.sweep.dir={tmp}/sweep"], cwd=ROOT,
+                             capture_output=True, text=True, env={**os.environ, "KKL_PROFILE": str(profile)})
+        wall = time.perf_counter() - t0
+        stages = read(str(profile)) if profile.exists() else {}
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import bench.run, bench.pipeline, bench.sweep, methods.wm"],
+                       cwd=ROOT, check=True)
+        start = time.perf_counter() - t0
+    status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    # The reference: the authors'-style training of the same 35 networks, one at a time (timed
+    # on 2 of them at the paper's epochs and extrapolated), on the paper's data of seed 0.
+    from hydra import compose, initialize_config_dir
+
+    from bench.config import resolve
+    from bench.data import dataset_for
+    from bench.run import CONF_DIR
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"), tempfile.TemporaryDirectory() as tmp:
+        spec = resolve(compose(config_name="config", overrides=[f"results_dir={tmp}"]))
+        data = dataset_for(spec)
+    z, x = torch.as_tensor(data.z_train), torch.as_tensor(data.x_train)
+    n_author = 2
+    t0 = time.perf_counter()
+    for g in (1.0, 1000.0)[:n_author]:
+        _author_train(z, x, author_epochs, 64, g)
+    author = (time.perf_counter() - t0) / n_author * 35
+    record("sweep", "35-run sweep end to end (batched launcher)", wall, author / wall,
+           f"{status}; ratio = the authors'-style training alone of the 35 networks one at a time "
+           f"({author:.0f} s, extrapolated from {n_author}) / this sweep's wall time")
+    record("sweep", "process start (imports)", start, None, "one python -c 'import bench.run, ...'")
+    total = sum(stages.values())
+    for name, seconds in sorted(stages.items(), key=lambda kv: -kv[1]):
+        record("stage", name, seconds, None, f"{100 * seconds / total:.0f} % of {total:.1f} s summed over "
+               "the sweep's processes (exclusive times)")
+
+
+def bench_table() -> None:
+    """Appending a row to a table of 100 rows against one of 10 000 (O(1): one line appended)."""
+    from bench.results import append_row
+
+    row = {"run_id": "x", "status": "ok", "system": "lorenz", "method": "wm", "gamma": 10.0, "seed": 0,
+           "test_rmse": 0.5, "train.lr": 0.01, "data.m": 2000}
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (100, 10_000):
+            table = Path(tmp) / f"runs{n}.csv"
+            append_row(table, {**row, "run_id": "r0"})
+            with open(table, "a") as fh:  # fill without timing
+                header = table.read_text().splitlines()[0].split(",")
+                line = table.read_text().splitlines()[1]
+                for i in range(1, n):
+                    fh.write(line.replace("r0", f"r{i}", 1) + "\n")
+            reps = 50
+            t0 = time.perf_counter()
+            for i in range(reps):
+                append_row(table, {**row, "run_id": f"new{i}"})
+            times[n] = (time.perf_counter() - t0) / reps
+            assert len(table.read_text().splitlines()) == n + reps + 1 and header
+    record("table", "append the 101st row", times[100], None)
+    record("table", "append the 10 001st row", times[10_000], times[10_000] / times[100],
+           "ratio = 10 001st / 101st (1 = O(1) in the table's size)")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.perf", description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
     parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
     parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
+    parser.add_argument("--only", choices=["sweep", "table"], help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
+    if args.only:
+        {"sweep": bench_sweep, "table": bench_table}[args.only]()
+        return 0
+    bench_sweep()
+    bench_table()
     bench_training(args.epochs)
     bench_lipsdp()
     bench_data()

@@ -22,6 +22,7 @@ from bench.kkl import h2_norm
 from bench.lipschitz import Certificate, certify
 from bench.metrics import evaluate, state_mse
 from bench.records import flatten
+from bench.stages import stage
 from bench.version import code_version
 from methods.base import NeuralKKLObserver, Observer
 
@@ -84,7 +85,8 @@ def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certific
     key = certificate_key(weights, data.z_train, spec.seed)
     cert = load_certificate(cache_dir, key) if cache_dir is not None else None
     if cert is None:
-        cert = certify(weights, points=data.z_train, seed=spec.seed)
+        with stage("certificates"):
+            cert = certify(weights, points=data.z_train, seed=spec.seed)
         if cache_dir is not None:
             save_certificate(cache_dir, key, cert)
     return cert
@@ -92,6 +94,11 @@ def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certific
 
 def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
     """The Lipschitz columns and Theorem 1's bound of a trained network."""
+    with stage("certificates"):
+        return _certificates(spec, weights, data, train_mse)
+
+
+def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
     cert = network_certificate(spec, weights, data)
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
     key = (data.x_train.tobytes(), data.z_train_clean.tobytes())

@@ -28,6 +28,7 @@ from bench.identity import run_id
 from bench.pipeline import base_row, execute, resolved_config
 from bench.registry import CONF_DIR, EXTENSIBLE_GROUPS, options, searchpath_from_argv
 from bench.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
+from bench.stages import stage
 
 GROUPS = ("system", "method", "train")
 BY_ID = "by_id"
@@ -82,6 +83,11 @@ def link_run_dir(spec: RunSpec, rid: str, run_dir: Path) -> Path:
 def task(cfg: DictConfig) -> float:
     """One run; returns its validation loss (``val_mse``; NaN for a failed run), the value a
     tuning sweeper (``hydra/sweeper=optuna``) minimizes."""
+    with stage("job"):
+        return run_task(cfg)
+
+
+def run_task(cfg: DictConfig) -> float:
     with warnings.catch_warnings(record=True) as caught:
         try:
             spec = resolve(cfg)

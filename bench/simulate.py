@@ -1,23 +1,33 @@
 """Simulation of a System on the dt grid and the noisy measurement model.
 
-Trajectories of a batch of initial conditions are integrated together as one stacked ODE by
-scipy's ``solve_ivp`` (DOP853, rtol = atol = 1e-10) and sampled on ``t_k = k * dt``.
+Each trajectory is integrated on its own by scipy's ``odeint`` (ODEPACK's LSODA: Adams
+methods up to order 12, switching to BDF where the problem is stiff), rtol = atol = 1e-12, and
+sampled on ``t_k = k * dt``. Against the DOP853 (``solve_ivp``, rtol = atol = 1e-10) this suite
+used before, it is about ten times faster (its steps are taken in Fortran, with one Python call
+of ``f`` per stage) and closer to a tighter reference (``tests/test_simulate.py``). Trajectories
+are not stacked into one ODE: an adaptive solver shares one step size over a stack, so a
+trajectory's numbers would depend on which others share its batch; one solve per trajectory
+keeps every trajectory a function of its own initial condition. The trajectories of a sweep are
+spread over processes instead (``bench.sweep``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import ODEintWarning, odeint
 
 from bench.identity import system_source
+from bench.stages import stage
 from systems.base import System
 
-RTOL = 1e-10
-ATOL = 1e-10
+RTOL = 1e-12
+ATOL = 1e-12
+MAX_STEPS = 5_000  # LSODA steps allowed between two grid points (~3 suffice here; a blow-up exhausts them)
 BLOW_UP = 1e6  # |x| beyond this ends the integration as a blow-up
 
 
@@ -61,7 +71,8 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
             return _MEMORY[key]
         except (OSError, ValueError):
             pass  # a torn file from a killed job: simulate again
-    x = _integrate(system, x0, t)
+    with stage("simulation"):
+        x = _integrate(system, x0, t)
     _MEMORY[key] = x
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -74,25 +85,23 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def _integrate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     batch, n = x0.shape
+    out = np.empty((batch, len(t), n))
 
-    def rhs(_t: float, flat: np.ndarray) -> np.ndarray:
-        return system.f(flat.reshape(batch, n)).ravel()
-
-    def rhs_one(_t: float, x: np.ndarray) -> np.ndarray:  # one trajectory: f's float path
+    def rhs(x: np.ndarray, _t: float) -> np.ndarray:  # one trajectory: f's float path
         return system.f(x)
 
-    def blow_up(_t: float, flat: np.ndarray) -> float:
-        return BLOW_UP - np.max(np.abs(flat))
-
-    blow_up.terminal = True  # type: ignore[attr-defined]
-    sol = solve_ivp(rhs_one if batch == 1 else rhs, (t[0], t[-1]), x0.ravel(), method="DOP853",
-                    t_eval=t, rtol=RTOL, atol=ATOL, events=blow_up)
-    if sol.status == 1:
-        raise SimulationError(f"simulation of {system.name} blew up (|x| > {BLOW_UP:g}) at t = "
-                              f"{sol.t_events[0][0]:.4g}")
-    if sol.status != 0 or sol.y.shape[1] != len(t) or not np.all(np.isfinite(sol.y)):
-        raise SimulationError(f"simulation of {system.name} failed: {sol.message}")
-    return sol.y.reshape(batch, n, len(t)).transpose(0, 2, 1)
+    for i in range(batch):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)  # reported below as a SimulationError
+            x, info = odeint(rhs, x0[i], t, rtol=RTOL, atol=ATOL, mxstep=MAX_STEPS, full_output=True)
+        finite = np.all(np.isfinite(x), axis=1) & (np.max(np.abs(x), axis=1) <= BLOW_UP)
+        if not finite.all():
+            k = int(np.argmin(finite))
+            raise SimulationError(f"simulation of {system.name} blew up (|x| > {BLOW_UP:g}) at t = {t[k]:.4g}")
+        if info["message"] != "Integration successful.":
+            raise SimulationError(f"simulation of {system.name} failed: {info['message']}")
+        out[i] = x
+    return out
 
 
 def measure(system: System, x: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:

@@ -19,6 +19,7 @@ import torch
 from bench.data import STREAM_BATCHES, STREAM_INIT, Dataset, stream
 from bench.kkl import KKLFilter
 from bench.records import ConfigError, Record, setting
+from bench.stages import stage
 from bench.train import StackModel, TrainConfig, train_stack
 from methods.relu_net import Weights, numpy_forward, save_weights
 from systems.base import System
@@ -173,11 +174,12 @@ def fit_together(
     x_va = torch.as_tensor(np.stack([d.x_val for d in datasets]), dtype=f64)
     for k, (member, d) in enumerate(zip(members, datasets, strict=False)):
         member.init_member(stack, k, member.init_generator(), torch.as_tensor(d.x_train.mean(0)))
-    result = train_stack(
-        stack, z_tr, x_tr, z_va, x_va, members[0].train_cfg,
-        batch_seeds=[m.batch_seed() for m in members],
-        regularizer=cls.regularizer(members), progress=progress, desc=desc,
-    )
+    with stage("training"):
+        result = train_stack(
+            stack, z_tr, x_tr, z_va, x_va, members[0].train_cfg,
+            batch_seeds=[m.batch_seed() for m in members],
+            regularizer=cls.regularizer(members), progress=progress, desc=desc,
+        )
     with torch.no_grad():
         weights: Weights = stack.explicit()
     K = len(members)

@@ -21,6 +21,8 @@ from hydra.core.utils import JobReturn, JobStatus, run_job, setup_globals
 from hydra.plugins.launcher import Launcher
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from bench.stages import stage
+
 
 @dataclass
 class BatchedLauncherConf:
@@ -85,8 +87,9 @@ def _run_share(share: list[tuple[int, DictConfig]], hydra_context: Any, task_fun
     Singleton.set_state(singleton_state)
     out = []
     for i, cfg in share:
-        ret = run_job(hydra_context=hydra_context, task_function=task_function, config=cfg,
-                      job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+        with stage("hydra"):
+            ret = run_job(hydra_context=hydra_context, task_function=task_function, config=cfg,
+                          job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
         if ret.status == JobStatus.COMPLETED:
             out.append((i, True, ret._return_value))
         else:
@@ -114,8 +117,9 @@ class BatchedLauncher(Launcher):
         assert self.config is not None and self.hydra_context is not None
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         from bench.config import ConfigError
-        self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
-                                        initial_job_idx)
+        with stage("compose"):
+            self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
+                                            initial_job_idx)
         try:
             specs = [spec_of(c) for c in self.job_configs]
         except ConfigError as exc:

@@ -110,7 +110,10 @@ def _resolved(d: dict[str, Any]) -> dict[str, Any]:
 
 class FastSweeper(BasicSweeper):
     def sweep(self, arguments: list[str]) -> Any:
-        self._check_all(arguments)
+        from bench.stages import stage
+
+        with stage("sweep check"):
+            self._check_all(arguments)
         return super().sweep(arguments)
 
     def _check_all(self, arguments: list[str]) -> None:

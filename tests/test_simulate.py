@@ -1,0 +1,53 @@
+"""The integrator: as accurate as the one it replaced (DOP853 at 1e-10), on the same attractor,
+and each trajectory a function of its own initial condition (not of its batch)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from bench import simulate
+from bench.registry import get_system
+
+
+def dop853(system, x0: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
+    sol = solve_ivp(lambda _t, x: system.f(x), (t[0], t[-1]), x0, method="DOP853", t_eval=t,
+                    rtol=tol, atol=tol)
+    return sol.y.T
+
+
+@pytest.mark.parametrize("name", ["lorenz", "rossler", "vanderpol", "duffing"])
+def test_short_horizon_error_is_at_most_the_old_solvers(name: str) -> None:
+    """Before chaotic divergence (10 time units, ~9 Lyapunov times of Lorenz), against DOP853 at
+    rtol = atol = 1e-13: the new trajectories are at least as close as the old solver's."""
+    system = get_system(name)
+    t = simulate.time_grid(10.0, 0.01)
+    for x0 in system.sample_x0(np.random.default_rng(3), 3):
+        reference = dop853(system, x0, t, 1e-13)
+        old = np.abs(dop853(system, x0, t, 1e-10) - reference).max()
+        new = np.abs(simulate._integrate(system, x0[None], t)[0] - reference).max()
+        print(f"{name}: max error over [0, 10]: new {new:.2e}, old {old:.2e}")
+        assert new <= max(old, 1e-9), (new, old)
+
+
+def test_attractor_statistics_agree_with_the_old_solver() -> None:
+    """Over the paper's horizon the trajectories of two solvers part (chaos), but they sample the
+    same attractor: per-component means and standard deviations after the burn-in agree."""
+    system = get_system("lorenz")
+    t = simulate.time_grid(500.0, 0.01)
+    x0 = system.sample_x0(np.random.default_rng(0), 1)[0]
+    old = dop853(system, x0, t, 1e-10)[2000:]
+    new = simulate._integrate(system, x0[None], t)[0, 2000:]
+    assert np.abs(new - old).max() > 0.1  # they do part: the comparison is statistical
+    np.testing.assert_allclose(new.mean(0), old.mean(0), atol=0.05)
+    np.testing.assert_allclose(new.std(0), old.std(0), rtol=0.05)
+
+
+def test_a_trajectory_does_not_depend_on_its_batch() -> None:
+    system = get_system("lorenz")
+    t = simulate.time_grid(30.0, 0.01)
+    x0 = system.sample_x0(np.random.default_rng(1), 3)
+    together = simulate._integrate(system, x0, t)
+    for i in range(3):
+        assert np.array_equal(simulate._integrate(system, x0[i:i + 1], t)[0], together[i])
