@@ -59,6 +59,30 @@ class EKFObserver(KalmanObserver):
     def update_args(self) -> tuple:
         return (self.h_jacobian, self.hx)
 
+    def run_batched(self, y: np.ndarray) -> np.ndarray:
+        """filterpy's ExtendedKalmanFilter.update and predict for a batch of filters: x (B, n),
+        P (B, n, n), scalar measurements y (B, T)."""
+        B, T = y.shape
+        n = self.system.n
+        eye = np.eye(n)
+        Q, R = self.q * eye, self.R
+        x = np.repeat(self.x0[None], B, axis=0)
+        P = np.repeat(self.P0[None], B, axis=0)
+        out = np.empty((B, T, n))
+        for k in range(T):
+            H = self.model.h_jacobian(x).reshape(B, 1, n)
+            PHT = P @ H.transpose(0, 2, 1)  # (B, n, 1)
+            K = PHT * (1.0 / (H @ PHT + R))  # S is 1 x 1: its inverse is 1 / S
+            x = x + K[..., 0] * (y[:, k] - self.model.h(x))[:, None]
+            I_KH = eye - K @ H
+            P = I_KH @ P @ I_KH.transpose(0, 2, 1) + (K * R) @ K.transpose(0, 2, 1)
+            P = 0.5 * (P + P.transpose(0, 2, 1))
+            out[:, k] = x
+            if k < T - 1:
+                x, F = rk4_step_jacobian(self.model, x, self.dt, self.n_sub)
+                P = F @ P @ F.transpose(0, 2, 1) + Q
+        return out
+
     def predict_all(self, filters: list[_NonlinearEKF]) -> None:
         x = np.stack([f.x for f in filters])
         x_next, F = rk4_step_jacobian(self.model, x, self.dt, self.n_sub)

@@ -66,6 +66,69 @@ class UKFObserver(KalmanObserver):
         ukf.P = self.P0.copy()
         return ukf
 
+    def run_batched(self, y: np.ndarray) -> np.ndarray:
+        """filterpy's UnscentedKalmanFilter (Merwe points, its weights) for a batch of filters:
+        x (B, n), P (B, n, n), sigma points (B, 2n + 1, n), scalar measurements y (B, T)."""
+        B, T = y.shape
+        n = self.system.n
+        points = MerweScaledSigmaPoints(n, alpha=self.alpha, beta=2.0, kappa=3.0 - n)
+        Wm, Wc = points.Wm, points.Wc
+        scale = points.alpha ** 2 * (n + points.kappa)  # lambda + n
+        Q = self.q * np.eye(n)
+        x = np.repeat(self.x0[None], B, axis=0)
+        P = np.repeat(self.P0[None], B, axis=0)
+        # The first predict (filterpy's order: predict before update), from the prior's points;
+        # then P is reset to P0 and the points stay those of the predicted (x, P).
+        sigmas = self._sigma_points(x, P, scale)
+        x, P_pred = self._unscented(sigmas, Wm, Wc, Q)
+        sigmas = self._sigma_points(x, P_pred, scale)
+        out = np.empty((B, T, n))
+        for k in range(T):
+            h = self.model.h(sigmas)  # (B, 2n + 1)
+            zp = h @ Wm
+            dz = h - zp[:, None]
+            S = (dz * dz) @ Wc + self.R
+            dx = sigmas - x[:, None]
+            Pxz = np.einsum("i,bij,bi->bj", Wc, dx, dz)
+            K = Pxz * (1.0 / S)[:, None]
+            x = x + K * (y[:, k] - zp)[:, None]
+            P = P - S[:, None, None] * K[:, :, None] * K[:, None, :]
+            P = 0.5 * (P + P.transpose(0, 2, 1))
+            out[:, k] = x
+            if k < T - 1:
+                propagated = rk4_step(self.model, self._sigma_points(x, P, scale), self.dt, self.n_sub)
+                x, P = self._unscented(propagated, Wm, Wc, Q)
+                sigmas = self._sigma_points(x, P, scale)  # filterpy's predict redraws the points
+        return out
+
+    @staticmethod
+    def _unscented(sigmas: np.ndarray, Wm: np.ndarray, Wc: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """filterpy's unscented_transform, batched: the weighted mean and covariance (+ Q)."""
+        x = np.einsum("i,bij->bj", Wm, sigmas)
+        d = sigmas - x[:, None]
+        return x, np.einsum("bij,i,bik->bjk", d, Wc, d) + Q
+
+    def _sigma_points(self, x: np.ndarray, P: np.ndarray, scale: float) -> np.ndarray:
+        """Merwe's points x, x + U_k, x - U_k with U the upper Cholesky factor of scale * P;
+        a P that lost positive definiteness is nudged as in the filterpy path."""
+        n = x.shape[-1]
+        try:
+            L = np.linalg.cholesky(scale * P)
+        except np.linalg.LinAlgError:
+            jitter = 1e-9 * np.eye(n)
+            L = np.empty_like(P)
+            for b in range(len(P)):
+                for attempt in range(7):
+                    try:
+                        L[b] = np.linalg.cholesky(scale * P[b])
+                        break
+                    except np.linalg.LinAlgError:
+                        P[b] = 0.5 * (P[b] + P[b].T) + jitter * 10.0**attempt * max(np.trace(P[b]), 1.0)
+                else:
+                    raise np.linalg.LinAlgError("ukf: covariance lost positive definiteness") from None
+        U = L.transpose(0, 2, 1)  # rows of U are the columns of L
+        return np.concatenate([x[:, None], x[:, None] + U, x[:, None] - U], axis=1)
+
     def predict_all(self, filters: list[_PrecomputedUKF]) -> None:
         n = self.system.n
         jitter = 1e-9 * np.eye(n)
