@@ -20,11 +20,11 @@ from bench.fitcache import load_certificate, load_fit, save_certificate, save_fi
 from bench.identity import certificate_key, run_source, training_id
 from bench.kkl import h2_norm
 from bench.lipschitz import Certificate, certify
-from bench.metrics import evaluate, state_mse
+from bench.metrics import evaluate
 from bench.records import flatten
 from bench.stages import stage
 from bench.version import code_version
-from methods.base import NeuralKKLObserver, Observer
+from methods.base import NeuralKKLObserver
 
 if TYPE_CHECKING:
     from bench.config import RunSpec
@@ -137,9 +137,9 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         info["history"] = report.history
         stage = "evaluate"
         network = getattr(observer, "weights", None) is not None  # a ReLU network: certificates
-        row.update(evaluate(observer, data, generalized=network))
-        if row.get("val_mse") is None:  # no validation samples (the filters): a validation run
-            row["val_mse"] = validation_mse(observer, spec)
+        # No validation samples (the filters): a validation trajectory, estimated with the test's.
+        validation = validation_run(spec) if row.get("val_mse") is None else None
+        row.update(evaluate(observer, data, generalized=network, validation=validation))
         if network:
             stage = "certificate"
             row.update(certificates(spec, observer.weights, data, row["train_mse"]))
@@ -165,11 +165,12 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
     return row
 
 
-def validation_mse(observer: Observer, spec: RunSpec) -> float:
-    """The paper's loss on the seed's validation trajectory after its burn-in (methods without
-    validation samples: so that every method has a val_mse to tune on, e.g. by Optuna)."""
-    t, x, y, k = validation_trajectory(spec)
-    return state_mse(observer.estimate(t, y)[:, k:], x[:, k:])
+def validation_run(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, int]:
+    """For methods without validation samples: the seed's validation trajectory (y, x, k_burn),
+    whose loss after the burn-in is their ``val_mse`` (so that every method has one to tune on,
+    e.g. by Optuna)."""
+    _t, x, y, k = validation_trajectory(spec)
+    return y, x, k
 
 
 def resolved_config(spec: RunSpec) -> dict[str, Any]:
