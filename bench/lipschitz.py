@@ -399,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         path = path / "weights.npz"
     try:
         weights = load_weights(path)
-        points = np.load(args.points) if args.points else None
+        points = np.load(args.points, allow_pickle=False) if args.points else None
     except (WeightsFileError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -87,13 +87,13 @@ def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFra
     df.to_csv(out_dir / "runs.csv", index=False, columns=COLUMNS)
     fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
     if len(fig1):
-        s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz")
+        s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz", allow_pickle=False)
         cols = {f"x{i + 1}": s["x"][:, i] for i in range(s["x"].shape[1])}
         cols |= {f"z{i + 1}": s["z"][:, i] for i in range(s["z"].shape[1])}
         pd.DataFrame(cols).to_csv(out_dir / "sample.csv", index=False)
     frames = []
     for _, row in df[(df.experiment == "fig4") & (df.status == "ok")].iterrows():
-        e = np.load(Path(row.run_dir) / "estimates.npz")
+        e = np.load(Path(row.run_dir) / "estimates.npz", allow_pickle=False)
         k0 = int(e["k_burn"])
         k1 = k0 + int(round(10.0 / (e["t"][1] - e["t"][0])))  # 10 time units, as the paper shows
         part = {"test_noise": row.test_noise, "t": e["t"][k0:k1]}

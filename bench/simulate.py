@@ -67,7 +67,7 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     path = CACHE_DIR / f"traj-{key}.npy" if CACHE_DIR is not None else None
     if path is not None and path.exists():
         try:
-            _MEMORY[key] = np.load(path)
+            _MEMORY[key] = np.load(path, allow_pickle=False)
             return _MEMORY[key]
         except (OSError, ValueError):
             pass  # a torn file from a killed job: simulate again
