@@ -149,8 +149,8 @@ def test_a_bad_value_in_an_experiment_file_stops_the_sweep_before_any_row(
 
 
 def test_every_job_of_a_large_sweep_is_checked(run_cli, fast_overrides, tmp_path, capsys) -> None:
-    """The bad value is the last of 2 001 jobs (the old check stopped looking at 2 000)."""
-    code = run_cli("-m", *fast_overrides, "gamma=1,-1", "seed=range(0,1000)", "noise=0")
+    """The first bad job is number 2 001 of 3 000 (the old check stopped looking after 2 000)."""
+    code = run_cli("-m", *fast_overrides, "gamma=1,2,-1", "seed=range(0,1000)", "noise=0")
     assert code == 2
     assert capsys.readouterr().err.strip().splitlines()[-1] == "error: gamma: must be > 0, got -1.0"
     assert not (tmp_path / "res" / "runs.csv").exists()
