@@ -130,11 +130,16 @@ def main(argv: list[str] | None = None) -> int:
         return 2  # a bad input: nothing ran, nothing to collect
     df = collect(work_dir, out_dir, EXPERIMENTS)
     from bench.plot import plot_all
-    from bench.report import write_report
+    from bench.report import read_timings, write_report, write_timings
 
     figures = plot_all(out_dir)
     wall = time.perf_counter() - start
-    write_report(out_dir, df, seconds, wall)
+    if args.skip_runs:  # the tables are the previous run's: so are their timings
+        timings = read_timings(out_dir)
+    else:
+        timings = {**seconds, "total": wall}
+        write_timings(out_dir, timings)
+    write_report(out_dir, df, timings)
     print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")
     return code
 

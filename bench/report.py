@@ -3,12 +3,14 @@ the paper says, what this suite measured (from ``runs.csv``) and a verdict by a 
 
 from __future__ import annotations
 
+import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from bench.version import code_version
+from bench.results import load
 
 
 def _fmt(v: float) -> str:
@@ -130,11 +132,34 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
     return rows
 
 
-def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float], wall: float) -> Path:
+TIMINGS = "timings.csv"
+
+
+def read_timings(out_dir: Path) -> dict[str, float]:
+    """The sweeps' wall times that ``bench.paper`` wrote beside the tables (``total`` included)."""
+    path = out_dir / TIMINGS
+    if not path.exists():
+        return {}
+    t = pd.read_csv(path)
+    return dict(zip(t.sweep, t.seconds.astype(float)))
+
+
+def write_timings(out_dir: Path, seconds: dict[str, float]) -> None:
+    pd.DataFrame({"sweep": list(seconds), "seconds": [round(v, 1) for v in seconds.values()]}).to_csv(
+        out_dir / TIMINGS, index=False)
+
+
+def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> Path:
+    """REPORT.md from the tables alone (``runs.csv`` and ``timings.csv``): regenerated from the
+    same tables it is the same bytes."""
+    code = ", ".join(sorted(set(df.code_version.dropna()))) or "unknown"
+    sources = ", ".join(sorted(set(df.source_hash.dropna()))) if "source_hash" in df else ""
+    seconds = {k: v for k, v in timings.items() if k != "total"}
+    wall = timings.get("total", float("nan"))
     lines = [
         "# Reproduction report: Tang, Lipschitz-bounded KKL observers (Sec. IV, Lorenz)",
         "",
-        f"Written by `python -m bench.paper` (code {code_version()}); every number below is computed "
+        f"Written by `python -m bench.paper` (code {code}; source hashes {sources}); every number below is computed "
         "from `runs.csv` in this folder by `bench/report.py`, with the verdict rule in that file. "
         f"{len(df)} runs, {int((df.status == 'ok').sum())} ok.",
         "",
@@ -165,3 +190,16 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float], wal
     path = out_dir / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.report", description=(
+        "Write REPORT.md from a reproduction folder's runs.csv and timings.csv."))
+    parser.add_argument("dir", nargs="?", default=str(Path(__file__).resolve().parent.parent / "results" / "paper"))
+    out_dir = Path(parser.parse_args(argv).dir)
+    print(write_report(out_dir, load(out_dir / "runs.csv"), read_timings(out_dir)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

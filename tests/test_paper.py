@@ -31,6 +31,15 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
             assert p.read_bytes() == (SHIPPED / f"{fig}.{ext}").read_bytes(), f"{fig}.{ext} differs"
 
 
+def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
+    from bench.report import read_timings, write_report
+
+    for name in ("runs.csv", "timings.csv"):
+        shutil.copy(SHIPPED / name, tmp_path / name)
+    path = write_report(tmp_path, load(tmp_path / "runs.csv"), read_timings(tmp_path))
+    assert path.read_bytes() == (SHIPPED / "REPORT.md").read_bytes()
+
+
 def test_shipped_table_and_report_agree() -> None:
     df = load(SHIPPED / "runs.csv")
     assert set(df.experiment) >= {"fig1", "fig2", "fig2_ref", "fig3", "fig3_ref", "fig4"}
