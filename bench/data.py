@@ -1,8 +1,9 @@
 """Data sets by the paper's protocol (Sec. IV).
 
-One training trajectory from x0 ~ the system's initial distribution, simulated on [0, t_end];
-the filter starts from z(0) = 0; m instants drawn uniformly without replacement from the grid in
-[burn_in, t_end]; a random split into training (1 - val_fraction) and validation. Test data are
+One training trajectory (``data.n_train`` of them; the paper has one) from x0 ~ the system's
+initial distribution, simulated on [0, t_end]; the filter starts from z(0) = 0; m instants drawn
+uniformly without replacement from the grid points in [burn_in, t_end] of all of them; a random
+split into training (1 - val_fraction) and validation. Test data are
 n_test fresh trajectories on [0, t_test], the observer again started at z(0) = 0, scored after the
 burn-in. Every random draw comes from its own stream of ``seed`` so that, e.g., changing the test
 noise leaves the training data unchanged.
@@ -43,7 +44,8 @@ class DataConfig(Record):
 
     t_end: float | None = positive(None, "training horizon (null: the system's)")
     dt: float = positive(0.01, "the sampling step of simulation, output and filter")
-    m: int = at_least(2, 2000, "instants sampled from the training trajectory")
+    m: int = at_least(2, 2000, "instants sampled from the training trajectories")
+    n_train: int | None = at_least(1, None, "training trajectories, each from its own initial state (null: the system's)")
     burn_in: float | None = nonneg(None, "time dropped before sampling and scoring (null: the system's)")
     val_fraction: float = setting(0.2, gt=0, lt=1, doc="share of the m samples held out for validation")
     n_test: int = at_least(1, 5, "fresh test trajectories")
@@ -52,19 +54,21 @@ class DataConfig(Record):
     def for_system(self, system: System, key: str = "data") -> DataConfig:
         """The record with the system's defaults filled in and every cross-key rule checked."""
         t_end = system.t_end if self.t_end is None else self.t_end
+        n_train = system.n_train if self.n_train is None else self.n_train
         burn_in = system.burn_in if self.burn_in is None else self.burn_in
         if burn_in >= t_end:
             raise ConfigError(f"{key}.burn_in: must be below {key}.t_end = {t_end}, got {burn_in}")
-        n_grid = int(round((t_end - burn_in) / self.dt)) + 1
+        n_grid = (int(round(t_end / self.dt)) - int(round(burn_in / self.dt)) + 1) * n_train
         if self.m > n_grid:
-            raise ConfigError(f"{key}.m: at most {n_grid} grid points lie in [burn_in, t_end], got {self.m}")
+            raise ConfigError(f"{key}.m: at most {n_grid} grid points lie in [burn_in, t_end] "
+                              f"({n_train} trajectories), got {self.m}")
         n_val = int(round(self.val_fraction * self.m))
         if n_val < 1 or self.m - n_val < 1:
             raise ConfigError(f"{key}.val_fraction: must leave both splits non-empty (with {key}.m = "
                               f"{self.m}), got {self.val_fraction}")
         if self.t_test <= burn_in:
             raise ConfigError(f"{key}.t_test: must exceed {key}.burn_in = {burn_in}, got {self.t_test}")
-        return replace(self, t_end=float(t_end), burn_in=float(burn_in))
+        return replace(self, t_end=float(t_end), burn_in=float(burn_in), n_train=int(n_train))
 
 
 @dataclass
@@ -94,6 +98,7 @@ class Dataset:
     x_mean: np.ndarray
     noise: float
     test_noise: float
+    state_names: tuple[str, ...] = ()
 
 
 _DATASETS: dict[str, Dataset] = {}
@@ -103,7 +108,10 @@ def make_dataset(
     system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
 ) -> Dataset:
     """Simulate, measure, filter and sample by the paper's protocol (memoized per process: the
-    runs of a sweep that share system, filter, data settings, noise levels and seed share it)."""
+    runs of a sweep that share system, filter, data settings, noise levels and seed share it).
+    Keys left null in ``cfg`` take the system's defaults."""
+    if None in (cfg.t_end, cfg.burn_in, cfg.n_train):
+        cfg = cfg.for_system(system)
     key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), float(test_noise),
                 int(seed)))
     if key not in _DATASETS:
@@ -137,40 +145,45 @@ def _make_dataset(
     system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
 ) -> Dataset:
     t = time_grid(cfg.t_end, cfg.dt)
-    x = simulate(system, system.sample_x0(stream(seed, STREAM_TRAIN_X0), 1), t)
+    k_traj = cfg.n_train
+    x = simulate(system, system.sample_x0(stream(seed, STREAM_TRAIN_X0), k_traj), t)  # (k, T, n)
     y_clean = system.h(x)
     y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
-    z = kkl.filter(y)[0]
-    z_clean = kkl.filter(y_clean)[0] if noise > 0 else z
-    z_apart = kkl.filter(y_clean, z0=z_clean[-1])[0]
+    z = kkl.filter(y)
+    z_clean = kkl.filter(y_clean) if noise > 0 else z
+    z_apart = kkl.filter(y_clean, z0=z_clean[:, -1])
 
+    # The m instants are drawn from every (trajectory, grid point) pair after the burn-in; with
+    # one trajectory this is the paper's protocol, draw for draw.
     k_burn = int(round(cfg.burn_in / cfg.dt))
-    candidates = np.arange(k_burn, len(t))
-    if cfg.m > len(candidates):
-        raise ValueError(f"data.m: {cfg.m} exceeds the {len(candidates)} grid points after burn-in")
+    per_traj = len(t) - k_burn
+    if cfg.m > k_traj * per_traj:
+        raise ValueError(f"data.m: {cfg.m} exceeds the {k_traj * per_traj} grid points after burn-in")
     rng = stream(seed, STREAM_SAMPLE)
-    idx = rng.choice(candidates, size=cfg.m, replace=False)
+    flat = rng.choice(k_traj * per_traj, size=cfg.m, replace=False)
     perm = rng.permutation(cfg.m)
     n_val = int(round(cfg.val_fraction * cfg.m))
-    train, val = idx[perm[n_val:]], idx[perm[:n_val]]
+    traj, idx = flat // per_traj, k_burn + flat % per_traj
+    train, val = perm[n_val:], perm[:n_val]
 
     t_test = time_grid(cfg.t_test, cfg.dt)
     x_test = simulate(system, system.sample_x0(stream(seed, STREAM_TEST_X0), cfg.n_test), t_test)
     y_test_clean = system.h(x_test)
     y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
     return Dataset(
-        z_train=z[train],
-        x_train=x[0, train],
-        z_val=z[val],
-        x_val=x[0, val],
-        z_train_clean=z_clean[train],
+        z_train=z[traj[train], idx[train]],
+        x_train=x[traj[train], idx[train]],
+        z_val=z[traj[val], idx[val]],
+        x_val=x[traj[val], idx[val]],
+        z_train_clean=z_clean[traj[train], idx[train]],
         t_test=t_test,
         x_test=x_test,
         y_test=y_test,
         y_test_clean=y_test_clean,
         k_burn=k_burn,
-        eps=float(np.linalg.norm(z_apart[idx] - z_clean[idx], axis=1).max()),
-        x_mean=x[0, k_burn:].mean(axis=0),
+        eps=float(np.linalg.norm(z_apart[traj, idx] - z_clean[traj, idx], axis=1).max()),
+        x_mean=x[:, k_burn:].reshape(-1, system.n).mean(axis=0),
         noise=float(noise),
         test_noise=float(test_noise),
+        state_names=system.names(),
     )

@@ -50,7 +50,9 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     if generalized:
         x_clean = observer.estimate(data.t_test, data.y_test_clean) if data.test_noise > 0 else x_hat
         gen_mse = state_mse(x_clean[:, k:], data.x_test[:, k:])
+    per_state = np.sqrt(np.mean((x_hat[:, k:] - data.x_test[:, k:]) ** 2, axis=(0, 1)))
     out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
+           **{f"rmse_{name}": float(v) for name, v in zip(data.state_names, per_state)},
            "trivial_rmse": float(np.sqrt(trivial)), "gen_mse": gen_mse}
     if validation is not None:
         _, x_val, kv = validation

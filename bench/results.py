@@ -38,6 +38,7 @@ EXTRA_COLUMNS = [
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.")
+PER_STATE_PREFIX = "rmse_"  # rmse_NAME: the test RMSE of one state (names from the system)
 
 FLOAT_COLUMNS = [
     "gamma", "weight", "noise", "test_noise", "train_mse", "val_mse", "test_rmse", "lip_pon",
@@ -56,6 +57,9 @@ class ResultsFormatError(ValueError):
 
 
 def is_setting_column(name: str) -> bool:
+    """A column whose name the run brings: a setting (``train.lr``) or a per-state RMSE."""
+    if name.startswith(PER_STATE_PREFIX):
+        return len(name) > len(PER_STATE_PREFIX)
     return name.startswith(SETTING_PREFIXES) and len(name.split(".")[-1]) > 0
 
 

@@ -239,6 +239,9 @@ def validate_argv(argv: list[str]) -> None:
         except (HydraException, OmegaConfBaseException) as exc:
             print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
             sys.exit(2)
+        except (ValueError, TypeError) as exc:  # Hydra's own checks of an override's form
+            print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+            sys.exit(2)
         if any(o.is_sweep_override() for o in parsed):
             return  # the sweeper checks every job
         try:

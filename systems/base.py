@@ -48,8 +48,9 @@ class System:
 
     Defaults for the benchmark protocol live beside the model so that a new system is one file:
     ``t_end`` (training horizon), ``burn_in`` (time dropped before sampling / scoring),
-    ``x0_low``/``x0_high`` (the box the initial conditions are drawn from, uniformly) and the default
-    KKL pair ``kkl_A``/``kkl_B``.
+    ``x0_low``/``x0_high`` (the box the initial conditions are drawn from, uniformly), the default
+    KKL pair ``kkl_A``/``kkl_B``, ``n_train`` (training trajectories: more than one where one orbit
+    cannot cover the test set) and ``state_names`` (the per-state columns; default x1, ..., xn).
     """
 
     name: str = "system"
@@ -60,6 +61,8 @@ class System:
     x0_high: tuple[float, ...] = field(default_factory=tuple)
     kkl_A: tuple[tuple[float, ...], ...] = field(default_factory=tuple)
     kkl_B: tuple[float, ...] = field(default_factory=tuple)
+    n_train: int = 1
+    state_names: tuple[str, ...] = field(default_factory=tuple)
     source: str = ""
 
     def f(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
@@ -92,6 +95,10 @@ class System:
         """Initial conditions, uniform in the box ``[x0_low, x0_high]``, shape ``(count, n)``."""
         low, high = np.asarray(self.x0_low, float), np.asarray(self.x0_high, float)
         return rng.uniform(low, high, size=(count, self.n))
+
+    def names(self) -> tuple[str, ...]:
+        """The states' names (``rmse_NAME`` columns)."""
+        return self.state_names or tuple(f"x{i + 1}" for i in range(self.n))
 
     @classmethod
     def param_names(cls) -> list[str]:

@@ -22,6 +22,7 @@ class Duffing(System):
         tuple(-float(k) if i == j else 0.0 for j in range(5)) for i, k in enumerate(range(1, 6))
     )
     kkl_B: tuple[float, ...] = (1.0,) * 5
+    n_train: int = 5  # each orbit keeps its energy: one trajectory covers one orbit only
     source: str = "n_z = 2n + 1 = 5 (Brivadis et al. 2023); eigenvalues -1..-5 chosen here"
 
     def f(self, x: np.ndarray) -> np.ndarray:

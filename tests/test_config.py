@@ -104,7 +104,8 @@ def test_rows_of_a_tuning_sweep_differ_in_the_swept_column(tmp_path: Path) -> No
     ignore = {"run_id", "run_dir", "created", "method.q", "test_rmse", "test_mse", "trivial_rmse", "val_mse",
               "estimate_seconds_per_step",
               "fit_seconds"}
-    same = [c for c in df.columns if c not in ignore and df[c].nunique(dropna=False) > 1]
+    same = [c for c in df.columns if c not in ignore and not c.startswith("rmse_")
+            and df[c].nunique(dropna=False) > 1]
     assert same == [], same
     # A model-mismatch row is told apart from a true-model row.
     spec = resolve(composed("method=ekf", "+method.model.rho=20", f"results_dir={tmp_path}"))

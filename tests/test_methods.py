@@ -62,6 +62,10 @@ def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: 
     assert np.isfinite(row["test_rmse"]) and row["test_rmse"] > 0
     assert (row["gamma"] is not None) == (method == "wm")
     assert (row["weight"] is not None) == (method == "pon")
+    # One test RMSE per state, named after the system's states; their mean square is test_mse.
+    per_state = [v for k, v in row.items() if k.startswith("rmse_")]
+    assert len(per_state) == get_system(system).n
+    assert np.mean(np.square(per_state)) * len(per_state) == pytest.approx(row["test_mse"], rel=1e-9)
     neural = method in ("mlp", "wm", "pon")
     assert (row.get("lip_sdp") is not None) == neural
     assert (row.get("train_mse") is not None) == neural
