@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.results import COLUMNS, load
+from bench.results import header_for, load
 
 # fig3 first: it trains the gamma = 10, seed 0 network that fig1 and fig4 then take from the cache.
 EXPERIMENTS = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
@@ -84,7 +84,7 @@ def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFra
     df = df[df.experiment.isin(experiments)].copy()
     df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
     out_dir.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out_dir / "runs.csv", index=False, columns=COLUMNS)
+    df.to_csv(out_dir / "runs.csv", index=False, columns=header_for(list(df.columns)))  # every setting too
     fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
     if len(fig1):
         s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz", allow_pickle=False)

@@ -42,6 +42,7 @@ def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: 
 
 def test_shipped_table_and_report_agree() -> None:
     df = load(SHIPPED / "runs.csv")
+    assert {"train.lr", "data.m", "kkl.A", "system.params.rho", "method.q", "rmse_x1"} <= set(df.columns)
     assert set(df.experiment) >= {"fig1", "fig2", "fig2_ref", "fig3", "fig3_ref", "fig4"}
     fig2 = df[df.experiment == "fig2"]
     assert fig2.seed.nunique() >= 5 and fig2.gamma.nunique() == 7
