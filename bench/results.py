@@ -167,6 +167,9 @@ def _raw_rows(table: Path, strict: bool) -> tuple[list[dict[str, str]], int]:
     for n, fields in enumerate(lines[1:], start=2):
         if not fields:
             continue
+        if n == len(lines) and torn_tail:
+            bad += 1  # a line without its newline is an append still being written (or killed)
+            continue
         problem = None
         if len(fields) != len(header):
             problem = f"{len(fields)} fields for {len(header)} columns"
@@ -174,9 +177,6 @@ def _raw_rows(table: Path, strict: bool) -> tuple[list[dict[str, str]], int]:
             status = fields[1]
             if status != "ok" and not status.startswith("failed"):
                 problem = f"unknown status {status!r}"
-        if problem and n == len(lines) and torn_tail:
-            bad += 1  # the torn tail of a killed append is never a row
-            continue
         if problem:
             if strict:
                 raise ResultsFormatError(f"{table}: row {n} does not parse ({problem}); "
