@@ -146,7 +146,7 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:
-            np.savez(run_dir / "estimates.npz", t=data.t_test, x=data.x_test[0],
+            np.savez(run_dir / "estimates.npz", t=data.t_test, x=data.x_test[0], y=data.y_test[0],
                      x_hat=observer.estimate(data.t_test, data.y_test[:1])[0], k_burn=data.k_burn)
         if spec.run.save_sample:
             np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),

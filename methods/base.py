@@ -21,7 +21,7 @@ from bench.kkl import KKLFilter
 from bench.records import ConfigError, Record, setting
 from bench.stages import stage
 from bench.train import StackModel, TrainConfig, train_stack
-from methods.relu_net import Weights, numpy_forward, save_weights
+from methods.relu_net import Weights, load_weights, numpy_forward, save_weights
 from systems.base import System
 
 
@@ -93,8 +93,19 @@ class Observer(ABC):
     @abstractmethod
     def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray: ...
 
-    def save(self, run_dir: Path) -> None:  # noqa: B027 - optional hook
-        """Write the trained model into the run directory (default: nothing to write)."""
+    def save(self, run_dir: Path) -> None:
+        """Write the trained model into the run directory (default: ``weights.npz`` if the
+        observer has ``weights``, a plain ReLU network)."""
+        if getattr(self, "weights", None) is not None:
+            save_weights(run_dir / "weights.npz", self.weights)
+
+    def load(self, run_dir: Path) -> None:
+        """Read back what :meth:`save` wrote (``python -m bench.estimate``); default: the
+        ``weights.npz`` of a network."""
+        path = run_dir / "weights.npz"
+        if not path.exists():
+            raise FileNotFoundError(f"{run_dir}: no weights.npz for {self.name or type(self).__name__}")
+        self.weights = load_weights(path)
 
 
 class NeuralKKLObserver(Observer):

@@ -11,6 +11,7 @@ guess is the attractor's mean (the training trajectory's, after burn-in).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,6 +62,14 @@ class KalmanObserver(Observer):
         self.x0 = np.asarray(data.x_mean, dtype=float)
         self.P0 = self.p0 * np.diag(np.var(data.x_train, axis=0))
         return FitReport()
+
+    def save(self, run_dir: Path) -> None:
+        """The initial guess and covariance (what fit learned), for ``python -m bench.estimate``."""
+        np.savez(run_dir / "kalman.npz", x0=self.x0, P0=self.P0)
+
+    def load(self, run_dir: Path) -> None:
+        with np.load(run_dir / "kalman.npz", allow_pickle=False) as f:
+            self.x0, self.P0 = f["x0"], f["P0"]
 
     def h_jacobian(self, x: np.ndarray) -> np.ndarray:
         return self.model.h_jacobian(x).reshape(1, -1)

@@ -50,7 +50,8 @@ class System:
     ``t_end`` (training horizon), ``burn_in`` (time dropped before sampling / scoring),
     ``x0_low``/``x0_high`` (the box the initial conditions are drawn from, uniformly), the default
     KKL pair ``kkl_A``/``kkl_B``, ``n_train`` (training trajectories: more than one where one orbit
-    cannot cover the test set) and ``state_names`` (the per-state columns; default x1, ..., xn).
+    cannot cover the test set), ``state_names`` (the per-state columns; default x1, ..., xn) and
+    ``output_name`` (the measured output's column in a recording, ``python -m bench.estimate``).
     """
 
     name: str = "system"
@@ -63,6 +64,7 @@ class System:
     kkl_B: tuple[float, ...] = field(default_factory=tuple)
     n_train: int = 1
     state_names: tuple[str, ...] = field(default_factory=tuple)
+    output_name: str = "y"
     source: str = ""
 
     def f(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
