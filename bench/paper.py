@@ -137,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.skip_runs:  # the tables are the previous run's: so are their timings
         timings = read_timings(out_dir)
     else:
-        timings = {**seconds, "total": wall}
-        write_timings(out_dir, timings)
+        write_timings(out_dir, {**seconds, "total": wall})
+        timings = read_timings(out_dir)  # as written (rounded): the report regenerates from it
     write_report(out_dir, df, timings)
     print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")
     return code
