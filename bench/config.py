@@ -120,6 +120,15 @@ class RunSpec:
     def weight(self) -> float | None:
         return getattr(self.method, "weight", None)
 
+    def resolved(self) -> dict[str, Any]:
+        """The run's whole resolved config, every record with its defaults (``run.yaml``); the
+        row's setting columns and the run's identity are views of it."""
+        return {**self.run.values(), "test_noise": self.test_noise,
+                "system": {"_target_": self.system_target, "params": self.system.params()},
+                "method": {"_target_": self.method_target, **self.method.values()},
+                "train": self.train.values(), "data": self.data.values(),
+                "kkl": {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist()}}
+
     def build_observer(self) -> Observer:
         """The (unfitted) observer: the method record's factory."""
         return self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,

@@ -129,16 +129,18 @@ def dataset_for(spec: RunSpec) -> Dataset:
     return make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
 
 
-def validation_trajectory(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+def validation_trajectory(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, int]:
     """For methods without validation samples (the model-based filters): one fresh trajectory of
-    ``data.t_test`` from the seed's own validation stream, measured at the training noise level
-    (the environment a model is selected in). Returns ``(t, x (1, T, n), y (1, T), k_burn)``."""
+    ``data.t_test`` (the test grid) from the seed's own validation stream, measured at the
+    training noise level (the environment a model is selected in); its loss after the burn-in
+    is their ``val_mse``, so that every method has one to tune on (e.g. by Optuna). Returns
+    ``(y (1, T), x (1, T, n), k_burn)``, what :func:`bench.metrics.evaluate` takes."""
     simulate_module.CACHE_DIR = spec.cache_dir
     cfg, system = spec.data, spec.system
     t = time_grid(cfg.t_test, cfg.dt)
     x = simulate(system, system.sample_x0(stream(spec.seed, STREAM_VAL_X0), 1), t)
     y = measure(system, x, spec.noise, stream(spec.seed, STREAM_VAL_NOISE))
-    return t, x, y, int(round(cfg.burn_in / cfg.dt))
+    return y, x, int(round(cfg.burn_in / cfg.dt))
 
 
 def _make_dataset(

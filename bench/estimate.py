@@ -35,8 +35,6 @@ def load_run(run_dir: Path) -> tuple[RunSpec, object]:
     if not path.is_file():
         raise EstimateError(f"{run_dir}: not a run directory (no run.yaml)")
     config = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
-    system = config.get("system", {})
-    config["system"] = {"_target_": system.get("_target_"), "params": system.get("params", {})}
     config["results_dir"] = tempfile.gettempdir()  # nothing is written; the run's folder may be gone
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

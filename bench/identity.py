@@ -150,25 +150,29 @@ def _hash(obj: Any, digits: int) -> str:
 
 
 def config_identity(spec: RunSpec) -> dict[str, Any]:
-    """The resolved config of a run that defines its result (paths and bookkeeping left out)."""
-    return {
-        "system": {"_target_": spec.system_target, **spec.system.params()},
-        "method": {"_target_": spec.method_target, **spec.method.values()},
-        "train": spec.train.values() if spec.trains else None,
-        "data": spec.data.values(),
-        "kkl": {"A": spec.kkl.A.tolist(), "B": spec.kkl.B.tolist()},
-        "noise": spec.noise, "test_noise": spec.test_noise, "seed": spec.seed,
-        "alpha": spec.alpha, "experiment": spec.experiment,
-    }
+    """The resolved config of a run that defines its result: every key but the bookkeeping ones
+    (paths, threads, caching, ...), the top-level ``gamma`` (a method that uses it has it in its
+    own record) and, for a method that does not train, ``train``."""
+    from bench.config import BOOKKEEPING
+
+    ident = {k: v for k, v in spec.resolved().items() if k not in (*BOOKKEEPING, "gamma")}
+    if not spec.trains:
+        ident["train"] = None
+    return ident
+
+
+def _sources(spec: RunSpec, stages: tuple[str, ...]) -> str:
+    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)), *stages])
 
 
 def run_source(spec: RunSpec) -> str:
     """The hash of the sources that produce a run's row."""
-    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)), *RUN_MODULES])
+    return _sources(spec, RUN_MODULES)
 
 
 def fit_source(spec: RunSpec) -> str:
-    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)), *FIT_MODULES])
+    """The hash of the sources that produce a run's trained network."""
+    return _sources(spec, FIT_MODULES)
 
 
 def run_id(spec: RunSpec) -> str:

@@ -41,19 +41,16 @@ def setting_columns(spec: RunSpec) -> dict[str, Any]:
     ``method.q``, ``method.model.rho``, ``train.lr``, ``data.m``, ``kkl.A``), the few in
     :data:`LEGACY_COLUMNS` under their older names. ``train.*`` is empty for methods that do
     not train."""
-    run = spec.run.values()
-    cols: dict[str, Any] = {k: v for k, v in run.items() if k not in ("gamma", "results_dir")}
-    cols["test_noise"] = spec.test_noise
-    cols.update(flatten("system.params", spec.system.params()))
-    method = flatten("method", spec.method.values())
-    if "method.hidden" in method:
-        method["method.hidden"] = "-".join(map(str, spec.method.values()["hidden"]))
-    cols.update(method)
-    if spec.trains:
-        cols.update(flatten("train", spec.train.values()))
-    cols.update(flatten("data", spec.data.values()))
-    cols.update({"kkl.A": flatten("", {"A": spec.kkl.A.tolist()})["A"],
-                 "kkl.B": flatten("", {"B": spec.kkl.B.tolist()})["B"]})
+    config = spec.resolved()
+    for key in ("gamma", "results_dir"):  # gamma: the method's, if it has one; the path: run_dir
+        del config[key]
+    for group in ("system", "method"):
+        del config[group]["_target_"]
+    if not spec.trains:
+        del config["train"]
+    cols = flatten("", config)
+    if "hidden" in config["method"]:
+        cols["method.hidden"] = "-".join(map(str, config["method"]["hidden"]))
     return {LEGACY_COLUMNS.get(k, k): v for k, v in cols.items()}
 
 
@@ -138,7 +135,7 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         stage = "evaluate"
         network = getattr(observer, "weights", None) is not None  # a ReLU network: certificates
         # No validation samples (the filters): a validation trajectory, estimated with the test's.
-        validation = validation_run(spec) if row.get("val_mse") is None else None
+        validation = validation_trajectory(spec) if row.get("val_mse") is None else None
         row.update(evaluate(observer, data, generalized=network, validation=validation))
         if network:
             stage = "certificate"
@@ -160,23 +157,6 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         v = row.get(key)
         if v is not None and not math.isfinite(v):
             row["status"] = f"failed:{stage}"
-    metrics = {**row, "config": resolved_config(spec), **info}
+    metrics = {**row, "config": spec.resolved(), **info}
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
     return row
-
-
-def validation_run(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, int]:
-    """For methods without validation samples: the seed's validation trajectory (y, x, k_burn),
-    whose loss after the burn-in is their ``val_mse`` (so that every method has one to tune on,
-    e.g. by Optuna)."""
-    _t, x, y, k = validation_trajectory(spec)
-    return y, x, k
-
-
-def resolved_config(spec: RunSpec) -> dict[str, Any]:
-    """The run's whole resolved config, every record with its defaults (``run.yaml``)."""
-    return {**spec.run.values(), "test_noise": spec.test_noise,
-            "system": {"_target_": spec.system_target, "params": spec.system.params()},
-            "method": {"_target_": spec.method_target, **spec.method.values()},
-            "train": spec.train.values(), "data": spec.data.values(),
-            "kkl": {"A": spec.kkl.A.tolist(), "B": spec.kkl.B.tolist()}}

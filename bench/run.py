@@ -25,8 +25,8 @@ from omegaconf.errors import ConfigAttributeError
 import bench.schema  # noqa: F401 - registers the structured-config schema
 from bench.config import ConfigError, RunSpec, resolve
 from bench.identity import run_id
-from bench.pipeline import base_row, execute, resolved_config
-from bench.registry import CONF_DIR, EXTENSIBLE_GROUPS, options, searchpath_from_argv
+from bench.pipeline import base_row, execute
+from bench.registry import CONF_DIR, options, searchpath_from_argv
 from bench.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
 from bench.stages import stage
 
@@ -113,7 +113,7 @@ def run_task(cfg: DictConfig) -> float:
         return done[rid]
     torch.set_num_threads(spec.run.threads)
     np.seterr(all="ignore")
-    OmegaConf.save(OmegaConf.create(resolved_config(spec)), run_dir / "run.yaml")
+    OmegaConf.save(OmegaConf.create(spec.resolved()), run_dir / "run.yaml")
     row = execute(spec, run_dir, base_row(spec, rid, run_dir))
     append_row(table, row)
     link = link_run_dir(spec, rid, run_dir)
@@ -158,11 +158,6 @@ def sweep_keys(hc: Any) -> list[str]:
     return _SWEEP_KEYS[sweep_dir]
 
 
-def allowed_choices(group: str, searchpath: list[str]) -> list[str]:
-    return sorted(options(group, searchpath)) if group in EXTENSIBLE_GROUPS else sorted(
-        p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-
-
 def check_group_choices(argv: list[str]) -> None:
     """One-line errors for an unknown config-group choice (Hydra's own message spans lines),
     naming every allowed value, those of ``hydra.searchpath`` folders too."""
@@ -173,7 +168,7 @@ def check_group_choices(argv: list[str]) -> None:
         key, value = arg.split("=", 1)
         key = key.lstrip("+~")
         if key in GROUPS:
-            allowed = allowed_choices(key, searchpath)
+            allowed = sorted(options(key, searchpath))
             for choice in value.split(","):
                 if choice and choice not in allowed:
                     print(f"error: {key}: must be one of {', '.join(allowed)}; got {choice!r}",

@@ -18,7 +18,7 @@ from bench.config import RunConfig, resolve
 from bench.data import DataConfig
 from bench.identity import run_id, training_id
 from bench.kkl import KKLConfig
-from bench.pipeline import LEGACY_COLUMNS, base_row, resolved_config
+from bench.pipeline import LEGACY_COLUMNS, base_row
 from bench.records import flatten
 from bench.registry import CONF_DIR, options
 from bench.results import load
@@ -79,7 +79,7 @@ def test_each_default_lives_in_one_record() -> None:
 def test_every_setting_has_a_column(tmp_path: Path, method: str) -> None:
     spec = resolve(composed(f"method={method}", f"results_dir={tmp_path}"))
     row = base_row(spec, run_id(spec), tmp_path)
-    config = resolved_config(spec)
+    config = spec.resolved()
     config.pop("results_dir")
     if not spec.trains:
         config.pop("train")
