@@ -16,7 +16,6 @@ import yaml
 from bench.records import ConfigError
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-EXTENSIBLE_GROUPS = ("system", "method")
 
 
 def searchpath_dirs(entries: Iterable[str]) -> list[Path]:

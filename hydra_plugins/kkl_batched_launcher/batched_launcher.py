@@ -8,7 +8,7 @@ evaluates, certifies and writes its row.
 """
 
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,23 +38,30 @@ def _is_group(key: str, config_loader: Any) -> bool:
     return "/" in key or config_loader.repository.group_exists(key)
 
 
+def split_jobs(config_loader: Any, job_overrides: Sequence[Sequence[str]]) -> Iterator[tuple[tuple[str, ...], list]]:
+    """Each job's overrides, parsed once per distinct override (parsing costs ~0.6 ms an
+    override), split into its config-group choices (as written) and its value overrides."""
+    parser = OverridesParser.create(config_loader=config_loader)
+    parsed_lines: dict[str, Any] = {}
+    for overrides in job_overrides:
+        for line in overrides:
+            if line not in parsed_lines:
+                parsed_lines[line] = parser.parse_overrides([line])[0]
+        parsed = [parsed_lines[line] for line in overrides]
+        groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group, config_loader))
+        yield groups, [o for o in parsed if not _is_group(o.key_or_group, config_loader)]
+
+
 def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence[Sequence[str]],
                  start: int) -> list[DictConfig]:
     """Every job's config. Hydra composes each job from scratch (about 0.2 s); jobs that differ
     only in plain values share one composition per choice of config groups, and get their values
     by typed assignment into a copy (the structured schema checks each type). A job with an
     override of another kind (a deletion) is composed by Hydra itself."""
-    parser = OverridesParser.create(config_loader=config_loader)
     bases: dict[tuple[str, ...], DictConfig] = {}
     configs = []
-    parsed_lines: dict[str, Any] = {}  # parsing costs ~0.6 ms an override: once per distinct one
-    for idx, overrides in enumerate(job_overrides, start=start):
-        for line in overrides:
-            if line not in parsed_lines:
-                parsed_lines[line] = parser.parse_overrides([line])[0]
-        parsed = [parsed_lines[line] for line in overrides]
-        groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group, config_loader))
-        values = [o for o in parsed if not _is_group(o.key_or_group, config_loader)]
+    split = split_jobs(config_loader, job_overrides)
+    for idx, (overrides, (groups, values)) in enumerate(zip(job_overrides, split), start=start):
         if any(o.type == OverrideType.DEL for o in values):
             cfg = config_loader.load_sweep_config(master, list(overrides))
         else:

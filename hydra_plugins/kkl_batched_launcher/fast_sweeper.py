@@ -36,28 +36,20 @@ def job_run_configs(config_loader: Any, master: Any, jobs: list[list[str]]) -> I
     composition per choice of config groups, then each job's values set into a copy of that
     composition's plain dict (a few hundred microseconds a job, where copying the composed
     config with its Hydra node costs about 10 ms). Deletions (``~key``) are honoured."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import OverrideType
 
-    from hydra_plugins.kkl_batched_launcher.batched_launcher import _is_group
+    from hydra_plugins.kkl_batched_launcher.batched_launcher import split_jobs
 
-    parser = OverridesParser.create(config_loader=config_loader)
-    parsed_lines: dict[str, Any] = {}
     bases: dict[tuple[str, ...], dict[str, Any]] = {}
-    for job in jobs:
-        for line in job:
-            if line not in parsed_lines:
-                parsed_lines[line] = parser.parse_overrides([line])[0]
-        parsed = [parsed_lines[line] for line in job]
-        groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group, config_loader))
+    for groups, values in split_jobs(config_loader, jobs):
         if groups not in bases:
             cfg = config_loader.load_sweep_config(master, list(groups))
             with open_dict(cfg):
                 del cfg["hydra"]
             bases[groups] = OmegaConf.to_container(cfg, resolve=False)
         d = copy.deepcopy(bases[groups])
-        for o in parsed:
-            if _is_group(o.key_or_group, config_loader) or o.key_or_group.startswith("hydra"):
+        for o in values:
+            if o.key_or_group.startswith("hydra"):
                 continue
             *parents, leaf = o.key_or_group.split(".")
             node = d
