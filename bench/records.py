@@ -141,10 +141,6 @@ class Record:
     def check(self, key: str) -> None:
         """Checks that involve several keys (raise :class:`ConfigError`); default: none."""
 
-    @classmethod
-    def keys(cls) -> list[str]:
-        return [f.name for f in fields(cls) if f.init]
-
     def values(self) -> dict[str, Any]:
         """The record as plain values (the resolved config of its group)."""
         return {f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.init}

@@ -120,15 +120,14 @@ def _write_table(table: Path, header: list[str], rows: list[dict[str, Any]]) -> 
 def _drop_torn_tail(table: Path) -> None:
     """A job killed inside its write can leave a last line without its newline: cut it."""
     with open(table, "rb+") as fh:
-        fh.seek(0, os.SEEK_END)
-        size = fh.tell()
+        size = fh.seek(0, os.SEEK_END)
         if size == 0:
             return
         fh.seek(size - 1)
         if fh.read(1) == b"\n":
             return
-        data = open(table, "rb").read()
-        fh.truncate(data.rfind(b"\n") + 1)
+        fh.seek(0)
+        fh.truncate(fh.read().rfind(b"\n") + 1)
 
 
 def append_row(table: Path, row: dict[str, Any]) -> None:

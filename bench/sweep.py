@@ -90,7 +90,7 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
     from methods.base import NeuralMethodConfig
 
     todo: dict[str, RunSpec] = {}
-    done: dict[Any, set[str]] = {}
+    done: dict[Any, dict[str, float]] = {}
     for spec in specs:
         if not isinstance(spec.method, NeuralMethodConfig) or not spec.cache:
             continue

@@ -70,6 +70,29 @@ def test_parallel_appends_keep_every_row(tmp_path: Path) -> None:
     assert len(df) == 160 and df.run_id.is_unique and list(df.columns)[:len(COLUMNS)] == COLUMNS
 
 
+def test_a_rerun_replaces_its_row_when_read_and_compact_rewrites_the_file(tmp_path: Path) -> None:
+    from bench.results import compact
+
+    table = tmp_path / "runs.csv"
+    for status in ("failed:fit", "ok"):
+        append_row(table, {"run_id": "a", "status": status, "seed": 1})
+    append_row(table, {"run_id": "b", "status": "ok", "seed": 2})
+    assert len(table.read_text().splitlines()) == 4  # appended, not rewritten
+    df = load(table)
+    assert list(df.run_id) == ["a", "b"] and df.status[0] == "ok"
+    assert compact(table) == 1
+    assert len(table.read_text().splitlines()) == 3 and load(table).equals(df)
+
+
+def test_a_torn_last_line_is_cut_before_the_next_append(tmp_path: Path) -> None:
+    table = tmp_path / "runs.csv"
+    append_row(table, {"run_id": "a", "status": "ok"})
+    table.write_text(table.read_text() + "b,o")  # a killed append
+    assert list(load(table).run_id) == ["a"]
+    append_row(table, {"run_id": "c", "status": "ok"})
+    assert list(load(table).run_id) == ["a", "c"] and load(table).attrs["dropped_rows"] == 0
+
+
 def test_load_types_columns_and_refuses_foreign_tables(tmp_path: Path) -> None:
     append_row(tmp_path / "runs.csv", {"run_id": "a", "status": "ok", "seed": 3, "gamma": 1.5})
     df = load(tmp_path)
