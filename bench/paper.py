@@ -128,14 +128,17 @@ def main(argv: list[str] | None = None) -> int:
     seconds, code = ({}, 0) if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
     if code == 2:
         return 2  # a bad input: nothing ran, nothing to collect
+    table = out_dir / "runs.csv"
+    before = table.read_bytes() if table.exists() else None
     df = collect(work_dir, out_dir, EXPERIMENTS)
+    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
     from bench.plot import plot_all
     from bench.report import read_timings, write_report, write_timings
 
     figures = plot_all(out_dir)
     wall = time.perf_counter() - start
-    if args.skip_runs:  # the tables are the previous run's: so are their timings
-        timings = read_timings(out_dir)
+    if args.skip_runs or (unchanged and read_timings(out_dir)):
+        timings = read_timings(out_dir)  # the same table as before: its timings are the old ones
     else:
         write_timings(out_dir, {**seconds, "total": wall})
         timings = read_timings(out_dir)  # as written (rounded): the report regenerates from it
