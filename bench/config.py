@@ -13,6 +13,7 @@ passes.
 from __future__ import annotations
 
 import tempfile
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -124,7 +125,8 @@ class RunSpec:
         """The run's whole resolved config, every record with its defaults (``run.yaml``); the
         row's setting columns and the run's identity are views of it."""
         return {**self.run.values(), "test_noise": self.test_noise,
-                "system": {"_target_": self.system_target, "params": self.system.params()},
+                "system": {"_target_": self.system_target, **self.system.option_values(),
+                           "params": self.system.params()},
                 "method": {"_target_": self.method_target, **self.method.values()},
                 "train": self.train.values(), "data": self.data.values(),
                 "kkl": {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist()}}
@@ -174,8 +176,14 @@ def build_system(node: dict[str, Any]) -> tuple[System, str]:
     params = node.pop("params", None) or {}
     if not isinstance(params, dict):
         raise ConfigError(f"system.params: must be a mapping of model parameters, got {params!r}")
+    hints = typing.get_type_hints(cls)
+    options = {}
+    for k in list(node):
+        if k in cls.options:
+            options[k] = check_value(f"system.{k}", node.pop(k), hints[k])
     if node:
-        raise ConfigError(f"system.{next(iter(node))}: unknown key; system allows _target_, params")
+        raise ConfigError(f"system.{next(iter(node))}: unknown key; system allows "
+                          f"{', '.join(('_target_', *cls.options, 'params'))}")
     allowed = cls.param_names()
     checked = {}
     for k, v in params.items():
@@ -183,7 +191,14 @@ def build_system(node: dict[str, Any]) -> tuple[System, str]:
             raise ConfigError(f"system.params.{k}: not a parameter of {cls.name}; "
                               f"allowed: {', '.join(allowed) or 'none'}")
         checked[k] = check_value(f"system.params.{k}", v, float)
-    return cls(**checked), str(target)
+    system = cls(**checked, **options)
+    check = getattr(system, "check", None)
+    if check is not None:
+        try:
+            check("system")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+    return system, str(target)
 
 
 def build_method(node: dict[str, Any], system: System) -> tuple[MethodConfig, str]:
@@ -191,6 +206,9 @@ def build_method(node: dict[str, Any], system: System) -> tuple[MethodConfig, st
     cls = load_target(target, "method")
     if not (isinstance(cls, type) and issubclass(cls, MethodConfig)):
         raise ConfigError(f"method._target_: {target!r} is not a MethodConfig subclass (methods/base.py)")
+    # The system's own defaults of this method's keys (e.g. wider networks for the recorded
+    # pendulum); a key the run sets wins.
+    node = {**system.method_defaults.get(cls.name, {}), **node}
     method = build(cls, "method", node, owner=cls.name or target)
     method.check_system(system, "method")
     return method, str(target)

@@ -158,6 +158,8 @@ def config_identity(spec: RunSpec) -> dict[str, Any]:
     ident = {k: v for k, v in spec.resolved().items() if k not in (*BOOKKEEPING, "gamma")}
     if not spec.trains:
         ident["train"] = None
+    if spec.system.recorded:  # the data are part of what defines the result
+        ident["recordings"] = spec.system.recordings_digest()
     return ident
 
 
@@ -186,7 +188,7 @@ def training_id(spec: RunSpec) -> str:
     ident = config_identity(spec)
     for key in ("test_noise", "experiment", "alpha"):
         ident.pop(key)
-    ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test")}
+    ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test", "test_files")}
     return _hash({"config": ident, "code": fit_source(spec)}, 20)
 
 

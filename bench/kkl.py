@@ -2,7 +2,9 @@
 
 With y held constant over each step (zero-order hold) the exact recursion is
 ``z_{k+1} = Ad z_k + Bd y_k`` with ``Ad = e^{A dt}`` and ``Bd = int_0^dt e^{A s} ds B``, both
-read off one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] dt``.
+read off one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] dt``. On recorded
+time stamps whose steps h_k are not uniform the same hold is exact per step (``Ad_k = e^{A h_k}``,
+one exponential per step, batched). B is ``(n_z,)`` for one output, ``(n_z, p)`` for p outputs.
 """
 
 from __future__ import annotations
@@ -27,9 +29,10 @@ class KKLError(ValueError):
 
 
 def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validate and return ``(A, B)`` as float arrays ``(n_z, n_z)`` and ``(n_z,)``.
+    """Validate and return ``(A, B)`` as float arrays ``(n_z, n_z)`` and ``(n_z,)`` (one
+    output) or ``(n_z, p)`` (p outputs).
 
-    Checks: shapes consistent, A Hurwitz, (A, B) controllable (Kalman rank test).
+    Checks: shapes consistent, A Hurwitz, (A, B) controllable (PBH rank test).
     """
     try:
         A = np.asarray(A, dtype=float)
@@ -38,9 +41,11 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise KKLError(f"kkl.A, kkl.B: must be numeric matrices ({exc})") from None
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise KKLError(f"kkl.A: must be a square n_z x n_z matrix, got shape {A.shape}")
-    B = B.reshape(-1) if B.ndim == 2 and 1 in B.shape else B
-    if B.ndim != 1 or B.shape[0] != A.shape[0]:
-        raise KKLError(f"kkl.B: must be a vector of length n_z = {A.shape[0]}, got shape {B.shape}")
+    B = B.reshape(-1) if B.ndim == 2 and 1 in B.shape and B.shape[0] != 1 else B
+    B = B.reshape(-1) if B.ndim == 2 and B.shape == (1, A.shape[0]) else B
+    if B.ndim not in (1, 2) or B.shape[0] != A.shape[0]:
+        raise KKLError(f"kkl.B: must be a vector of length n_z = {A.shape[0]} (or n_z x p for p outputs), "
+                       f"got shape {B.shape}")
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
         raise KKLError("kkl.A, kkl.B: entries must be finite")
     eig = np.linalg.eigvals(A)
@@ -50,25 +55,44 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             f"max real part is {np.max(eig.real):.4g}"
         )
     n_z = A.shape[0]
-    ctrb = np.column_stack([np.linalg.matrix_power(A, k) @ B for k in range(n_z)])
-    if np.linalg.matrix_rank(ctrb) < n_z:
-        raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (Kalman rank < n_z)")
+    # The PBH test, rank [A - lambda I, B] = n_z at every eigenvalue: Kalman's matrix
+    # [B, AB, ..., A^{n_z-1} B] is too ill-conditioned to rank once |eigenvalues| spread widely.
+    B2 = B.reshape(n_z, -1)
+    scale = max(np.abs(A).max(), np.abs(B2).max())
+    for lam in eig:
+        pbh = np.hstack([A - lam * np.eye(n_z), B2])
+        if np.linalg.matrix_rank(pbh, tol=1e-10 * scale * n_z) < n_z:
+            raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at an eigenvalue of A)")
     return A, B
 
 
 def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretization ``(Ad, Bd)`` of ``z' = A z + B y``."""
     n_z = A.shape[0]
-    aug = np.zeros((n_z + 1, n_z + 1))
+    B2 = B.reshape(n_z, -1)
+    aug = np.zeros((n_z + B2.shape[1], n_z + B2.shape[1]))
     aug[:n_z, :n_z] = A * dt
-    aug[:n_z, n_z] = B * dt
+    aug[:n_z, n_z:] = B2 * dt
     E = expm(aug)
-    return E[:n_z, :n_z], E[:n_z, n_z]
+    return E[:n_z, :n_z], E[:n_z, n_z:].reshape(B.shape)
+
+
+def zoh_steps(A: np.ndarray, B: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The exact zero-order hold of every step of ``steps (...,)``: ``Ad (..., n_z, n_z)`` and
+    ``Bd (..., n_z, p)``, from one batched exponential of the augmented matrix."""
+    n_z = A.shape[0]
+    B2 = B.reshape(n_z, -1)
+    p = B2.shape[1]
+    aug = np.zeros((n_z + p, n_z + p))
+    aug[:n_z, :n_z], aug[:n_z, n_z:] = A, B2
+    E = expm(np.asarray(steps, float)[..., None, None] * aug)
+    return E[..., :n_z, :n_z], E[..., :n_z, n_z:]
 
 
 def h2_norm(A: np.ndarray, B: np.ndarray) -> float:
     """H2 norm of z' = A z + B w (output z): sqrt(trace P), A P + P A^T + B B^T = 0."""
-    P = solve_continuous_lyapunov(A, -np.outer(B, B))
+    B2 = B.reshape(A.shape[0], -1)
+    P = solve_continuous_lyapunov(A, -B2 @ B2.T)
     return float(np.sqrt(np.trace(P)))
 
 
@@ -93,22 +117,66 @@ class KKLFilter:
     def discrete(self) -> tuple[np.ndarray, np.ndarray]:
         return zoh_discretize(self.A, self.B, self.dt)
 
-    def filter(self, y: np.ndarray, z0: np.ndarray | None = None) -> np.ndarray:
-        """z on the grid from y of shape ``(batch, T)`` (or ``(T,)``), z(0) = z0 (default 0).
+    @property
+    def n_y(self) -> int:
+        return 1 if self.B.ndim == 1 else self.B.shape[1]
+
+    def filter(self, y: np.ndarray, z0: np.ndarray | None = None, t: np.ndarray | None = None) -> np.ndarray:
+        """z from y of shape ``(batch, T)`` (or ``(T,)``; ``(batch, T, p)`` or ``(T, p)`` for p
+        outputs), z(0) = z0 (default 0), on the grid of step ``dt`` or, given, on the time stamps
+        ``t`` (``(T,)`` shared or ``(batch, T)``; steps equal to dt take the grid's path).
 
         Returns ``(batch, T, n_z)`` (or ``(T, n_z)``); ``z_k`` depends on ``y_0 .. y_{k-1}``.
         """
         with stage("filtering"):
-            return self._filter(y, z0)
+            y = np.asarray(y, dtype=float)
+            single = y.ndim == (1 if self.n_y == 1 else 2)
+            y2 = y[None] if single else y
+            if self.n_y == 1:
+                y2 = y2[..., None]
+            if y2.ndim != 3 or y2.shape[2] != self.n_y:
+                raise ValueError(f"filter: y must have {self.n_y} output(s) per sample, got shape {y.shape}")
+            steps = None if t is None else np.diff(np.asarray(t, dtype=float), axis=-1)
+            if steps is not None and np.max(np.abs(steps - self.dt), initial=0.0) > 1e-9 * self.dt:
+                z = self._filter_steps(y2, z0, np.broadcast_to(steps, (y2.shape[0], y2.shape[1] - 1)))
+            else:
+                z = self._filter(y2, z0)
+            return z[0] if single else z
+
+    def _filter_steps(self, y: np.ndarray, z0: np.ndarray | None, steps: np.ndarray) -> np.ndarray:
+        """The exact hold per step ``steps (batch, T - 1)`` (recorded, non-uniform time stamps)."""
+        batch, T, _ = y.shape
+        if np.any(steps <= 0) or not np.all(np.isfinite(steps)):
+            raise ValueError("filter: time stamps must be finite and increasing")
+        z = np.empty((batch, T, self.n_z))
+        z[:, 0] = 0.0 if z0 is None else z0
+        if np.count_nonzero(self.A - np.diag(np.diag(self.A))) == 0:
+            # Diagonal A: e^{a h} and (e^{a h} - 1) / a B, in closed form for every step.
+            a = np.diag(self.A)
+            Ad = np.exp(steps[..., None] * a)  # (batch, T - 1, n_z)
+            u = np.einsum("ij,bkj->bki", self.B.reshape(self.n_z, -1), y[:, :-1]) * ((Ad - 1.0) / a)
+            for k in range(T - 1):
+                z[:, k + 1] = Ad[:, k] * z[:, k] + u[:, k]
+            return z
+        Ad, Bd = zoh_steps(self.A, self.B, steps)  # (batch, T - 1, n_z, n_z), (..., n_z, p)
+        u = np.einsum("bkip,bkp->bki", Bd, y[:, :-1])
+        for k in range(T - 1):
+            z[:, k + 1] = np.einsum("bij,bj->bi", Ad[:, k], z[:, k]) + u[:, k]
+        return z
 
     def _filter(self, y: np.ndarray, z0: np.ndarray | None) -> np.ndarray:
         Ad, Bd = self.discrete
-        y = np.asarray(y, dtype=float)
-        single = y.ndim == 1
-        y2 = y[None] if single else y
-        batch, T = y2.shape
+        batch, T, _ = y.shape
+        u_in = y[..., 0] if self.n_y == 1 else None
         z = np.empty((batch, T, self.n_z))
         z[:, 0] = 0.0 if z0 is None else z0
+        if u_in is None:  # p outputs: the input of each state is the row Bd_i . y_k
+            u_all = np.einsum("ip,bkp->bki", Bd, y)
+            AdT = Ad.T
+            for k in range(T - 1):
+                z[:, k + 1] = z[:, k] @ AdT + u_all[:, k]
+            return z
+        y2 = u_in
         if np.count_nonzero(Ad - np.diag(np.diag(Ad))) == 0:
             # Diagonal A: n_z scalar recursions z_{k+1} = a z_k + b y_k, run by lfilter in C.
             start = np.broadcast_to(z[:, 0], (batch, self.n_z))
@@ -116,11 +184,11 @@ class KKLFilter:
                 # out[k] = b y_k + a out[k-1] with out[-1] = z_0: out[k] = z_{k+1}.
                 out, _ = lfilter([b], [1.0, -a], y2[:, :-1], axis=1, zi=a * start[:, i:i + 1])
                 z[:, 1:, i] = out
-            return z[0] if single else z
+            return z
         AdT = Ad.T
         for k in range(T - 1):
             z[:, k + 1] = z[:, k] @ AdT + y2[:, k, None] * Bd
-        return z[0] if single else z
+        return z
 
 
 @dataclass(frozen=True)
@@ -128,17 +196,21 @@ class KKLConfig(Record):
     """The ``kkl.*`` keys: the filter pair as nested lists; null takes the system's default."""
 
     A: Any = setting(None, doc="n_z x n_z Hurwitz matrix (null: the system's)")
-    B: Any = setting(None, doc="length-n_z vector with (A, B) controllable (null: the system's)")
+    B: Any = setting(None, doc="length-n_z vector (n_z x p for p outputs) with (A, B) controllable (null: the system's)")
 
     def filter_for(self, system: System, dt: float) -> KKLFilter:
         """The checked filter of a run (a :class:`ConfigError` naming kkl.A or kkl.B otherwise);
         warns when n_z is below the 2n + 1 of the KKL existence result."""
-        A = system.kkl_A if self.A is None else self.A
-        B = system.kkl_B if self.B is None else self.B
+        default_A, default_B = system.kkl_pair()
+        A = default_A if self.A is None else self.A
+        B = default_B if self.B is None else self.B
         try:
             kkl = KKLFilter.from_config(A, B, dt)
         except KKLError as exc:
             raise ConfigError(str(exc)) from None
+        if kkl.n_y != system.n_y:
+            raise ConfigError(f"kkl.B: must have one column per output of {system.name} "
+                              f"({system.n_y}: {', '.join(system.output_names())}), got {kkl.n_y}")
         if kkl.n_z < 2 * system.n + 1:
             warnings.warn(
                 f"kkl.A: n_z = {kkl.n_z} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "

@@ -9,14 +9,16 @@ import numpy as np
 from bench.data import Dataset
 from bench.stages import stage
 from methods.base import Observer
+from systems.base import state_error
 
 
-def state_mse(x_hat: np.ndarray, x: np.ndarray) -> float:
-    """Mean over samples of ||x_hat - x||^2 (summed over the state components, eq. 10)."""
-    return float(np.mean(np.sum((x_hat - x) ** 2, axis=-1)))
+def state_mse(x_hat: np.ndarray, x: np.ndarray, angle_states: tuple[int, ...] = ()) -> float:
+    """Mean over samples of ||x_hat - x||^2 (summed over the state components, eq. 10), the
+    angles' differences wrapped."""
+    return float(np.mean(np.sum(state_error(x_hat, x, angle_states) ** 2, axis=-1)))
 
 
-Validation = tuple[np.ndarray, np.ndarray, int]  # y (b, T), x (b, T, n), k_burn
+Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray]  # y (b, T), x (b, T, n), k_burn, t
 
 
 def evaluate(observer: Observer, data: Dataset, generalized: bool = True,
@@ -35,26 +37,35 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     the same loss from noiseless outputs: the generalized loss R_S of Theorem 1
     (``generalized=False`` skips it: the model-based filters are not what the theorem bounds).
     ``validation`` (trajectories of the test's length) is estimated in the same call, for the
-    methods without validation samples: its loss is ``val_mse``."""
-    y = data.y_test if validation is None else np.concatenate([data.y_test, validation[0]])
+    methods without validation samples: its loss is ``val_mse``. Angle states (a recorded
+    pendulum's) are scored by wrapped differences."""
+    angles = data.angle_states
+    y, t = data.y_test, data.t_test
+    same_grid = validation is not None and np.shape(validation[3]) == np.shape(t) and np.array_equal(validation[3], t)
+    if same_grid:  # one call for both (the simulated systems)
+        y = np.concatenate([data.y_test, validation[0]])
     start = time.perf_counter()
-    x_all = observer.estimate(data.t_test, y)
-    per_step = (time.perf_counter() - start) / y.size  # filter + map, or predict + update
+    x_all = observer.estimate(t, y)
+    per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
     x_hat = x_all[:len(data.y_test)]
     k = data.k_burn
     if not np.all(np.isfinite(x_hat[:, k:])):
         raise FloatingPointError("estimate: non-finite state estimates on the test trajectories")
-    test_mse = state_mse(x_hat[:, k:], data.x_test[:, k:])
-    trivial = state_mse(np.broadcast_to(data.x_mean, data.x_test[:, k:].shape), data.x_test[:, k:])
+    test_mse = state_mse(x_hat[:, k:], data.x_test[:, k:], angles)
+    trivial = state_mse(np.broadcast_to(data.x_mean, data.x_test[:, k:].shape), data.x_test[:, k:], angles)
     gen_mse = None
     if generalized:
-        x_clean = observer.estimate(data.t_test, data.y_test_clean) if data.test_noise > 0 else x_hat
-        gen_mse = state_mse(x_clean[:, k:], data.x_test[:, k:])
-    per_state = np.sqrt(np.mean((x_hat[:, k:] - data.x_test[:, k:]) ** 2, axis=(0, 1)))
+        x_clean = observer.estimate(t, data.y_test_clean) if data.test_noise > 0 else x_hat
+        gen_mse = state_mse(x_clean[:, k:], data.x_test[:, k:], angles)
+    per_state = np.sqrt(np.mean(state_error(x_hat[:, k:], data.x_test[:, k:], angles) ** 2, axis=(0, 1)))
+    trivial_state = np.sqrt(np.mean(state_error(data.x_mean, data.x_test[:, k:], angles) ** 2, axis=(0, 1)))
     out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
            **{f"rmse_{name}": float(v) for name, v in zip(data.state_names, per_state)},
-           "trivial_rmse": float(np.sqrt(trivial)), "gen_mse": gen_mse}
+           "trivial_rmse": float(np.sqrt(trivial)),
+           **{f"trivial_rmse_{name}": float(v) for name, v in zip(data.state_names, trivial_state)},
+           "gen_mse": gen_mse}
     if validation is not None:
-        _, x_val, kv = validation
-        out["val_mse"] = state_mse(x_all[len(data.y_test):, kv:], x_val[:, kv:])
+        y_val, x_val, kv, t_val = validation
+        x_v = x_all[len(data.y_test):] if same_grid else observer.estimate(t_val, y_val)
+        out["val_mse"] = state_mse(x_v[:, kv:], x_val[:, kv:], angles)
     return out

@@ -88,7 +88,7 @@ def bench_training(epochs: int) -> None:
     torch.set_num_threads(1)
     system = get_system("lorenz")
     kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
-    cfg = DataConfig(t_end=100, burn_in=20, n_test=1, t_test=30)
+    cfg = DataConfig(t_end=100, burn_in=20, n_test=1, t_test=30).for_system(system)
     data = [make_dataset(system, kkl, cfg, 0.0, 0.0, seed) for seed in range(5)]
     gammas = [1, 3, 10, 30, 100, 300, 1000]
     train = TrainConfig(epochs=epochs)

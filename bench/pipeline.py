@@ -143,8 +143,9 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:
-            np.savez(run_dir / "estimates.npz", t=data.t_test, x=data.x_test[0], y=data.y_test[0],
-                     x_hat=observer.estimate(data.t_test, data.y_test[:1])[0], k_burn=data.k_burn)
+            t0 = data.t_test if data.t_test.ndim == 1 else data.t_test[:1]
+            np.savez(run_dir / "estimates.npz", t=t0.reshape(-1), x=data.x_test[0], y=data.y_test[0],
+                     x_hat=observer.estimate(t0, data.y_test[:1])[0], k_burn=data.k_burn)
         if spec.run.save_sample:
             np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
                      x=np.concatenate([data.x_train, data.x_val]))

@@ -39,6 +39,7 @@ EXTRA_COLUMNS = [
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.")
 PER_STATE_PREFIX = "rmse_"  # rmse_NAME: the test RMSE of one state (names from the system)
+TRIVIAL_PREFIX = "trivial_rmse_"  # trivial_rmse_NAME: the constant predictor's, for scale
 
 FLOAT_COLUMNS = [
     "gamma", "weight", "noise", "test_noise", "train_mse", "val_mse", "test_rmse", "lip_pon",
@@ -58,8 +59,9 @@ class ResultsFormatError(ValueError):
 
 def is_setting_column(name: str) -> bool:
     """A column whose name the run brings: a setting (``train.lr``) or a per-state RMSE."""
-    if name.startswith(PER_STATE_PREFIX):
-        return len(name) > len(PER_STATE_PREFIX)
+    for prefix in (PER_STATE_PREFIX, TRIVIAL_PREFIX):
+        if name.startswith(prefix):
+            return len(name) > len(prefix)
     return name.startswith(SETTING_PREFIXES) and len(name.split(".")[-1]) > 0
 
 

@@ -1,8 +1,9 @@
 """The Observer interface every method obeys, and the shared machinery of the neural KKL methods.
 
 An observer is fitted on a :class:`bench.data.Dataset` and then estimates a state sequence from a
-measured output sequence on the grid: ``estimate(t, y) -> x_hat`` with ``y (batch, T)`` and
-``x_hat (batch, T, n)``. KKL methods filter y to z with the configured (A, B) (started at z = 0)
+measured output sequence: ``estimate(t, y) -> x_hat`` with ``y (batch, T)`` (``(batch, T, p)``
+for p outputs), the time stamps ``t (T,)`` or ``(batch, T)`` (the grid of step dt, or a
+recording's own, not uniform) and ``x_hat (batch, T, n)``. KKL methods filter y to z with the configured (A, B) (started at z = 0)
 and apply their learned map x_hat = T_dagger(z); model-based methods use the system's model.
 """
 
@@ -152,7 +153,7 @@ class NeuralKKLObserver(Observer):
     def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self.weights is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
-        return numpy_forward(self.kkl.filter(y), self.weights)
+        return numpy_forward(self.kkl.filter(y, t=t), self.weights)
 
     def save(self, run_dir: Path) -> None:
         assert self.weights is not None

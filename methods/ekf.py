@@ -49,43 +49,47 @@ class EKFObserver(KalmanObserver):
 
     def new_filter(self) -> _NonlinearEKF:
         n = self.system.n
-        ekf = _NonlinearEKF(dim_x=n, dim_z=1)
+        p = self.system.n_y
+        ekf = _NonlinearEKF(dim_x=n, dim_z=p)
         ekf.x = self.x0.copy()
         ekf.P = self.P0.copy()
         ekf.Q = self.q * np.eye(n)
-        ekf.R = np.array([[self.R]])
+        ekf.R = self.R * np.eye(p)
         return ekf
 
     def update_args(self) -> tuple:
         return (self.h_jacobian, self.hx)
 
-    def run_batched(self, y: np.ndarray) -> np.ndarray:
+    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """filterpy's ExtendedKalmanFilter.update and predict for a batch of filters: x (B, n),
-        P (B, n, n), scalar measurements y (B, T)."""
-        B, T = y.shape
-        n = self.system.n
+        P (B, n, n), measurements y (B, T) (or (B, T, p)), the model's steps dt or ``steps``."""
+        B, T = y.shape[:2]
+        n, p = self.system.n, self.system.n_y
+        Y = y.reshape(B, T, p)
         eye = np.eye(n)
         Q, R = self.q * eye, self.R
         x = np.repeat(self.x0[None], B, axis=0)
         P = np.repeat(self.P0[None], B, axis=0)
         out = np.empty((B, T, n))
         for k in range(T):
-            H = self.model.h_jacobian(x).reshape(B, 1, n)
-            PHT = P @ H.transpose(0, 2, 1)  # (B, n, 1)
-            K = PHT * (1.0 / (H @ PHT + R))  # S is 1 x 1: its inverse is 1 / S
-            x = x + K[..., 0] * (y[:, k] - self.model.h(x))[:, None]
+            H = self.model.h_jacobian(x).reshape(B, p, n)
+            PHT = P @ H.transpose(0, 2, 1)  # (B, n, p)
+            S = H @ PHT + R * np.eye(p)
+            K = PHT * (1.0 / S) if p == 1 else PHT @ np.linalg.inv(S)  # 1 x 1: its inverse is 1 / S
+            innovation = Y[:, k] - self.model.h(x).reshape(B, p)
+            x = x + (K[..., 0] * innovation if p == 1 else (K @ innovation[..., None])[..., 0])
             I_KH = eye - K @ H
             P = I_KH @ P @ I_KH.transpose(0, 2, 1) + (K * R) @ K.transpose(0, 2, 1)
             P = 0.5 * (P + P.transpose(0, 2, 1))
             out[:, k] = x
             if k < T - 1:
-                x, F = rk4_step_jacobian(self.model, x, self.dt, self.n_sub)
+                x, F = rk4_step_jacobian(self.model, x, self.step_of(steps, k), self.n_sub)
                 P = F @ P @ F.transpose(0, 2, 1) + Q
         return out
 
-    def predict_all(self, filters: list[_NonlinearEKF]) -> None:
+    def predict_all(self, filters: list[_NonlinearEKF], dt: float | np.ndarray) -> None:
         x = np.stack([f.x for f in filters])
-        x_next, F = rk4_step_jacobian(self.model, x, self.dt, self.n_sub)
+        x_next, F = rk4_step_jacobian(self.model, x, dt, self.n_sub)
         for f, xn, Fi in zip(filters, x_next, F):
             f.next_x, f.F = xn, Fi
             f.predict()

@@ -72,7 +72,7 @@ class KalmanObserver(Observer):
             self.x0, self.P0 = f["x0"], f["P0"]
 
     def h_jacobian(self, x: np.ndarray) -> np.ndarray:
-        return self.model.h_jacobian(x).reshape(1, -1)
+        return self.model.h_jacobian(x).reshape(self.system.n_y, -1)
 
     def hx(self, x: np.ndarray) -> np.ndarray:
         return np.atleast_1d(self.model.h(x))
@@ -84,9 +84,31 @@ class KalmanObserver(Observer):
         against (equal to 1e-10)."""
         if self.x0 is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
-        return self.run_batched(np.atleast_2d(np.asarray(y, dtype=float)))
+        y = self._outputs(y)
+        return self.run_batched(y, self._steps(t, y.shape[0], y.shape[1]))
 
-    def run_batched(self, y: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+    def _outputs(self, y: np.ndarray) -> np.ndarray:
+        """y as ``(batch, T)`` (one output) or ``(batch, T, p)``."""
+        y = np.asarray(y, dtype=float)
+        return y[None] if y.ndim == (1 if self.system.n_y == 1 else 2) else y
+
+    def _steps(self, t: np.ndarray | None, batch: int, T: int) -> np.ndarray | None:
+        """Each trajectory's steps ``(batch, T - 1)`` on recorded time stamps; ``None`` on the
+        grid of step dt (the model's step is then the float dt, as before)."""
+        if t is None:
+            return None
+        steps = np.diff(np.asarray(t, dtype=float), axis=-1)
+        if np.max(np.abs(steps - self.dt), initial=0.0) <= 1e-9 * self.dt:
+            return None
+        if np.any(steps <= 0) or not np.all(np.isfinite(steps)):
+            raise ValueError(f"{self.name}: time stamps must be finite and increasing")
+        return np.broadcast_to(steps, (batch, T - 1))
+
+    def step_of(self, steps: np.ndarray | None, k: int) -> float | np.ndarray:
+        """The model's step from sample k to k + 1: dt, or each trajectory's own."""
+        return self.dt if steps is None else steps[:, k]
+
+    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
 
     def estimate_filterpy(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -94,16 +116,17 @@ class KalmanObserver(Observer):
         evaluated once per step for all of them (the same arithmetic as one at a time)."""
         if self.x0 is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
-        y = np.atleast_2d(np.asarray(y, dtype=float))
+        y = self._outputs(y)
+        steps = self._steps(t, y.shape[0], y.shape[1])
         filters = [self.new_filter() for _ in range(y.shape[0])]
-        out = np.empty((*y.shape, self.system.n))
+        out = np.empty((*y.shape[:2], self.system.n))
         for k in range(y.shape[1]):
             for i, f in enumerate(filters):
-                f.update(np.array([y[i, k]]), *self.update_args())
+                f.update(np.atleast_1d(y[i, k]), *self.update_args())
                 f.P = 0.5 * (f.P + f.P.T)
                 out[i, k] = f.x
             if k < y.shape[1] - 1:
-                self.predict_all(filters)
+                self.predict_all(filters, self.step_of(steps, k))
         return out
 
     def new_filter(self) -> Any:  # pragma: no cover - abstract
@@ -112,7 +135,7 @@ class KalmanObserver(Observer):
     def update_args(self) -> tuple:
         return ()
 
-    def predict_all(self, filters: list[Any]) -> None:  # pragma: no cover - abstract
+    def predict_all(self, filters: list[Any], dt: float | np.ndarray) -> None:  # pragma: no cover
         raise NotImplementedError
 
     def settings(self) -> dict[str, Any]:

@@ -54,23 +54,25 @@ class UKFObserver(KalmanObserver):
     def new_filter(self) -> _PrecomputedUKF:
         n = self.system.n
         points = MerweScaledSigmaPoints(n, alpha=self.alpha, beta=2.0, kappa=3.0 - n)
-        ukf = _PrecomputedUKF(dim_x=n, dim_z=1, dt=self.dt, points=points,
+        p = self.system.n_y
+        ukf = _PrecomputedUKF(dim_x=n, dim_z=p, dt=self.dt, points=points,
                               fx=lambda x, dt: x, hx=lambda x: np.atleast_1d(self.model.h(x)))
         ukf.x = self.x0.copy()
         ukf.P = self.P0.copy()
         ukf.Q = self.q * np.eye(n)
-        ukf.R = np.array([[self.R]])
+        ukf.R = self.R * np.eye(p)
         # The first update needs sigma points at the prior (filterpy: predict before update).
         ukf.next_sigmas_f = points.sigma_points(ukf.x, ukf.P)
         ukf.predict()
         ukf.P = self.P0.copy()
         return ukf
 
-    def run_batched(self, y: np.ndarray) -> np.ndarray:
+    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """filterpy's UnscentedKalmanFilter (Merwe points, its weights) for a batch of filters:
-        x (B, n), P (B, n, n), sigma points (B, 2n + 1, n), scalar measurements y (B, T)."""
-        B, T = y.shape
-        n = self.system.n
+        x (B, n), P (B, n, n), sigma points (B, 2n + 1, n), measurements y (B, T) (or
+        (B, T, p)), the model's steps dt or ``steps``."""
+        B, T = y.shape[:2]
+        n, p = self.system.n, self.system.n_y
         points = MerweScaledSigmaPoints(n, alpha=self.alpha, beta=2.0, kappa=3.0 - n)
         Wm, Wc = points.Wm, points.Wc
         scale = points.alpha ** 2 * (n + points.kappa)  # lambda + n
@@ -84,19 +86,30 @@ class UKFObserver(KalmanObserver):
         sigmas = self._sigma_points(x, P_pred, scale)
         out = np.empty((B, T, n))
         for k in range(T):
-            h = self.model.h(sigmas)  # (B, 2n + 1)
-            zp = h @ Wm
-            dz = h - zp[:, None]
-            S = (dz * dz) @ Wc + self.R
-            dx = sigmas - x[:, None]
-            Pxz = np.einsum("i,bij,bi->bj", Wc, dx, dz)
-            K = Pxz * (1.0 / S)[:, None]
-            x = x + K * (y[:, k] - zp)[:, None]
-            P = P - S[:, None, None] * K[:, :, None] * K[:, None, :]
+            if p == 1:
+                h = self.model.h(sigmas)  # (B, 2n + 1)
+                zp = h @ Wm
+                dz = h - zp[:, None]
+                S = (dz * dz) @ Wc + self.R
+                dx = sigmas - x[:, None]
+                Pxz = np.einsum("i,bij,bi->bj", Wc, dx, dz)
+                K = Pxz * (1.0 / S)[:, None]
+                x = x + K * (y[:, k] - zp)[:, None]
+                P = P - S[:, None, None] * K[:, :, None] * K[:, None, :]
+            else:
+                h = self.model.h(sigmas)  # (B, 2n + 1, p)
+                zp = np.einsum("i,bip->bp", Wm, h)
+                dz = h - zp[:, None]
+                S = np.einsum("bip,i,biq->bpq", dz, Wc, dz) + self.R * np.eye(p)
+                Pxz = np.einsum("i,bij,bip->bjp", Wc, sigmas - x[:, None], dz)
+                K = Pxz @ np.linalg.inv(S)
+                x = x + (K @ (y[:, k] - zp)[..., None])[..., 0]
+                P = P - K @ S @ K.transpose(0, 2, 1)
             P = 0.5 * (P + P.transpose(0, 2, 1))
             out[:, k] = x
             if k < T - 1:
-                propagated = rk4_step(self.model, self._sigma_points(x, P, scale), self.dt, self.n_sub)
+                propagated = rk4_step(self.model, self._sigma_points(x, P, scale), self.step_of(steps, k),
+                                      self.n_sub)
                 x, P = self._unscented(propagated, Wm, Wc, Q)
                 sigmas = self._sigma_points(x, P, scale)  # filterpy's predict redraws the points
         return out
@@ -129,7 +142,7 @@ class UKFObserver(KalmanObserver):
         U = L.transpose(0, 2, 1)  # rows of U are the columns of L
         return np.concatenate([x[:, None], x[:, None] + U, x[:, None] - U], axis=1)
 
-    def predict_all(self, filters: list[_PrecomputedUKF]) -> None:
+    def predict_all(self, filters: list[_PrecomputedUKF], dt: float | np.ndarray) -> None:
         n = self.system.n
         jitter = 1e-9 * np.eye(n)
         sigmas = []
@@ -142,7 +155,7 @@ class UKFObserver(KalmanObserver):
                     f.P = 0.5 * (f.P + f.P.T) + jitter * 10.0**attempt * max(np.trace(f.P), 1.0)
             else:
                 raise np.linalg.LinAlgError("ukf: covariance lost positive definiteness")
-        propagated = rk4_step(self.model, np.stack(sigmas), self.dt, self.n_sub)
+        propagated = rk4_step(self.model, np.stack(sigmas), dt, self.n_sub)
         for f, s in zip(filters, propagated):
             f.next_sigmas_f = s
             f.predict()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -42,6 +43,15 @@ def assemble_matrix(rows: list[list], x: np.ndarray) -> np.ndarray:
     return out
 
 
+def state_error(x_hat: np.ndarray, x: np.ndarray, angle_states: tuple[int, ...] = ()) -> np.ndarray:
+    """``x_hat - x``, the differences of the states ``angle_states`` wrapped to [-pi, pi)."""
+    err = np.asarray(x_hat, float) - np.asarray(x, float)
+    if angle_states:
+        idx = list(angle_states)
+        err[..., idx] = np.mod(err[..., idx] + np.pi, 2 * np.pi) - np.pi
+    return err
+
+
 @dataclass(frozen=True)
 class System:
     """Base class. Subclasses set ``name``, ``n`` and override :meth:`f`, :meth:`jacobian`, :meth:`h`.
@@ -63,9 +73,24 @@ class System:
     kkl_A: tuple[tuple[float, ...], ...] = field(default_factory=tuple)
     kkl_B: tuple[float, ...] = field(default_factory=tuple)
     n_train: int = 1
+    dt: float = 0.01
+    m: int = 2000
+    n_test: int = 5
+    t_test: float = 120.0
     state_names: tuple[str, ...] = field(default_factory=tuple)
     output_name: str = "y"
     source: str = ""
+
+    # Not fields (not model parameters): what the benchmark needs to know of the system.
+    # ``options``: fields a subclass adds that are settings of the run, not of the model
+    # (``system.output`` of qube), set as ``system.KEY`` and not in ``system.params``;
+    # ``angle_states``: the states that are angles, scored by wrapped differences;
+    # ``method_defaults``: the system's own defaults of method keys, by method name (a key the
+    # user sets wins); ``recorded``: trajectories come from recordings (:class:`RecordedSystem`).
+    options: ClassVar[tuple[str, ...]] = ()
+    angle_states: ClassVar[tuple[int, ...]] = ()
+    method_defaults: ClassVar[dict[str, dict[str, Any]]] = {}
+    recorded: ClassVar[bool] = False
 
     def f(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         """The vector field x' = f(x), ``(..., n) -> (..., n)``."""
@@ -81,17 +106,37 @@ class System:
         return cls.jacobian is not System.jacobian
 
     def h(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
-        """The measured output, shape ``(...,)`` (one output, as in the paper)."""
+        """The measured output: shape ``(...,)`` for one output (as in the paper), ``(..., p)``
+        for p outputs (:meth:`output_names`)."""
         raise NotImplementedError
 
+    def output_names(self) -> tuple[str, ...]:
+        """The outputs' names (their columns in a recording); one output by default."""
+        return (self.output_name,)
+
+    @property
+    def n_y(self) -> int:
+        return len(self.output_names())
+
     def h_jacobian(self, x: np.ndarray) -> np.ndarray:
-        """dh/dx, shape ``(..., n)``. Default: h is linear (a coordinate), found by unit probes."""
-        return np.broadcast_to(self._h_row, x.shape).copy()
+        """dh/dx, shape ``(..., n)`` for one output, ``(..., p, n)`` for p. Default: h is
+        linear (coordinates), found by unit probes."""
+        return np.broadcast_to(self._h_rows, (*x.shape[:-1], *self._h_rows.shape)).copy()
 
     @functools.cached_property
-    def _h_row(self) -> np.ndarray:
+    def _h_rows(self) -> np.ndarray:
         e = np.eye(self.n)
-        return np.array([self.h(e[i]) - self.h(np.zeros(self.n)) for i in range(self.n)])
+        rows = np.array([np.atleast_1d(self.h(e[i]) - self.h(np.zeros(self.n))) for i in range(self.n)]).T
+        return rows[0] if self.n_y == 1 else rows
+
+    def kkl_pair(self) -> tuple[Any, Any]:
+        """The default filter pair (A, B) (``kkl.A``, ``kkl.B`` left null); B is ``(n_z,)`` for
+        one output, ``(n_z, p)`` for p."""
+        return self.kkl_A, self.kkl_B
+
+    def state_error(self, x_hat: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``x_hat - x``, with the angles' differences wrapped to [-pi, pi)."""
+        return state_error(x_hat, x, self.angle_states)
 
     def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
         """Initial conditions, uniform in the box ``[x0_low, x0_high]``, shape ``(count, n)``."""
@@ -104,9 +149,14 @@ class System:
 
     @classmethod
     def param_names(cls) -> list[str]:
-        """The model parameters (``system.params.*``): the fields a subclass adds to this base."""
-        base = {f.name for f in fields(System)}
+        """The model parameters (``system.params.*``): the fields a subclass adds to this base,
+        less its :attr:`options`."""
+        base = {f.name for f in fields(System)} | set(cls.options)
         return [f.name for f in fields(cls) if f.name not in base]
+
+    def option_values(self) -> dict[str, Any]:
+        """The run settings among the fields (``system.KEY``), with their values."""
+        return {name: getattr(self, name) for name in self.options}
 
     def params(self) -> dict[str, float]:
         """The model parameters' values."""
@@ -118,3 +168,38 @@ class System:
         from dataclasses import replace
 
         return replace(self, **params)
+
+
+@dataclass(frozen=True)
+class RecordedSystem(System):
+    """A system whose trajectories are recordings of a real plant, not simulations.
+
+    ``f`` (and ``jacobian``) are the plant's identified model: what the model-based filters use
+    and what ``data.train_on=model`` trains the neural observers on. A subclass says which
+    recordings exist and how to read one (:meth:`load_recording`: time stamps from 0 and states
+    in the system's convention), and which are its default training and test recordings.
+    """
+
+    recorded: ClassVar[bool] = True
+    default_train_files: ClassVar[tuple[int, ...]] = ()
+    default_test_files: ClassVar[tuple[int, ...]] = ()
+
+    def recording_numbers(self) -> tuple[int, ...]:  # pragma: no cover - abstract
+        """The numbers of the recordings that exist."""
+        raise NotImplementedError
+
+    def load_recording(self, number: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        """``(t (T,), x (T, n))`` of one recording, t starting at 0 (steps need not be uniform)."""
+        raise NotImplementedError
+
+    def recordings_digest(self) -> str:  # pragma: no cover - abstract
+        """A hash of the recordings' bytes (part of every run's identity on this system)."""
+        raise NotImplementedError
+
+    def from_recording(self, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """A recording's columns (as the device wrote them) in the system's convention."""
+        return columns
+
+    def to_recording(self, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The inverse of :meth:`from_recording` (``bench.estimate`` writes the device's)."""
+        return columns

@@ -67,7 +67,6 @@ def _bad(tmp: Path, csv: Path, edit) -> Path:  # noqa: ANN001
     (lambda df: df.drop(columns="time"), "no 'time' column"),
     (lambda df: df.iloc[::-1], "time must increase"),
     (lambda df: df.assign(y=df.y.where(df.index != 5, np.nan)), "not finite"),
-    (lambda df: df.iloc[::2], "uniform at the run's data.dt"),
     (lambda df: "", "cannot read a table"),
     (lambda df: "time,y\n", "no rows"),
 ])
@@ -81,3 +80,11 @@ def test_bad_recordings_are_one_line(runs, tmp_path, capsys, edit, message) -> N
 def test_a_folder_that_is_not_a_run(runs, tmp_path, capsys) -> None:
     assert main([str(tmp_path), str(runs["wm"][2])]) == 2
     assert "not a run directory" in capsys.readouterr().err
+
+
+def test_time_steps_need_not_be_uniform(runs, tmp_path, capsys) -> None:
+    """Every second row (steps of 2 dt) is filtered over its own steps, not refused."""
+    _, run_dir, csv, _ = runs["wm"]
+    assert main([str(run_dir), str(_bad(tmp_path, csv, lambda df: df.iloc[::2])), "--out",
+                 str(tmp_path / "o.csv")]) == 0
+    assert np.all(np.isfinite(pd.read_csv(tmp_path / "o.csv").to_numpy()))

@@ -15,7 +15,7 @@ from bench.pipeline import base_row, execute
 from bench.registry import CONF_DIR, get_system, options
 from bench.results import COLUMNS, is_setting_column
 
-SYSTEMS = sorted(options("system"))
+SYSTEMS = sorted(s for s in options("system") if s != "qube")  # the recorded one: tests/test_qube.py
 
 TINY = ["data.t_end=50", "data.m=300", "data.n_test=1", "data.t_test=30", "train.epochs=3",
         "data.burn_in=10"]

@@ -17,9 +17,10 @@ from methods.base import fit_together
 from methods.mlp import MLPObserver
 from methods.pon import PONObserver
 from methods.wm import WMObserver
+from systems.vanderpol import VanDerPol
 from tests.conftest import FAST, ROOT
 
-CFG = DataConfig(t_end=50, burn_in=10, m=300, n_test=1, t_test=20)
+CFG = DataConfig(t_end=50, burn_in=10, m=300, n_test=1, t_test=20).for_system(VanDerPol())
 TRAIN = TrainConfig(epochs=6, batch_size=32)
 
 

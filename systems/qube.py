@@ -1,0 +1,192 @@
+"""The Quanser QUBE-Servo 2 rotary pendulum: ten recordings of the real plant in free motion
+(``systems/recordings/qube``) and the physical model identified on that hardware.
+
+State x = (theta, alpha, theta_dot, alpha_dot): the arm angle, the pendulum angle, their rates.
+**Convention**: the device writes alpha wrapped to [-pi, pi] with 0 upright; here alpha is
+measured from the hanging position, ``alpha = mod(alpha_device, 2 pi) - pi`` (0 hanging, same
+direction), which is continuous on every recording (the pendulum never swings over the top:
+|alpha| <= 2.64 rad). Angle errors are scored as wrapped differences (``angle_states``).
+
+Output (``system.output``): ``theta`` (default, the arm encoder), ``alpha`` or ``both``.
+
+The model (``f``): the rotary-pendulum equations of motion of Quanser's QUBE-Servo 2
+documentation with the parameters the recordings' authors identified on this hardware (mr, Lr,
+mp, Lp, rod inertias m L^2 / 12, Rm = 14, km = 0.01, Dr = 5e-4, Dp = -3e-5, g = 9.81), motor
+voltage V = 0, so the motor acts as the back-EMF torque tau = km^2 theta_dot / Rm. Written in the
+upright angle a = alpha + pi. Its Jacobian is taken by complex-step differentiation (exact to
+round-off for this analytic f).
+"""
+
+from __future__ import annotations
+
+import functools
+import gzip
+import hashlib
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from systems.base import RecordedSystem
+
+RECORDINGS = Path(__file__).parent / "recordings" / "qube"
+COLUMNS = ("id", "alpha", "theta", "alpha_dot", "theta_dot", "time")
+OUTPUTS = {"theta": (0,), "alpha": (1,), "both": (0, 1)}
+
+
+@functools.cache
+def _read(number: int) -> np.ndarray:
+    """One recording as the device wrote it: the columns of :data:`COLUMNS`."""
+    path = RECORDINGS / f"example_csv_fin{number}.csv.gz"
+    with gzip.open(path, "rt") as fh:
+        text = fh.read()
+    header, *_ = text.split("\n", 1)
+    if tuple(header.strip().split(",")) != COLUMNS:
+        raise ValueError(f"{path}: columns {header.strip()!r}, expected {','.join(COLUMNS)}")
+    data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1)
+    data.setflags(write=False)
+    return data
+
+
+def hanging_angle(alpha_device: np.ndarray) -> np.ndarray:
+    """The device's alpha (0 upright, wrapped) measured from the hanging position."""
+    return np.mod(np.asarray(alpha_device, float), 2 * np.pi) - np.pi
+
+
+def device_angle(alpha: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`hanging_angle`, wrapped to [-pi, pi) as the device writes it."""
+    return np.mod(np.asarray(alpha, float), 2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class Qube(RecordedSystem):
+    name: str = "qube"
+    n: int = 4
+    t_end: float = 12.0  # the model's trajectories (data.train_on=model)
+    burn_in: float = 1.0  # five time constants of the slowest filter state (1 / 5 s)
+    dt: float = 0.004  # the recordings' median step: the model's grid and the burn-in's samples
+    m: int = 6000
+    n_train: int = 7  # model trajectories, as many as the training recordings
+    # n_z = 9 = 2n + 1 per output; eigenvalues -5 ... -45 (transients under 1 s of a 12 s
+    # recording); B = -diag(A): each z_i a unit-gain low-pass of the output.
+    kkl_A: tuple[tuple[float, ...], ...] = tuple(
+        tuple(-float(k) if i == j else 0.0 for j in range(9)) for i, k in enumerate(range(5, 50, 5)))
+    kkl_B: tuple[float, ...] = tuple(float(k) for k in range(5, 50, 5))
+    state_names: tuple[str, ...] = ("theta", "alpha", "theta_dot", "alpha_dot")
+    source: str = ("Quanser QUBE-Servo 2 recordings (learn_observe_KKL, MIT); n_z = 9 = 2n + 1, "
+                   "A = -diag(5, 10, ..., 45), B = -diag(A)")
+    output: Literal["theta", "alpha", "both"] = "theta"
+    # The identified model (SI units).
+    mr: float = 0.095
+    Lr: float = 0.085
+    mp: float = 0.024
+    Lp: float = 0.129
+    Rm: float = 14.0
+    km: float = 0.01
+    Dr: float = 0.0005
+    Dp: float = -3e-5
+    g: float = 9.81
+
+    options: ClassVar[tuple[str, ...]] = ("output",)
+    angle_states: ClassVar[tuple[int, ...]] = (0, 1)
+    default_train_files: ClassVar[tuple[int, ...]] = (1, 2, 3, 4, 5, 6, 7)
+    default_test_files: ClassVar[tuple[int, ...]] = (8, 9, 10)
+    # 32-32 ReLU networks: the default 8-8 of the simulated systems underfits the recordings.
+    # The Kalman filters' q: the lowest val_mse (on the training recordings) over q in
+    # {1e-6, ..., 1e-2}; R's floor is the encoders' quantization (2 pi / 1024 / sqrt 12 ~ 2e-3 rad).
+    method_defaults: ClassVar[dict[str, dict[str, Any]]] = {
+        **{name: {"hidden": [32, 32]} for name in ("wm", "mlp", "pon", "sn", "orth", "aol")},
+        "ekf": {"q": 1e-5, "r_floor": 1e-5}, "ukf": {"q": 1e-6, "r_floor": 1e-5}}
+
+    def check(self, key: str = "system") -> None:
+        if self.output not in OUTPUTS:
+            raise ValueError(f"{key}.output: must be one of {', '.join(OUTPUTS)}, got {self.output!r}")
+
+    # --- the model ---------------------------------------------------------------------------
+    def _accelerations(self, sin: Any, cos: Any, alpha: Any, thd: Any, ald: Any) -> tuple[Any, Any]:
+        a = alpha + math.pi  # the model's angle: 0 upright
+        s, c = sin(a), cos(a)
+        s2 = 2.0 * s * c  # sin(2a)
+        mp, Lp, Lr = self.mp, self.Lp, self.Lr
+        Jr, Jp = self.mr * Lr * Lr / 12.0, mp * Lp * Lp / 12.0
+        tau = self.km * self.km * thd / self.Rm  # -km (V - km theta_dot) / Rm at V = 0
+        # Four times the generalized forces on theta (e1) and alpha (e2, times -2), and the
+        # determinant of four times the mass matrix (den, negative).
+        e1 = 4.0 * self.Dr * thd + Lp * Lp * mp * ald * thd * s2 + 2.0 * Lp * Lr * mp * ald * ald * s - 4.0 * tau
+        e2 = -8.0 * self.Dp * ald + Lp * Lp * mp * thd * thd * s2 + 4.0 * Lp * self.g * mp * s
+        m11 = 4.0 * Jr + Lp * Lp * mp * s * s + 4.0 * Lr * Lr * mp
+        m22 = 4.0 * Jp + Lp * Lp * mp
+        m12 = 2.0 * Lp * Lr * mp * c
+        den = m12 * m12 - m11 * m22
+        return (m22 * e1 - 0.5 * m12 * e2) / den, (m12 * e1 - 0.5 * m11 * e2) / den
+
+    def f(self, x: np.ndarray) -> np.ndarray:
+        if x.ndim == 1 and not np.iscomplexobj(x):  # one state: the ODE solver's float path
+            _, alpha, thd, ald = x.tolist()
+            thdd, aldd = self._accelerations(math.sin, math.cos, alpha, thd, ald)
+            return np.array([thd, ald, thdd, aldd])
+        thdd, aldd = self._accelerations(np.sin, np.cos, x[..., 1], x[..., 2], x[..., 3])
+        return np.stack([x[..., 2], x[..., 3], thdd, aldd], axis=-1)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """df/dx by complex steps: df/dx_j = Im f(x + i h e_j) / h, h = 1e-30 (no cancellation)."""
+        h = 1e-30
+        x = np.asarray(x, float)
+        probes = x[..., None, :] + 1j * h * np.eye(self.n)  # (..., n_probe j, n)
+        return np.swapaxes(self.f(probes).imag / h, -1, -2)  # (..., i, j) = df_i / dx_j
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        idx = OUTPUTS[self.output]
+        return x[..., idx[0]] if len(idx) == 1 else x[..., list(idx)]
+
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(self.state_names[i] for i in OUTPUTS[self.output])
+
+    def kkl_pair(self) -> tuple[Any, Any]:
+        """One 9-state filter per output: for ``both``, A = diag(A1, A1), B = diag(B1, B1)."""
+        if self.output != "both":
+            return self.kkl_A, self.kkl_B
+        A1, B1 = np.asarray(self.kkl_A), np.asarray(self.kkl_B)
+        zero = np.zeros_like(A1)
+        A = np.block([[A1, zero], [zero, A1]])
+        B = np.zeros((2 * len(B1), 2))
+        B[:len(B1), 0], B[len(B1):, 1] = B1, B1
+        return A.tolist(), B.tolist()
+
+    # --- the recordings ----------------------------------------------------------------------
+    def recording_numbers(self) -> tuple[int, ...]:
+        return tuple(range(1, 11))
+
+    def load_recording(self, number: int) -> tuple[np.ndarray, np.ndarray]:
+        d = _read(int(number))
+        t = d[:, 5] - d[0, 5]
+        x = np.stack([d[:, 2], hanging_angle(d[:, 1]), d[:, 4], d[:, 3]], axis=1)
+        return t, x
+
+    @functools.cached_property
+    def _digest(self) -> str:
+        return hashlib.sha256(b"".join(_read(i).tobytes() for i in self.recording_numbers())).hexdigest()[:16]
+
+    def recordings_digest(self) -> str:
+        return self._digest
+
+    def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """Model trajectories' initial states: uniform over the box the training recordings
+        cover (every state's min and max over recordings 1-7), angles included."""
+        x = np.concatenate([self.load_recording(i)[1] for i in self.default_train_files])
+        return rng.uniform(x.min(axis=0), x.max(axis=0), size=(count, self.n))
+
+    def from_recording(self, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        out = dict(columns)
+        if "alpha" in out:
+            out["alpha"] = hanging_angle(out["alpha"])
+        return out
+
+    def to_recording(self, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        out = dict(columns)
+        if "alpha" in out:
+            out["alpha"] = device_angle(out["alpha"])
+        return out
