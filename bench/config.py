@@ -191,14 +191,7 @@ def build_system(node: dict[str, Any]) -> tuple[System, str]:
             raise ConfigError(f"system.params.{k}: not a parameter of {cls.name}; "
                               f"allowed: {', '.join(allowed) or 'none'}")
         checked[k] = check_value(f"system.params.{k}", v, float)
-    system = cls(**checked, **options)
-    check = getattr(system, "check", None)
-    if check is not None:
-        try:
-            check("system")
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
-    return system, str(target)
+    return cls(**checked, **options), str(target)
 
 
 def build_method(node: dict[str, Any], system: System) -> tuple[MethodConfig, str]:

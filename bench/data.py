@@ -22,7 +22,7 @@ from bench.kkl import KKLFilter
 from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
 from bench.simulate import measure, simulate, time_grid
 from bench.stages import stage
-from systems.base import RecordedSystem, System, state_error
+from systems.base import RecordedSystem, System
 
 if TYPE_CHECKING:
     from bench.config import RunSpec
@@ -167,10 +167,6 @@ class Dataset:
     test_noise: float
     state_names: tuple[str, ...] = ()
     angle_states: tuple[int, ...] = ()
-
-    def state_error(self, x_hat: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``x_hat - x`` with the angles' differences wrapped to [-pi, pi)."""
-        return state_error(x_hat, x, self.angle_states)
 
 
 _DATASETS: dict[str, Dataset] = {}

@@ -41,8 +41,8 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise KKLError(f"kkl.A, kkl.B: must be numeric matrices ({exc})") from None
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise KKLError(f"kkl.A: must be a square n_z x n_z matrix, got shape {A.shape}")
-    B = B.reshape(-1) if B.ndim == 2 and 1 in B.shape and B.shape[0] != 1 else B
-    B = B.reshape(-1) if B.ndim == 2 and B.shape == (1, A.shape[0]) else B
+    if B.ndim == 2 and (B.shape[1] == 1 or B.shape == (1, A.shape[0])):  # a column or row vector
+        B = B.reshape(-1)
     if B.ndim not in (1, 2) or B.shape[0] != A.shape[0]:
         raise KKLError(f"kkl.B: must be a vector of length n_z = {A.shape[0]} (or n_z x p for p outputs), "
                        f"got shape {B.shape}")
@@ -87,6 +87,24 @@ def zoh_steps(A: np.ndarray, B: np.ndarray, steps: np.ndarray) -> tuple[np.ndarr
     aug[:n_z, :n_z], aug[:n_z, n_z:] = A, B2
     E = expm(np.asarray(steps, float)[..., None, None] * aug)
     return E[..., :n_z, :n_z], E[..., :n_z, n_z:]
+
+
+def recorded_steps(t: np.ndarray | None, dt: float, batch: int, T: int) -> np.ndarray | None:
+    """The steps ``(batch, T - 1)`` of time stamps ``t`` (``(T,)`` shared or ``(batch, T)``), or
+    ``None`` when there are none or all equal the grid's ``dt`` (the grid's path is then taken);
+    a ValueError if they are not finite and increasing."""
+    if t is None:
+        return None
+    steps = np.diff(np.asarray(t, dtype=float), axis=-1)
+    if np.max(np.abs(steps - dt), initial=0.0) <= 1e-9 * dt:
+        return None
+    if np.any(steps <= 0) or not np.all(np.isfinite(steps)):
+        raise ValueError("time stamps must be finite and increasing")
+    return np.broadcast_to(steps, (batch, T - 1))
+
+
+def _is_diagonal(M: np.ndarray) -> bool:
+    return np.count_nonzero(M - np.diag(np.diag(M))) == 0
 
 
 def h2_norm(A: np.ndarray, B: np.ndarray) -> float:
@@ -136,21 +154,16 @@ class KKLFilter:
                 y2 = y2[..., None]
             if y2.ndim != 3 or y2.shape[2] != self.n_y:
                 raise ValueError(f"filter: y must have {self.n_y} output(s) per sample, got shape {y.shape}")
-            steps = None if t is None else np.diff(np.asarray(t, dtype=float), axis=-1)
-            if steps is not None and np.max(np.abs(steps - self.dt), initial=0.0) > 1e-9 * self.dt:
-                z = self._filter_steps(y2, z0, np.broadcast_to(steps, (y2.shape[0], y2.shape[1] - 1)))
-            else:
-                z = self._filter(y2, z0)
+            steps = recorded_steps(t, self.dt, y2.shape[0], y2.shape[1])
+            z = self._filter(y2, z0) if steps is None else self._filter_steps(y2, z0, steps)
             return z[0] if single else z
 
     def _filter_steps(self, y: np.ndarray, z0: np.ndarray | None, steps: np.ndarray) -> np.ndarray:
         """The exact hold per step ``steps (batch, T - 1)`` (recorded, non-uniform time stamps)."""
         batch, T, _ = y.shape
-        if np.any(steps <= 0) or not np.all(np.isfinite(steps)):
-            raise ValueError("filter: time stamps must be finite and increasing")
         z = np.empty((batch, T, self.n_z))
         z[:, 0] = 0.0 if z0 is None else z0
-        if np.count_nonzero(self.A - np.diag(np.diag(self.A))) == 0:
+        if _is_diagonal(self.A):
             # Diagonal A: e^{a h} and (e^{a h} - 1) / a B, in closed form for every step.
             a = np.diag(self.A)
             Ad = np.exp(steps[..., None] * a)  # (batch, T - 1, n_z)
@@ -167,17 +180,16 @@ class KKLFilter:
     def _filter(self, y: np.ndarray, z0: np.ndarray | None) -> np.ndarray:
         Ad, Bd = self.discrete
         batch, T, _ = y.shape
-        u_in = y[..., 0] if self.n_y == 1 else None
         z = np.empty((batch, T, self.n_z))
         z[:, 0] = 0.0 if z0 is None else z0
-        if u_in is None:  # p outputs: the input of each state is the row Bd_i . y_k
+        AdT = Ad.T
+        if self.n_y > 1:  # p outputs: the input of each state is the row Bd_i . y_k
             u_all = np.einsum("ip,bkp->bki", Bd, y)
-            AdT = Ad.T
             for k in range(T - 1):
                 z[:, k + 1] = z[:, k] @ AdT + u_all[:, k]
             return z
-        y2 = u_in
-        if np.count_nonzero(Ad - np.diag(np.diag(Ad))) == 0:
+        y2 = y[..., 0]
+        if _is_diagonal(Ad):
             # Diagonal A: n_z scalar recursions z_{k+1} = a z_k + b y_k, run by lfilter in C.
             start = np.broadcast_to(z[:, 0], (batch, self.n_z))
             for i, (a, b) in enumerate(zip(np.diag(Ad), Bd)):
@@ -185,7 +197,6 @@ class KKLFilter:
                 out, _ = lfilter([b], [1.0, -a], y2[:, :-1], axis=1, zi=a * start[:, i:i + 1])
                 z[:, 1:, i] = out
             return z
-        AdT = Ad.T
         for k in range(T - 1):
             z[:, k + 1] = z[:, k] @ AdT + y2[:, k, None] * Bd
         return z

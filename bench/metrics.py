@@ -15,7 +15,12 @@ from systems.base import state_error
 def state_mse(x_hat: np.ndarray, x: np.ndarray, angle_states: tuple[int, ...] = ()) -> float:
     """Mean over samples of ||x_hat - x||^2 (summed over the state components, eq. 10), the
     angles' differences wrapped."""
-    return float(np.mean(np.sum(state_error(x_hat, x, angle_states) ** 2, axis=-1)))
+    return _mse(state_error(x_hat, x, angle_states))
+
+
+def _mse(err: np.ndarray) -> float:
+    """Mean over samples of the squared norm of the errors ``err (..., n)``."""
+    return float(np.mean(np.sum(err ** 2, axis=-1)))
 
 
 Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray]  # y (b, T), x (b, T, n), k_burn, t
@@ -41,7 +46,7 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     pendulum's) are scored by wrapped differences."""
     angles = data.angle_states
     y, t = data.y_test, data.t_test
-    same_grid = validation is not None and np.shape(validation[3]) == np.shape(t) and np.array_equal(validation[3], t)
+    same_grid = validation is not None and np.array_equal(validation[3], t)
     if same_grid:  # one call for both (the simulated systems)
         y = np.concatenate([data.y_test, validation[0]])
     start = time.perf_counter()
@@ -51,14 +56,16 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     k = data.k_burn
     if not np.all(np.isfinite(x_hat[:, k:])):
         raise FloatingPointError("estimate: non-finite state estimates on the test trajectories")
-    test_mse = state_mse(x_hat[:, k:], data.x_test[:, k:], angles)
-    trivial = state_mse(np.broadcast_to(data.x_mean, data.x_test[:, k:].shape), data.x_test[:, k:], angles)
+    x_test = data.x_test[:, k:]
+    err = state_error(x_hat[:, k:], x_test, angles)
+    err_trivial = state_error(np.broadcast_to(data.x_mean, x_test.shape), x_test, angles)
+    test_mse, trivial = _mse(err), _mse(err_trivial)
     gen_mse = None
     if generalized:
         x_clean = observer.estimate(t, data.y_test_clean) if data.test_noise > 0 else x_hat
-        gen_mse = state_mse(x_clean[:, k:], data.x_test[:, k:], angles)
-    per_state = np.sqrt(np.mean(state_error(x_hat[:, k:], data.x_test[:, k:], angles) ** 2, axis=(0, 1)))
-    trivial_state = np.sqrt(np.mean(state_error(data.x_mean, data.x_test[:, k:], angles) ** 2, axis=(0, 1)))
+        gen_mse = state_mse(x_clean[:, k:], x_test, angles)
+    per_state = np.sqrt(np.mean(err ** 2, axis=(0, 1)))
+    trivial_state = np.sqrt(np.mean(err_trivial ** 2, axis=(0, 1)))
     out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
            **{f"rmse_{name}": float(v) for name, v in zip(data.state_names, per_state)},
            "trivial_rmse": float(np.sqrt(trivial)),

@@ -27,6 +27,7 @@ import pandas as pd  # noqa: E402
 
 from bench.paper import ROOT, run_sweeps  # noqa: E402
 from bench.plot import _band, _save  # noqa: E402
+from bench.report import read_timings, write_timings  # noqa: E402
 from bench.results import header_for, load  # noqa: E402
 
 EXPERIMENTS = ["qube", "qube_nets", "qube_kalman"]
@@ -167,24 +168,23 @@ def main(argv: list[str] | None = None) -> int:
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    timings = out_dir / "timings.csv"
-    if args.skip_runs:
-        seconds = dict(pd.read_csv(timings).values) if timings.exists() else {}
-    else:
+    seconds: dict[str, float] = {}
+    if not args.skip_runs:
         seconds, code = run_sweeps(work_dir, EXPERIMENTS, args.overrides)
         if code == 2:
             return 2
+    table = out_dir / "runs.csv"
+    before = table.read_bytes() if table.exists() else None
     df = load(work_dir)
     df = df[df.experiment == "qube"].sort_values(["method", "data.train_on", "gamma", "seed"], kind="stable")
-    df.to_csv(out_dir / "runs.csv", index=False, columns=header_for(list(df.columns)))
+    df.to_csv(table, index=False, columns=header_for(list(df.columns)))
+    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
     ok = df[df.status == "ok"]
     fig_rmse(ok, out_dir)
     fig_recording(ok, out_dir)
-    if not args.skip_runs:
-        seconds["total"] = time.perf_counter() - start
-        pd.DataFrame({"sweep": list(seconds), "seconds": [round(v, 1) for v in seconds.values()]}).to_csv(
-            timings, index=False)
-    write_report(out_dir, df, seconds)
+    if not (args.skip_runs or (unchanged and read_timings(out_dir))):
+        write_timings(out_dir, {**seconds, "total": time.perf_counter() - start})
+    write_report(out_dir, df, read_timings(out_dir))  # the same table as before: its old timings
     print(f"[qube] {len(df)} rows ({len(ok)} ok), figures and REPORT.md in {out_dir} "
           f"({time.perf_counter() - start:.0f} s)")
     return 0 if len(ok) == len(df) else 1

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from bench.data import Dataset
-from bench.kkl import KKLFilter
+from bench.kkl import KKLFilter, recorded_steps
 from bench.records import ConfigError, at_least, nonneg, positive, setting
 from methods.base import FitReport, MethodConfig, Observer
 from systems.base import System
@@ -95,14 +95,7 @@ class KalmanObserver(Observer):
     def _steps(self, t: np.ndarray | None, batch: int, T: int) -> np.ndarray | None:
         """Each trajectory's steps ``(batch, T - 1)`` on recorded time stamps; ``None`` on the
         grid of step dt (the model's step is then the float dt, as before)."""
-        if t is None:
-            return None
-        steps = np.diff(np.asarray(t, dtype=float), axis=-1)
-        if np.max(np.abs(steps - self.dt), initial=0.0) <= 1e-9 * self.dt:
-            return None
-        if np.any(steps <= 0) or not np.all(np.isfinite(steps)):
-            raise ValueError(f"{self.name}: time stamps must be finite and increasing")
-        return np.broadcast_to(steps, (batch, T - 1))
+        return recorded_steps(t, self.dt, batch, T)
 
     def step_of(self, steps: np.ndarray | None, k: int) -> float | np.ndarray:
         """The model's step from sample k to k + 1: dt, or each trajectory's own."""

@@ -51,6 +51,12 @@ def _read(number: int) -> np.ndarray:
     return data
 
 
+@functools.cache
+def _digest(numbers: tuple[int, ...]) -> str:
+    """A hash of the recordings' values (once per process: every run's identity reads it)."""
+    return hashlib.sha256(b"".join(_read(i).tobytes() for i in numbers)).hexdigest()[:16]
+
+
 def hanging_angle(alpha_device: np.ndarray) -> np.ndarray:
     """The device's alpha (0 upright, wrapped) measured from the hanging position."""
     return np.mod(np.asarray(alpha_device, float), 2 * np.pi) - np.pi
@@ -100,10 +106,6 @@ class Qube(RecordedSystem):
     method_defaults: ClassVar[dict[str, dict[str, Any]]] = {
         **{name: {"hidden": [32, 32]} for name in ("wm", "mlp", "pon", "sn", "orth", "aol")},
         "ekf": {"q": 1e-5, "r_floor": 1e-5}, "ukf": {"q": 1e-6, "r_floor": 1e-5}}
-
-    def check(self, key: str = "system") -> None:
-        if self.output not in OUTPUTS:
-            raise ValueError(f"{key}.output: must be one of {', '.join(OUTPUTS)}, got {self.output!r}")
 
     # --- the model ---------------------------------------------------------------------------
     def _accelerations(self, sin: Any, cos: Any, alpha: Any, thd: Any, ald: Any) -> tuple[Any, Any]:
@@ -166,12 +168,8 @@ class Qube(RecordedSystem):
         x = np.stack([d[:, 2], hanging_angle(d[:, 1]), d[:, 4], d[:, 3]], axis=1)
         return t, x
 
-    @functools.cached_property
-    def _digest(self) -> str:
-        return hashlib.sha256(b"".join(_read(i).tobytes() for i in self.recording_numbers())).hexdigest()[:16]
-
     def recordings_digest(self) -> str:
-        return self._digest
+        return _digest(self.recording_numbers())
 
     def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
         """Model trajectories' initial states: uniform over the box the training recordings
