@@ -5,7 +5,7 @@ State x = (theta, alpha, theta_dot, alpha_dot): the arm angle, the pendulum angl
 **Convention**: the device writes alpha wrapped to [-pi, pi] with 0 upright; here alpha is
 measured from the hanging position, ``alpha = mod(alpha_device, 2 pi) - pi`` (0 hanging, same
 direction), which is continuous on every recording (the pendulum never swings over the top:
-|alpha| <= 2.64 rad). Angle errors are scored as wrapped differences (``angle_states``).
+|alpha| < 2.7 rad, tested). Angle errors are scored as wrapped differences (``angle_states``).
 
 Output (``system.output``): ``theta`` (default, the arm encoder), ``alpha`` or ``both``.
 
