@@ -192,10 +192,12 @@ def training_id(spec: RunSpec) -> str:
     return _hash({"config": ident, "code": fit_source(spec)}, 20)
 
 
-def certificate_key(weights: list, points: Any, seed: int) -> str:
-    """A certificate's cache key: the weights' bytes, the lower bound's points and seed, and
-    the certificate code's source."""
+def certificate_key(weights: list, points: Any, seed: int, multipliers: list | None = None) -> str:
+    """A certificate's cache key: the weights' bytes, the lower bound's points and seed, the
+    network's structural LipSDP multipliers (if any), and the certificate code's source."""
     h = hashlib.sha256()
+    for lam in multipliers or []:
+        h.update(b"T" + lam.tobytes())
     for W, b in weights:
         h.update(W.tobytes())
         h.update(repr(W.shape).encode())

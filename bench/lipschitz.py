@@ -16,8 +16,9 @@
   block H, C the first block column), then M(rho_c, T) at a slightly larger rho_c is checked
   negative definite by its eigenvalues, with a margin for their round-off. Multipliers that fail
   are repaired (lambda + delta max(lambda)); if the solver fails (or the network is large), an
-  interior-point method built for this LMI runs from the product-of-norms multipliers; ``lip_pon`` is the last resort. The
-  smallest proven value is reported.
+  interior-point method built for this LMI runs from the product-of-norms multipliers; a
+  network's own structural multipliers (a WM network's T_l = gamma Psi_l^2) are verified the same
+  way; ``lip_pon`` is the last resort. The smallest proven value is reported.
 - ``lip_lower``: an empirical lower bound, the largest Jacobian spectral norm over the given
   points and a multi-start gradient ascent on the difference quotient (any pair is a valid lower
   bound).
@@ -52,7 +53,7 @@ class Certificate:
     lip_pon: float
     lip_sdp: float
     lip_lower: float | None
-    sdp_method: str  # sdp | sdp+repair | barrier | pon
+    sdp_method: str  # sdp | sdp+repair | barrier | structure | pon
     solver_status: str
     seconds: float
 
@@ -276,12 +277,14 @@ def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: 
     return split(lam)
 
 
-def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT",
-                       max_cvxpy_neurons: int = 32) -> tuple[float, str, str]:
+def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neurons: int = 32,
+                       multipliers: list[np.ndarray] | None = None) -> tuple[float, str, str]:
     """(the smallest proven upper bound, how it was proven, the solver's status).
 
     Networks with at most ``max_cvxpy_neurons`` hidden neurons go to cvxpy (``solver``, CVXOPT by
-    default); larger ones, and any whose solver fails, to :func:`barrier_multipliers`."""
+    default); larger ones, and any whose solver fails, to :func:`barrier_multipliers`.
+    ``multipliers`` (for the weights as given, e.g. a WM network's structural ones) are verified
+    as one more candidate (``structure``)."""
     pon = product_of_norms(weights)
     if len(weights) == 1:
         return pon, "exact-linear", "n/a"
@@ -289,6 +292,10 @@ def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT",
     if scale == 0.0:
         return 0.0, "zero-layer", "n/a"
     candidates: list[tuple[float, str]] = [(1.0, "pon")]  # normalized: prod ||W|| = 1
+    if multipliers is not None:
+        value = verified_sqrt_rho([W for W, _ in weights], [np.asarray(m, float) for m in multipliers])
+        if value is not None:
+            candidates.append((value / scale, "structure"))
     n_hidden = sum(W.shape[0] for W in Ws[:-1])
     lams, status = (solve_lipsdp(Ws, solver) if n_hidden <= max_cvxpy_neurons
                     else (None, "skipped:large"))
@@ -337,53 +344,100 @@ def jacobian_norms(weights: NPWeights, z: np.ndarray) -> np.ndarray:
 def lower_bound(weights: NPWeights, points: np.ndarray, starts: int = 16, steps: int = 100,
                 seed: int = 0) -> float:
     """max(Jacobian norms over ``points``, difference quotients after gradient ascent)."""
+    return lower_bounds([weights], [points], [seed], starts, steps)[0]
+
+
+def lower_bounds(nets: list[NPWeights], points: list[np.ndarray], seeds: list[int], starts: int = 16,
+                 steps: int = 100) -> list[float]:
+    """:func:`lower_bound` of several networks of one architecture, their ascents run as one
+    stack: each network keeps its own points, seed, starting pairs and step size, and Adam (written
+    out here, torch's update with a step size per network) acts element-wise, so a network's
+    value does not depend on the others in the stack (to round-off)."""
     import torch
 
-    points = np.asarray(points, dtype=float)
-    jn = jacobian_norms(weights, points)
-    best = float(jn.max())
-    rng = np.random.default_rng(seed)
-    order = np.argsort(jn)[::-1]
-    chosen = np.concatenate([order[: starts // 2], rng.choice(len(points), starts - starts // 2)])
-    scale = points.std(axis=0).mean() + 1e-12
-    z1 = torch.tensor(points[chosen], dtype=torch.float64, requires_grad=True)
-    d = torch.tensor(rng.standard_normal(z1.shape) * 1e-2 * scale, dtype=torch.float64, requires_grad=True)
-    Wt = [(torch.as_tensor(W)[None], torch.as_tensor(b)[None]) for W, b in weights]  # a stack of one
-
-    def f(z: torch.Tensor) -> torch.Tensor:
-        return relu_forward(z[None], Wt)[0]
-
-    opt = torch.optim.Adam([z1, d], lr=1e-2 * scale)
-    for _ in range(steps):
-        ratio = (f(z1 + d) - f(z1)).norm(dim=1) / d.norm(dim=1).clamp_min(1e-300)
-        opt.zero_grad()
-        (-ratio.sum()).backward()
-        opt.step()
-    a = z1.detach().numpy()
-    b = a + d.detach().numpy()
-    num = np.linalg.norm(numpy_forward(b, weights) - numpy_forward(a, weights), axis=1)
-    den = np.linalg.norm(b - a, axis=1)
-    ok = den > 0
-    if ok.any():
-        best = max(best, float((num[ok] / den[ok]).max()))
-    best = max(best, float(jacobian_norms(weights, np.concatenate([a, b])).max()))
-    return best
+    if len({tuple(W.shape for W, _ in net) for net in nets}) > 1:
+        raise ValueError("lower_bounds: the networks must share one architecture")
+    best, z0, d0, lrs = [], [], [], []
+    for weights, pts, seed in zip(nets, points, seeds, strict=True):
+        pts = np.asarray(pts, dtype=float)
+        jn = jacobian_norms(weights, pts)
+        best.append(float(jn.max()))
+        rng = np.random.default_rng(seed)
+        order = np.argsort(jn)[::-1]
+        chosen = np.concatenate([order[: starts // 2], rng.choice(len(pts), starts - starts // 2)])
+        scale = pts.std(axis=0).mean() + 1e-12
+        z0.append(pts[chosen])
+        d0.append(rng.standard_normal(z0[-1].shape) * 1e-2 * scale)
+        lrs.append(1e-2 * scale)
+    f64 = torch.float64
+    Wt = [(torch.as_tensor(np.stack([net[i][0] for net in nets])),
+           torch.as_tensor(np.stack([net[i][1] for net in nets]))) for i in range(len(nets[0]))]
+    params = [torch.tensor(np.stack(z0), dtype=f64, requires_grad=True),
+              torch.tensor(np.stack(d0), dtype=f64, requires_grad=True)]
+    lr = torch.tensor(lrs, dtype=f64).view(-1, 1, 1)
+    moments = [(torch.zeros_like(p), torch.zeros_like(p)) for p in params]
+    beta1, beta2, eps = 0.9, 0.999, 1e-8  # torch.optim.Adam's defaults
+    for step in range(1, steps + 1):
+        z1, d = params
+        ratio = (relu_forward(z1 + d, Wt) - relu_forward(z1, Wt)).norm(dim=-1) / d.norm(dim=-1).clamp_min(1e-300)
+        grads = torch.autograd.grad(-ratio.sum(), params)
+        with torch.no_grad():
+            for p, g, (m, v) in zip(params, grads, moments, strict=True):
+                m.mul_(beta1).add_(g, alpha=1 - beta1)
+                v.mul_(beta2).addcmul_(g, g, value=1 - beta2)
+                denom = (v / (1 - beta2**step)).sqrt_().add_(eps)
+                p.sub_(lr / (1 - beta1**step) * m / denom)
+    out = []
+    for k, weights in enumerate(nets):
+        a = params[0][k].detach().numpy()
+        b = a + params[1][k].detach().numpy()
+        num = np.linalg.norm(numpy_forward(b, weights) - numpy_forward(a, weights), axis=1)
+        den = np.linalg.norm(b - a, axis=1)
+        ok = den > 0
+        value = best[k]
+        if ok.any():
+            value = max(value, float((num[ok] / den[ok]).max()))
+        out.append(max(value, float(jacobian_norms(weights, np.concatenate([a, b])).max())))
+    return out
 
 
 def certify(weights: NPWeights, points: np.ndarray | None = None, seed: int = 0,
-            solver: str = "CVXOPT") -> Certificate:
-    """All three constants of one network; ``points`` (inputs) for the lower bound."""
+            solver: str = "CVXOPT", multipliers: list[np.ndarray] | None = None) -> Certificate:
+    """All three constants of one network; ``points`` (inputs) for the lower bound;
+    ``multipliers``: a candidate for LipSDP's (see :func:`lipsdp_upper_bound`)."""
+    return certify_many([weights], [points], [seed], solver, [multipliers])[0]
+
+
+def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: list[int],
+                 solver: str = "CVXOPT", multipliers: list[list[np.ndarray] | None] | None = None
+                 ) -> list[Certificate]:
+    """:func:`certify` of several networks: the SDPs one by one, the lower bounds' ascents as one
+    stack per architecture (:func:`lower_bounds`). A certificate's ``seconds`` is its SDP's time
+    plus its share of its stack's lower bound."""
     from threadpoolctl import threadpool_limits
 
-    start = time.perf_counter()
-    with threadpool_limits(1):  # small dense matrices: BLAS threads only contend
-        lip_sdp, how, status = lipsdp_upper_bound(weights, solver)
-    seconds = time.perf_counter() - start
-    if points is None:
-        n0 = weights[0][0].shape[1]
-        points = np.random.default_rng(seed).standard_normal((512, n0))
-    lip_lower = lower_bound(weights, points, seed=seed)
-    return Certificate(product_of_norms(weights), lip_sdp, lip_lower, how, status, seconds)
+    multipliers = multipliers or [None] * len(nets)
+    uppers, seconds = [], []
+    for weights, mult in zip(nets, multipliers, strict=True):
+        start = time.perf_counter()
+        with threadpool_limits(1):  # small dense matrices: BLAS threads only contend
+            uppers.append(lipsdp_upper_bound(weights, solver, multipliers=mult))
+        seconds.append(time.perf_counter() - start)
+    pts = [np.random.default_rng(seed).standard_normal((512, net[0][0].shape[1])) if p is None else p
+           for net, p, seed in zip(nets, points, seeds, strict=True)]
+    lowers: list[float] = [0.0] * len(nets)
+    groups: dict[tuple, list[int]] = {}
+    for i, net in enumerate(nets):
+        groups.setdefault(tuple(W.shape for W, _ in net), []).append(i)
+    for idx in groups.values():
+        start = time.perf_counter()
+        values = lower_bounds([nets[i] for i in idx], [pts[i] for i in idx], [seeds[i] for i in idx])
+        share = (time.perf_counter() - start) / len(idx)
+        for i, v in zip(idx, values, strict=True):
+            lowers[i] = v
+            seconds[i] += share
+    return [Certificate(product_of_norms(net), up[0], low, up[1], up[2], sec)
+            for net, up, low, sec in zip(nets, uppers, lowers, seconds, strict=True)]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,7 +19,7 @@ from bench.data import Dataset, dataset_for, validation_trajectory
 from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.identity import certificate_key, run_source, training_id
 from bench.kkl import h2_norm
-from bench.lipschitz import Certificate, certify
+from bench.lipschitz import Certificate, certify_many
 from bench.metrics import evaluate
 from bench.records import flatten
 from bench.stages import stage
@@ -74,29 +74,43 @@ def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str | None = No
 _LIP_T: dict[tuple[bytes, bytes], float] = {}
 
 
-def network_certificate(spec: RunSpec, weights: list, data: Dataset) -> Certificate:
-    """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64),
-    computed once per network: with the cache on, a run whose network has the same bytes (another
-    test noise, or the batched sweep's prefit) reads them back."""
-    cache_dir = spec.cache_dir
-    key = certificate_key(weights, data.z_train, spec.seed)
-    cert = load_certificate(cache_dir, key) if cache_dir is not None else None
-    if cert is None:
+def network_certificate(spec: RunSpec, weights: list, data: Dataset,
+                        multipliers: list[np.ndarray] | None = None) -> Certificate:
+    """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64, with
+    the network's own structural multipliers as one more candidate), computed once per network:
+    with the cache on, a run whose network has the same bytes (another test noise, or the batched
+    sweep's prefit) reads them back."""
+    return network_certificates([spec], [weights], [data], [multipliers])[0]
+
+
+def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[Dataset],
+                         multipliers: list[list[np.ndarray] | None]) -> list[Certificate]:
+    """:func:`network_certificate` of several networks (a trained stack): the ones the cache
+    lacks are certified together (``certify_many``: their lower bounds as one stack)."""
+    keys = [certificate_key(w, d.z_train, s.seed, m) for s, w, d, m in zip(specs, weights, datas, multipliers)]
+    certs = [load_certificate(s.cache_dir, k) if s.cache_dir is not None else None for s, k in zip(specs, keys)]
+    todo = [i for i, c in enumerate(certs) if c is None]
+    if todo:
         with stage("certificates"):
-            cert = certify(weights, points=data.z_train, seed=spec.seed)
-        if cache_dir is not None:
-            save_certificate(cache_dir, key, cert)
-    return cert
+            new = certify_many([weights[i] for i in todo], [datas[i].z_train for i in todo],
+                               [specs[i].seed for i in todo], multipliers=[multipliers[i] for i in todo])
+        for i, cert in zip(todo, new):
+            certs[i] = cert
+            if specs[i].cache_dir is not None:
+                save_certificate(specs[i].cache_dir, keys[i], cert)
+    return certs  # type: ignore[return-value]
 
 
-def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
+def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
+                 multipliers: list[np.ndarray] | None = None) -> dict[str, Any]:
     """The Lipschitz columns and Theorem 1's bound of a trained network."""
     with stage("certificates"):
-        return _certificates(spec, weights, data, train_mse)
+        return _certificates(spec, weights, data, train_mse, multipliers)
 
 
-def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float) -> dict[str, Any]:
-    cert = network_certificate(spec, weights, data)
+def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
+                  multipliers: list[np.ndarray] | None) -> dict[str, Any]:
+    cert = network_certificate(spec, weights, data, multipliers)
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
     key = (data.x_train.tobytes(), data.z_train_clean.tobytes())
     if key not in _LIP_T:  # lip_T depends on the noiseless sample only: once per training set
@@ -139,7 +153,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         row.update(evaluate(observer, data, generalized=network, validation=validation))
         if network:
             stage = "certificate"
-            row.update(certificates(spec, observer.weights, data, row["train_mse"]))
+            row.update(certificates(spec, observer.weights, data, row["train_mse"],
+                                    observer.lipsdp_multipliers()))
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:

@@ -32,7 +32,7 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     once per network here, not once per run that shares it)."""
     import torch
 
-    from bench.pipeline import network_certificate
+    from bench.pipeline import network_certificates
     from methods.base import fit_together
 
     torch.set_num_threads(1)
@@ -50,11 +50,11 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
     for spec, key, obs, rep in zip(specs, keys, observers, reports):
         save_fit(spec.cache_dir, key, obs, rep)  # type: ignore[arg-type]
-    for spec, obs, data in zip(specs, observers, datasets):
-        try:
-            network_certificate(spec, obs.weights, data)
-        except Exception:  # noqa: BLE001 - the job certifies again and records a failure
-            pass
+    try:
+        network_certificates(specs, [o.weights for o in observers], datasets,
+                             [o.lipsdp_multipliers() for o in observers])
+    except Exception:  # noqa: BLE001 - each job certifies again and records a failure
+        pass
     return time.perf_counter() - start
 
 

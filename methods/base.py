@@ -140,6 +140,12 @@ class NeuralKKLObserver(Observer):
         """The method's own settings (for metrics.json)."""
         return {"hidden": self.hidden}
 
+    def lipsdp_multipliers(self) -> list[np.ndarray] | None:
+        """Multipliers T_l (one vector per hidden layer) that the trained network's own structure
+        proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for ``bench.lipschitz`` to
+        verify as one more candidate beside the SDP's; None where the design gives none."""
+        return None
+
     # --- shared -------------------------------------------------------------------------------
     def init_generator(self) -> torch.Generator:
         return torch.Generator().manual_seed(int(stream(self.seed, STREAM_INIT).integers(2**62)))

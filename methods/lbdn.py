@@ -14,6 +14,7 @@ import functools
 import math
 from collections.abc import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -237,3 +238,22 @@ class _DirectToExplicit(torch.autograd.Function):
     def backward(ctx, *G_Ws: torch.Tensor):  # noqa: ANN001, ANN205
         G_X, G_Y, G_s = _explicit_adjoint(ctx.sqrt_gamma, ctx.Ys, ctx.saved, list(G_Ws))
         return (None, None, *G_X, *G_Y, *G_s)
+
+
+def structural_multipliers(gamma: float, ss: list[np.ndarray]) -> list[np.ndarray]:
+    """LipSDP-Neuron multipliers under which a WM network satisfies the LMI at rho = gamma^2:
+    T_l = gamma Psi_l^2 for hidden layer l (Psi_l = diag(exp(s_l))).
+
+    Why: for one sandwich layer, with du = sqrt2 Psi^-1 N dh and dh' = sqrt2 M^T Psi dx for *any*
+    dx (M M^T + N N^T = I from the Cayley transform), and v = Psi dx,
+
+        |dh|^2 - |dh'|^2 - 2 dx^T Psi^2 (du - dx) = |dh - sqrt2 N^T v|^2 >= 0.
+
+    Summed over the layers (dh_0 = sqrt(gamma) dz) and times gamma, with |sqrt(gamma) N_L dh_L| <=
+    sqrt(gamma) |dh_L| for the output layer, this is
+
+        gamma^2 |dz|^2 - |W_L dx_L|^2 - sum_l 2 dx_l^T (gamma Psi_l^2) (W_{l-1} dx_{l-1} - dx_l) >= 0
+
+    for all (dz, dx_1, ..., dx_L): M(gamma^2, T) <= 0 in bench.lipschitz's notation. The LMI holds
+    with equality in some directions, so bench.lipschitz verifies it at a rho slightly above."""
+    return [float(gamma) * np.exp(2.0 * np.asarray(s, dtype=np.float64)) for s in ss]

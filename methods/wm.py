@@ -5,13 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+import numpy as np
 import torch
 
 from bench.kkl import KKLFilter
 from bench.records import positive
 from bench.train import TrainConfig
 from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
-from methods.lbdn import WangManchesterStack
+from methods.lbdn import WangManchesterStack, structural_multipliers
 from systems.base import System
 
 
@@ -45,3 +46,10 @@ class WMObserver(NeuralKKLObserver):
 
     def hyper(self) -> dict[str, Any]:
         return {"hidden": self.hidden, "gamma": self.gamma}
+
+    def lipsdp_multipliers(self) -> list[np.ndarray] | None:
+        """T_l = gamma Psi_l^2 (methods.lbdn.structural_multipliers) from the trained s_l."""
+        if not self.state:
+            return None
+        s = [self.state[f"s.{i}"] for i in range(len(self.hidden))]
+        return structural_multipliers(self.gamma, [np.asarray(si, dtype=np.float64) for si in s])

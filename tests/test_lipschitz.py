@@ -133,3 +133,18 @@ def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
                              cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
         assert bad.stderr.startswith("error:")
+
+
+def test_lower_bounds_of_a_stack_equal_each_networks_own() -> None:
+    """The stacked ascent gives each network the value it gets alone (its own points, seed and
+    step size), and every value is a valid lower bound (at most the product of norms)."""
+    from bench.lipschitz import lower_bounds, product_of_norms
+
+    rng = np.random.default_rng(3)
+    nets = [[(rng.standard_normal((8, 4)) * s, rng.standard_normal(8)), (rng.standard_normal((3, 8)), rng.standard_normal(3))]
+            for s in (0.1, 1.0, 10.0)]
+    pts = [rng.standard_normal((100, 4)) * s for s in (1.0, 5.0, 0.2)]
+    together = lower_bounds(nets, pts, [0, 1, 2])
+    for k in range(3):
+        assert lower_bounds([nets[k]], [pts[k]], [k])[0] == pytest.approx(together[k], rel=1e-12)
+        assert together[k] <= product_of_norms(nets[k]) * (1 + 1e-12)

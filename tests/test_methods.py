@@ -17,6 +17,7 @@ from bench.results import COLUMNS, is_setting_column
 
 SYSTEMS = sorted(s for s in options("system") if s != "qube")  # the recorded one: tests/test_qube.py
 
+BOUNDED = ("wm", "sn", "orth", "aol")  # a prior bound gamma by construction
 TINY = ["data.t_end=50", "data.m=300", "data.n_test=1", "data.t_test=30", "train.epochs=3",
         "data.burn_in=10"]
 
@@ -54,20 +55,22 @@ def test_the_jacobian_check_catches_a_wrong_jacobian() -> None:
 
 
 @pytest.mark.parametrize("system", SYSTEMS)
-@pytest.mark.parametrize("method", ["mlp", "wm", "pon", "ekf", "ukf"])
+@pytest.mark.parametrize("method", ["mlp", "wm", "pon", "sn", "orth", "aol", "ekf", "ukf"])
 def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: str) -> None:
     row = run(tmp_path, *TINY, f"system={system}", f"method={method}", "noise=0.5")
     assert row["status"] == "ok"
     assert all(c in COLUMNS or is_setting_column(c) for c in row)
     assert np.isfinite(row["test_rmse"]) and row["test_rmse"] > 0
-    assert (row["gamma"] is not None) == (method == "wm")
+    assert (row["gamma"] is not None) == (method in BOUNDED)
     assert (row["weight"] is not None) == (method == "pon")
     # One test RMSE per state, named after the system's states; their mean square is test_mse.
     per_state = [v for k, v in row.items() if k.startswith("rmse_")]
     assert len(per_state) == get_system(system).n
     assert np.mean(np.square(per_state)) * len(per_state) == pytest.approx(row["test_mse"], rel=1e-9)
-    neural = method in ("mlp", "wm", "pon")
+    neural = method in ("mlp", "pon", *BOUNDED)
     assert (row.get("lip_sdp") is not None) == neural
+    if method in BOUNDED:  # the prior bound holds, certified
+        assert row["lip_lower"] <= row["lip_sdp"] <= row["gamma"] * (1 + 1e-6)
     assert (row.get("train_mse") is not None) == neural
 
 

@@ -83,17 +83,19 @@ def _run(tmp_path, *args: str) -> subprocess.CompletedProcess:
 
 
 def test_every_method_runs_on_the_recordings(tmp_path) -> None:
-    res = _run(tmp_path, "-m", "hydra/launcher=batched", "method=wm,mlp,pon,ekf,ukf")
+    res = _run(tmp_path, "-m", "hydra/launcher=batched", "method=wm,mlp,pon,sn,orth,aol,ekf,ukf")
     assert res.returncode == 0, res.stderr[-2000:]
     df = load(tmp_path)
-    assert sorted(df.method) == ["ekf", "mlp", "pon", "ukf", "wm"] and (df.status == "ok").all()
+    assert sorted(df.method) == ["aol", "ekf", "mlp", "orth", "pon", "sn", "ukf", "wm"] and (df.status == "ok").all()
     for name in ("theta", "alpha", "theta_dot", "alpha_dot"):
         assert df[f"rmse_{name}"].notna().all() and df[f"trivial_rmse_{name}"].notna().all()
     assert (df["data.train_on"] == "recordings").all() and (df["system.output"] == "theta").all()
-    assert (df[df.method.isin(["wm", "mlp", "pon"])].hidden == "32-32").all()  # the system's own default
+    nets = df[df.method.isin(["wm", "mlp", "pon", "sn", "orth", "aol"])]
+    assert (nets.hidden == "32-32").all()  # the system's own default
     assert (df.rmse_theta < df.trivial_rmse_theta).all()
-    nets = df[df.method.isin(["wm", "mlp", "pon"])]
     assert (nets.lip_lower <= nets.lip_sdp).all()
+    bounded = nets[nets.gamma.notna()]
+    assert len(bounded) == 4 and (bounded.lip_sdp <= bounded.gamma * (1 + 1e-6)).all()
 
 
 def test_other_outputs_and_training_on_the_model(tmp_path) -> None:

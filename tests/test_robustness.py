@@ -35,7 +35,7 @@ def test_certificate_failure_is_a_failed_row(run_cli, fast_overrides, tmp_path, 
     def broken(*args, **kwargs):
         raise RuntimeError("no certificate")
 
-    monkeypatch.setattr(bench.pipeline, "certify", broken)
+    monkeypatch.setattr(bench.pipeline, "certify_many", broken)
     assert run_cli(*fast_overrides) == 1
     df = load(tmp_path / "res")
     assert df.status[0] == "failed:certificate" and df.train_mse[0] > 0

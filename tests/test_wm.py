@@ -152,3 +152,30 @@ def test_training_by_the_written_out_step_equals_training_by_autograd(optimizer:
         results.append([p.detach().clone() for p in net.parameters()])
     for a, b in zip(*results):
         torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-11)
+
+
+@pytest.mark.parametrize("gamma", [1.0, 3.0, 1000.0])
+@pytest.mark.parametrize("hidden", [(8, 8), (5,), (16, 4, 9)])
+def test_structural_multipliers_prove_the_prior_bound(gamma: float, hidden: tuple[int, ...]) -> None:
+    """T_l = gamma Psi_l^2 makes the LipSDP-Neuron LMI hold at rho = gamma^2 (to round-off: the
+    smallest rho for these multipliers is at most gamma^2), and bench.lipschitz verifies them, so
+    a wm certificate never exceeds gamma beyond the verification margin, whatever the SDP solver
+    returns."""
+    from bench.lipschitz import exact_rho, lipsdp_upper_bound, verified_sqrt_rho
+    from methods.lbdn import structural_multipliers
+
+    net = random_stack([gamma] * 3, seed=len(hidden), hidden=hidden, scale=1.0)
+    with torch.no_grad():
+        W = net.explicit()
+    for k in range(3):
+        Ws = [(w[k].detach().numpy(), b[k].detach().numpy()) for w, b in W]
+        lams = structural_multipliers(gamma, [s[k].detach().numpy() for s in net.s])
+        assert exact_rho([w for w, _ in Ws], lams) <= gamma**2 * (1 + 1e-9)
+        proven = verified_sqrt_rho([w for w, _ in Ws], lams)
+        assert proven is not None and proven <= gamma * (1 + 1e-6)
+        value, _, _ = lipsdp_upper_bound(Ws, multipliers=lams)
+        assert value <= gamma * (1 + 1e-6)
+    # and they are not a formality: multipliers of another layer scaling fail
+    wrong = [lam * np.linspace(0.2, 5.0, lam.size) for lam in lams]
+    rho = exact_rho([w for w, _ in Ws], wrong)
+    assert rho is None or rho > gamma**2 * (1 + 1e-6)
