@@ -80,7 +80,7 @@ def budget_front(d: pd.DataFrame, design: str, budgets: list[float]) -> pd.DataF
 
 def _panels(n: int, title: str):  # noqa: ANN202
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), squeeze=False)
-    fig.suptitle(title)
+    fig.suptitle(title, y=1.03)
     return fig, axes[0]
 
 

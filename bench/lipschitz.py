@@ -412,8 +412,8 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
                  solver: str = "CVXOPT", multipliers: list[list[np.ndarray] | None] | None = None
                  ) -> list[Certificate]:
     """:func:`certify` of several networks: the SDPs one by one, the lower bounds' ascents as one
-    stack per architecture (:func:`lower_bounds`). A certificate's ``seconds`` is its SDP's time
-    plus its share of its stack's lower bound."""
+    stack per architecture (:func:`lower_bounds`). A certificate's ``seconds`` is its upper
+    bound's time (the SDP and its verification), as for one network."""
     from threadpoolctl import threadpool_limits
 
     multipliers = multipliers or [None] * len(nets)
@@ -430,12 +430,9 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
     for i, net in enumerate(nets):
         groups.setdefault(tuple(W.shape for W, _ in net), []).append(i)
     for idx in groups.values():
-        start = time.perf_counter()
         values = lower_bounds([nets[i] for i in idx], [pts[i] for i in idx], [seeds[i] for i in idx])
-        share = (time.perf_counter() - start) / len(idx)
         for i, v in zip(idx, values, strict=True):
             lowers[i] = v
-            seconds[i] += share
     return [Certificate(product_of_norms(net), up[0], low, up[1], up[2], sec)
             for net, up, low, sec in zip(nets, uppers, lowers, seconds, strict=True)]
 
