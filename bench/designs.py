@@ -21,9 +21,7 @@ the seeds; a difference it does not find is reported as "no difference within th
 
 from __future__ import annotations
 
-import argparse
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -34,10 +32,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from bench.paper import ROOT, run_sweeps  # noqa: E402
+from bench.paper import run_study  # noqa: E402
 from bench.plot import _band, _save  # noqa: E402
-from bench.report import read_timings, write_timings  # noqa: E402
-from bench.results import header_for, load  # noqa: E402
 
 EXPERIMENTS = ["designs", "designs_fig3"]
 DESIGNS = ["wm", "sn", "orth", "aol"]
@@ -84,17 +80,24 @@ def _panels(n: int, title: str):  # noqa: ANN202
     return fig, axes[0]
 
 
-def fig_val_vs_gamma(d: pd.DataFrame, out_dir: Path) -> list[Path]:
-    sigmas = sorted(d.noise.unique())
-    fig, axes = _panels(len(sigmas), "validation loss versus the prior bound (mean, min-max over seeds)")
+def _per_gamma(d: pd.DataFrame, y: str, group: str, title: str, ylabel: str, label: str,
+               out_dir: Path, name: str) -> list[Path]:
+    """``y`` versus gamma, a line per design (mean, min-max over seeds), a panel per ``group``."""
+    sigmas = sorted(d[group].unique())
+    fig, axes = _panels(len(sigmas), title)
     for ax, sigma in zip(axes, sigmas):
         for i, m in enumerate(DESIGNS):
-            _band(ax, d[(d.noise == sigma) & (d.method == m)], "gamma", "val_mse", color=f"C{i}",
+            _band(ax, d[(d[group] == sigma) & (d.method == m)], "gamma", y, color=f"C{i}",
                   marker=MARKERS[m], label=m)
-        ax.set(xscale="log", yscale="log", xlabel="prior bound γ", title=f"σ = {sigma:g}")
-    axes[0].set_ylabel("validation loss")
+        ax.set(xscale="log", yscale="log", xlabel="prior bound γ", title=f"{label} = {sigma:g}")
+    axes[0].set_ylabel(ylabel)
     axes[0].legend()
-    return _save(fig, out_dir, "fig_val_vs_gamma")
+    return _save(fig, out_dir, name)
+
+
+def fig_val_vs_gamma(d: pd.DataFrame, out_dir: Path) -> list[Path]:
+    return _per_gamma(d, "val_mse", "noise", "validation loss versus the prior bound (mean, min-max over seeds)",
+                      "validation loss", "σ", out_dir, "fig_val_vs_gamma")
 
 
 def fig_front(d: pd.DataFrame, out_dir: Path) -> list[Path]:
@@ -111,30 +114,14 @@ def fig_front(d: pd.DataFrame, out_dir: Path) -> list[Path]:
 
 
 def fig_tightness(d: pd.DataFrame, out_dir: Path) -> list[Path]:
-    sigmas = sorted(d.noise.unique())
-    d = d.assign(used=d.lip_sdp / d.gamma)
-    fig, axes = _panels(len(sigmas), "share of the prior bound used: lip_sdp / γ (mean, min-max over seeds)")
-    for ax, sigma in zip(axes, sigmas):
-        for i, m in enumerate(DESIGNS):
-            _band(ax, d[(d.noise == sigma) & (d.method == m)], "gamma", "used", color=f"C{i}",
-                  marker=MARKERS[m], label=m)
-        ax.set(xscale="log", yscale="log", xlabel="prior bound γ", title=f"σ = {sigma:g}")
-    axes[0].set_ylabel("lip_sdp / γ")
-    axes[0].legend()
-    return _save(fig, out_dir, "fig_tightness")
+    return _per_gamma(d.assign(used=d.lip_sdp / d.gamma), "used", "noise",
+                      "share of the prior bound used: lip_sdp / γ (mean, min-max over seeds)", "lip_sdp / γ",
+                      "σ", out_dir, "fig_tightness")
 
 
 def fig_noisy_environments(d: pd.DataFrame, out_dir: Path) -> list[Path]:
-    sigmas = sorted(d.test_noise.unique())
-    fig, axes = _panels(len(sigmas), "trained without noise, tested at σ (mean, min-max over seeds)")
-    for ax, sigma in zip(axes, sigmas):
-        for i, m in enumerate(DESIGNS):
-            _band(ax, d[(d.test_noise == sigma) & (d.method == m)], "gamma", "test_mse", color=f"C{i}",
-                  marker=MARKERS[m], label=m)
-        ax.set(xscale="log", yscale="log", xlabel="prior bound γ", title=f"test σ = {sigma:g}")
-    axes[0].set_ylabel("test loss")
-    axes[0].legend()
-    return _save(fig, out_dir, "fig_noisy_environments")
+    return _per_gamma(d, "test_mse", "test_noise", "trained without noise, tested at σ (mean, min-max over seeds)",
+                      "test loss", "test σ", out_dir, "fig_noisy_environments")
 
 
 # --- the report --------------------------------------------------------------------------------
@@ -284,39 +271,16 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
     return path
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.designs", description=__doc__.splitlines()[0])
-    parser.add_argument("--results-dir", default=str(ROOT / "results" / "designs"))
-    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "designs"))
-    parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
-    parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
-    args = parser.parse_args(argv)
-    out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    seconds: dict[str, float] = {}
-    if not args.skip_runs:
-        seconds, code = run_sweeps(work_dir, EXPERIMENTS, args.overrides)
-        if code == 2:
-            return 2
-    table = out_dir / "runs.csv"
-    before = table.read_bytes() if table.exists() else None
-    df = load(work_dir)
-    df = df[df.experiment.isin(EXPERIMENTS)].sort_values(
-        ["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
-    df.to_csv(table, index=False, columns=header_for(list(df.columns)))
-    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
-    ok = df[df.status == "ok"]
+def draw(ok: pd.DataFrame, out_dir: Path) -> None:
     fig2, fig3 = ok[ok.experiment == "designs"], ok[ok.experiment == "designs_fig3"]
-    for draw in (fig_val_vs_gamma, fig_front, fig_tightness):
-        draw(fig2, out_dir)
+    for figure in (fig_val_vs_gamma, fig_front, fig_tightness):
+        figure(fig2, out_dir)
     fig_noisy_environments(fig3, out_dir)
-    if not (args.skip_runs or (unchanged and read_timings(out_dir))):
-        write_timings(out_dir, {**seconds, "total": time.perf_counter() - start})
-    write_report(out_dir, df, read_timings(out_dir))
-    print(f"[designs] {len(df)} rows ({len(ok)} ok), figures and REPORT.md in {out_dir} "
-          f"({time.perf_counter() - start:.0f} s)")
-    return 0 if len(ok) == len(df) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_study("designs", __doc__.splitlines()[0], EXPERIMENTS, EXPERIMENTS,
+                     ["experiment", "method", "noise", "test_noise", "gamma", "seed"], draw, write_report, argv)
 
 
 if __name__ == "__main__":

@@ -106,6 +106,47 @@ def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFra
     return df
 
 
+def run_study(name: str, description: str, experiments: list[str], tags: list[str], sort_by: list[str],
+              draw: Callable[[pd.DataFrame, Path], object],
+              report: Callable[[Path, pd.DataFrame, dict[str, float]], object],
+              argv: list[str] | None = None) -> int:
+    """The command line of a study beside the paper's (``python -m bench.NAME``, e.g. qube,
+    designs): run ``experiments`` into ``outputs/NAME`` (``--work-dir``), keep the rows tagged
+    ``tags`` in ``results/NAME/runs.csv`` (``--results-dir``), ``draw(ok_rows, out_dir)`` the
+    figures and ``report(out_dir, rows, timings)`` REPORT.md; a rerun that skips every run keeps
+    the old timings. Exit code 2 on a bad input, 1 if a row failed."""
+    parser = argparse.ArgumentParser(prog=f"python -m bench.{name}", description=description)
+    parser.add_argument("--results-dir", default=str(ROOT / "results" / name))
+    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / name))
+    parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
+    parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
+    args = parser.parse_args(argv)
+    from bench.report import read_timings, write_timings
+
+    out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    seconds: dict[str, float] = {}
+    if not args.skip_runs:
+        seconds, code = run_sweeps(work_dir, experiments, args.overrides)
+        if code == 2:
+            return 2
+    table = out_dir / "runs.csv"
+    before = table.read_bytes() if table.exists() else None
+    df = load(work_dir)
+    df = df[df.experiment.isin(tags)].sort_values(sort_by, kind="stable")
+    df.to_csv(table, index=False, columns=header_for(list(df.columns)))
+    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
+    ok = df[df.status == "ok"]
+    draw(ok, out_dir)
+    if not (args.skip_runs or (unchanged and read_timings(out_dir))):
+        write_timings(out_dir, {**seconds, "total": time.perf_counter() - start})
+    report(out_dir, df, read_timings(out_dir))  # the same table as before: its old timings
+    print(f"[{name}] {len(df)} rows ({len(ok)} ok), figures and REPORT.md in {out_dir} "
+          f"({time.perf_counter() - start:.0f} s)")
+    return 0 if len(ok) == len(df) else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
     parser.add_argument("--results-dir", default=str(ROOT / "results" / "paper"),

@@ -13,9 +13,7 @@ test recording 8 for the best wm, the mlp and the EKF), ``timings.csv`` and ``RE
 
 from __future__ import annotations
 
-import argparse
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -25,10 +23,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.paper import ROOT, run_sweeps  # noqa: E402
+from bench.paper import run_study  # noqa: E402
 from bench.plot import _band, _save  # noqa: E402
-from bench.report import read_timings, write_timings  # noqa: E402
-from bench.results import header_for, load  # noqa: E402
 
 EXPERIMENTS = ["qube", "qube_nets", "qube_kalman"]
 STATES = ("theta", "alpha", "theta_dot", "alpha_dot")
@@ -158,36 +154,14 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     (out_dir / "REPORT.md").write_text("\n".join(lines) + "\n")
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.qube", description=__doc__.splitlines()[0])
-    parser.add_argument("--results-dir", default=str(ROOT / "results" / "qube"))
-    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "qube"))
-    parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
-    parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
-    args = parser.parse_args(argv)
-    out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    seconds: dict[str, float] = {}
-    if not args.skip_runs:
-        seconds, code = run_sweeps(work_dir, EXPERIMENTS, args.overrides)
-        if code == 2:
-            return 2
-    table = out_dir / "runs.csv"
-    before = table.read_bytes() if table.exists() else None
-    df = load(work_dir)
-    df = df[df.experiment == "qube"].sort_values(["method", "data.train_on", "gamma", "seed"], kind="stable")
-    df.to_csv(table, index=False, columns=header_for(list(df.columns)))
-    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
-    ok = df[df.status == "ok"]
+def draw(ok: pd.DataFrame, out_dir: Path) -> None:
     fig_rmse(ok, out_dir)
     fig_recording(ok, out_dir)
-    if not (args.skip_runs or (unchanged and read_timings(out_dir))):
-        write_timings(out_dir, {**seconds, "total": time.perf_counter() - start})
-    write_report(out_dir, df, read_timings(out_dir))  # the same table as before: its old timings
-    print(f"[qube] {len(df)} rows ({len(ok)} ok), figures and REPORT.md in {out_dir} "
-          f"({time.perf_counter() - start:.0f} s)")
-    return 0 if len(ok) == len(df) else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_study("qube", __doc__.splitlines()[0], EXPERIMENTS, ["qube"],
+                     ["method", "data.train_on", "gamma", "seed"], draw, write_report, argv)
 
 
 if __name__ == "__main__":
