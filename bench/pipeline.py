@@ -153,8 +153,9 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         row.update(evaluate(observer, data, generalized=network, validation=validation))
         if network:
             stage = "certificate"
+            structural = getattr(observer, "lipsdp_multipliers", None)  # a user's network may have none
             row.update(certificates(spec, observer.weights, data, row["train_mse"],
-                                    observer.lipsdp_multipliers()))
+                                    structural() if structural is not None else None))
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:
