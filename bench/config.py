@@ -215,6 +215,7 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     run = build(RunConfig, "", top)
     system, system_target = build_system(groups["system"])
     method, method_target = build_method(groups["method"], system)
+    method = method.for_run(system, run.noise if run.test_noise is None else run.test_noise)
     train = build(TrainConfig, "train", groups["train"])
     data = build(DataConfig, "data", groups["data"]).for_system(system)
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)

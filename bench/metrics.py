@@ -54,12 +54,16 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
     x_hat = x_all[:len(data.y_test)]
     k = data.k_burn
-    if not np.all(np.isfinite(x_hat[:, k:])):
-        raise FloatingPointError("estimate: non-finite state estimates on the test trajectories")
+    divergence = getattr(observer, "divergence", None)  # the Kalman filters': "" or why
+    diverged = divergence(x_all) if divergence is not None else None
+    if not np.all(np.isfinite(x_all[:, k:])):  # a failed row (that says why), never a number
+        raise FloatingPointError("estimate: non-finite state estimates" + (f" ({diverged})" if diverged else ""))
     x_test = data.x_test[:, k:]
     err = state_error(x_hat[:, k:], x_test, angles)
     err_trivial = state_error(np.broadcast_to(data.x_mean, x_test.shape), x_test, angles)
     test_mse, trivial = _mse(err), _mse(err_trivial)
+    if diverged == "" and test_mse > trivial:  # a filter that does worse than a constant has lost the state
+        diverged = f"lost track: test loss {test_mse:.3g} above the constant predictor's {trivial:.3g}"
     gen_mse = None
     if generalized:
         x_clean = observer.estimate(t, data.y_test_clean) if data.test_noise > 0 else x_hat
@@ -71,6 +75,8 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
            "trivial_rmse": float(np.sqrt(trivial)),
            **{f"trivial_rmse_{name}": float(v) for name, v in zip(data.state_names, trivial_state)},
            "gen_mse": gen_mse}
+    if diverged is not None:  # the row says whether; metrics.json says why
+        out["diverged"], out["divergence"] = bool(diverged), diverged
     if validation is not None:
         y_val, x_val, kv, t_val = validation
         x_v = x_all[len(data.y_test):] if same_grid else observer.estimate(t_val, y_val)

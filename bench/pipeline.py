@@ -150,7 +150,12 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         network = getattr(observer, "weights", None) is not None  # a ReLU network: certificates
         # No validation samples (the filters): a validation trajectory, estimated with the test's.
         validation = validation_trajectory(spec) if row.get("val_mse") is None else None
-        row.update(evaluate(observer, data, generalized=network, validation=validation))
+        scores = evaluate(observer, data, generalized=network, validation=validation)
+        reason = scores.pop("divergence", "")
+        if reason:  # a result, not a failure: the row says diverged, the reason goes here
+            info["divergence"] = reason
+            print(f"warning: {observer.name} diverged: {reason}", file=sys.stderr)
+        row.update(scores)
         if network:
             stage = "certificate"
             structural = getattr(observer, "lipsdp_multipliers", None)  # a user's network may have none

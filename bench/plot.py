@@ -84,26 +84,40 @@ def fig_training(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[1])
 
 
+def usable(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows that enter a mean: ok, and not a diverged filter (reported apart, never averaged)."""
+    diverged = df["diverged"].fillna(False).astype(bool) if "diverged" in df else False
+    return df[(df.status == "ok") & ~diverged]
+
+
+def best_by_validation(d: pd.DataFrame) -> float:
+    """The gamma of lowest mean validation loss (never chosen on the test loss)."""
+    return float(d.groupby("gamma").val_mse.mean().idxmin())
+
+
 def fig_noisy(df: pd.DataFrame, out_dir: Path) -> list[Path]:
-    wm = df[(df.experiment == "fig3") & (df.status == "ok")]
-    ref = df[(df.experiment == "fig3_ref") & (df.status == "ok")]
+    wm = usable(df[df.experiment == "fig3"])
+    ref = usable(df[df.experiment == "fig3_ref"])
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [3, 1.4]})
     ax = axes[0]
     for i, sigma in enumerate(sorted(wm.test_noise.unique())):
         _band(ax, wm[wm.test_noise == sigma], "gamma", "test_mse", color=f"C{i}", label=f"σ = {sigma:g}")
-        e = ref[(ref.test_noise == sigma) & (ref.method == "ekf")]
-        if len(e):
-            ax.axhline(e.test_mse.mean(), color=f"C{i}", ls=":", lw=1)
+        for method, ls in (("ekf", ":"), ("ukf", "--")):
+            e = ref[(ref.test_noise == sigma) & (ref.method == method)]
+            if len(e):
+                ax.axhline(e.test_mse.mean(), color=f"C{i}", ls=ls, lw=1)
     ax.set(xscale="log", yscale="log", xlabel="prior bound γ", ylabel="test loss (mean ‖x̂ − x‖²)",
-           title="wm trained noiselessly; dotted: EKF in the same environment")
+           title="wm trained noiselessly; dotted: EKF, dashed: UKF in the same environment")
     ax.legend(fontsize=8)
     ax = axes[1]
-    for method, marker in (("mlp", "s"), ("pon", "D"), ("ekf", "^")):
+    for method, marker in (("mlp", "s"), ("pon", "D"), ("ekf", "^"), ("ukf", "v")):
         r = ref[ref.method == method]
         if len(r):
             _band(ax, r, "test_noise", "test_mse", marker=marker, label=method)
-    best = wm.groupby(["test_noise", "gamma"]).test_mse.mean().groupby("test_noise").min()
-    ax.plot(best.index, best.values, "k*-", label="wm, best γ")
+    if len(wm):
+        g = best_by_validation(wm)
+        best = wm[wm.gamma == g].groupby("test_noise").test_mse.mean()
+        ax.plot(best.index, best.values, "k*-", label=f"wm, γ = {g:g} (by validation)")
     ax.set(xscale="log", yscale="log", xlabel="environment σ", title="references")
     ax.legend(fontsize=8)
     fig.suptitle("Fig. 3: errors of noiselessly trained observers in noisy environments (5 seeds)")

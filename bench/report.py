@@ -23,7 +23,9 @@ def _means(d: pd.DataFrame, by: str, col: str) -> pd.Series:
 
 def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
     """(claim, the paper, measured, verdict) rows."""
-    ok = df[df.status == "ok"]
+    from bench.plot import best_by_validation, usable
+
+    ok = usable(df)
     f2, f3, f4 = (ok[ok.experiment == e] for e in ("fig2", "fig3", "fig4"))
     ref2, ref3 = ok[ok.experiment == "fig2_ref"], ok[ok.experiment == "fig3_ref"]
     rows = []
@@ -111,11 +113,18 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
                      "reproduced" if strong and all(strong) else "not reproduced"))
         if len(ref3):
             e = ref3[ref3.method == "ekf"].groupby("test_noise").test_mse.mean()
-            w = f3.groupby(["test_noise", "gamma"]).test_mse.mean().groupby("test_noise").min()
-            rows.append(("(beyond the paper) The EKF with the true model as a reference",
-                         "not in the paper", "test loss EKF vs best wm: " + ", ".join(
-                             f"σ={s:g}: {_fmt(e.get(s, np.nan))} vs {_fmt(w[s])}" for s in w.index),
-                         "measured"))
+            u = ref3[ref3.method == "ukf"].groupby("test_noise").test_mse.mean()
+            g = best_by_validation(f3)
+            w = f3[f3.gamma == g].groupby("test_noise").test_mse.mean()
+            all3 = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
+            bad = all3[(all3.status != "ok") | all3["diverged"].fillna(False).astype(bool)] if "diverged" in all3 \
+                else all3[all3.status != "ok"]
+            rows.append(("(beyond the paper) The EKF and UKF with the true model as references (q tuned per "
+                         "test sigma on held-out seeds)", "not in the paper",
+                         f"test loss EKF / UKF vs wm at γ = {g:g} (its lowest validation loss): " + ", ".join(
+                             f"σ={s:g}: {_fmt(e.get(s, np.nan))} / {_fmt(u.get(s, np.nan))} vs {_fmt(w[s])}"
+                             for s in w.index) + f"; {len(bad)} of {len(all3)} filter runs diverged or failed "
+                         "(left out of the means)", "measured"))
     if len(f4):
         r = f4.set_index("test_noise").test_rmse.sort_index()
         rows.append(("Fig. 4: at low sigma the estimates track the states; the error grows with sigma",

@@ -34,7 +34,7 @@ CONTRACT_COLUMNS = [
 EXTRA_COLUMNS = [
     "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse", "gen_mse",
     "lip_D", "lip_eps", "sdp_method", "alpha", "threads", "cache", "force", "save_estimates",
-    "save_sample", "estimate_seconds_per_step", "code_version", "source_hash", "torch_version", "created",
+    "save_sample", "estimate_seconds_per_step", "diverged", "code_version", "source_hash", "torch_version", "created",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.")
@@ -47,7 +47,7 @@ FLOAT_COLUMNS = [
     "trivial_rmse", "test_mse", "gen_mse", "lip_D", "lip_eps", "alpha", "estimate_seconds_per_step",
 ]
 INT_COLUMNS = ["seed", "n_params", "epochs", "n_z", "threads"]
-BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample"]
+BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample", "diverged"]
 STRING_COLUMNS = [c for c in COLUMNS if c not in FLOAT_COLUMNS + INT_COLUMNS + BOOL_COLUMNS]
 
 TABLE_NAME = "runs.csv"

@@ -67,6 +67,11 @@ class MethodConfig(Record):
     def check_system(self, system: System, key: str) -> None:
         """Checks against the run's system (a :class:`ConfigError` naming the key); default: none."""
 
+    def for_run(self, system: System, test_noise: float) -> MethodConfig:
+        """The record with the keys left to the run filled in (the Kalman filters' tuned q);
+        default: itself."""
+        return self
+
 
 @dataclass(frozen=True, kw_only=True)
 class NeuralMethodConfig(MethodConfig):

@@ -30,7 +30,7 @@ class _NonlinearEKF(ExtendedKalmanFilter):
 
 @dataclass(frozen=True, kw_only=True)
 class EKFConfig(KalmanConfig):
-    """``method=ekf`` (q = 1e-3: tuned on seed 100, see the README)."""
+    """``method=ekf``: q from the tuning table (conf/tuning/kalman.yaml), else 1e-3."""
 
     name: ClassVar[str] = "ekf"
 
@@ -71,6 +71,7 @@ class EKFObserver(KalmanObserver):
         x = np.repeat(self.x0[None], B, axis=0)
         P = np.repeat(self.P0[None], B, axis=0)
         out = np.empty((B, T, n))
+        traces = np.empty((T, B))
         for k in range(T):
             H = self.model.h_jacobian(x).reshape(B, p, n)
             PHT = P @ H.transpose(0, 2, 1)  # (B, n, p)
@@ -82,9 +83,11 @@ class EKFObserver(KalmanObserver):
             P = I_KH @ P @ I_KH.transpose(0, 2, 1) + (K * R) @ K.transpose(0, 2, 1)
             P = 0.5 * (P + P.transpose(0, 2, 1))
             out[:, k] = x
+            traces[k] = np.einsum("bii->b", P)
             if k < T - 1:
                 x, F = rk4_step_jacobian(self.model, x, self.step_of(steps, k), self.n_sub)
                 P = F @ P @ F.transpose(0, 2, 1) + Q
+        self.max_trace = float(np.max(traces)) if np.all(np.isfinite(traces)) else np.inf
         return out
 
     def predict_all(self, filters: list[_NonlinearEKF], dt: float | np.ndarray) -> None:

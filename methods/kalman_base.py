@@ -10,11 +10,14 @@ guess is the attractor's mean (the training trajectory's, after burn-in).
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
+import yaml
 
 from bench.data import Dataset
 from bench.kkl import KKLFilter, recorded_steps
@@ -27,7 +30,8 @@ from systems.base import System
 class KalmanConfig(MethodConfig):
     """The keys the EKF and the UKF share (see the module docstring)."""
 
-    q: float = nonneg(1e-3, "process noise Q = q I per step")
+    q: float | None = nonneg(None, "process noise Q = q I per step (null: the tuned table's, "
+                             "conf/tuning/kalman.yaml, else fallback_q)")
     p0: float = positive(1.0, "P0 = p0 diag(var x) of the training trajectory")
     r_floor: float = positive(1e-6, "R = max(test_noise^2, r_floor)")
     n_sub: int = at_least(1, 1, "RK4 sub-steps per dt")
@@ -40,9 +44,48 @@ class KalmanConfig(MethodConfig):
                 raise ConfigError(f"{key}.model.{name}: not a model parameter of {system.name}; "
                                   f"allowed: {', '.join(allowed) or 'none'}")
 
+    fallback_q: ClassVar[float] = 1e-3  # a system the tuning table does not list
+
+    def for_run(self, system: System, test_noise: float) -> KalmanConfig:
+        if self.q is not None:
+            return self
+        q = tuned_q(system.name, self.name, test_noise)
+        return dataclasses.replace(self, q=self.fallback_q if q is None else q)
+
     def kalman_kwargs(self, ctx: Any) -> dict[str, Any]:
         return dict(system=ctx.system, kkl=ctx.kkl, seed=ctx.seed, test_noise=ctx.test_noise, q=self.q,
                     p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model)
+
+
+TUNING_FILE = Path(__file__).resolve().parent.parent / "conf" / "tuning" / "kalman.yaml"
+
+
+@functools.lru_cache(maxsize=4)
+def tuning_table(path: Path = TUNING_FILE) -> dict[str, dict[str, dict[float, float]]]:
+    """``{system: {method: {test sigma: q}}}`` as ``python -m bench.tune_kalman`` wrote it
+    (empty if there is no file)."""
+    if not path.exists():
+        return {}
+    raw = yaml.safe_load(path.read_text()) or {}
+    return {s: {m: {float(k): float(v) for k, v in qs.items()} for m, qs in ms.items()}
+            for s, ms in raw.get("q", {}).items()}
+
+
+def tuned_q(system: str, method: str, sigma: float) -> float | None:
+    """The tuned q of the test sigma nearest to ``sigma`` (in log sigma; sigma = 0 takes the
+    smallest tabulated), or None if the table has no entry for this system and method."""
+    entries = tuning_table(TUNING_FILE).get(system, {}).get(method)
+    if not entries:
+        return None
+    sigmas = np.array(sorted(entries))
+    if sigma <= 0:
+        return entries[float(sigmas[0])]
+    nearest = sigmas[np.argmin(np.abs(np.log(sigmas) - np.log(sigma)))]
+    return entries[float(nearest)]
+
+
+DIVERGED_RANGE = 20.0  # an estimate this many training spreads from the initial guess has diverged
+DIVERGED_TRACE = 1e6  # and so has a covariance whose trace grew this many times P0's
 
 
 class KalmanObserver(Observer):
@@ -56,12 +99,27 @@ class KalmanObserver(Observer):
         self.dt = kkl.dt
         self.x0: np.ndarray | None = None
         self.P0: np.ndarray | None = None
+        self.max_trace = 0.0  # the largest trace(P) of the last estimate, over trajectories and steps
 
     def fit(self, data: Dataset) -> FitReport:
         """Nothing is learned: the initial guess and P0 come from the training trajectory."""
         self.x0 = np.asarray(data.x_mean, dtype=float)
         self.P0 = self.p0 * np.diag(np.var(data.x_train, axis=0))
         return FitReport()
+
+    def divergence(self, x_hat: np.ndarray) -> str:
+        """Why the last :meth:`estimate` diverged, or "" if it did not: an estimate that leaves
+        the ball around the initial guess with DIVERGED_RANGE times the radius of P0's spread,
+        or a covariance whose trace grew beyond DIVERGED_TRACE times P0's (or is not finite)."""
+        assert self.x0 is not None and self.P0 is not None
+        radius = float(np.sqrt(np.trace(self.P0) / self.p0))  # the training states' rms spread
+        far = float(np.max(np.linalg.norm(x_hat - self.x0, axis=-1))) if np.all(np.isfinite(x_hat)) else np.inf
+        if not far <= DIVERGED_RANGE * radius:
+            return f"estimate {far:.3g} from the initial guess (> {DIVERGED_RANGE:g} x the training spread {radius:.3g})"
+        trace0 = float(np.trace(self.P0))
+        if not self.max_trace <= DIVERGED_TRACE * trace0:
+            return f"covariance trace {self.max_trace:.3g} (> {DIVERGED_TRACE:g} x P0's {trace0:.3g})"
+        return ""
 
     def save(self, run_dir: Path) -> None:
         """The initial guess and covariance (what fit learned), for ``python -m bench.estimate``."""

@@ -15,7 +15,7 @@ import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from bench.kkl import KKLFilter
-from bench.records import nonneg, setting
+from bench.records import setting
 from methods.base import BuildContext
 from methods.kalman_base import KalmanConfig, KalmanObserver
 from methods.model_step import rk4_step
@@ -33,10 +33,10 @@ class _PrecomputedUKF(UnscentedKalmanFilter):
 
 @dataclass(frozen=True, kw_only=True)
 class UKFConfig(KalmanConfig):
-    """``method=ukf`` (q = 1e-4: tuned on seed 100, see the README)."""
+    """``method=ukf``: q from the tuning table (conf/tuning/kalman.yaml), else 1e-4."""
 
     name: ClassVar[str] = "ukf"
-    q: float = nonneg(1e-4, "process noise Q = q I per step")
+    fallback_q: ClassVar[float] = 1e-4
     alpha: float = setting(0.5, gt=0, le=1, doc="sigma-point spread")
 
     def build(self, ctx: BuildContext) -> UKFObserver:
@@ -85,6 +85,7 @@ class UKFObserver(KalmanObserver):
         x, P_pred = self._unscented(sigmas, Wm, Wc, Q)
         sigmas = self._sigma_points(x, P_pred, scale)
         out = np.empty((B, T, n))
+        traces = np.empty((T, B))
         for k in range(T):
             if p == 1:
                 h = self.model.h(sigmas)  # (B, 2n + 1)
@@ -107,11 +108,13 @@ class UKFObserver(KalmanObserver):
                 P = P - K @ S @ K.transpose(0, 2, 1)
             P = 0.5 * (P + P.transpose(0, 2, 1))
             out[:, k] = x
+            traces[k] = np.einsum("bii->b", P)
             if k < T - 1:
                 propagated = rk4_step(self.model, self._sigma_points(x, P, scale), self.step_of(steps, k),
                                       self.n_sub)
                 x, P = self._unscented(propagated, Wm, Wc, Q)
                 sigmas = self._sigma_points(x, P, scale)  # filterpy's predict redraws the points
+        self.max_trace = float(np.max(traces)) if np.all(np.isfinite(traces)) else np.inf
         return out
 
     @staticmethod

@@ -27,3 +27,56 @@ def test_batched_filters_equal_filterpy(tmp_path, system: str, method: str) -> N
     reference = observer.estimate_filterpy(data.t_test, data.y_test)
     assert batched.shape == reference.shape == data.x_test.shape
     np.testing.assert_allclose(batched, reference, rtol=1e-10, atol=1e-10)
+
+
+def test_the_tuned_q_is_the_nearest_tabulated_sigmas(tmp_path, monkeypatch) -> None:
+    import methods.kalman_base as kb
+
+    table = tmp_path / "kalman.yaml"
+    table.write_text("q:\n  lorenz:\n    ekf: {0.1: 1.0e-05, 1.0: 0.001, 10.0: 0.1}\n")
+    monkeypatch.setattr(kb, "TUNING_FILE", table)
+    assert kb.tuned_q("lorenz", "ekf", 1.0) == 1e-3
+    assert kb.tuned_q("lorenz", "ekf", 0.25) == 1e-5  # nearer 0.1 than 1 in log sigma
+    assert kb.tuned_q("lorenz", "ekf", 5.0) == 0.1
+    assert kb.tuned_q("lorenz", "ekf", 0.0) == 1e-5  # sigma = 0: the smallest tabulated
+    assert kb.tuned_q("lorenz", "ukf", 1.0) is None and kb.tuned_q("rossler", "ekf", 1.0) is None
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = resolve(compose(config_name="config", overrides=["method=ekf", "noise=5", f"results_dir={tmp_path}"]))
+        assert spec.method.q == 0.1  # the run's row and identity carry the number, not null
+        spec = resolve(compose(config_name="config", overrides=["method=ukf", f"results_dir={tmp_path}"]))
+        assert spec.method.q == 1e-4  # not in the table: the method's fallback
+        spec = resolve(compose(config_name="config", overrides=["method=ekf", "method.q=0.5",
+                                                                 f"results_dir={tmp_path}"]))
+        assert spec.method.q == 0.5  # a q the run sets wins
+
+
+def test_a_diverged_filter_says_so(tmp_path) -> None:
+    """An estimate far outside the training spread, or an exploding covariance, is flagged; a
+    tracking filter is not."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = resolve(compose(config_name="config", overrides=[
+            "method=ekf", "noise=1", "data.t_end=60", "data.n_test=1", "data.t_test=30", f"results_dir={tmp_path}"]))
+    data = dataset_for(spec)
+    obs = spec.build_observer()
+    obs.fit(data)
+    x_hat = obs.estimate(data.t_test, data.y_test)
+    assert obs.divergence(x_hat) == ""
+    far = x_hat.copy()
+    far[0, -1] += 1e3
+    assert "from the initial guess" in obs.divergence(far)
+    obs.max_trace = 1e12
+    assert "covariance trace" in obs.divergence(x_hat)
+
+
+def test_the_tuning_picks_the_lowest_mean_loss_among_q_that_never_diverged() -> None:
+    import pandas as pd
+
+    from bench.tune_kalman import SEEDS, choose
+
+    rows = []
+    for q, losses, diverged in ((1e-4, (0.5, 0.7), False), (1e-3, (0.2, 0.3), False), (1e-2, (0.01, 0.01), True)):
+        for seed, loss in zip(SEEDS, losses):
+            rows.append({"system": "lorenz", "method": "ekf", "test_noise": 1.0, "seed": seed, "method.q": q,
+                         "test_mse": loss, "status": "ok", "diverged": diverged and seed == SEEDS[0]})
+    table, losses = choose(pd.DataFrame(rows))
+    assert table == {"lorenz": {"ekf": {1.0: 1e-3}}} and losses["lorenz"]["ekf"][1.0] == 0.25

@@ -1,5 +1,6 @@
 # @package _global_
-# Reference lines of Fig. 3: MLP, pon (trained noiselessly) and the EKF, in the same environments.
+# Reference lines of Fig. 3: MLP, pon (trained noiselessly), the EKF and the UKF (q tuned per test
+# sigma: conf/tuning/kalman.yaml), in the same environments.
 defaults:
   - paper_data
 experiment: fig3_ref
@@ -7,6 +8,6 @@ noise: 0.0
 hydra:
   sweeper:
     params:
-      method: mlp,pon,ekf
+      method: mlp,pon,ekf,ukf
       test_noise: 0.1,0.3,1,3,10
       seed: 0,1,2,3,4
