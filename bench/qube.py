@@ -48,6 +48,8 @@ def summary(ok: pd.DataFrame) -> pd.DataFrame:
             gamma = best_wm(ok, train_on)
             d = d[d.gamma == gamma]
             label = f"wm (gamma={gamma:g})"
+        if "diverged" in d and d.diverged.fillna(False).astype(bool).any():  # shown, and said
+            label += f" ({int(d.diverged.fillna(False).astype(bool).sum())}/{len(d)} diverged)"
         row = {"method": label, "trained on": train_on if method not in ("ekf", "ukf") else "model (filter)",
                "runs": len(d)}
         for s in STATES:

@@ -112,19 +112,23 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
                      "strong dependence, interior optimum", "; ".join(parts),
                      "reproduced" if strong and all(strong) else "not reproduced"))
         if len(ref3):
-            e = ref3[ref3.method == "ekf"].groupby("test_noise").test_mse.mean()
-            u = ref3[ref3.method == "ukf"].groupby("test_noise").test_mse.mean()
             g = best_by_validation(f3)
             w = f3[f3.gamma == g].groupby("test_noise").test_mse.mean()
             all3 = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
-            bad = all3[(all3.status != "ok") | all3["diverged"].fillna(False).astype(bool)] if "diverged" in all3 \
-                else all3[all3.status != "ok"]
+            lost = (all3.status != "ok") | (all3["diverged"].fillna(False).astype(bool) if "diverged" in all3 else False)
+
+            def filt(method: str, s: float) -> str:
+                d = all3[(all3.method == method) & (all3.test_noise == s)]
+                kept = d[~lost[d.index]]
+                text = _fmt(kept.test_mse.mean()) if len(kept) else "-"
+                return text if len(kept) == len(d) else f"{text} ({len(d) - len(kept)}/{len(d)} diverged)"
+
             rows.append(("(beyond the paper) The EKF and UKF with the true model as references (q tuned per "
                          "test sigma on held-out seeds)", "not in the paper",
                          f"test loss EKF / UKF vs wm at γ = {g:g} (its lowest validation loss): " + ", ".join(
-                             f"σ={s:g}: {_fmt(e.get(s, np.nan))} / {_fmt(u.get(s, np.nan))} vs {_fmt(w[s])}"
-                             for s in w.index) + f"; {len(bad)} of {len(all3)} filter runs diverged or failed "
-                         "(left out of the means)", "measured"))
+                             f"σ={s:g}: {filt('ekf', s)} / {filt('ukf', s)} vs {_fmt(w[s])}" for s in w.index)
+                         + f"; {int(lost.sum())} of {len(all3)} filter runs diverged (reasons in their "
+                         "metrics.json), left out of the means", "measured"))
     if len(f4):
         r = f4.set_index("test_noise").test_rmse.sort_index()
         rows.append(("Fig. 4: at low sigma the estimates track the states; the error grows with sigma",

@@ -75,3 +75,13 @@ def test_paper_stops_at_a_bad_input(tmp_path: Path, args: list[str]) -> None:
     assert len(errors) == 1 and ("gamma" in errors[0] or "fig9" in errors[0]), out.stderr
     assert not (tmp_path / "work" / "runs.csv").exists()
     assert not (tmp_path / "res").exists()
+
+
+def test_shipped_filters_beat_the_constant_predictor_or_are_reported_diverged() -> None:
+    df = load(SHIPPED / "runs.csv")
+    filters = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
+    assert set(filters.method) == {"ekf", "ukf"} and filters.test_noise.nunique() == 5
+    diverged = filters.diverged.fillna(False).astype(bool)
+    assert ((filters.test_mse < filters.trivial_rmse ** 2) | diverged).all()
+    report = (SHIPPED / "REPORT.md").read_text()
+    assert f"{int(diverged.sum())} of {len(filters)} filter runs diverged" in report
