@@ -7,6 +7,15 @@ R_S(theta) < R_hat_S(theta) + (L_S L_T + 1)^2 Delta(h, sigma, alpha, eps), with 
 
 where s is the white-noise intensity's square root. Our sigma is the per-sample standard deviation
 at the grid step dt, so s = sigma * sqrt(dt) (DESIGN.md: intensity sigma^2 dt).
+
+``bound`` transcribes eq. (23) as printed. The paper's derivation has two slips, corrected in
+:func:`delta_term_corrected` (``bound_corrected``; docs/theorem1.md derives it): Markov's
+inequality at confidence 1 - alpha/2 gives E / (alpha/2), not E / (1 - alpha/2); and the square
+(|x - S(z)| + L_S u)^2, u = |v| + eps, has the cross term 2 |x - S(z)| L_S u, whose factor 2 is
+lost, so (D + 2 eps) |v| + (D + eps) eps becomes 2 (D + eps) |v| + (2 D + eps) eps:
+
+    Delta_c = D^2 sqrt(ln(4/alpha) / (2m)) + h^2 s^2 / (alpha/2)
+              + 2 (D + eps) h s / sqrt(alpha/2) + (2 D + eps) eps.
 """
 
 from __future__ import annotations
@@ -36,6 +45,21 @@ def delta_term(D: float, m: int, h2: float, sigma: float, dt: float, alpha: floa
     c = 1.0 - alpha / 2.0
     return (D**2 * math.sqrt(math.log(4.0 / alpha) / (2.0 * m)) + h2**2 * s**2 / c
             + (D + 2.0 * eps) * h2 * s / math.sqrt(c) + (D + eps) * eps)
+
+
+def delta_term_corrected(D: float, m: int, h2: float, sigma: float, dt: float, alpha: float,
+                         eps: float) -> float:
+    """Delta of Theorem 1 with the derivation's slips corrected (module docstring)."""
+    s = sigma * math.sqrt(dt)
+    c = alpha / 2.0  # Markov at confidence 1 - alpha/2: P(X >= E X / c) <= c
+    return (D**2 * math.sqrt(math.log(4.0 / alpha) / (2.0 * m)) + h2**2 * s**2 / c
+            + 2.0 * (D + eps) * h2 * s / math.sqrt(c) + (2.0 * D + eps) * eps)
+
+
+def generalization_bound_corrected(train_mse: float, lip_S: float, lip_T: float, D: float, m: int,
+                                   h2: float, sigma: float, dt: float, alpha: float, eps: float) -> float:
+    """The right-hand side of Theorem 1 with :func:`delta_term_corrected`."""
+    return train_mse + (lip_S * lip_T + 1.0) ** 2 * delta_term_corrected(D, m, h2, sigma, dt, alpha, eps)
 
 
 def generalization_bound(train_mse: float, lip_S: float, lip_T: float, D: float, m: int,

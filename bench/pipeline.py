@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from bench.bound import generalization_bound, immersion_lipschitz
+from bench.bound import generalization_bound, generalization_bound_corrected, immersion_lipschitz
 from bench.data import Dataset, dataset_for, validation_trajectory
 from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.identity import certificate_key, run_source, training_id
@@ -119,11 +119,13 @@ def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
         _LIP_T[key] = immersion_lipschitz(data.z_train_clean, data.x_train)
     lip_T = _LIP_T[key]
     D = float(np.linalg.norm(data.x_train, axis=1).max())
-    bound = generalization_bound(train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2,
-                                 spec.noise, spec.data.dt, spec.alpha, data.eps)
+    args = (train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2, spec.noise, spec.data.dt,
+            spec.alpha, data.eps)
+    bound, bound_corrected = generalization_bound(*args), generalization_bound_corrected(*args)
     return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
             "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
-            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound}
+            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound,
+            "bound_corrected": bound_corrected}
 
 
 def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:

@@ -89,11 +89,14 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
                      "reproduced" if match else ("partly (best γ falls with σ)" if decreasing
                                                  else "not reproduced")))
         b = f2.bound / f2.gen_mse
+        corrected = (f2.bound_corrected / f2.gen_mse) if "bound_corrected" in f2 else b * np.nan
         rows.append(("Theorem 1: R_S < R_hat_S + (L_S L_T + 1)^2 Delta (qualitative, conservative)",
                      "an upper bound, said to be conservative",
-                     f"bound / measured R_S: min {_fmt(b.min())}, median {_fmt(b.median())} "
-                     f"(lip_T median {_fmt(f2.lip_T.median())})",
-                     "holds (vacuous in size)" if b.min() >= 1 else "violated"))
+                     f"bound / measured R_S: min {_fmt(b.min())}, median {_fmt(b.median())}; as corrected "
+                     f"(bound_corrected): min {_fmt(corrected.min())}, median {_fmt(corrected.median())} "
+                     f"(lip_T median {_fmt(f2.lip_T.median())}, an estimate that grows with the sample: "
+                     "see below)",
+                     "holds (vacuous in size)" if b.min() >= 1 and not corrected.min() < 1 else "violated"))
     if len(f3):
         low = f3[f3.test_noise == f3.test_noise.min()]
         m = _means(low, "gamma", "test_mse")
@@ -162,6 +165,56 @@ def write_timings(out_dir: Path, seconds: dict[str, float]) -> None:
         out_dir / TIMINGS, index=False)
 
 
+def _values(d: pd.DataFrame, col: str) -> str:
+    if col not in d:
+        return "?"
+    vals = sorted(d[col].dropna().unique(), key=str)
+    return " / ".join(f"{v:g}" if isinstance(v, (int, float, np.number)) else str(v) for v in vals)
+
+
+def setup(df: pd.DataFrame) -> str:
+    """The setup paragraph, read from the table's own setting columns (what was run, not what
+    was meant to be run)."""
+    wm = df[(df.method == "wm") & df.experiment.isin(["fig2", "fig3"])]
+    if wm.empty:
+        return "Setup: no wm runs of Figs. 2-3 in this table."
+    tt, burn = wm["data.t_test"].astype(float), wm["data.burn_in"].astype(float)
+    return (f"Setup, from the table's setting columns of the Fig. 2-3 wm rows: t in [0, {_values(wm, 'data.t_end')}], "
+            f"dt = {_values(wm, 'data.dt')}, m = {_values(wm, 'data.m')} samples after a burn-in of "
+            f"{_values(wm, 'data.burn_in')}, validation fraction {_values(wm, 'data.val_fraction')}, A = "
+            f"{_values(wm, 'kkl.A')}, B = {_values(wm, 'kkl.B')}, hidden {_values(wm, 'hidden')}; training "
+            f"{_values(wm, 'optimizer')} at lr {_values(wm, 'train.lr')} (schedule {_values(wm, 'train.schedule')}), "
+            f"{_values(wm, 'epochs')} epochs, batch {_values(wm, 'train.batch_size')} (the paper: SGD at lr 1e-3, "
+            f"no batch size given). Noise σ is per sample at dt (continuous intensity σ²·dt). Test sets: "
+            f"{_values(wm, 'data.n_test')} fresh trajectories of {_values(wm, 'data.t_test')} time units, "
+            f"{'/'.join(f'{v:g}' for v in sorted((tt - burn).unique()))} scored after the burn-in. Seeds per point: "
+            f"{_values(wm.groupby(['experiment', 'gamma', 'noise', 'test_noise']).seed.nunique().rename('n').to_frame(), 'n')}.")
+
+
+def lip_T_growth(out_dir: Path) -> list[str]:
+    """lip_T (the immersion's estimated Lipschitz constant, max pairwise ratio) on nested
+    subsamples of the shipped noiseless sample (``sample.csv``): an estimate, not a certified
+    constant, that grows with the sample."""
+    path = out_dir / "sample.csv"
+    if not path.exists():
+        return []
+    from bench.bound import immersion_lipschitz
+
+    s = pd.read_csv(path)
+    x = s[[c for c in s.columns if c.startswith("x")]].to_numpy()
+    z = s[[c for c in s.columns if c.startswith("z")]].to_numpy()
+    order = np.random.default_rng(0).permutation(len(x))
+    sizes = [m for m in (125, 250, 500, 1000, 2000, 4000) if m <= len(x)]
+    values = [immersion_lipschitz(z[order[:m]], x[order[:m]]) for m in sizes]
+    return ["", "## lip_T grows with the sample", "",
+            "Theorem 1 needs the immersion's Lipschitz constant L_T; `lip_T` estimates it by the largest "
+            "ratio ‖z_i − z_j‖ / ‖x_i − x_j‖ over pairs of the noiseless sample, which can only grow as "
+            "pairs are added. On nested random subsamples of `sample.csv` (Fig. 1's sample, seed 0):", "",
+            "| m | " + " | ".join(str(m) for m in sizes) + " |", "|---|" + "---|" * len(sizes),
+            "| lip_T | " + " | ".join(_fmt(v) for v in values) + " |", "",
+            "So the bound's (L_S L_T + 1)² factor is a lower estimate of what the theorem needs."]
+
+
 def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> Path:
     """REPORT.md from the tables alone (``runs.csv`` and ``timings.csv``): regenerated from the
     same tables it is the same bytes."""
@@ -176,18 +229,14 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
         "from `runs.csv` in this folder by `bench/report.py`, with the verdict rule in that file. "
         f"{len(df)} runs, {int((df.status == 'ok').sum())} ok.",
         "",
-        "Setup: the paper's protocol (t in [0, 500], dt = 0.01, m = 2000 samples in [20, 500], 80/20 "
-        "split, A = -diag(8, 4, 2, 1), B = 1, 2 x 8 hidden units) with this suite's default training "
-        "(Adam, lr 1e-2 cosine-annealed, 300 epochs, batch 64; the paper used SGD with lr 1e-3, "
-        "which trains the WM network far less in 300 epochs: see the README). Noise σ is per sample "
-        "at dt (continuous intensity σ²·dt). Test sets: 3 fresh trajectories, 40 time units scored "
-        "after a 20-unit burn-in. Every point: 5 seeds.",
+        setup(df),
         "",
         "| claim | the paper | measured | verdict |",
         "|---|---|---|---|",
     ]
     for c, p, m, v in claims(df):
         lines.append(f"| {c} | {p} | {m} | {v} |")
+    lines += lip_T_growth(out_dir)
     lines += ["", "## Why numbers differ", "",
               "- The paper reports one run per point and does not give its batch size, initial "
               "conditions or noise convention; we use 5 seeds, batch 64, a box of initial "

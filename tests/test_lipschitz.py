@@ -148,3 +148,19 @@ def test_lower_bounds_of_a_stack_equal_each_networks_own() -> None:
     for k in range(3):
         assert lower_bounds([nets[k]], [pts[k]], [k])[0] == pytest.approx(together[k], rel=1e-12)
         assert together[k] <= product_of_norms(nets[k]) * (1 + 1e-12)
+
+
+def test_the_corrected_bound_dominates_the_printed_one_term_by_term() -> None:
+    """Delta_c >= Delta for any inputs, equal when there is no noise and no transient (both then
+    reduce to the Hoeffding term), and the Markov term is (2 / alpha)(1 - alpha / 2) times larger."""
+    from bench.bound import delta_term, delta_term_corrected
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        D, h2, sigma, eps = rng.uniform(0.1, 10), rng.uniform(0.1, 5), rng.uniform(0, 10), rng.uniform(0, 1)
+        alpha, m = rng.uniform(0.01, 0.5), int(rng.integers(10, 10_000))
+        assert delta_term_corrected(D, m, h2, sigma, 0.01, alpha, eps) >= delta_term(D, m, h2, sigma, 0.01, alpha, eps)
+    assert delta_term_corrected(3.0, 2000, 1.0, 0.0, 0.01, 0.05, 0.0) == delta_term(3.0, 2000, 1.0, 0.0, 0.01, 0.05, 0.0)
+    h2, s = 2.0, 1.0  # D = eps = 0 leaves the Markov term alone (dt = 1: s = sigma)
+    ratio = delta_term_corrected(0.0, 10**12, h2, s, 1.0, 0.05, 0.0) / delta_term(0.0, 10**12, h2, s, 1.0, 0.05, 0.0)
+    assert ratio == pytest.approx((2 / 0.05) * (1 - 0.025), rel=1e-6)
