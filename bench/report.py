@@ -21,6 +21,32 @@ def _means(d: pd.DataFrame, by: str, col: str) -> pd.Series:
     return d.groupby(by)[col].mean()
 
 
+def best_gamma_verdict(d: pd.DataFrame, claimed: float | None) -> tuple[list[float], str]:
+    """The rule for a claimed best gamma, over the seeds of ``d`` (one noise level). The set of
+    gamma whose mean validation loss is within one standard error of the best's (the paired
+    difference to the best gamma, seed by seed: a seed fixes the data) is the set the data cannot
+    tell from the best. The claim is "reproduced" if the claimed gamma is in that set, "not
+    reproduced" if a paired t-test at the 5 % level finds it worse than the best, "undecided"
+    otherwise."""
+    from scipy import stats
+
+    v = d.pivot_table(index="seed", columns="gamma", values="val_mse")
+    best = v.mean().idxmin()
+
+    def diff(g: float) -> tuple[float, float, int]:
+        x = (v[g] - v[best]).dropna()
+        return float(x.mean()), float(x.std(ddof=1) / np.sqrt(len(x))) if len(x) > 1 else np.inf, len(x)
+
+    near = [float(g) for g in v.columns if g == best or diff(g)[0] <= diff(g)[1]]
+    if claimed is None or claimed not in v.columns:
+        return near, "undecided"
+    if claimed in near:
+        return near, "reproduced"
+    mean, se, n = diff(claimed)
+    worse = se > 0 and 2 * stats.t.sf(mean / se, n - 1) < 0.05
+    return near, "not reproduced" if worse else "undecided"
+
+
 def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
     """(claim, the paper, measured, verdict) rows."""
     from bench.plot import best_by_validation, usable
@@ -81,13 +107,17 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
                      "reproduced" if all(r > 1.01 for r in rises) and grows else
                      ("partly" if any(r > 1.01 for r in rises) else "not reproduced")))
         paper_best = {1.0: 100.0, 5.0: 30.0, 10.0: 10.0}
-        match = all(paper_best.get(s) == g for s, g in best.items())
-        decreasing = all(np.diff([best[s] for s in sorted(best)]) <= 0)
+        verdicts, parts = [], []
+        for s, d in f2.groupby("noise"):
+            near, verdict = best_gamma_verdict(d, paper_best.get(float(s)))
+            verdicts.append(verdict)
+            parts.append(f"σ={s:g}: best γ={best[s]:g}, within one SE {{{', '.join(f'{g:g}' for g in near)}}} "
+                         f"(paper {paper_best.get(float(s), float('nan')):g}: {verdict})")
+        overall = ("reproduced" if all(v == "reproduced" for v in verdicts) else
+                   "not reproduced" if all(v == "not reproduced" for v in verdicts) else
+                   "partly (" + ", ".join(f"σ={s:g} {v}" for s, v in zip(sorted(best), verdicts)) + ")")
         rows.append(("The best gamma depends on the noise: 100 at sigma = 1, 30 at 5, 10 at 10",
-                     "100 / 30 / 10", "argmin of mean val loss: " + ", ".join(
-                         f"σ={s:g}: γ={g:g}" for s, g in sorted(best.items())),
-                     "reproduced" if match else ("partly (best γ falls with σ)" if decreasing
-                                                 else "not reproduced")))
+                     "100 / 30 / 10", "mean val loss over seeds; " + "; ".join(parts), overall))
         b = f2.bound / f2.gen_mse
         corrected = (f2.bound_corrected / f2.gen_mse) if "bound_corrected" in f2 else b * np.nan
         rows.append(("Theorem 1: R_S < R_hat_S + (L_S L_T + 1)^2 Delta (qualitative, conservative)",
