@@ -22,7 +22,7 @@ import pandas as pd
 from bench.results import header_for, load
 
 # fig3 first: it trains the gamma = 10, seed 0 network that fig1 and fig4 then take from the cache.
-EXPERIMENTS = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
+EXPERIMENTS = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref", "fig2_nz7"]
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -18,7 +18,7 @@ import pandas as pd  # noqa: E402
 from bench.results import load  # noqa: E402
 
 FIGURES = ["fig_1_sample", "fig_2_training", "fig_3_noisy_environments", "fig_4_trajectories",
-           "fig_5_bound"]
+           "fig_5_bound", "fig_6_filter_dimension"]
 
 
 def _band(ax, df: pd.DataFrame, x: str, y: str, **kw) -> None:  # noqa: ANN001
@@ -165,6 +165,30 @@ def fig_bound(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[4])
 
 
+def fig_filter_dimension(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+    """(Not in the paper) n_z = 4 (the paper's) against n_z = 7 = 2n + 1: validation loss, lip_T
+    and Theorem 1's bound (as printed and as corrected) versus gamma, one column per sigma."""
+    d = usable(df[df.experiment.isin(["fig2", "fig2_nz7"])])
+    sigmas = sorted(d.noise.unique())
+    fig, axes = plt.subplots(3, len(sigmas), figsize=(4.2 * len(sigmas), 9), squeeze=False)
+    for j, sigma in enumerate(sigmas):
+        for exp, label, color in (("fig2", "n_z = 4", "C0"), ("fig2_nz7", "n_z = 7", "C1")):
+            e = d[(d.experiment == exp) & (d.noise == sigma)]
+            _band(axes[0, j], e, "gamma", "val_mse", color=color, label=label)
+            _band(axes[1, j], e, "gamma", "lip_T", color=color, label=label)
+            _band(axes[2, j], e, "gamma", "bound", color=color, label=f"{label}, as printed")
+            _band(axes[2, j], e, "gamma", "bound_corrected", color=color, ls="--", marker="v",
+                  label=f"{label}, corrected")
+        axes[0, j].set_title(f"σ = {sigma:g}")
+        for i, ylabel in enumerate(("validation loss", "lip_T (estimate)", "Theorem 1 bound")):
+            axes[i, j].set(xscale="log", yscale="log", xlabel="prior bound γ", ylabel=ylabel if j == 0 else None)
+    axes[0, 0].legend(fontsize=8)
+    axes[2, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 6 (new): the filter dimension, n_z = 4 against the existence condition's 2n + 1 = 7")
+    fig.tight_layout()
+    return _save(fig, out_dir, FIGURES[5])
+
+
 def plot_all(out_dir: str | Path) -> list[Path]:
     """Every figure whose table is present in ``out_dir``."""
     out_dir = Path(out_dir)
@@ -177,6 +201,8 @@ def plot_all(out_dir: str | Path) -> list[Path]:
         paths += fig_bound(df, out_dir)
     if (df.experiment == "fig3").any():
         paths += fig_noisy(df, out_dir)
+    if (df.experiment == "fig2_nz7").any() and (df.experiment == "fig2").any():
+        paths += fig_filter_dimension(df, out_dir)
     if (out_dir / "trajectories.csv").exists():
         paths += fig_trajectories(out_dir)
     return paths

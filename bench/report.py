@@ -175,7 +175,38 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
                      "not in the paper", "; ".join(
                          f"σ={s:g}: val mlp {_fmt(m.loc[s, 'mlp'])}, pon {_fmt(m.loc[s, 'pon'])}, "
                          f"best wm {_fmt(w[s])}" for s in m.index), "measured"))
+    nz7 = ok[ok.experiment == "fig2_nz7"]
+    if len(nz7) and len(f2):
+        rows.append(filter_dimension(f2, nz7))
     return rows
+
+
+def filter_dimension(f2: pd.DataFrame, nz7: pd.DataFrame) -> tuple[str, str, str, str]:
+    """n_z = 7 against the paper's 4 on the Fig. 2 protocol: the paired validation-loss
+    difference per (sigma, gamma) over seeds, and the medians of lip_T and of the bounds."""
+    from bench.designs import paired
+
+    verdicts = []
+    for (s, g), d7 in nz7.groupby(["noise", "gamma"]):
+        d4 = f2[(f2.noise == s) & (f2.gamma == g)].set_index("seed").val_mse
+        verdicts.append(paired(d7.set_index("seed").val_mse, d4)[2])
+    lower, higher = verdicts.count("lower"), verdicts.count("higher")
+    best4 = f2.groupby(["noise", "gamma"]).val_mse.mean().groupby("noise").min()
+    best7 = nz7.groupby(["noise", "gamma"]).val_mse.mean().groupby("noise").min()
+    med = {k: (float(f2[k].median()), float(nz7[k].median())) for k in ("lip_T", "bound", "bound_corrected")
+           if k in f2 and k in nz7}
+    measured = (f"val loss, n_z = 7 against 4 at equal (σ, γ) (paired t-test over seeds, 5 %): lower at {lower}, "
+                f"higher at {higher}, no difference at {len(verdicts) - lower - higher} of {len(verdicts)}; best mean "
+                "val loss per σ 4 → 7: " + ", ".join(f"σ={s:g}: {_fmt(best4[s])} → {_fmt(best7.get(s, np.nan))}"
+                                                      for s in best4.index)
+                + "; medians 4 → 7: " + ", ".join(f"{k} {_fmt(a)} → {_fmt(b)}" for k, (a, b) in med.items()))
+    def falls(k: str) -> str:
+        return f"{k} {'falls' if k in med and med[k][1] < med[k][0] else 'does not fall'}"
+
+    return ("(beyond the paper) n_z = 4 is below the KKL existence condition 2n + 1 = 7: does n_z = 7 change "
+            "the loss, lip_T and the bound?", "not in the paper (the report blamed the vacuous bound on n_z = 4)",
+            measured, f"measured: n_z = 7 lowers the val loss at {lower} of {len(verdicts)} settings (raises it at "
+            f"{higher}); {falls('lip_T')}; {falls('bound')}")
 
 
 TIMINGS = "timings.csv"
@@ -273,9 +304,10 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
               "conditions around the attractor, and σ per sample at dt.",
               "- Our default optimizer is Adam (the paper's SGD at lr 1e-3 is `train=paper`); the "
               "loss levels, and hence where over- and underfitting set in, depend on it.",
-              "- The theorem's bound uses lip_T estimated from sample pairs, which is large for this "
-              "n_z = 4 filter (below the 2n + 1 = 7 of the existence result): the bound is far above "
-              "the measured loss, as the paper's Remark 1 anticipates.",
+              "- The theorem's bound uses lip_T estimated from sample pairs (a lower estimate that "
+              "grows with the sample: above), with n_z = 4 below the 2n + 1 = 7 of the existence "
+              "result; the n_z = 7 row above measures what the filter dimension changes. The bound is "
+              "far above the measured loss, as the paper's Remark 1 anticipates.",
               "", "## Wall time", "",
               f"Total {wall:.0f} s on this machine; per sweep: "
               + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items()) + "."]

@@ -110,7 +110,10 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
         groups[arch].append(key)
     chunks: list[list[str]] = []
     for keys in groups.values():
-        n_chunks = max(-(-len(keys) // max_stack), min(n_jobs, len(keys) // 8 or 1))
+        # a stack's step costs about the same for 18 networks as for 35: split a group across the
+        # processes only when there are fewer groups than processes to keep them busy
+        spread = 1 if len(groups) >= n_jobs else min(n_jobs, len(keys) // 8 or 1)
+        n_chunks = max(-(-len(keys) // max_stack), spread)
         size = -(-len(keys) // n_chunks)
         chunks += [keys[i:i + size] for i in range(0, len(keys), size)]
     if not chunks:
