@@ -43,7 +43,7 @@ def best_gamma_verdict(d: pd.DataFrame, claimed: float | None) -> tuple[list[flo
     if claimed in near:
         return near, "reproduced"
     mean, se, n = diff(claimed)
-    worse = se > 0 and 2 * stats.t.sf(mean / se, n - 1) < 0.05
+    worse = mean > 0 if se == 0 else 2 * stats.t.sf(mean / se, n - 1) < 0.05
     return near, "not reproduced" if worse else "undecided"
 
 

@@ -34,7 +34,7 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
 def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
     from bench.report import read_timings, write_report
 
-    for name in ("runs.csv", "timings.csv"):
+    for name in ("runs.csv", "timings.csv", "sample.csv"):  # sample.csv: lip_T's growth with m
         shutil.copy(SHIPPED / name, tmp_path / name)
     path = write_report(tmp_path, load(tmp_path / "runs.csv"), read_timings(tmp_path))
     assert path.read_bytes() == (SHIPPED / "REPORT.md").read_bytes()
@@ -85,3 +85,22 @@ def test_shipped_filters_beat_the_constant_predictor_or_are_reported_diverged() 
     assert ((filters.test_mse < filters.trivial_rmse ** 2) | diverged).all()
     report = (SHIPPED / "REPORT.md").read_text()
     assert f"{int(diverged.sum())} of {len(filters)} filter runs diverged" in report
+
+
+def test_the_best_gamma_rule_says_reproduced_undecided_or_not() -> None:
+    import pandas as pd
+
+    from bench.report import best_gamma_verdict
+
+    rows = []
+    for seed in range(5):
+        wobble = 0.01 * (seed - 2)
+        for gamma, loss in ((1.0, 2.0), (10.0, 1.0), (100.0, 1.0 + 0.002 * (-1) ** seed), (1000.0, 1.5)):
+            rows.append({"seed": seed, "gamma": gamma, "val_mse": loss + wobble})
+    d = pd.DataFrame(rows)
+    near, verdict = best_gamma_verdict(d, 100.0)
+    assert set(near) == {10.0, 100.0} and verdict == "reproduced"  # within one standard error
+    assert best_gamma_verdict(d, 1000.0)[1] == "not reproduced"  # worse on every seed
+    noisy = d.copy()
+    noisy.loc[noisy.gamma == 1000.0, "val_mse"] = [1.0 + 0.01 * (s - 2) + v for s, v in enumerate((0.9, -0.3, 0.8, -0.2, 0.4))]
+    assert best_gamma_verdict(noisy, 1000.0)[1] == "undecided"  # above the best, but not clearly
