@@ -1,6 +1,8 @@
 """Lipschitz certificates of a plain ReLU network (read from ``weights.npz``).
 
 - ``lip_pon``: the product of spectral norms prod_l ||W_l||_2 (paper eq. 4), always valid.
+- Every bound is computed on :func:`rebalance`'s copy of the network (the same function, each
+  hidden neuron's incoming and outgoing weights balanced by powers of two).
 - ``lip_sdp``: LipSDP-Neuron (Fazlyab et al., NeurIPS 2019, Thm. 2 with slopes in [0, 1] and
   diagonal multipliers T_l = diag(lambda_l) >= 0 per hidden layer). The LMI, in the stacked
   variables (x_0, x_1, ..., x_L) (input, then each hidden layer's activations), is
@@ -71,6 +73,36 @@ def _normalized(weights: NPWeights) -> tuple[list[np.ndarray], float]:
     if min(norms) == 0.0:
         return [W for W, _ in weights], 0.0
     return [W / s for (W, _), s in zip(weights, norms)], float(np.prod(norms))
+
+
+def rebalance(weights: NPWeights, sweeps: int = 8) -> tuple[NPWeights, list[np.ndarray]]:
+    """The same network with every hidden neuron rescaled so that its incoming row and outgoing
+    column have about equal norms: neuron j of hidden layer l scaled by t_j > 0 (its row of W_l
+    and its bias times t_j, its column of W_{l+1} over t_j) leaves a ReLU network's function
+    unchanged. The t_j are powers of two, so the rescaled weights are the same function exactly
+    (no rounding). Returns the weights and each hidden layer's t (a LipSDP multiplier T_j of the
+    original network is T_j / t_j^2 for the rescaled one). Without it, a network whose layers are
+    scaled by a WM network's Psi = e^s with s ~ 20 makes the LMI too ill-conditioned to verify."""
+    Ws = [np.array(W, dtype=float) for W, _ in weights]
+    bs = [np.array(b, dtype=float) for _, b in weights]
+    ts = [np.ones(W.shape[0]) for W in Ws[:-1]]
+    for _ in range(sweeps):
+        changed = False
+        for layer in range(len(Ws) - 1):
+            r = np.linalg.norm(Ws[layer], axis=1)
+            c = np.linalg.norm(Ws[layer + 1], axis=0)
+            ok = (r > 0) & (c > 0)
+            t = np.ones_like(r)
+            t[ok] = np.exp2(np.round(0.5 * np.log2(c[ok] / r[ok])))
+            if np.any(t != 1.0):
+                changed = True
+                Ws[layer] *= t[:, None]
+                bs[layer] *= t
+                Ws[layer + 1] /= t[None, :]
+                ts[layer] *= t
+        if not changed:
+            break
+    return list(zip(Ws, bs)), ts
 
 
 def _lmi_structure(Ws: list[np.ndarray]) -> tuple[int, int, np.ndarray, np.ndarray]:
@@ -288,6 +320,10 @@ def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neu
     pon = product_of_norms(weights)
     if len(weights) == 1:
         return pon, "exact-linear", "n/a"
+    weights, ts = rebalance(weights)  # the same function, better conditioned
+    pon = min(pon, product_of_norms(weights))
+    if multipliers is not None:
+        multipliers = [np.asarray(m, float) / t**2 for m, t in zip(multipliers, ts, strict=True)]
     Ws, scale = _normalized(weights)
     if scale == 0.0:
         return 0.0, "zero-layer", "n/a"

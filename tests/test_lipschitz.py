@@ -20,7 +20,7 @@ from bench.lipschitz import (
     product_of_norms,
     verified_sqrt_rho,
 )
-from methods.relu_net import save_weights
+from methods.relu_net import numpy_forward, save_weights
 from tests.conftest import ROOT
 
 
@@ -164,3 +164,48 @@ def test_the_corrected_bound_dominates_the_printed_one_term_by_term() -> None:
     h2, s = 2.0, 1.0  # D = eps = 0 leaves the Markov term alone (dt = 1: s = sigma)
     ratio = delta_term_corrected(0.0, 10**12, h2, s, 1.0, 0.05, 0.0) / delta_term(0.0, 10**12, h2, s, 1.0, 0.05, 0.0)
     assert ratio == pytest.approx((2 / 0.05) * (1 - 0.025), rel=1e-6)
+
+
+def test_rebalancing_keeps_the_function_exactly_and_balances_the_neurons() -> None:
+    """A network whose neurons are rescaled by e^(+-20) (incoming times t, outgoing over t: the same
+    function, as a WM network's Psi = e^s does) is certified as tightly as the plain one."""
+    from bench.lipschitz import rebalance
+
+    rng = np.random.default_rng(5)
+    plain = [(rng.standard_normal((8, 4)), rng.standard_normal(8)), (rng.standard_normal((8, 8)), rng.standard_normal(8)),
+             (rng.standard_normal((3, 8)), rng.standard_normal(3))]
+    t1, t2 = np.exp(rng.uniform(-20, 20, 8)), np.exp(rng.uniform(-20, 20, 8))
+    scaled = [(plain[0][0] * t1[:, None], plain[0][1] * t1), (plain[1][0] * t2[:, None] / t1[None, :], plain[1][1] * t2),
+              (plain[2][0] / t2[None, :], plain[2][1])]
+    balanced, ts = rebalance(scaled)
+    z = rng.standard_normal((200, 4))
+    assert np.array_equal(numpy_forward(z, balanced), numpy_forward(z, scaled))  # bit for bit
+    for t in ts:
+        assert np.all(np.log2(t) == np.round(np.log2(t)))  # powers of two: exact rescaling
+    for layer in range(2):
+        ratio = np.linalg.norm(balanced[layer + 1][0], axis=0) / np.linalg.norm(balanced[layer][0], axis=1)
+        assert np.all((ratio > 0.2) & (ratio < 5.0))
+    value, _, _ = lipsdp_upper_bound(scaled)
+    reference, _, _ = lipsdp_upper_bound(plain)
+    assert value == pytest.approx(reference, rel=1e-4) and value < 1e-6 * product_of_norms(scaled)
+    assert lower_bound(scaled, z) <= value
+
+
+def test_badly_scaled_wm_networks_keep_their_certificate_within_gamma(tmp_path) -> None:
+    """The paper's protocol at sigma = 10, gamma = 1000 trains wm networks whose sandwich layers
+    have |s| of 15-20 (Psi = e^s); their lip_sdp stays within gamma (it reached 4.4e7 and 1.2e5
+    without rebalancing)."""
+    import subprocess
+    import sys
+
+    from bench.results import load
+    from tests.conftest import ROOT
+
+    res = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "train=paper",
+                          "noise=10", "gamma=1000", "seed=0,1,2,3,4", "data.n_test=1", "data.t_test=30",
+                          f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/s"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    df = load(tmp_path)
+    assert len(df) == 5 and (df.status == "ok").all()
+    assert (df.lip_lower <= df.lip_sdp).all() and (df.lip_sdp <= 1000 * (1 + 1e-6)).all(), df.lip_sdp.tolist()
