@@ -297,6 +297,12 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
     ]
     for c, p, m, v in claims(df):
         lines.append(f"| {c} | {p} | {m} | {v} |")
+    lines += ["", "Rules. The best-γ claim: per σ, the set of γ whose mean validation loss is within one standard "
+              "error of the best γ's (the paired difference over the seeds, which share their data) is what the "
+              "data cannot tell from the best; the paper's γ is *reproduced* if it is in that set, *not "
+              "reproduced* if a paired t-test at 5 % finds it worse than the best, *undecided* otherwise. The "
+              "n_z row compares n_z = 7 with 4 by the same paired t-test at each (σ, γ). Filter runs flagged "
+              "diverged (the `diverged` column) are left out of every mean and counted."]
     lines += lip_T_growth(out_dir)
     lines += ["", "## Why numbers differ", "",
               "- The paper reports one run per point and does not give its batch size, initial "
