@@ -329,7 +329,7 @@ def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neu
         return 0.0, "zero-layer", "n/a"
     candidates: list[tuple[float, str]] = [(1.0, "pon")]  # normalized: prod ||W|| = 1
     if multipliers is not None:
-        value = verified_sqrt_rho([W for W, _ in weights], [np.asarray(m, float) for m in multipliers])
+        value = verified_sqrt_rho([W for W, _ in weights], multipliers)
         if value is not None:
             candidates.append((value / scale, "structure"))
     n_hidden = sum(W.shape[0] for W in Ws[:-1])

@@ -54,8 +54,7 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
     x_hat = x_all[:len(data.y_test)]
     k = data.k_burn
-    divergence = getattr(observer, "divergence", None)  # the Kalman filters': "" or why
-    diverged = divergence(x_all) if divergence is not None else None
+    diverged = observer.divergence(x_all)  # the Kalman filters': "" or why; None: not checked
     if not np.all(np.isfinite(x_all[:, k:])):  # a failed row (that says why), never a number
         raise FloatingPointError("estimate: non-finite state estimates" + (f" ({diverged})" if diverged else ""))
     x_test = data.x_test[:, k:]

@@ -160,9 +160,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         row.update(scores)
         if network:
             stage = "certificate"
-            structural = getattr(observer, "lipsdp_multipliers", None)  # a user's network may have none
             row.update(certificates(spec, observer.weights, data, row["train_mse"],
-                                    structural() if structural is not None else None))
+                                    observer.lipsdp_multipliers()))
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:

@@ -105,6 +105,17 @@ class Observer(ABC):
         if getattr(self, "weights", None) is not None:
             save_weights(run_dir / "weights.npz", self.weights)
 
+    def lipsdp_multipliers(self) -> list[np.ndarray] | None:
+        """Multipliers T_l (one vector per hidden layer) that the trained network's own structure
+        proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for ``bench.lipschitz`` to
+        verify as one more candidate beside the SDP's; None (the default) where there are none."""
+        return None
+
+    def divergence(self, x_hat: np.ndarray) -> str | None:
+        """Why the last :meth:`estimate` (``x_hat``) diverged, "" if it did not, or None (the
+        default) for a method that does not check (the KKL observers: a filter and a map)."""
+        return None
+
     def load(self, run_dir: Path) -> None:
         """Read back what :meth:`save` wrote (``python -m bench.estimate``); default: the
         ``weights.npz`` of a network."""
@@ -145,12 +156,6 @@ class NeuralKKLObserver(Observer):
         """The method's own settings (for metrics.json)."""
         return {"hidden": self.hidden}
 
-    def lipsdp_multipliers(self) -> list[np.ndarray] | None:
-        """Multipliers T_l (one vector per hidden layer) that the trained network's own structure
-        proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for ``bench.lipschitz`` to
-        verify as one more candidate beside the SDP's; None where the design gives none."""
-        return None
-
     # --- shared -------------------------------------------------------------------------------
     def init_generator(self) -> torch.Generator:
         return torch.Generator().manual_seed(int(stream(self.seed, STREAM_INIT).integers(2**62)))
@@ -171,6 +176,24 @@ class NeuralKKLObserver(Observer):
         save_weights(run_dir / "weights.npz", self.weights)
         torch.save({"method": self.name, "hyper": self.hyper(), "direct": self.state},
                    run_dir / "model.pt")
+
+
+class BoundedKKLObserver(NeuralKKLObserver):
+    """A neural KKL observer whose network has a prior Lipschitz bound ``gamma`` by construction
+    (wm, sn, orth, aol)."""
+
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, hidden: list[int],
+                 train: TrainConfig, gamma: float) -> None:
+        super().__init__(system, kkl, seed, hidden, train)
+        self.gamma = float(gamma)
+
+    @staticmethod
+    def gammas(members: list[NeuralKKLObserver]) -> torch.Tensor:
+        """Every member's bound, ``(K,)`` float64, for the stack."""
+        return torch.tensor([m.gamma for m in members], dtype=torch.float64)  # type: ignore[attr-defined]
+
+    def hyper(self) -> dict[str, Any]:
+        return {"hidden": self.hidden, "gamma": self.gamma}
 
 
 def _member_state(stack: StackModel, k: int) -> dict[str, torch.Tensor]:

@@ -19,17 +19,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar, Literal
+from typing import ClassVar, Literal
 
 import torch
 from torch import nn
 
-from bench.kkl import KKLFilter
 from bench.records import positive
-from bench.train import StackModel, TrainConfig
-from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
+from bench.train import StackModel
+from methods.base import BoundedKKLObserver, BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.relu_net import Weights, mse_and_grads
-from systems.base import System
 
 Normalizer = Callable[[torch.Tensor], torch.Tensor]  # (K, out, in) -> (K, out, in), ||.||_2 <= 1
 
@@ -105,7 +103,7 @@ class NormalizedStack(StackModel):
         return loss, loss
 
 
-class NormalizedObserver(NeuralKKLObserver):
+class NormalizedObserver(BoundedKKLObserver):
     """The KKL observer of a design in this module: a subclass names its normalization
     (``normalize``), where gamma goes (``split``) and its initialization (``init_weights``,
     ``init_biases``)."""
@@ -115,22 +113,14 @@ class NormalizedObserver(NeuralKKLObserver):
     init_weights: ClassVar[Literal["linear", "orthogonal"]] = "linear"
     init_biases: ClassVar[Literal["linear", "zero"]] = "linear"
 
-    def __init__(self, system: System, kkl: KKLFilter, seed: int, hidden: list[int],
-                 train: TrainConfig, gamma: float) -> None:
-        super().__init__(system, kkl, seed, hidden, train)
-        self.gamma = float(gamma)
-
     @classmethod
     def build_stack(cls, members: list[NeuralKKLObserver]) -> NormalizedStack:
         m0 = members[0]
-        gamma = torch.tensor([m.gamma for m in members], dtype=torch.float64)  # type: ignore[attr-defined]
-        return NormalizedStack([m0.kkl.n_z, *m0.hidden, m0.system.n], gamma, cls.normalize, cls.split)
+        return NormalizedStack([m0.kkl.n_z, *m0.hidden, m0.system.n], cls.gammas(members), cls.normalize,
+                               cls.split)
 
     def init_member(self, stack, k, gen, out_bias) -> None:  # noqa: ANN001
         stack.init_member(k, gen, out_bias, self.init_weights, self.init_biases)
-
-    def hyper(self) -> dict[str, Any]:
-        return {"hidden": self.hidden, "gamma": self.gamma}
 
 
 @dataclass(frozen=True, kw_only=True)
