@@ -4,7 +4,8 @@
 (:class:`RunConfig`), the system (the ``System`` subclass that ``system._target_`` names, its
 ``params`` its fields), the method (the ``MethodConfig`` that ``method._target_`` names), and the
 fixed groups ``train`` (:class:`bench.train.TrainConfig`), ``data``
-(:class:`bench.data.DataConfig`) and ``kkl`` (:class:`bench.kkl.KKLConfig`). Each key has its
+(:class:`bench.data.DataConfig`), ``kkl`` (:class:`bench.kkl.KKLConfig`) and ``lipschitz``
+(:class:`bench.lipschitz.LipschitzConfig`). Each key has its
 default in exactly one record; an unknown key, a wrong type or a value out of range raises
 :class:`ConfigError` with one line naming the key. Nothing is simulated or written before this
 passes.
@@ -22,6 +23,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from bench.data import DataConfig
 from bench.kkl import KKLConfig, KKLFilter
+from bench.lipschitz import LipschitzConfig
 from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
 from bench.registry import load_target
 from bench.train import TrainConfig
@@ -65,6 +67,7 @@ class RunSpec:
     kkl: KKLFilter
     system_target: str
     method_target: str
+    lipschitz: LipschitzConfig = LipschitzConfig()
 
     # The top-level keys, by name.
     @property
@@ -129,7 +132,8 @@ class RunSpec:
                            "params": self.system.params()},
                 "method": {"_target_": self.method_target, **self.method.values()},
                 "train": self.train.values(), "data": self.data.values(),
-                "kkl": {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist()}}
+                "kkl": {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist()},
+                "lipschitz": self.lipschitz.values()}
 
     def build_observer(self) -> Observer:
         """The (unfitted) observer: the method record's factory."""
@@ -154,7 +158,7 @@ def plain(cfg: Any) -> Any:
     return cfg
 
 
-GROUPS = ("system", "method", "train", "data", "kkl")
+GROUPS = ("system", "method", "train", "data", "kkl", "lipschitz")
 
 
 def _group(c: dict[str, Any], key: str) -> dict[str, Any]:
@@ -219,6 +223,7 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     train = build(TrainConfig, "train", groups["train"])
     data = build(DataConfig, "data", groups["data"]).for_system(system)
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
+    lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
 
     results_dir = Path(run.results_dir)
     try:
@@ -229,7 +234,7 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
         raise ConfigError(f"results_dir: must be a writable directory, got {str(results_dir)!r} "
                           f"({exc.strerror})") from None
     return RunSpec(run=run, system=system, method=method, train=train, data=data, kkl=kkl,
-                   system_target=system_target, method_target=method_target)
+                   system_target=system_target, method_target=method_target, lipschitz=lipschitz)
 
 
 # The structured-config schema is derived from the records above; registering it here means any

@@ -12,6 +12,7 @@ from typing import Any
 from bench.config import RunConfig
 from bench.data import DataConfig
 from bench.kkl import KKLConfig
+from bench.lipschitz import LipschitzConfig
 from bench.records import Record
 from bench.registry import CONF_DIR, load_target, options, target_of
 from bench.train import TrainConfig
@@ -81,6 +82,10 @@ def page() -> str:
         "## `kkl` (`bench.kkl.KKLConfig`)",
         "",
         *record_table(KKLConfig, "kkl."),
+        "",
+        "## `lipschitz` (`bench.lipschitz.LipschitzConfig`)",
+        "",
+        *record_table(LipschitzConfig, "lipschitz."),
         "",
         "## Systems (`system=NAME`; `system.params.*` are the fields of the class `_target_` names)",
         "",

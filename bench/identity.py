@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 DATA_MODULES = ("bench.simulate", "bench.kkl", "bench.data")
 FIT_MODULES = (*DATA_MODULES, "bench.train", "methods.base")
 RUN_MODULES = (*FIT_MODULES, "bench.pipeline")
-CERTIFICATE_MODULES = ("bench.lipschitz",)
+CERTIFICATE_MODULES = ("bench.lipschitz", "bench.exact_lipschitz")
 
 _ENVIRONMENT = tuple(str(Path(p).resolve()) for p in {
     sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")})
@@ -192,10 +192,13 @@ def training_id(spec: RunSpec) -> str:
     return _hash({"config": ident, "code": fit_source(spec)}, 20)
 
 
-def certificate_key(weights: list, points: Any, seed: int, multipliers: list | None = None) -> str:
+def certificate_key(weights: list, points: Any, seed: int, multipliers: list | None = None,
+                    settings: dict | None = None) -> str:
     """A certificate's cache key: the weights' bytes, the lower bound's points and seed, the
-    network's structural LipSDP multipliers (if any), and the certificate code's source."""
+    network's structural LipSDP multipliers (if any), the ``lipschitz.*`` settings, and the
+    certificate code's source."""
     h = hashlib.sha256()
+    h.update(repr(sorted((settings or {}).items())).encode())
     for lam in multipliers or []:
         h.update(b"T" + lam.tobytes())
     for W, b in weights:

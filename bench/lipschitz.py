@@ -21,6 +21,9 @@
   interior-point method built for this LMI runs from the product-of-norms multipliers; a
   network's own structural multipliers (a WM network's T_l = gamma Psi_l^2) are verified the same
   way; ``lip_pon`` is the last resort. The smallest proven value is reported.
+- ``lip_exact``: the exact constant of a network of at most ``lipschitz.exact_max_neurons``
+  hidden neurons, by enumerating its linear regions (:mod:`bench.exact_lipschitz`); None where it
+  is off, too large or past its time limit (never a guess).
 - ``lip_lower``: an empirical lower bound, the largest Jacobian spectral norm over the given
   points and a multi-start gradient ascent on the difference quotient (any pair is a valid lower
   bound).
@@ -43,11 +46,22 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.exact_lipschitz import exact_lipschitz
+from bench.records import Record, at_least, positive, setting
 from methods.relu_net import WeightsFileError, load_weights, numpy_forward, relu_forward
 
 NPWeights = list[tuple[np.ndarray, np.ndarray]]
 EPS = np.finfo(np.float64).eps
 MARGINS = (1e-9, 1e-7, 1e-5)
+
+
+@dataclass(frozen=True)
+class LipschitzConfig(Record):
+    """The ``lipschitz.*`` keys: which certificates a trained network gets."""
+
+    exact: bool = setting(True, doc="compute lip_exact (the exact constant by linear regions) where it fits")
+    exact_max_neurons: int = at_least(1, 32, "lip_exact only for networks of at most this many hidden neurons")
+    exact_time_limit: float = positive(30.0, "seconds per network before lip_exact gives up (left empty)")
 
 
 @dataclass
@@ -58,6 +72,9 @@ class Certificate:
     sdp_method: str  # sdp | sdp+repair | barrier | structure | pon
     solver_status: str
     seconds: float
+    lip_exact: float | None = None
+    exact_seconds: float | None = None
+    exact_status: str = "off"  # off | ok | too large | time limit | inconsistent
 
 
 def spectral_norms(weights: NPWeights) -> list[float]:
@@ -438,18 +455,22 @@ def lower_bounds(nets: list[NPWeights], points: list[np.ndarray], seeds: list[in
 
 
 def certify(weights: NPWeights, points: np.ndarray | None = None, seed: int = 0,
-            solver: str = "CVXOPT", multipliers: list[np.ndarray] | None = None) -> Certificate:
-    """All three constants of one network; ``points`` (inputs) for the lower bound;
-    ``multipliers``: a candidate for LipSDP's (see :func:`lipsdp_upper_bound`)."""
-    return certify_many([weights], [points], [seed], solver, [multipliers])[0]
+            solver: str = "CVXOPT", multipliers: list[np.ndarray] | None = None,
+            config: LipschitzConfig | None = None) -> Certificate:
+    """All the constants of one network; ``points`` (inputs) for the lower bound and the exact
+    constant's witnesses; ``multipliers``: a candidate for LipSDP's (see
+    :func:`lipsdp_upper_bound`); ``config``: the ``lipschitz.*`` keys (default: their defaults)."""
+    return certify_many([weights], [points], [seed], solver, [multipliers], config)[0]
 
 
 def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: list[int],
-                 solver: str = "CVXOPT", multipliers: list[list[np.ndarray] | None] | None = None
-                 ) -> list[Certificate]:
+                 solver: str = "CVXOPT", multipliers: list[list[np.ndarray] | None] | None = None,
+                 config: LipschitzConfig | None = None) -> list[Certificate]:
     """:func:`certify` of several networks: the SDPs one by one, the lower bounds' ascents as one
-    stack per architecture (:func:`lower_bounds`). A certificate's ``seconds`` is its upper
-    bound's time (the SDP and its verification), as for one network."""
+    stack per architecture (:func:`lower_bounds`), the exact constants one by one. A
+    certificate's ``seconds`` is its upper bound's time (the SDP and its verification), as for
+    one network; ``exact_seconds`` the exact constant's."""
+    config = config or LipschitzConfig()
     from threadpoolctl import threadpool_limits
 
     multipliers = multipliers or [None] * len(nets)
@@ -469,8 +490,18 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
         values = lower_bounds([nets[i] for i in idx], [pts[i] for i in idx], [seeds[i] for i in idx])
         for i, v in zip(idx, values, strict=True):
             lowers[i] = v
-    return [Certificate(product_of_norms(net), up[0], low, up[1], up[2], sec)
-            for net, up, low, sec in zip(nets, uppers, lowers, seconds, strict=True)]
+    certs = []
+    for net, p, seed, up, low, sec in zip(nets, points, seeds, uppers, lowers, seconds, strict=True):
+        cert = Certificate(product_of_norms(net), up[0], low, up[1], up[2], sec)
+        if config.exact:
+            res = exact_lipschitz(net, p, max_neurons=config.exact_max_neurons,
+                                  time_limit=config.exact_time_limit, seed=seed)
+            cert.lip_exact, cert.exact_seconds, cert.exact_status = res.value, res.seconds, res.status
+            if res.value is not None and not (low <= res.value * (1 + 1e-9) and res.value <= up[0] * (1 + 1e-9)):
+                # Outside the proven bracket: a failure of the search, never reported as exact.
+                cert.lip_exact, cert.exact_status = None, "inconsistent"
+        certs.append(cert)
+    return certs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -491,7 +522,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     cert = certify(weights, points, solver=args.solver)
-    print(f"lip_pon={cert.lip_pon:.6g} lip_sdp={cert.lip_sdp:.6g} lip_lower={cert.lip_lower:.6g} "
+    exact = (f"lip_exact={cert.lip_exact:.6g} ({cert.exact_seconds:.3f} s)" if cert.lip_exact is not None
+             else f"lip_exact=- ({cert.exact_status})")
+    print(f"lip_pon={cert.lip_pon:.6g} lip_sdp={cert.lip_sdp:.6g} {exact} lip_lower={cert.lip_lower:.6g} "
           f"(lip_sdp by {cert.sdp_method}, solver {cert.solver_status}, {cert.seconds:.3f} s)")
     return 0
 

@@ -22,7 +22,13 @@ import pandas as pd
 from bench.results import header_for, load
 
 # fig3 first: it trains the gamma = 10, seed 0 network that fig1 and fig4 then take from the cache.
-EXPERIMENTS = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref", "fig2_nz7"]
+# The default run: the figures' wm sweeps under the suite's Adam default and under the paper's
+# SGD (batch 64), the references and the filter-dimension study.
+EXPERIMENTS = ["fig3", "fig3_sgd", "fig1", "fig4", "fig2", "fig2_sgd", "fig2_ref", "fig3_ref", "fig2_nz7"]
+# Run once on request (--only fig2_sgd1: plain SGD, batch 1, about a quarter of an hour); its
+# rows are collected with the others.
+EXTRA_EXPERIMENTS = ["fig2_sgd1"]
+ALL_EXPERIMENTS = EXPERIMENTS + EXTRA_EXPERIMENTS
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -153,8 +159,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="where the tables, figures and REPORT.md go (default results/paper)")
     parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "paper"),
                         help="the sweeps' results_dir: run directories and caches (default outputs/paper)")
-    parser.add_argument("--only", nargs="*", default=EXPERIMENTS, choices=EXPERIMENTS, metavar="EXPERIMENT",
-                        help=f"experiments to run (of {', '.join(EXPERIMENTS)})")
+    parser.add_argument("--only", nargs="*", default=EXPERIMENTS, choices=ALL_EXPERIMENTS, metavar="EXPERIMENT",
+                        help=f"experiments to run (default {', '.join(EXPERIMENTS)}; also "
+                             f"{', '.join(EXTRA_EXPERIMENTS)})")
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
@@ -171,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2  # a bad input: nothing ran, nothing to collect
     table = out_dir / "runs.csv"
     before = table.read_bytes() if table.exists() else None
-    df = collect(work_dir, out_dir, EXPERIMENTS)
+    df = collect(work_dir, out_dir, ALL_EXPERIMENTS)
     unchanged = before is not None and table.read_bytes() == before  # every run was skipped
     from bench.plot import plot_all
     from bench.report import read_timings, write_report, write_timings
@@ -180,8 +187,15 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - start
     if args.skip_runs or (unchanged and read_timings(out_dir)):
         timings = read_timings(out_dir)  # the same table as before: its timings are the old ones
-    else:
-        write_timings(out_dir, {**seconds, "total": wall})
+    elif set(args.only) != set(EXPERIMENTS):  # a part: its sweeps' times join the earlier ones
+        old = read_timings(out_dir)
+        write_timings(out_dir, {**{k: v for k, v in old.items() if k != "total"}, **seconds,
+                                **({"total": old["total"]} if "total" in old else {})})
+        timings = read_timings(out_dir)
+    else:  # the default run: its total; the times of the experiments run apart are kept
+        old = read_timings(out_dir)
+        write_timings(out_dir, {**seconds, "total": wall,
+                                **{k: old[k] for k in EXTRA_EXPERIMENTS if k in old and k not in seconds}})
         timings = read_timings(out_dir)  # as written (rounded): the report regenerates from it
     write_report(out_dir, df, timings)
     print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")

@@ -19,7 +19,7 @@ from bench.data import Dataset, dataset_for, validation_trajectory
 from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.identity import certificate_key, run_source, training_id
 from bench.kkl import h2_norm
-from bench.lipschitz import Certificate, certify_many
+from bench.lipschitz import Certificate, LipschitzConfig, certify_many
 from bench.metrics import evaluate
 from bench.records import flatten
 from bench.stages import stage
@@ -46,8 +46,9 @@ def setting_columns(spec: RunSpec) -> dict[str, Any]:
         del config[key]
     for group in ("system", "method"):
         del config[group]["_target_"]
-    if not spec.trains:
+    if not spec.trains:  # no network: no training and no certificate settings
         del config["train"]
+        del config["lipschitz"]
     cols = flatten("", config)
     if "hidden" in config["method"]:
         cols["method.hidden"] = "-".join(map(str, config["method"]["hidden"]))
@@ -87,14 +88,19 @@ def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[
                          multipliers: list[list[np.ndarray] | None]) -> list[Certificate]:
     """:func:`network_certificate` of several networks (a trained stack): the ones the cache
     lacks are certified together (``certify_many``: their lower bounds as one stack)."""
-    keys = [certificate_key(w, d.z_train, s.seed, m) for s, w, d, m in zip(specs, weights, datas, multipliers)]
+    keys = [certificate_key(w, d.z_train, s.seed, m, s.lipschitz.values())
+            for s, w, d, m in zip(specs, weights, datas, multipliers)]
     certs = [load_certificate(s.cache_dir, k) if s.cache_dir is not None else None for s, k in zip(specs, keys)]
     todo = [i for i, c in enumerate(certs) if c is None]
-    if todo:
+    by_config: dict[LipschitzConfig, list[int]] = {}
+    for i in todo:
+        by_config.setdefault(specs[i].lipschitz, []).append(i)
+    for config, idx in by_config.items():
         with stage("certificates"):
-            new = certify_many([weights[i] for i in todo], [datas[i].z_train for i in todo],
-                               [specs[i].seed for i in todo], multipliers=[multipliers[i] for i in todo])
-        for i, cert in zip(todo, new):
+            new = certify_many([weights[i] for i in idx], [datas[i].z_train for i in idx],
+                               [specs[i].seed for i in idx], multipliers=[multipliers[i] for i in idx],
+                               config=config)
+        for i, cert in zip(idx, new):
             certs[i] = cert
             if specs[i].cache_dir is not None:
                 save_certificate(specs[i].cache_dir, keys[i], cert)
@@ -123,6 +129,7 @@ def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
             spec.alpha, data.eps)
     bound, bound_corrected = generalization_bound(*args), generalization_bound_corrected(*args)
     return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
+            "lip_exact": cert.lip_exact, "lip_exact_seconds": cert.exact_seconds,
             "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
             "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound,
             "bound_corrected": bound_corrected}
@@ -145,6 +152,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
             report = observer.fit(data)
             if cacheable:
                 save_fit(cache_dir, key, observer, report)
+        if report.error is not None:  # trained in a stack of a sweep, and failed there
+            raise FloatingPointError(report.error)
         row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
                    fit_seconds=report.fit_seconds)
         info["history"] = report.history

@@ -44,8 +44,9 @@ def summary(row: dict[str, Any], swept: list[str] | None = None, link: Path | No
     shown = ["gamma", "weight", "noise", "test_noise", "seed"]
     parts = [f"{k}={_short(row[k])}" for k in shown if row.get(k) is not None]
     parts += [f"{k}={_short(row[k])}" for k in (swept or []) if k not in shown and row.get(k) is not None]
+    exact = f" {fmt('lip_exact')}" if row.get("lip_exact") is not None else ""
     return (f"[{row['status']}] {row['system']} {row['method']} {' '.join(parts)}: {fmt('train_mse')} "
-            f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')} fit={row.get('fit_seconds') or 0:.1f}s "
+            f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')}{exact} fit={row.get('fit_seconds') or 0:.1f}s "
             f"-> {row['run_id']} {link or row['run_dir']}")
 
 

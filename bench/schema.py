@@ -20,6 +20,7 @@ from omegaconf import OmegaConf
 from bench.config import RunConfig
 from bench.data import DataConfig
 from bench.kkl import KKLConfig
+from bench.lipschitz import LipschitzConfig
 from bench.records import schema_of
 from bench.train import TrainConfig
 
@@ -27,7 +28,7 @@ from bench.train import TrainConfig
 def config_schema():  # noqa: ANN201 - an OmegaConf DictConfig
     top = schema_of(RunConfig, "RunSchema")
     fixed = {"train": schema_of(TrainConfig, "TrainSchema"), "data": schema_of(DataConfig, "DataSchema"),
-             "kkl": schema_of(KKLConfig, "KKLSchema")}
+             "kkl": schema_of(KKLConfig, "KKLSchema"), "lipschitz": schema_of(LipschitzConfig, "LipschitzSchema")}
     root = make_dataclass("ConfigSchema", [
         *[(name, cls, field(default_factory=cls)) for name, cls in fixed.items()],
         ("system", dict, field(default_factory=dict)),

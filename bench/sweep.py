@@ -50,9 +50,10 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
     for spec, key, obs, rep in zip(specs, keys, observers, reports):
         save_fit(spec.cache_dir, key, obs, rep)  # type: ignore[arg-type]
+    good = [i for i, rep in enumerate(reports) if rep.error is None]  # a failed fit: its job says so
     try:
-        network_certificates(specs, [o.weights for o in observers], datasets,
-                             [o.lipsdp_multipliers() for o in observers])
+        network_certificates([specs[i] for i in good], [observers[i].weights for i in good],
+                             [datasets[i] for i in good], [observers[i].lipsdp_multipliers() for i in good])
     except Exception:  # noqa: BLE001 - each job certifies again and records a failure
         pass
     return time.perf_counter() - start

@@ -11,8 +11,8 @@ optimizers (SGD, Adam) act element-wise, so the stacked step equals K separate s
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
 from typing import Literal
 
 import torch
@@ -48,15 +48,28 @@ class StackModel(nn.Module):
         """One step's per-network loss (eq. 10) and objective (loss + regularizer), ``(K,)``
         each, with the gradient of the summed objective left in every parameter's ``.grad``
         (by autograd here; a stack may override this with a hand-written backward pass).
-        Non-finite objectives leave the gradients unset."""
+        A network whose objective is not finite gets zero gradients (:func:`zero_failed`)."""
         for p in self.parameters():
             p.grad = None
         weights = self.explicit()  # recomputed every step: never a stale weight
         loss = per_network_mse(weights, z, x)
         objective = loss if regularizer is None else loss + regularizer(weights)
-        if torch.isfinite(objective).all():
+        finite = torch.isfinite(objective)
+        if finite.all():
             objective.sum().backward()
+        elif finite.any():
+            objective.where(finite, 0.0).sum().backward()
+            zero_failed(self.parameters(), finite)
         return loss.detach(), objective.detach()
+
+
+def zero_failed(params: Iterable[torch.Tensor], finite: torch.Tensor) -> None:
+    """Zero the gradients of the networks (leading axis of every stacked parameter) whose loss is
+    not finite, so that one diverging network neither stops nor touches the rest of its stack."""
+    bad = ~finite
+    for p in params:
+        if p.grad is not None:
+            p.grad[bad] = 0.0
 
 
 @dataclass
@@ -67,6 +80,7 @@ class TrainResult:
     val_mse: torch.Tensor  # (K,)
     history: list[dict[str, list[float]]]
     seconds: float
+    failed: list[str | None] = field(default_factory=list)  # per network: why it stopped, or None
 
 
 def per_network_mse(weights: Weights, z: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
@@ -164,6 +178,7 @@ def train_stack(
     sizes = torch.tensor([min(cfg.batch_size, m - i) for i in range(0, m, cfg.batch_size)],
                          dtype=torch.float64).unsqueeze(1)  # samples per minibatch
     train_hist, val_hist = [], []
+    failed: list[str | None] = [None] * K
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:
         perm = torch.stack([torch.randperm(m, generator=g) for g in gens])  # (K, m)
@@ -179,7 +194,13 @@ def train_stack(
             losses.append(loss_k)
             objectives.append(objective)
         if not torch.isfinite(torch.stack(objectives)).all():
-            raise FloatingPointError(f"non-finite training loss at epoch {_epoch}")
+            # A network whose loss is not finite has failed; the others train on (every update
+            # is per network, so its NaNs stay in its own slice of the stack).
+            bad = ~torch.isfinite(torch.stack(losses)).all(0)
+            for k in torch.nonzero(bad).flatten().tolist():
+                failed[k] = failed[k] or f"non-finite training loss at epoch {_epoch}"
+            if all(failed) or not bad.any():
+                raise FloatingPointError(f"non-finite training loss at epoch {_epoch}")
         epoch_loss = (torch.stack(losses) * sizes).sum(0) / m  # (K,): the mean over the epoch
         if sched is not None:
             sched.step()
@@ -196,4 +217,4 @@ def train_stack(
         weights = model.explicit()
         train_mse = per_network_mse(weights, z_train, x_train)
         val_mse = per_network_mse(weights, z_val, x_val)
-    return TrainResult(train_mse, val_mse, history, time.perf_counter() - start)
+    return TrainResult(train_mse, val_mse, history, time.perf_counter() - start, failed)

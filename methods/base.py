@@ -36,6 +36,7 @@ class FitReport:
     n_params: int | None = None
     fit_seconds: float = 0.0
     history: dict[str, list[float]] = field(default_factory=dict)
+    error: str | None = None  # a member of a stack whose training failed: why
 
 
 @dataclass(frozen=True)
@@ -237,5 +238,6 @@ def fit_together(
         reports.append(FitReport(
             train_mse=float(result.train_mse[k]), val_mse=float(result.val_mse[k]),
             n_params=n_params, fit_seconds=result.seconds / K, history=result.history[k],
+            error=result.failed[k] if result.failed else None,
         ))
     return reports

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from bench.train import StackModel
+from bench.train import StackModel, zero_failed
 from methods.relu_net import Weights, mse_and_grads
 
 SQRT2 = math.sqrt(2.0)
@@ -126,6 +126,9 @@ class WangManchesterStack(StackModel):
                 # autograd's layout contract (grad strides = param strides): fused optimizers
                 # read the gradient as if laid out like the parameter
                 param.grad = g.contiguous()
+        finite = torch.isfinite(loss)
+        if not finite.all():  # a diverged network: zero gradients, the others train on
+            zero_failed(self.parameters(), finite)
         return loss, loss
 
     def _lists(self) -> tuple[list[nn.Parameter], ...]:

@@ -25,7 +25,7 @@ import torch
 from torch import nn
 
 from bench.records import positive
-from bench.train import StackModel
+from bench.train import StackModel, zero_failed
 from methods.base import BoundedKKLObserver, BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.relu_net import Weights, mse_and_grads
 
@@ -96,10 +96,15 @@ class NormalizedStack(StackModel):
         Ws = self.explicit_weights()
         with torch.no_grad():
             loss, grads = mse_and_grads(z, x, [(W.detach(), b.detach()) for W, b in zip(Ws, self.b, strict=True)])
-        if torch.isfinite(loss).all():
+        finite = torch.isfinite(loss)
+        if finite.any():
+            if not finite.all():  # a diverged network: zero gradients, the others train on
+                grads = [(g.where(finite.view(-1, 1, 1), 0.0), gb.where(finite.view(-1, 1), 0.0)) for g, gb in grads]
             torch.autograd.backward(Ws, [g for g, _ in grads])
             for b, (_, g) in zip(self.b, grads, strict=True):
                 b.grad = g
+            if not finite.all():
+                zero_failed(self.parameters(), finite)
         return loss, loss
 
 

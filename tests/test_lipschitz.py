@@ -209,3 +209,6 @@ def test_badly_scaled_wm_networks_keep_their_certificate_within_gamma(tmp_path) 
     df = load(tmp_path)
     assert len(df) == 5 and (df.status == "ok").all()
     assert (df.lip_lower <= df.lip_sdp).all() and (df.lip_sdp <= 1000 * (1 + 1e-6)).all(), df.lip_sdp.tolist()
+    # The exact constant of each (2 x 8: computed by default) sits inside the bracket.
+    assert df.lip_exact.notna().all()
+    assert (df.lip_lower <= df.lip_exact * (1 + 1e-9)).all() and (df.lip_exact <= df.lip_sdp * (1 + 1e-9)).all()

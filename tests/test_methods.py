@@ -71,6 +71,8 @@ def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: 
     assert (row.get("lip_sdp") is not None) == neural
     if method in BOUNDED:  # the prior bound holds, certified
         assert row["lip_lower"] <= row["lip_sdp"] <= row["gamma"] * (1 + 1e-6)
+    if neural and row.get("lip_exact") is not None:  # where computed, inside the bracket
+        assert row["lip_lower"] <= row["lip_exact"] * (1 + 1e-9) <= row["lip_sdp"] * (1 + 2e-9)
     assert (row.get("train_mse") is not None) == neural
 
 

@@ -64,6 +64,8 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
     assert row.test_rmse > 0 and row.train_mse > 0 and row.val_mse > 0
     # Certificates on the trained network.
     assert row.lip_lower <= row.lip_sdp <= row.lip_pon
+    assert row.lip_lower <= row.lip_exact * (1 + 1e-9) and row.lip_exact <= row.lip_sdp * (1 + 1e-9)
+    assert row.lip_exact_seconds > 0
     assert row.lip_sdp <= 10.0 * (1 + 1e-5)
     assert row.h2_norm == pytest.approx(np.sqrt(1 / 16 + 1 / 8 + 1 / 4 + 1 / 2))
     assert row.lip_T > 0 and row.bound >= row.train_mse and row.lip_seconds > 0

@@ -16,6 +16,7 @@ from bench.train import TrainConfig
 from methods.base import fit_together
 from methods.mlp import MLPObserver
 from methods.pon import PONObserver
+from methods.sn import SNObserver
 from methods.wm import WMObserver
 from systems.vanderpol import VanDerPol
 from tests.conftest import FAST, ROOT
@@ -45,6 +46,28 @@ def test_batched_training_equals_training_alone(make) -> None:
         assert ra.train_mse == pytest.approx(rb.train_mse, rel=1e-7)
     # Different members really are different networks.
     assert not np.allclose(stacked[0].weights[0][0], stacked[1].weights[0][0])
+
+
+@pytest.mark.parametrize("make", [
+    lambda s, k, seed: MLPObserver(s, k, seed, [8, 8], TRAIN),
+    lambda s, k, seed: WMObserver(s, k, seed, [8, 8], TRAIN, gamma=10.0),
+    lambda s, k, seed: SNObserver(s, k, seed, [8, 8], TRAIN, gamma=10.0),
+])
+def test_a_diverging_member_fails_alone(make) -> None:
+    """A network whose loss turns non-finite fails with its epoch; its stack-mates train on and
+    end exactly as they would have alone."""
+    import dataclasses
+
+    system = get_system("lorenz")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, CFG.dt)
+    datasets = [make_dataset(system, kkl, CFG, 0.0, 0.0, seed) for seed in (0, 1)]
+    blown = dataclasses.replace(datasets[1], x_train=datasets[1].x_train * 1e200)  # the loss overflows
+    reports = fit_together([make(system, kkl, 0), make(system, kkl, 1)], [datasets[0], blown], progress=False)
+    assert reports[0].error is None and reports[1].error == "non-finite training loss at epoch 0"
+    alone = make(system, kkl, 0).fit(datasets[0])
+    assert alone.train_mse == pytest.approx(reports[0].train_mse, rel=1e-9)
+    with pytest.raises(FloatingPointError, match="non-finite training loss"):
+        make(system, kkl, 1).fit(blown)  # alone, the failure is the fit's
 
 
 def test_batched_launcher_rows_match_single_runs(tmp_path) -> None:
