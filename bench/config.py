@@ -23,7 +23,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from bench.data import DataConfig
 from bench.kkl import KKLConfig, KKLFilter
-from bench.lipschitz import LipschitzConfig
+from bench.lipschitz_config import LipschitzConfig
 from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
 from bench.registry import load_target
 from bench.train import TrainConfig

@@ -12,7 +12,7 @@ from typing import Any
 from bench.config import RunConfig
 from bench.data import DataConfig
 from bench.kkl import KKLConfig
-from bench.lipschitz import LipschitzConfig
+from bench.lipschitz_config import LipschitzConfig
 from bench.records import Record
 from bench.registry import CONF_DIR, load_target, options, target_of
 from bench.train import TrainConfig

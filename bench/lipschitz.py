@@ -47,21 +47,12 @@ from pathlib import Path
 import numpy as np
 
 from bench.exact_lipschitz import exact_lipschitz
-from bench.records import Record, at_least, positive, setting
+from bench.lipschitz_config import LipschitzConfig
 from methods.relu_net import WeightsFileError, load_weights, numpy_forward, relu_forward
 
 NPWeights = list[tuple[np.ndarray, np.ndarray]]
 EPS = np.finfo(np.float64).eps
 MARGINS = (1e-9, 1e-7, 1e-5)
-
-
-@dataclass(frozen=True)
-class LipschitzConfig(Record):
-    """The ``lipschitz.*`` keys: which certificates a trained network gets."""
-
-    exact: bool = setting(True, doc="compute lip_exact (the exact constant by linear regions) where it fits")
-    exact_max_neurons: int = at_least(1, 32, "lip_exact only for networks of at most this many hidden neurons")
-    exact_time_limit: float = positive(30.0, "seconds per network before lip_exact gives up (left empty)")
 
 
 @dataclass

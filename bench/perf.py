@@ -254,6 +254,7 @@ def bench_sweep(author_epochs: int = 300) -> None:
                              capture_output=True, text=True, env={**os.environ, "KKL_PROFILE": str(profile)})
         wall = time.perf_counter() - t0
         stages = read(str(profile)) if profile.exists() else {}
+        exact = _exact_times(Path(tmp) / "res" / "runs.csv")
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-c", "import bench.run, bench.pipeline, bench.sweep, methods.wm"],
                        cwd=ROOT, check=True)
@@ -280,10 +281,25 @@ def bench_sweep(author_epochs: int = 300) -> None:
            f"{status}; ratio = the authors'-style training alone of the 35 networks one at a time "
            f"({author:.0f} s, extrapolated from {n_author}) / this sweep's wall time")
     record("sweep", "process start (imports)", start, None, "one python -c 'import bench.run, ...'")
+    if exact is not None:
+        record("lip_exact", "2x8 networks of the sweep, median per network", float(exact.median()), None,
+               f"max {exact.max():.2f} s over {len(exact)} networks (wm, the paper's data and epochs, "
+               "gamma 1-1000, 5 seeds); the exact constant by linear regions")
     total = sum(stages.values())
     for name, seconds in sorted(stages.items(), key=lambda kv: -kv[1]):
         record("stage", name, seconds, None, f"{100 * seconds / total:.0f} % of {total:.1f} s summed over "
                "the sweep's processes (exclusive times)")
+
+
+def _exact_times(table: Path):  # noqa: ANN202 - a pandas Series or None
+    """lip_exact's seconds per network in a sweep's table (None if it has none)."""
+    import pandas as pd
+
+    if not table.exists():
+        return None
+    df = pd.read_csv(table)
+    t = df["lip_exact_seconds"].dropna() if "lip_exact_seconds" in df else None
+    return t if t is not None and len(t) else None
 
 
 def bench_table() -> None:

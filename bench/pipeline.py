@@ -19,7 +19,8 @@ from bench.data import Dataset, dataset_for, validation_trajectory
 from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
 from bench.identity import certificate_key, run_source, training_id
 from bench.kkl import h2_norm
-from bench.lipschitz import Certificate, LipschitzConfig, certify_many
+from bench.lipschitz import Certificate, certify_many
+from bench.lipschitz_config import LipschitzConfig
 from bench.metrics import evaluate
 from bench.records import flatten
 from bench.stages import stage

@@ -18,7 +18,12 @@ import pandas as pd  # noqa: E402
 from bench.results import load  # noqa: E402
 
 FIGURES = ["fig_1_sample", "fig_2_training", "fig_3_noisy_environments", "fig_4_trajectories",
-           "fig_5_bound", "fig_6_filter_dimension"]
+           "fig_5_bound", "fig_6_filter_dimension", "fig_7_exact_lipschitz"]
+# The training protocols of the wm sweeps: (Fig. 2 experiment, Fig. 3 experiment, label, suffix
+# of its figure files). The paper's own (SGD, batch 64) draws the main figures.
+PROTOCOLS = [("fig2_sgd", "fig3_sgd", "SGD at lr 1e-3, batch 64 (the paper's protocol)", ""),
+             ("fig2", "fig3", "Adam, cosine schedule (the suite's default)", "_adam"),
+             ("fig2_sgd1", None, "SGD at lr 1e-3, batch 1 (the paper's protocol)", "_sgd1")]
 
 
 def _band(ax, df: pd.DataFrame, x: str, y: str, **kw) -> None:  # noqa: ANN001
@@ -55,8 +60,9 @@ def fig_sample(out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[0])
 
 
-def fig_training(df: pd.DataFrame, out_dir: Path) -> list[Path]:
-    wm = df[(df.experiment == "fig2") & (df.status == "ok")]
+def fig_training(df: pd.DataFrame, out_dir: Path, exp: str = "fig2_sgd", label: str = PROTOCOLS[0][2],
+                 suffix: str = "") -> list[Path]:
+    wm = df[(df.experiment == exp) & (df.status == "ok")]
     ref = df[(df.experiment == "fig2_ref") & (df.status == "ok")]
     sigmas = sorted(wm.noise.unique())
     fig, axes = plt.subplots(1, len(sigmas), figsize=(4.6 * len(sigmas), 3.8), squeeze=False)
@@ -67,7 +73,7 @@ def fig_training(df: pd.DataFrame, out_dir: Path) -> list[Path]:
         for method, color in (("mlp", "C3"), ("pon", "C4")):
             r = ref[(ref.noise == sigma) & (ref.method == method)]
             if len(r):
-                ax.axhline(r.val_mse.mean(), color=color, ls=":", label=f"{method} validation")
+                ax.axhline(r.val_mse.mean(), color=color, ls=":", label=f"{method} validation (Adam)")
         ax.set(xscale="log", yscale="log", xlabel="prior bound γ", ylabel="loss (mean ‖x̂ − x‖²)",
                title=f"σ = {sigma:g}")
         ax2 = ax.twinx()
@@ -79,9 +85,10 @@ def fig_training(df: pd.DataFrame, out_dir: Path) -> list[Path]:
             h1, l1 = ax.get_legend_handles_labels()
             h2, l2 = ax2.get_legend_handles_labels()
             ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper center")
-    fig.suptitle("Fig. 2: losses and Lipschitz constants versus the prior bound (5 seeds)")
+    fig.suptitle(f"Fig. 2: losses and Lipschitz constants versus the prior bound ({wm.seed.nunique()} seeds; "
+                 f"wm trained by {label})", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out_dir, FIGURES[1])
+    return _save(fig, out_dir, FIGURES[1] + suffix)
 
 
 def usable(df: pd.DataFrame) -> pd.DataFrame:
@@ -95,8 +102,9 @@ def best_by_validation(d: pd.DataFrame) -> float:
     return float(d.groupby("gamma").val_mse.mean().idxmin())
 
 
-def fig_noisy(df: pd.DataFrame, out_dir: Path) -> list[Path]:
-    wm = usable(df[df.experiment == "fig3"])
+def fig_noisy(df: pd.DataFrame, out_dir: Path, exp: str = "fig3_sgd", label: str = PROTOCOLS[0][2],
+              suffix: str = "") -> list[Path]:
+    wm = usable(df[df.experiment == exp])
     ref = usable(df[df.experiment == "fig3_ref"])
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [3, 1.4]})
     ax = axes[0]
@@ -113,16 +121,18 @@ def fig_noisy(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     for method, marker in (("mlp", "s"), ("pon", "D"), ("ekf", "^"), ("ukf", "v")):
         r = ref[ref.method == method]
         if len(r):
-            _band(ax, r, "test_noise", "test_mse", marker=marker, label=method)
+            _band(ax, r, "test_noise", "test_mse", marker=marker,
+                  label=f"{method} (Adam)" if method in ("mlp", "pon") else method)
     if len(wm):
         g = best_by_validation(wm)
         best = wm[wm.gamma == g].groupby("test_noise").test_mse.mean()
         ax.plot(best.index, best.values, "k*-", label=f"wm, γ = {g:g} (by validation)")
     ax.set(xscale="log", yscale="log", xlabel="environment σ", title="references")
     ax.legend(fontsize=8)
-    fig.suptitle("Fig. 3: errors of noiselessly trained observers in noisy environments (5 seeds)")
+    fig.suptitle(f"Fig. 3: errors of noiselessly trained observers in noisy environments ({wm.seed.nunique()} "
+                 f"seeds; wm trained by {label})", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out_dir, FIGURES[2])
+    return _save(fig, out_dir, FIGURES[2] + suffix)
 
 
 def fig_trajectories(out_dir: Path) -> list[Path]:
@@ -148,8 +158,8 @@ def fig_trajectories(out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[3])
 
 
-def fig_bound(df: pd.DataFrame, out_dir: Path) -> list[Path]:
-    wm = df[(df.experiment == "fig2") & (df.status == "ok")]
+def fig_bound(df: pd.DataFrame, out_dir: Path, exp: str = "fig2_sgd") -> list[Path]:
+    wm = df[(df.experiment == exp) & (df.status == "ok")]
     sigmas = sorted(wm.noise.unique())
     fig, axes = plt.subplots(1, len(sigmas), figsize=(4.4 * len(sigmas), 3.6), squeeze=False)
     for ax, sigma in zip(axes[0], sigmas):
@@ -160,7 +170,8 @@ def fig_bound(df: pd.DataFrame, out_dir: Path) -> list[Path]:
         ax.set(xscale="log", yscale="log", xlabel="prior bound γ", title=f"σ = {sigma:g}")
     axes[0, 0].set_ylabel("loss")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Fig. 5 (new): the generalization bound against the measured generalized loss")
+    fig.suptitle("Fig. 5 (new): the generalization bound against the measured generalized loss "
+                 f"(wm trained by {dict((p[0], p[2]) for p in PROTOCOLS).get(exp, exp)})", fontsize=10)
     fig.tight_layout()
     return _save(fig, out_dir, FIGURES[4])
 
@@ -184,9 +195,33 @@ def fig_filter_dimension(df: pd.DataFrame, out_dir: Path) -> list[Path]:
             axes[i, j].set(xscale="log", yscale="log", xlabel="prior bound γ", ylabel=ylabel if j == 0 else None)
     axes[0, 0].legend(fontsize=8)
     axes[2, 0].legend(fontsize=7)
-    fig.suptitle("Fig. 6 (new): the filter dimension, n_z = 4 against the existence condition's 2n + 1 = 7")
+    fig.suptitle("Fig. 6 (new): the filter dimension, n_z = 4 against the existence condition's 2n + 1 = 7 "
+                 "(both trained by Adam)", fontsize=10)
     fig.tight_layout()
     return _save(fig, out_dir, FIGURES[5])
+
+
+def fig_exact(df: pd.DataFrame, out_dir: Path) -> list[Path]:
+    """(Not in the paper) How tight the certificates are: lip_sdp / lip_exact and lip_lower /
+    lip_exact versus gamma for the Fig. 2 networks, one panel per training protocol."""
+    d = df[df.experiment.isin([p[0] for p in PROTOCOLS]) & (df.status == "ok")]
+    d = d[d.lip_exact.notna()] if "lip_exact" in d else d.iloc[:0]
+    shown = [p for p in PROTOCOLS if (d.experiment == p[0]).any()]
+    fig, axes = plt.subplots(1, len(shown), figsize=(4.4 * len(shown), 3.6), squeeze=False, sharey=True)
+    for ax, (exp, _, label, _) in zip(axes[0], shown):
+        e = d[d.experiment == exp].assign(sdp=lambda t: t.lip_sdp / t.lip_exact,
+                                          lower=lambda t: t.lip_lower / t.lip_exact)
+        for i, sigma in enumerate(sorted(e.noise.unique())):
+            _band(ax, e[e.noise == sigma], "gamma", "sdp", color=f"C{i}", label=f"LipSDP, σ = {sigma:g}")
+            _band(ax, e[e.noise == sigma], "gamma", "lower", color=f"C{i}", ls="--", marker="v",
+                  label=f"lower bound, σ = {sigma:g}")
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set(xscale="log", xlabel="prior bound γ", title=label.split(" (")[0], ylabel="bound / lip_exact")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 7 (new): LipSDP and the sampled lower bound against the exact Lipschitz constant "
+                 "(Fig. 2 networks)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, out_dir, FIGURES[6])
 
 
 def plot_all(out_dir: str | Path) -> list[Path]:
@@ -196,11 +231,16 @@ def plot_all(out_dir: str | Path) -> list[Path]:
     paths: list[Path] = []
     if (out_dir / "sample.csv").exists():
         paths += fig_sample(out_dir)
-    if (df.experiment == "fig2").any():
-        paths += fig_training(df, out_dir)
-        paths += fig_bound(df, out_dir)
-    if (df.experiment == "fig3").any():
-        paths += fig_noisy(df, out_dir)
+    for exp2, exp3, label, suffix in PROTOCOLS:
+        if (df.experiment == exp2).any():
+            paths += fig_training(df, out_dir, exp2, label, suffix)
+        if exp3 is not None and (df.experiment == exp3).any():
+            paths += fig_noisy(df, out_dir, exp3, label, suffix)
+    main2 = next((p[0] for p in PROTOCOLS if (df.experiment == p[0]).any()), None)
+    if main2 is not None:
+        paths += fig_bound(df, out_dir, main2)
+    if "lip_exact" in df and df.lip_exact.notna().any():
+        paths += fig_exact(df, out_dir)
     if (df.experiment == "fig2_nz7").any() and (df.experiment == "fig2").any():
         paths += fig_filter_dimension(df, out_dir)
     if (out_dir / "trajectories.csv").exists():

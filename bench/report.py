@@ -47,17 +47,163 @@ def best_gamma_verdict(d: pd.DataFrame, claimed: float | None) -> tuple[list[flo
     return near, "not reproduced" if worse else "undecided"
 
 
-def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
-    """(claim, the paper, measured, verdict) rows."""
+# The training protocols of the wm sweeps, in the report's column order: (key, column header,
+# Fig. 2 experiment, Fig. 3 experiment).
+PROTOCOLS = [("sgd64", "SGD, batch 64 (paper)", "fig2_sgd", "fig3_sgd"),
+             ("sgd1", "SGD, batch 1 (paper)", "fig2_sgd1", None),
+             ("adam", "Adam (suite default)", "fig2", "fig3")]
+PAPER_BEST = {1.0: 100.0, 5.0: 30.0, 10.0: 10.0}
+
+
+def _worse(a: pd.Series, b: pd.Series) -> bool:
+    """A paired t-test over seeds (5 %) finds a above b."""
+    from bench.designs import paired
+
+    return paired(a, b)[2] == "higher"
+
+
+def _by_seed(d: pd.DataFrame, gamma: float, col: str) -> pd.Series:
+    return d[d.gamma == gamma].set_index("seed")[col]
+
+
+def _over_sigma(flags: list[tuple[float, bool]]) -> str:
+    if all(f for _, f in flags):
+        return "reproduced"
+    if any(f for _, f in flags):
+        return "partly (" + ", ".join(f"σ={s:g}" for s, f in flags if f) + " only)"
+    return "not reproduced"
+
+
+def fig2_claims(f2: pd.DataFrame, failed: pd.DataFrame) -> list[tuple[str, str, str, str]]:
+    """The claims read off Fig. 2 for one protocol's runs (ok rows ``f2``; ``failed`` its failed
+    rows, counted). Every comparison between gammas is a paired t-test over the seeds at 5 %."""
+    rows = []
+    seeds = f"{f2.seed.nunique()} seeds"
+    lost = f"; {len(failed)} runs failed ({', '.join(sorted(set(failed.status)))}), left out" if len(failed) else ""
+    ratio = (f2.lip_sdp / f2.gamma).max()
+    rows.append(("Posterior LipSDP constants lie below the prior bound", "L_S < gamma for every gamma",
+                 f"max lip_sdp / gamma = {ratio:.4f} over {len(f2)} runs ({seeds}){lost}",
+                 "reproduced" if ratio <= 1 + 1e-5 else "not reproduced"))
+    mono, texts = [], []
+    for s, d in f2.groupby("noise"):
+        m = _means(d, "gamma", "lip_sdp")
+        gammas = list(m.index)
+        falls = [g for g0, g in zip(gammas, gammas[1:]) if _worse(_by_seed(d, g0, "lip_sdp"), _by_seed(d, g, "lip_sdp"))]
+        mono.append((s, not falls))
+        texts.append(f"σ={s:g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()))
+    rows.append(("The posterior constant increases with the prior bound", "L_S rises with gamma",
+                 "mean lip_sdp by gamma (a fall counts only if a paired t-test finds it): " + "; ".join(texts),
+                 _over_sigma(mono)))
+    top = f2[f2.gamma == f2.gamma.max()]
+    mx, mean = top.lip_sdp.max(), top.lip_sdp.mean()
+    rows.append(("The posterior constant lags ever more behind the prior bound: at gamma = 1000 it does not "
+                 "exceed 300", "L_S <= 300 at gamma = 1000",
+                 f"lip_sdp at gamma = {top.gamma.max():g}: mean {_fmt(mean)}, max {_fmt(mx)} "
+                 "(per σ: " + ", ".join(f"{s:g}: {_fmt(v)}" for s, v in top.groupby("noise").lip_sdp.mean().items()) + ")",
+                 "reproduced" if mx <= 300 else "partly (the mean, not every seed)" if mean <= 300 else "not reproduced"))
+    under, over, best = [], [], {}
+    for s, d in f2.groupby("noise"):
+        v = _means(d, "gamma", "val_mse")
+        best[s] = g_best = v.idxmin()
+        g0, g1 = v.index.min(), v.index.max()
+        under.append((s, _worse(_by_seed(d, g0, "val_mse"), _by_seed(d, g_best, "val_mse"))
+                      and _worse(_by_seed(d, g0, "train_mse"), _by_seed(d, _means(d, "gamma", "train_mse").idxmin(), "train_mse")),
+                      v[g0], v.min()))
+        over.append((s, _worse(_by_seed(d, g1, "val_mse"), _by_seed(d, g_best, "val_mse")), v[g1] / v.min()))
+    rows.append(("Small gamma underfits: relaxing it lowers training and validation loss",
+                 "losses fall as gamma grows from 1",
+                 "; ".join(f"σ={s:g}: val {_fmt(a)} at γ=1 vs min {_fmt(b)}" for s, _, a, b in under)
+                 + " (γ=1 worse than the best by a paired t-test, in both losses)",
+                 _over_sigma([(s, f) for s, f, _, _ in under])))
+    grows = bool(np.all(np.diff([r for _, _, r in over]) > 0))
+    rises = _over_sigma([(s, f) for s, f, _ in over])
+    rows.append(("Large gamma overfits (losses rise again), more so at larger noise",
+                 "val loss rises past an optimum; stronger at larger sigma",
+                 "val(γ=max)/min over γ: " + ", ".join(f"σ={s:g}: {r:.3f}" for s, _, r in over)
+                 + " (a rise counts if a paired t-test finds γ=max worse than the best)",
+                 rises if rises != "reproduced" else ("reproduced" if grows else "partly (rises, but not more with σ)")))
+    verdicts, parts = [], []
+    for s, d in f2.groupby("noise"):
+        near, verdict = best_gamma_verdict(d, PAPER_BEST.get(float(s)))
+        verdicts.append(verdict)
+        parts.append(f"σ={s:g}: best γ={best[s]:g}, within one SE {{{', '.join(f'{g:g}' for g in near)}}} "
+                     f"(paper {PAPER_BEST.get(float(s), float('nan')):g}: {verdict})")
+    overall = ("reproduced" if all(v == "reproduced" for v in verdicts) else
+               "not reproduced" if all(v == "not reproduced" for v in verdicts) else
+               "partly (" + ", ".join(f"σ={s:g} {v}" for s, v in zip(sorted(best), verdicts)) + ")")
+    rows.append(("The best gamma depends on the noise: 100 at sigma = 1, 30 at 5, 10 at 10", "100 / 30 / 10",
+                 "mean val loss over seeds; " + "; ".join(parts), overall))
+    b = f2.bound / f2.gen_mse
+    corrected = (f2.bound_corrected / f2.gen_mse) if "bound_corrected" in f2 else b * np.nan
+    rows.append(("Theorem 1: R_S < R_hat_S + (L_S L_T + 1)^2 Delta (qualitative, conservative)",
+                 "an upper bound, said to be conservative",
+                 f"bound / measured R_S: min {_fmt(b.min())}, median {_fmt(b.median())}; as corrected "
+                 f"(bound_corrected): min {_fmt(corrected.min())}, median {_fmt(corrected.median())} "
+                 f"(lip_T median {_fmt(f2.lip_T.median())}, an estimate that grows with the sample: see below)",
+                 "holds (vacuous in size)" if b.min() >= 1 and not corrected.min() < 1 else "violated"))
+    rows.append(exact_row(f2))
+    return rows
+
+
+def exact_row(f2: pd.DataFrame) -> tuple[str, str, str, str]:
+    """How far LipSDP (and the sampled lower bound) sit from the exact constant, per gamma."""
+    d = f2[f2.lip_exact.notna()] if "lip_exact" in f2 else f2.iloc[:0]
+    claim = "(beyond the paper) How conservative is LipSDP? lip_sdp / lip_exact, the exact constant by linear regions"
+    if d.empty:
+        return claim, "not in the paper", "no lip_exact in these rows", "not measured"
+    r = (d.lip_sdp / d.lip_exact).groupby(d.gamma)
+    lo = (d.lip_exact / d.lip_lower).median()
+    inside = bool(((d.lip_lower <= d.lip_exact * (1 + 1e-9)) & (d.lip_exact <= d.lip_sdp * (1 + 1e-9))).all())
+    measured = (f"median / max over {len(d)} networks ({d.seed.nunique()} seeds, σ {_values(d, 'noise')}), by γ: "
+                + ", ".join(f"{g:g}: {m:.3f} / {x:.3f}" for g, m, x in zip(r.median().index, r.median(), r.max()))
+                + f"; lip_exact / lip_lower median {lo:.3f}; median time {d.lip_exact_seconds.median():.2f} s")
+    return claim, "not in the paper", measured, ("measured; lip_lower ≤ lip_exact ≤ lip_sdp on every row" if inside
+                                                 else "measured; the bracket fails on some row")
+
+
+def fig3_claims(f3: pd.DataFrame) -> list[tuple[str, str, str, str]]:
+    rows = []
+    low = f3[f3.test_noise == f3.test_noise.min()]
+    m = _means(low, "gamma", "test_mse")
+    k = int(np.argmin(m.values))
+    rows.append(("Noiselessly trained, low test noise: a larger L_S lowers the error over a large range",
+                 "roughly monotone decrease in gamma",
+                 f"σ={low.test_noise.min():g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()),
+                 "reproduced" if k >= 3 and np.all(np.diff(m.values[:k + 1]) <= 0) else "not reproduced"))
+    parts, strong = [], []
+    for s, d in f3.groupby("test_noise"):
+        mm = _means(d, "gamma", "test_mse")
+        parts.append(f"σ={s:g}: best γ={mm.idxmin():g}, max/min {mm.max() / mm.min():.2f}")
+        if s >= 3:
+            g_best = mm.idxmin()
+            # interior optimum: both ends worse than the best by a paired t-test
+            strong.append(g_best < mm.index.max() and _worse(_by_seed(d, mm.index.max(), "test_mse"),
+                                                             _by_seed(d, g_best, "test_mse")))
+    rows.append(("At high test noise (sigma >= 3) the bound matters strongly and must be tuned",
+                 "strong dependence, interior optimum", "; ".join(parts) + " (γ=max worse than the best by a paired t-test)",
+                 "reproduced" if strong and all(strong) else "not reproduced"))
+    return rows
+
+
+def protocol_claims(df: pd.DataFrame, exp2: str, exp3: str | None) -> list[tuple[str, str, str, str]]:
+    """The claims of Figs. 2 and 3 for one training protocol (empty where it was not run)."""
+    from bench.plot import usable
+
+    ok = usable(df)
+    f2, f3 = ok[ok.experiment == exp2], ok[ok.experiment == exp3] if exp3 else ok.iloc[:0]
+    rows = fig2_claims(f2, df[(df.experiment == exp2) & (df.status != "ok")]) if len(f2) else []
+    return rows + (fig3_claims(f3) if len(f3) else [])
+
+
+def shared_claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
+    """The claims that do not depend on the wm training protocol (or were run under one only)."""
     from bench.plot import best_by_validation, usable
 
     ok = usable(df)
     f2, f3, f4 = (ok[ok.experiment == e] for e in ("fig2", "fig3", "fig4"))
     ref2, ref3 = ok[ok.experiment == "fig2_ref"], ok[ok.experiment == "fig3_ref"]
     rows = []
-    seeds = f"{f2.seed.nunique()} seeds" if len(f2) else "no runs"
     wm_all = ok[ok.method == "wm"]
-
     if len(wm_all):
         n = int(wm_all.n_params.iloc[0])
         rows.append(("The 2 x 8 Wang-Manchester network has 292 parameters", "292 parameters",
@@ -66,119 +212,47 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
         rows.append(("LipSDP (cvxpy) takes about 1.5 s for this network", "about 1.5 s",
                      f"median {sec:.3f} s over {len(wm_all)} trained networks (verified bound; "
                      f"cvxpy/CVXOPT)", "reproduced (faster)" if sec <= 1.5 else "not reproduced"))
-    if len(f2):
-        ratio = (f2.lip_sdp / f2.gamma).max()
-        rows.append(("Posterior LipSDP constants lie below the prior bound",
-                     "L_S < gamma for every gamma", f"max lip_sdp / gamma = {ratio:.4f} over "
-                     f"{len(f2)} runs ({seeds})", "reproduced" if ratio <= 1 + 1e-5 else "not reproduced"))
-        mono = []
-        for s, d in f2.groupby("noise"):
-            m = _means(d, "gamma", "lip_sdp")
-            mono.append((s, bool(np.all(np.diff(m.values) >= -1e-9)), m))
-        text = "; ".join(f"σ={s:g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items())
-                         for s, _, m in mono)
-        rows.append(("The posterior constant increases with the prior bound",
-                     "L_S rises with gamma", f"mean lip_sdp by gamma: {text}",
-                     "reproduced" if all(flag for _, flag, _ in mono) else "partly (not monotone everywhere)"))
-        top = f2[f2.gamma == f2.gamma.max()]
-        mx = top.lip_sdp.max()
-        rows.append(("The posterior constant lags ever more behind the prior bound: at gamma = 1000 "
-                     "it does not exceed 300", "L_S <= 300 at gamma = 1000",
-                     f"lip_sdp at gamma = {top.gamma.max():g}: mean {_fmt(top.lip_sdp.mean())}, max "
-                     f"{_fmt(mx)}", "reproduced" if mx <= 300 else "not reproduced"))
-        under, over, best = [], [], {}
-        for s, d in f2.groupby("noise"):
-            v = _means(d, "gamma", "val_mse")
-            t = _means(d, "gamma", "train_mse")
-            best[s] = v.idxmin()
-            under.append((s, v.iloc[0] > v.min() and t.iloc[0] > t.min(), v.iloc[0], v.min()))
-            over.append((s, v.iloc[-1] / v.min()))
-        rows.append(("Small gamma underfits: relaxing it lowers training and validation loss",
-                     "losses fall as gamma grows from 1",
-                     "; ".join(f"σ={s:g}: val {_fmt(a)} at γ=1 vs min {_fmt(b)}" for s, _, a, b in under),
-                     "reproduced" if all(f for _, f, _, _ in under) else
-                     ("partly (" + ", ".join(f"σ={s:g}" for s, f, _, _ in under if f) + " only)"
-                      if any(f for _, f, _, _ in under) else "not reproduced")))
-        rises = [r for _, r in over]
-        grows = all(np.diff(rises) > 0)
-        rows.append(("Large gamma overfits (losses rise again), more so at larger noise",
-                     "val loss rises past an optimum; stronger at larger sigma",
-                     "val(γ=max)/min over γ: " + ", ".join(f"σ={s:g}: {r:.3f}" for s, r in over),
-                     "reproduced" if all(r > 1.01 for r in rises) and grows else
-                     ("partly" if any(r > 1.01 for r in rises) else "not reproduced")))
-        paper_best = {1.0: 100.0, 5.0: 30.0, 10.0: 10.0}
-        verdicts, parts = [], []
-        for s, d in f2.groupby("noise"):
-            near, verdict = best_gamma_verdict(d, paper_best.get(float(s)))
-            verdicts.append(verdict)
-            parts.append(f"σ={s:g}: best γ={best[s]:g}, within one SE {{{', '.join(f'{g:g}' for g in near)}}} "
-                         f"(paper {paper_best.get(float(s), float('nan')):g}: {verdict})")
-        overall = ("reproduced" if all(v == "reproduced" for v in verdicts) else
-                   "not reproduced" if all(v == "not reproduced" for v in verdicts) else
-                   "partly (" + ", ".join(f"σ={s:g} {v}" for s, v in zip(sorted(best), verdicts)) + ")")
-        rows.append(("The best gamma depends on the noise: 100 at sigma = 1, 30 at 5, 10 at 10",
-                     "100 / 30 / 10", "mean val loss over seeds; " + "; ".join(parts), overall))
-        b = f2.bound / f2.gen_mse
-        corrected = (f2.bound_corrected / f2.gen_mse) if "bound_corrected" in f2 else b * np.nan
-        rows.append(("Theorem 1: R_S < R_hat_S + (L_S L_T + 1)^2 Delta (qualitative, conservative)",
-                     "an upper bound, said to be conservative",
-                     f"bound / measured R_S: min {_fmt(b.min())}, median {_fmt(b.median())}; as corrected "
-                     f"(bound_corrected): min {_fmt(corrected.min())}, median {_fmt(corrected.median())} "
-                     f"(lip_T median {_fmt(f2.lip_T.median())}, an estimate that grows with the sample: "
-                     "see below)",
-                     "holds (vacuous in size)" if b.min() >= 1 and not corrected.min() < 1 else "violated"))
-    if len(f3):
-        low = f3[f3.test_noise == f3.test_noise.min()]
-        m = _means(low, "gamma", "test_mse")
-        k = int(np.argmin(m.values))
-        rows.append(("Noiselessly trained, low test noise: a larger L_S lowers the error over a large range",
-                     "roughly monotone decrease in gamma",
-                     f"σ={low.test_noise.min():g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()),
-                     "reproduced" if k >= 3 and np.all(np.diff(m.values[:k + 1]) <= 0) else "not reproduced"))
-        parts, strong = [], []
-        for s, d in f3.groupby("test_noise"):
-            mm = _means(d, "gamma", "test_mse")
-            parts.append(f"σ={s:g}: best γ={mm.idxmin():g}, max/min {mm.max() / mm.min():.2f}")
-            if s >= 3:
-                strong.append(mm.idxmin() < mm.index.max())
-        rows.append(("At high test noise (sigma >= 3) the bound matters strongly and must be tuned",
-                     "strong dependence, interior optimum", "; ".join(parts),
-                     "reproduced" if strong and all(strong) else "not reproduced"))
-        if len(ref3):
-            g = best_by_validation(f3)
-            w = f3[f3.gamma == g].groupby("test_noise").test_mse.mean()
-            all3 = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
-            lost = (all3.status != "ok") | (all3["diverged"].fillna(False).astype(bool) if "diverged" in all3 else False)
+    if len(f3) and len(ref3):
+        g = best_by_validation(f3)
+        w = f3[f3.gamma == g].groupby("test_noise").test_mse.mean()
+        all3 = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
+        lost = (all3.status != "ok") | (all3["diverged"].fillna(False).astype(bool) if "diverged" in all3 else False)
 
-            def filt(method: str, s: float) -> str:
-                d = all3[(all3.method == method) & (all3.test_noise == s)]
-                kept = d[~lost[d.index]]
-                text = _fmt(kept.test_mse.mean()) if len(kept) else "-"
-                return text if len(kept) == len(d) else f"{text} ({len(d) - len(kept)}/{len(d)} diverged)"
+        def filt(method: str, s: float) -> str:
+            d = all3[(all3.method == method) & (all3.test_noise == s)]
+            kept = d[~lost[d.index]]
+            text = _fmt(kept.test_mse.mean()) if len(kept) else "-"
+            return text if len(kept) == len(d) else f"{text} ({len(d) - len(kept)}/{len(d)} diverged)"
 
-            rows.append(("(beyond the paper) The EKF and UKF with the true model as references (q tuned per "
-                         "test sigma on held-out seeds)", "not in the paper",
-                         f"test loss EKF / UKF vs wm at γ = {g:g} (its lowest validation loss): " + ", ".join(
-                             f"σ={s:g}: {filt('ekf', s)} / {filt('ukf', s)} vs {_fmt(w[s])}" for s in w.index)
-                         + f"; {int(lost.sum())} of {len(all3)} filter runs diverged (reasons in their "
-                         "metrics.json), left out of the means", "measured"))
+        rows.append(("(beyond the paper) The EKF and UKF with the true model as references (q tuned per "
+                     "test sigma on held-out seeds)", "not in the paper",
+                     f"test loss EKF / UKF vs wm (Adam) at γ = {g:g} (its lowest validation loss): " + ", ".join(
+                         f"σ={s:g}: {filt('ekf', s)} / {filt('ukf', s)} vs {_fmt(w[s])}" for s in w.index)
+                     + f"; {int(lost.sum())} of {len(all3)} filter runs diverged (reasons in their "
+                     "metrics.json), left out of the means", "measured"))
     if len(f4):
         r = f4.set_index("test_noise").test_rmse.sort_index()
         rows.append(("Fig. 4: at low sigma the estimates track the states; the error grows with sigma",
-                     "qualitative", "test RMSE (γ=10, seed 0): " + ", ".join(
+                     "qualitative", "test RMSE (γ=10, seed 0, Adam): " + ", ".join(
                          f"σ={s:g}: {_fmt(v)}" for s, v in r.items()),
                      "reproduced" if np.all(np.diff(r.values) > 0) else "not reproduced"))
-    if len(ref2):
+    if len(ref2) and len(f2):
         m = ref2.groupby(["noise", "method"]).val_mse.mean().unstack()
         w = f2.groupby(["noise", "gamma"]).val_mse.mean().groupby("noise").min()
         rows.append(("(beyond the paper) Unconstrained and product-of-norms MLPs at the same noise",
-                     "not in the paper", "; ".join(
+                     "not in the paper", "all trained by Adam; " + "; ".join(
                          f"σ={s:g}: val mlp {_fmt(m.loc[s, 'mlp'])}, pon {_fmt(m.loc[s, 'pon'])}, "
                          f"best wm {_fmt(w[s])}" for s in m.index), "measured"))
     nz7 = ok[ok.experiment == "fig2_nz7"]
     if len(nz7) and len(f2):
         rows.append(filter_dimension(f2, nz7))
     return rows
+
+
+def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
+    """Every (claim, the paper, measured, verdict) row of the report: the shared ones, then each
+    protocol's."""
+    return shared_claims(df) + [r for _, _, e2, e3 in PROTOCOLS for r in protocol_claims(df, e2, e3)]
 
 
 def filter_dimension(f2: pd.DataFrame, nz7: pd.DataFrame) -> tuple[str, str, str, str]:
@@ -235,21 +309,32 @@ def _values(d: pd.DataFrame, col: str) -> str:
 
 def setup(df: pd.DataFrame) -> str:
     """The setup paragraph, read from the table's own setting columns (what was run, not what
-    was meant to be run)."""
-    wm = df[(df.method == "wm") & df.experiment.isin(["fig2", "fig3"])]
+    was meant to be run): the data of the Figs. 2-3 wm rows, then each protocol's training."""
+    exps = [e for _, _, e2, e3 in PROTOCOLS for e in (e2, e3) if e]
+    wm = df[(df.method == "wm") & df.experiment.isin(exps)]
     if wm.empty:
         return "Setup: no wm runs of Figs. 2-3 in this table."
     tt, burn = wm["data.t_test"].astype(float), wm["data.burn_in"].astype(float)
-    return (f"Setup, from the table's setting columns of the Fig. 2-3 wm rows: t in [0, {_values(wm, 'data.t_end')}], "
+    text = (f"Setup, from the table's setting columns of the Fig. 2-3 wm rows: t in [0, {_values(wm, 'data.t_end')}], "
             f"dt = {_values(wm, 'data.dt')}, m = {_values(wm, 'data.m')} samples after a burn-in of "
             f"{_values(wm, 'data.burn_in')}, validation fraction {_values(wm, 'data.val_fraction')}, A = "
-            f"{_values(wm, 'kkl.A')}, B = {_values(wm, 'kkl.B')}, hidden {_values(wm, 'hidden')}; training "
-            f"{_values(wm, 'optimizer')} at lr {_values(wm, 'train.lr')} (schedule {_values(wm, 'train.schedule')}), "
-            f"{_values(wm, 'epochs')} epochs, batch {_values(wm, 'train.batch_size')} (the paper: SGD at lr 1e-3, "
-            f"no batch size given). Noise σ is per sample at dt (continuous intensity σ²·dt). Test sets: "
-            f"{_values(wm, 'data.n_test')} fresh trajectories of {_values(wm, 'data.t_test')} time units, "
-            f"{'/'.join(f'{v:g}' for v in sorted((tt - burn).unique()))} scored after the burn-in. Seeds per point: "
-            f"{_values(wm.groupby(['experiment', 'gamma', 'noise', 'test_noise']).seed.nunique().rename('n').to_frame(), 'n')}.")
+            f"{_values(wm, 'kkl.A')}, B = {_values(wm, 'kkl.B')}, hidden {_values(wm, 'hidden')}. Noise σ is per "
+            f"sample at dt (continuous intensity σ²·dt). Test sets: {_values(wm, 'data.n_test')} fresh trajectories "
+            f"of {_values(wm, 'data.t_test')} time units, {'/'.join(f'{v:g}' for v in sorted((tt - burn).unique()))} "
+            "scored after the burn-in. Training, per protocol (the paper: SGD at lr 1e-3, no batch size given):")
+    lines = [text, ""]
+    for _, header, e2, e3 in PROTOCOLS:
+        d = wm[wm.experiment.isin([e2, e3])]
+        if d.empty:
+            lines.append(f"- {header}: not in this table.")
+            continue
+        n = d.groupby(["experiment", "gamma", "noise", "test_noise"]).seed.nunique().rename("n").to_frame()
+        lines.append(f"- {header} ({', '.join(e for e in (e2, e3) if e and (d.experiment == e).any())}): "
+                     f"{_values(d, 'optimizer')} at lr {_values(d, 'train.lr')} (schedule {_values(d, 'train.schedule')}), "
+                     f"{_values(d, 'epochs')} epochs, batch {_values(d, 'train.batch_size')}; seeds per point "
+                     f"{_values(n, 'n')}; training {d.fit_seconds.sum():.0f} s in all ({d.drop_duplicates('run_id').fit_seconds.median():.2f} s "
+                     "median per network, a network's share of its stack).")
+    return "\n".join(lines)
 
 
 def lip_T_growth(out_dir: Path) -> list[str]:
@@ -287,36 +372,64 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
         "# Reproduction report: Tang, Lipschitz-bounded KKL observers (Sec. IV, Lorenz)",
         "",
         f"Written by `python -m bench.paper` (code {code}; source hashes {sources}); every number below is computed "
-        "from `runs.csv` in this folder by `bench/report.py`, with the verdict rule in that file. "
+        "from `runs.csv` in this folder by `bench/report.py`, with the verdict rules below. "
         f"{len(df)} runs, {int((df.status == 'ok').sum())} ok.",
         "",
         setup(df),
         "",
-        "| claim | the paper | measured | verdict |",
-        "|---|---|---|---|",
+        "## The claims of Figs. 2 and 3, per training protocol",
+        "",
+        "The paper trains by SGD at lr 1e-3 without giving a batch size; the suite's default is Adam. "
+        "Each protocol's verdict (its numbers in the sections below):",
+        "",
     ]
-    for c, p, m, v in claims(df):
+    per = {key: protocol_claims(df, e2, e3) for key, _, e2, e3 in PROTOCOLS}
+    order = list(dict.fromkeys(c for rows in per.values() for c, *_ in rows))
+    paper = {c: p for rows in per.values() for c, p, *_ in rows}
+    verdict = {key: {c: v for c, _, _, v in rows} for key, rows in per.items()}
+    lines += ["| claim | the paper | " + " | ".join(h for _, h, _, _ in PROTOCOLS) + " |",
+              "|---|---|" + "---|" * len(PROTOCOLS)]
+    for c in order:
+        lines.append(f"| {c} | {paper[c]} | " + " | ".join(verdict[k].get(c, "not run") for k, *_ in PROTOCOLS) + " |")
+    counted = {k: sum(v.startswith("reproduced") for c, v in verdict[k].items() if not c.startswith("(beyond"))
+               for k, *_ in PROTOCOLS}
+    of = {k: sum(1 for c in verdict[k] if not c.startswith("(beyond")) for k, *_ in PROTOCOLS}
+    nearest = max((k for k, *_ in PROTOCOLS if of[k]), key=lambda k: counted[k] / of[k], default=None)
+    lines += ["", "Claims reproduced: " + ", ".join(f"{h} {counted[k]} of {of[k]}" for k, h, _, _ in PROTOCOLS if of[k])
+              + (f"; nearest the paper: {dict((k, h) for k, h, _, _ in PROTOCOLS)[nearest]}." if nearest else ".")]
+    for key, header, _, _ in PROTOCOLS:
+        if not per[key]:
+            continue
+        lines += ["", f"### Measured: {header}", "", "| claim | measured | verdict |", "|---|---|---|"]
+        lines += [f"| {c} | {m} | {v} |" for c, _, m, v in per[key]]
+    lines += ["", "## Claims that do not depend on the protocol", "",
+              "| claim | the paper | measured | verdict |", "|---|---|---|---|"]
+    for c, p, m, v in shared_claims(df):
         lines.append(f"| {c} | {p} | {m} | {v} |")
-    lines += ["", "Rules. The best-γ claim: per σ, the set of γ whose mean validation loss is within one standard "
-              "error of the best γ's (the paired difference over the seeds, which share their data) is what the "
-              "data cannot tell from the best; the paper's γ is *reproduced* if it is in that set, *not "
-              "reproduced* if a paired t-test at 5 % finds it worse than the best, *undecided* otherwise. The "
-              "n_z row compares n_z = 7 with 4 by the same paired t-test at each (σ, γ). Filter runs flagged "
-              "diverged (the `diverged` column) are left out of every mean and counted."]
+    lines += ["", "Rules. Every comparison between two γ (or two settings) is a paired t-test over the seeds "
+              "(which share their data) at 5 %: a loss *rises* or *falls* only when the test says so. The best-γ "
+              "claim: per σ, the set of γ whose mean validation loss is within one standard error of the best γ's "
+              "(the paired difference) is what the data cannot tell from the best; the paper's γ is *reproduced* "
+              "if it is in that set, *not reproduced* if the paired t-test finds it worse than the best, "
+              "*undecided* otherwise. A claim over three σ is *partly* reproduced when it holds at some. Failed "
+              "runs and filter runs flagged diverged (the `diverged` column) are left out of every mean and "
+              "counted."]
     lines += lip_T_growth(out_dir)
     lines += ["", "## Why numbers differ", "",
               "- The paper reports one run per point and does not give its batch size, initial "
               "conditions or noise convention; we use 5 seeds, batch 64, a box of initial "
               "conditions around the attractor, and σ per sample at dt.",
-              "- Our default optimizer is Adam (the paper's SGD at lr 1e-3 is `train=paper`); the "
-              "loss levels, and hence where over- and underfitting set in, depend on it.",
+              "- The paper's SGD at lr 1e-3 (`train=paper`) is run at batch 64 and at batch 1; the "
+              "suite's default is Adam. The loss levels, and hence where over- and underfitting set in, "
+              "depend on the protocol (the table above).",
               "- The theorem's bound uses lip_T estimated from sample pairs (a lower estimate that "
               "grows with the sample: above), with n_z = 4 below the 2n + 1 = 7 of the existence "
               "result; the n_z = 7 row above measures what the filter dimension changes. The bound is "
               "far above the measured loss, as the paper's Remark 1 anticipates.",
               "", "## Wall time", "",
-              f"Total {wall:.0f} s on this machine; per sweep: "
-              + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items()) + "."]
+              f"Total {wall:.0f} s on this machine for the default run (every experiment but "
+              "fig2_sgd1); per sweep: " + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items())
+              + " (fig2_sgd1 run apart, `--only fig2_sgd1`)."]
     path = out_dir / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -114,7 +114,7 @@ def run_task(cfg: DictConfig) -> float:
         return done[rid]
     torch.set_num_threads(spec.run.threads)
     np.seterr(all="ignore")
-    OmegaConf.save(OmegaConf.create(spec.resolved()), run_dir / "run.yaml")
+    write_yaml(spec.resolved(), run_dir / "run.yaml")
     row = execute(spec, run_dir, base_row(spec, rid, run_dir))
     append_row(table, row)
     link = link_run_dir(spec, rid, run_dir)
@@ -127,6 +127,23 @@ def run_task(cfg: DictConfig) -> float:
         else:
             sys.exit(1)
     return objective(row)
+
+
+def write_yaml(config: dict[str, Any], path: Path) -> None:
+    """``OmegaConf.save(OmegaConf.create(config), path)``, the same bytes (tested), without building
+    the OmegaConf tree: the YAML dump OmegaConf ends in, on plain values (tuples as lists)."""
+    import yaml
+    from omegaconf._utils import get_omega_conf_dumper
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+
+    path.write_text(yaml.dump(plain(config), default_flow_style=False, allow_unicode=True, sort_keys=False,
+                              Dumper=get_omega_conf_dumper()), encoding="utf-8")
 
 
 def objective(row: dict[str, Any]) -> float:

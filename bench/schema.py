@@ -20,7 +20,7 @@ from omegaconf import OmegaConf
 from bench.config import RunConfig
 from bench.data import DataConfig
 from bench.kkl import KKLConfig
-from bench.lipschitz import LipschitzConfig
+from bench.lipschitz_config import LipschitzConfig
 from bench.records import schema_of
 from bench.train import TrainConfig
 

@@ -52,13 +52,16 @@ def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
 
 
 def numpy_forward(z: np.ndarray, weights: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-    """One plain network on ``z (..., in)`` in numpy float64."""
-    h = np.asarray(z, dtype=float)
+    """One plain network on ``z (..., in)`` in numpy float64 (as one 2-D product per layer:
+    numpy's stacked matmul over (trajectories, steps, in) is about twice as slow)."""
+    z = np.asarray(z, dtype=float)
+    h = z.reshape(-1, z.shape[-1]) if z.ndim != 2 else z
     for i, (W, b) in enumerate(weights):
-        h = h @ W.T + b
+        h = h @ W.T
+        h += b
         if i < len(weights) - 1:
-            h = np.maximum(h, 0.0)
-    return h
+            np.maximum(h, 0.0, out=h)
+    return h.reshape(*z.shape[:-1], h.shape[-1])
 
 
 def save_weights(path: str | Path, weights: list[tuple[np.ndarray, np.ndarray]]) -> None:

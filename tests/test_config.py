@@ -81,8 +81,9 @@ def test_every_setting_has_a_column(tmp_path: Path, method: str) -> None:
     row = base_row(spec, run_id(spec), tmp_path)
     config = spec.resolved()
     config.pop("results_dir")
-    if not spec.trains:
+    if not spec.trains:  # no network: no training and no certificate settings
         config.pop("train")
+        config.pop("lipschitz")
     leaves = flatten("", {k: v for k, v in config.items() if k not in ("system", "method")})
     leaves.update(flatten("system.params", config["system"]["params"]))
     leaves.update(flatten("method", {k: v for k, v in config["method"].items() if k != "_target_"}))
@@ -247,3 +248,17 @@ def test_the_configuration_page_is_current() -> None:
     from bench.configdoc import OUT, page
 
     assert OUT.read_text() == page(), "run python -m bench.configdoc"
+
+
+@pytest.mark.parametrize("overrides", [[], ["method=ekf"], ["method=sn", "noise=1"], ["system=qube"],
+                                       ["system=vanderpol", "method=mlp", "kkl.A=[[-1,0],[0,-2]]", "kkl.B=[1,1]"]])
+def test_run_yaml_is_what_omegaconf_writes(tmp_path, overrides) -> None:
+    """run.yaml is written without building an OmegaConf tree, byte for byte OmegaConf.save's."""
+    from omegaconf import OmegaConf
+
+    from bench.run import write_yaml
+
+    spec = resolve(composed(*overrides, f"results_dir={tmp_path}"))
+    OmegaConf.save(OmegaConf.create(spec.resolved()), tmp_path / "a.yaml")
+    write_yaml(spec.resolved(), tmp_path / "b.yaml")
+    assert (tmp_path / "a.yaml").read_bytes() == (tmp_path / "b.yaml").read_bytes()

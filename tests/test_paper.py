@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.plot import FIGURES, plot_all
+from bench.plot import FIGURES, PROTOCOLS, plot_all
 from bench.report import claims
 from bench.results import load
 from tests.conftest import ROOT
@@ -23,12 +23,15 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
     for name in TABLES:
         shutil.copy(SHIPPED / name, tmp_path / name)
     paths = plot_all(tmp_path)
-    for fig in FIGURES:
-        for ext in ("png", "pdf"):
-            p = tmp_path / f"{fig}.{ext}"
-            assert p in paths and p.stat().st_size > 1000, p
-            # Byte for byte the shipped file: no date or version stamp in PNG or PDF.
-            assert p.read_bytes() == (SHIPPED / f"{fig}.{ext}").read_bytes(), f"{fig}.{ext} differs"
+    # Every figure (the paper protocol's under the plain names, the other protocols' with a suffix).
+    expected = {f"{fig}{suffix}.{ext}" for fig in FIGURES for ext in ("png", "pdf")
+                for suffix in ("", *(s for *_, s in PROTOCOLS if s)) if (SHIPPED / f"{fig}{suffix}.{ext}").exists()}
+    assert {f"{fig}.{ext}" for fig in FIGURES for ext in ("png", "pdf")} <= expected
+    assert {p.name for p in paths} == expected
+    for p in paths:
+        assert p.stat().st_size > 1000, p
+        # Byte for byte the shipped file: no date or version stamp in PNG or PDF.
+        assert p.read_bytes() == (SHIPPED / p.name).read_bytes(), f"{p.name} differs"
 
 
 def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
@@ -43,7 +46,8 @@ def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: 
 def test_shipped_table_and_report_agree() -> None:
     df = load(SHIPPED / "runs.csv")
     assert {"train.lr", "data.m", "kkl.A", "system.params.rho", "method.q", "rmse_x1"} <= set(df.columns)
-    assert set(df.experiment) >= {"fig1", "fig2", "fig2_ref", "fig3", "fig3_ref", "fig4"}
+    assert set(df.experiment) >= {"fig1", "fig2", "fig2_sgd", "fig2_sgd1", "fig2_ref", "fig3", "fig3_sgd",
+                                  "fig3_ref", "fig4", "fig2_nz7"}
     fig2 = df[df.experiment == "fig2"]
     assert fig2.seed.nunique() >= 5 and fig2.gamma.nunique() == 7
     rows = claims(df)

@@ -6,6 +6,8 @@ defaults:
   - paper_data
   - override /method: wm
 experiment: designs
+lipschitz:
+  exact: false  # lip_exact off: 560 networks would add about two minutes to the study's budget
 hydra:
   sweeper:
     params:

@@ -6,6 +6,8 @@ defaults:
   - override /method: wm
 experiment: designs_fig3
 noise: 0.0
+lipschitz:
+  exact: false  # lip_exact off: 560 networks would add about two minutes to the study's budget
 hydra:
   sweeper:
     params:

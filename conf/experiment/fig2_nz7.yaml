@@ -11,6 +11,8 @@ kkl:
       [0, 0, 0, -2.8284271247461903, 0, 0, 0], [0, 0, 0, 0, -4.0, 0, 0], [0, 0, 0, 0, 0, -5.656854249492381, 0],
       [0, 0, 0, 0, 0, 0, -8.0]]
   B: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+lipschitz:
+  exact: false  # lip_exact off here: it would not fit bench.paper's time budget
 hydra:
   sweeper:
     params:
