@@ -183,10 +183,11 @@ def run_id(spec: RunSpec) -> str:
 
 
 def training_id(spec: RunSpec) -> str:
-    """What defines a training: the run's identity without its test environment, with the
-    sources of the system, the data pipeline and the method."""
+    """What defines a training: the run's identity without its test environment and its
+    certificate settings (``lipschitz.*``), with the sources of the system, the data pipeline and
+    the method."""
     ident = config_identity(spec)
-    for key in ("test_noise", "experiment", "alpha"):
+    for key in ("test_noise", "experiment", "alpha", "lipschitz"):
         ident.pop(key)
     ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test", "test_files")}
     return _hash({"config": ident, "code": fit_source(spec)}, 20)

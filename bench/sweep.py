@@ -123,6 +123,9 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
     _simulate_once(list(todo.values()), n_jobs)
     print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
           f"{min(n_jobs, len(chunks))} processes", file=sys.stderr)
+    # Longest first (a method's ``train_cost`` hint times the stack's size): the processes take
+    # the stacks in turn, and a long one last would keep one process busy while the other idles.
+    chunks.sort(key=lambda c: -len(c) * getattr(type(todo[c[0]].method), "train_cost", 1.0))
     jobs = [([todo[k] for k in chunk], chunk, f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)")
             for i, chunk in enumerate(chunks)]
     if n_jobs > 1 and len(jobs) > 1:

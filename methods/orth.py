@@ -64,3 +64,6 @@ class OrthConfig(NormalizedConfig):
 
     name: ClassVar[str] = "orth"
     observer: ClassVar[type[NormalizedObserver]] = OrthObserver
+    # A training step's cost per network relative to wm's, for scheduling the batched sweep's
+    # stacks longest first (the designs study measured 0.54 s per network against wm's 0.24 s).
+    train_cost: ClassVar[float] = 2.3

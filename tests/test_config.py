@@ -198,6 +198,8 @@ def test_identity_ignores_paths_and_bookkeeping(tmp_path: Path) -> None:
     assert run_id(a) == run_id(b) and training_id(a) == training_id(b)
     c = resolve(composed(*FAST, f"results_dir={tmp_path / 'a'}", "test_noise=1"))
     assert run_id(c) != run_id(a) and training_id(c) == training_id(a)
+    d = resolve(composed(*FAST, f"results_dir={tmp_path / 'a'}", "lipschitz.exact=false"))
+    assert run_id(d) != run_id(a) and training_id(d) == training_id(a)  # a certificate setting
     mlp = [resolve(composed(*FAST, "method=mlp", f"gamma={g}", f"results_dir={tmp_path}")) for g in (1, 10)]
     assert run_id(mlp[0]) == run_id(mlp[1])  # gamma is not a setting of mlp
 

@@ -126,6 +126,7 @@ def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "lip_pon=" in out.stdout and "lip_sdp=" in out.stdout and "lip_lower=" in out.stdout
+    assert "lip_exact=" in out.stdout
     (tmp_path / "bad.npz").write_text("not a zip")
     np.savez(tmp_path / "partial.npz", W0=np.ones((2, 2)))
     for name in ("missing.npz", "bad.npz", "partial.npz"):
