@@ -70,6 +70,22 @@ def _vertex_max(mats: list[np.ndarray]) -> float:
     return best
 
 
+def _spectral_norms(M: np.ndarray, above: float = -np.inf) -> np.ndarray:
+    """||M_p||_2 of a stack of matrices; entries whose Frobenius norm (>= the spectral norm) is at
+    most ``above`` are returned as that Frobenius norm (they cannot exceed ``above`` either way)."""
+    fro = np.sqrt(np.einsum("pij,pij->p", M, M))
+    out = fro.copy()
+    big = fro > above
+    if big.any():
+        out[big] = np.linalg.svd(M[big], compute_uv=False)[:, 0]
+    return out
+
+
+def _max_norm_at_most(M: np.ndarray, value: float) -> bool:
+    """Whether every ||M_p||_2 <= value."""
+    return bool(_spectral_norms(M, value).max() <= value)
+
+
 def _tails(Ws: list[np.ndarray]) -> list[float]:
     """tail[k] (hidden layer k = 1..H, index k-1) >= ||W_H D_H ... D_{k+1} W_k||_2 for every D."""
     H = len(Ws) - 1
@@ -169,6 +185,7 @@ def _solver() -> _HiGHS:
 
 
 MAX_ENUMERATED = 16  # the last hidden layer's open neurons enumerated at once (2^16 completions)
+JOINT_MAX = 11  # open neurons of the layer before it plus the last layer's, enumerated jointly
 
 
 class _Timeout(Exception):
@@ -208,25 +225,59 @@ class _Search:
         pre = self.pre(X)
         keep = self.inside(pre)
         X, pre = X[keep], [u[keep] for u in pre]
-        for s in np.unique(np.concatenate([u > 0 for u in pre], axis=1), axis=0):
-            P, off = np.eye(self.n), 0
-            for k in range(self.H):
-                d = s[off: off + self.Ws[k].shape[0]].astype(float)
-                P = d[:, None] * (self.Ws[k] @ P)
-                off += self.Ws[k].shape[0]
-            self.best = max(self.best, float(np.linalg.norm(self.Ws[-1] @ P, 2)))
+        signs = np.concatenate([u > 0 for u in pre], axis=1)
+        if not len(signs):
+            return X, pre
+        keys = signs @ (1 << np.arange(signs.shape[1], dtype=np.int64))  # one integer per pattern
+        _, first = np.unique(keys, return_index=True)
+        s = signs[first].astype(float)  # (U, neurons): the distinct patterns, their Jacobians at once
+        P, off = np.broadcast_to(np.eye(self.n), (len(s), self.n, self.n)), 0
+        for k in range(self.H):
+            m = self.Ws[k].shape[0]
+            P = s[:, off: off + m, None] * np.einsum("ij,pjk->pik", self.Ws[k], P)
+            off += m
+        J = np.einsum("ij,pjk->pik", self.Ws[-1], P)
+        self.best = max(self.best, float(np.linalg.svd(J, compute_uv=False)[:, 0].max()))
         return X, pre
 
-    def bound(self, k: int, Q: np.ndarray, active: np.ndarray, open_: np.ndarray) -> float:
-        """An upper bound of ||J_D|| over every completion (the module docstring's)."""
+    def prunable(self, k: int, Q: np.ndarray, active: np.ndarray, open_: np.ndarray) -> bool:
+        """Whether no completion can beat the best value: the Frobenius norm (>= the spectral
+        norm) decides most nodes without a singular value decomposition."""
+        if not np.isfinite(self.best):
+            return False
+        if self.bound(k, Q, active, open_, fro=True) <= self.best:
+            return True
+        return self.bound(k, Q, active, open_) <= self.best
+
+    def joint_prunable(self, k: int, Q: np.ndarray, sign: np.ndarray, open_: np.ndarray) -> bool:
+        """On the second-to-last hidden layer with few neurons open: the exact maximum of ||J_D||
+        over every 0/1 completion of this layer and every pattern of the last (at most 2^12
+        matrices; ||J_D|| is convex in each diagonal entry, so the vertices bound the box)."""
+        if k != self.H - 2 or not len(open_) or len(open_) + self.Ws[-2].shape[0] > JOINT_MAX:
+            return False
+        bits = ((np.arange(2 ** len(open_))[:, None] >> np.arange(len(open_))[None, :]) & 1).astype(bool)
+        d = np.broadcast_to(sign > 0, (len(bits), len(sign))).copy()
+        d[:, open_] = bits
+        A = np.einsum("ij,pj,jk->pik", self.Ws[k + 1], d.astype(float), Q)  # (2^u, m_last, n)
+        m = self.Ws[-2].shape[0]
+        last = ((np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1).astype(float)
+        M = np.einsum("oj,qj,pjn->pqon", self.Ws[-1], last, A).reshape(-1, self.Ws[-1].shape[0], Q.shape[1])
+        return _max_norm_at_most(M, self.best)
+
+    def bound(self, k: int, Q: np.ndarray, active: np.ndarray, open_: np.ndarray, fro: bool = False) -> float:
+        """An upper bound of ||J_D|| over every completion (the module docstring's); ``fro``: a
+        looser one with Frobenius norms for the matrices' spectral norms."""
+        def norm(M: np.ndarray) -> float:
+            return float(np.sqrt(np.einsum("ij,ij->", M, M))) if fro else float(np.linalg.norm(M, 2))
+
         if k < self.H - 1:
             rows = np.concatenate([active, open_])
-            return self.tails[k] * float(np.linalg.norm(Q[rows], 2)) if len(rows) else 0.0
+            return self.tails[k] * norm(Q[rows]) if len(rows) else 0.0
         WH = self.Ws[-1]
-        part = float(np.linalg.norm(WH[:, active] @ Q[active], 2)) if len(active) else 0.0
+        part = norm(WH[:, active] @ Q[active]) if len(active) else 0.0
         if not len(open_):
             return part
-        whole = float(np.linalg.norm(WH[:, open_], 2) * np.linalg.norm(Q[open_], 2))
+        whole = norm(WH[:, open_]) * norm(Q[open_])
         each = float(np.sum(np.linalg.norm(WH[:, open_], axis=0) * np.linalg.norm(Q[open_], axis=1)))
         return part + min(whole, each)
 
@@ -250,7 +301,7 @@ class _Search:
               wx: np.ndarray, wp: list[np.ndarray]) -> None:
         """A region complete through hidden layer k - 1; Q x + c is layer k's pre-activation."""
         m = Q.shape[0]
-        if self.bound(k, Q, np.zeros(0, int), np.arange(m)) <= self.best:
+        if self.prunable(k, Q, np.zeros(0, int), np.arange(m)):
             self.pruned += 1
             return
         if k == self.H - 1 and m <= MAX_ENUMERATED:  # the bound over every completion, exactly
@@ -291,7 +342,7 @@ class _Search:
         d = np.broadcast_to(sign > 0, (len(bits), len(sign))).copy()
         d[:, cut] = bits
         M = np.einsum("om,pm,mn->pon", self.Ws[-1], d.astype(float), Q)
-        norms = np.linalg.svd(M, compute_uv=False)[:, 0]
+        norms = _spectral_norms(M, self.best)  # exact above the best value (the only ones used)
         order = np.argsort(-norms, kind="stable")
         return np.where(bits[order], 1, -1), norms[order]
 
@@ -316,7 +367,7 @@ class _Search:
     def branch(self, k: int, Q: np.ndarray, c: np.ndarray, sign: np.ndarray, cut: np.ndarray, idx: int,
                G: np.ndarray, h: np.ndarray, wx: np.ndarray, wp: list[np.ndarray]) -> None:
         active = np.flatnonzero(sign > 0)
-        if self.bound(k, Q, active, cut[idx:]) <= self.best:
+        if self.prunable(k, Q, active, cut[idx:]) or self.joint_prunable(k, Q, sign, cut[idx:]):
             self.pruned += 1
             return
         if idx == len(cut):  # layer k is complete

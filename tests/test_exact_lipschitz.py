@@ -60,7 +60,7 @@ def test_a_thin_region_far_from_every_sample() -> None:
 
 
 @pytest.mark.parametrize("sizes,seed", [([2, 4, 4, 2], 0), ([3, 5, 3, 1], 1), ([2, 3, 3, 3, 2], 2),
-                                        ([4, 8, 3], 3), ([1, 6, 2], 4)])
+                                        ([4, 8, 3], 3), ([1, 6, 2], 4), ([3, 6, 5, 2], 5)])
 def test_random_tiny_nets_against_brute_force_and_sampling(sizes: list[int], seed: int) -> None:
     net = _net(np.random.default_rng(seed), sizes)
     res = exact_lipschitz(net)
