@@ -59,10 +59,15 @@ def delta_term_corrected(D: float, m: int, h2: float, sigma: float, dt: float, a
 def generalization_bound_corrected(train_mse: float, lip_S: float, lip_T: float, D: float, m: int,
                                    h2: float, sigma: float, dt: float, alpha: float, eps: float) -> float:
     """The right-hand side of Theorem 1 with :func:`delta_term_corrected`."""
-    return train_mse + (lip_S * lip_T + 1.0) ** 2 * delta_term_corrected(D, m, h2, sigma, dt, alpha, eps)
+    return train_mse + _square(lip_S * lip_T + 1.0) * delta_term_corrected(D, m, h2, sigma, dt, alpha, eps)
 
 
 def generalization_bound(train_mse: float, lip_S: float, lip_T: float, D: float, m: int,
                          h2: float, sigma: float, dt: float, alpha: float, eps: float) -> float:
     """The right-hand side of Theorem 1."""
-    return train_mse + (lip_S * lip_T + 1.0) ** 2 * delta_term(D, m, h2, sigma, dt, alpha, eps)
+    return train_mse + _square(lip_S * lip_T + 1.0) * delta_term(D, m, h2, sigma, dt, alpha, eps)
+
+
+def _square(v: float) -> float:
+    """v**2, inf where it overflows (a certificate of 1e200 gives an infinite bound, not an error)."""
+    return v * v

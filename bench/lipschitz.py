@@ -83,6 +83,38 @@ def _normalized(weights: NPWeights) -> tuple[list[np.ndarray], float]:
     return [W / s for (W, _), s in zip(weights, norms)], float(np.prod(norms))
 
 
+def _log2_norms(W: np.ndarray, axis: int) -> np.ndarray:
+    """log2 of the Euclidean norms of W's rows (axis=1) or columns (axis=0), without over- or
+    underflow (each scaled by its largest entry first); -inf for a zero vector."""
+    top = np.abs(W).max(axis=axis)
+    safe = np.where(top > 0, top, 1.0)
+    scaled = W / (safe[:, None] if axis == 1 else safe[None, :])
+    with np.errstate(divide="ignore"):
+        return np.where(top > 0, np.log2(safe) + np.log2(np.linalg.norm(scaled, axis=axis)), -np.inf)
+
+
+def prune_dead(weights: NPWeights) -> tuple[NPWeights, list[np.ndarray]]:
+    """The same function's Lipschitz structure without the hidden neurons that cannot move the
+    output: an outgoing column of zeros (e.g. a WM neuron with psi = e^-500, whose column
+    underflowed to 0 while its incoming row overflowed) or an incoming row of zeros (a constant
+    activation). Removing them changes no increment f(a) - f(b), so every Lipschitz constant is
+    the same; returns the weights and, per hidden layer, the indices of the neurons kept."""
+    Ws = [np.asarray(W, dtype=float) for W, _ in weights]
+    bs = [np.asarray(b, dtype=float) for _, b in weights]
+    kept = [np.arange(W.shape[0]) for W in Ws[:-1]]
+    changed = True
+    while changed:
+        changed = False
+        for layer in range(len(Ws) - 1):
+            live = np.any(Ws[layer + 1] != 0, axis=0) & np.any(Ws[layer] != 0, axis=1)
+            if not live.all() and live.any():
+                Ws[layer], bs[layer] = Ws[layer][live], bs[layer][live]
+                Ws[layer + 1] = Ws[layer + 1][:, live]
+                kept[layer] = kept[layer][live]
+                changed = True
+    return list(zip(Ws, bs)), kept
+
+
 def rebalance(weights: NPWeights, sweeps: int = 8) -> tuple[NPWeights, list[np.ndarray]]:
     """The same network with every hidden neuron rescaled so that its incoming row and outgoing
     column have about equal norms: neuron j of hidden layer l scaled by t_j > 0 (its row of W_l
@@ -97,11 +129,12 @@ def rebalance(weights: NPWeights, sweeps: int = 8) -> tuple[NPWeights, list[np.n
     for _ in range(sweeps):
         changed = False
         for layer in range(len(Ws) - 1):
-            r = np.linalg.norm(Ws[layer], axis=1)
-            c = np.linalg.norm(Ws[layer + 1], axis=0)
-            ok = (r > 0) & (c > 0)
+            r = _log2_norms(Ws[layer], axis=1)
+            c = _log2_norms(Ws[layer + 1], axis=0)
+            ok = np.isfinite(r) & np.isfinite(c)
             t = np.ones_like(r)
-            t[ok] = np.exp2(np.round(0.5 * np.log2(c[ok] / r[ok])))
+            # in logarithms: for neurons scaled by e^+-500 the norms, or c / r, over- or underflow
+            t[ok] = np.exp2(np.round(0.5 * (c[ok] - r[ok])))
             if np.any(t != 1.0):
                 changed = True
                 Ws[layer] *= t[:, None]
@@ -318,28 +351,35 @@ def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: 
 
 
 def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neurons: int = 32,
-                       multipliers: list[np.ndarray] | None = None) -> tuple[float, str, str]:
+                       log_multipliers: list[np.ndarray] | None = None) -> tuple[float, str, str]:
     """(the smallest proven upper bound, how it was proven, the solver's status).
 
     Networks with at most ``max_cvxpy_neurons`` hidden neurons go to cvxpy (``solver``, CVXOPT by
     default); larger ones, and any whose solver fails, to :func:`barrier_multipliers`.
-    ``multipliers`` (for the weights as given, e.g. a WM network's structural ones) are verified
-    as one more candidate (``structure``)."""
+    ``log_multipliers``, the logarithms of multipliers for the weights as given (a WM network's
+    structural ones), are verified as one more candidate (``structure``) on the rebalanced and
+    normalized network: rescaling neuron j by t_j divides its T_j by t_j^2, and dividing every
+    W_i by sigma_i = ||W_i|| divides hidden layer l's T_l by prod_{i > l} sigma_i^2 (and rho by
+    prod_i sigma_i^2), all in logarithms until the end, so that e^(2s) never overflows."""
     pon = product_of_norms(weights)
     if len(weights) == 1:
         return pon, "exact-linear", "n/a"
+    weights, kept = prune_dead(weights)  # the same increments, no neuron that cannot act
+    if log_multipliers is not None:
+        log_multipliers = [np.asarray(lm, float)[k] for lm, k in zip(log_multipliers, kept, strict=True)]
     weights, ts = rebalance(weights)  # the same function, better conditioned
     pon = min(pon, product_of_norms(weights))
-    if multipliers is not None:
-        multipliers = [np.asarray(m, float) / t**2 for m, t in zip(multipliers, ts, strict=True)]
     Ws, scale = _normalized(weights)
     if scale == 0.0:
         return 0.0, "zero-layer", "n/a"
     candidates: list[tuple[float, str]] = [(1.0, "pon")]  # normalized: prod ||W|| = 1
-    if multipliers is not None:
-        value = verified_sqrt_rho([W for W, _ in weights], multipliers)
+    if log_multipliers is not None:
+        log_sigma = np.log(spectral_norms(weights))
+        lams = [np.exp(np.asarray(lm, float) - 2.0 * np.log(t) - 2.0 * log_sigma[i + 1:].sum())
+                for i, (lm, t) in enumerate(zip(log_multipliers, ts, strict=True))]
+        value = verified_sqrt_rho(Ws, lams) if all(np.all(np.isfinite(lam)) for lam in lams) else None
         if value is not None:
-            candidates.append((value / scale, "structure"))
+            candidates.append((value, "structure"))
     n_hidden = sum(W.shape[0] for W in Ws[:-1])
     lams, status = (solve_lipsdp(Ws, solver) if n_hidden <= max_cvxpy_neurons
                     else (None, "skipped:large"))
@@ -446,16 +486,16 @@ def lower_bounds(nets: list[NPWeights], points: list[np.ndarray], seeds: list[in
 
 
 def certify(weights: NPWeights, points: np.ndarray | None = None, seed: int = 0,
-            solver: str = "CVXOPT", multipliers: list[np.ndarray] | None = None,
+            solver: str = "CVXOPT", log_multipliers: list[np.ndarray] | None = None,
             config: LipschitzConfig | None = None) -> Certificate:
     """All the constants of one network; ``points`` (inputs) for the lower bound and the exact
     constant's witnesses; ``multipliers``: a candidate for LipSDP's (see
     :func:`lipsdp_upper_bound`); ``config``: the ``lipschitz.*`` keys (default: their defaults)."""
-    return certify_many([weights], [points], [seed], solver, [multipliers], config)[0]
+    return certify_many([weights], [points], [seed], solver, [log_multipliers], config)[0]
 
 
 def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: list[int],
-                 solver: str = "CVXOPT", multipliers: list[list[np.ndarray] | None] | None = None,
+                 solver: str = "CVXOPT", log_multipliers: list[list[np.ndarray] | None] | None = None,
                  config: LipschitzConfig | None = None) -> list[Certificate]:
     """:func:`certify` of several networks: the SDPs one by one, the lower bounds' ascents as one
     stack per architecture (:func:`lower_bounds`), the exact constants one by one. A
@@ -464,12 +504,12 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
     config = config or LipschitzConfig()
     from threadpoolctl import threadpool_limits
 
-    multipliers = multipliers or [None] * len(nets)
+    log_multipliers = log_multipliers or [None] * len(nets)
     uppers, seconds = [], []
-    for weights, mult in zip(nets, multipliers, strict=True):
+    for weights, mult in zip(nets, log_multipliers, strict=True):
         start = time.perf_counter()
         with threadpool_limits(1):  # small dense matrices: BLAS threads only contend
-            uppers.append(lipsdp_upper_bound(weights, solver, multipliers=mult))
+            uppers.append(lipsdp_upper_bound(weights, solver, log_multipliers=mult))
         seconds.append(time.perf_counter() - start)
     pts = [np.random.default_rng(seed).standard_normal((512, net[0][0].shape[1])) if p is None else p
            for net, p, seed in zip(nets, points, seeds, strict=True)]

@@ -79,7 +79,7 @@ _LIP_T: dict[tuple[bytes, bytes], float] = {}
 def network_certificate(spec: RunSpec, weights: list, data: Dataset,
                         multipliers: list[np.ndarray] | None = None) -> Certificate:
     """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64, with
-    the network's own structural multipliers as one more candidate), computed once per network:
+    the logarithms of the network's own structural multipliers as one more candidate), computed once per network:
     with the cache on, a run whose network has the same bytes (another test noise, or the batched
     sweep's prefit) reads them back."""
     return network_certificates([spec], [weights], [data], [multipliers])[0]
@@ -99,7 +99,7 @@ def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[
     for config, idx in by_config.items():
         with stage("certificates"):
             new = certify_many([weights[i] for i in idx], [datas[i].z_train for i in idx],
-                               [specs[i].seed for i in idx], multipliers=[multipliers[i] for i in idx],
+                               [specs[i].seed for i in idx], log_multipliers=[multipliers[i] for i in idx],
                                config=config)
         for i, cert in zip(idx, new):
             certs[i] = cert
@@ -171,7 +171,7 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         if network:
             stage = "certificate"
             row.update(certificates(spec, observer.weights, data, row["train_mse"],
-                                    observer.lipsdp_multipliers()))
+                                    observer.lipsdp_log_multipliers()))
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:

@@ -53,7 +53,7 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
     good = [i for i, rep in enumerate(reports) if rep.error is None]  # a failed fit: its job says so
     try:
         network_certificates([specs[i] for i in good], [observers[i].weights for i in good],
-                             [datasets[i] for i in good], [observers[i].lipsdp_multipliers() for i in good])
+                             [datasets[i] for i in good], [observers[i].lipsdp_log_multipliers() for i in good])
     except Exception:  # noqa: BLE001 - each job certifies again and records a failure
         pass
     return time.perf_counter() - start

@@ -106,10 +106,11 @@ class Observer(ABC):
         if getattr(self, "weights", None) is not None:
             save_weights(run_dir / "weights.npz", self.weights)
 
-    def lipsdp_multipliers(self) -> list[np.ndarray] | None:
-        """Multipliers T_l (one vector per hidden layer) that the trained network's own structure
-        proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for ``bench.lipschitz`` to
-        verify as one more candidate beside the SDP's; None (the default) where there are none."""
+    def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
+        """The logarithms of multipliers T_l (one vector per hidden layer) that the trained
+        network's own structure proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for
+        ``bench.lipschitz`` to verify as one more candidate beside the SDP's (logarithms, so that
+        badly scaled layers do not overflow them); None (the default) where there are none."""
         return None
 
     def divergence(self, x_hat: np.ndarray) -> str | None:

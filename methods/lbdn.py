@@ -243,9 +243,11 @@ class _DirectToExplicit(torch.autograd.Function):
         return (None, None, *G_X, *G_Y, *G_s)
 
 
-def structural_multipliers(gamma: float, ss: list[np.ndarray]) -> list[np.ndarray]:
-    """LipSDP-Neuron multipliers under which a WM network satisfies the LMI at rho = gamma^2:
-    T_l = gamma Psi_l^2 for hidden layer l (Psi_l = diag(exp(s_l))).
+def structural_log_multipliers(gamma: float, ss: list[np.ndarray]) -> list[np.ndarray]:
+    """The logarithms of LipSDP-Neuron multipliers under which a WM network satisfies the LMI at
+    rho = gamma^2: T_l = gamma Psi_l^2 for hidden layer l (Psi_l = diag(exp(s_l))), so
+    log T_l = log gamma + 2 s_l (logarithms: a trained s of several hundred would overflow e^2s,
+    while bench.lipschitz's rescalings bring T back into range).
 
     Why: for one sandwich layer, with du = sqrt2 Psi^-1 N dh and dh' = sqrt2 M^T Psi dx for *any*
     dx (M M^T + N N^T = I from the Cayley transform), and v = Psi dx,
@@ -259,4 +261,4 @@ def structural_multipliers(gamma: float, ss: list[np.ndarray]) -> list[np.ndarra
 
     for all (dz, dx_1, ..., dx_L): M(gamma^2, T) <= 0 in bench.lipschitz's notation. The LMI holds
     with equality in some directions, so bench.lipschitz verifies it at a rho slightly above."""
-    return [float(gamma) * np.exp(2.0 * np.asarray(s, dtype=np.float64)) for s in ss]
+    return [np.log(float(gamma)) + 2.0 * np.asarray(s, dtype=np.float64) for s in ss]

@@ -9,7 +9,7 @@ import numpy as np
 
 from bench.records import positive
 from methods.base import BoundedKKLObserver, BuildContext, NeuralKKLObserver, NeuralMethodConfig
-from methods.lbdn import WangManchesterStack, structural_multipliers
+from methods.lbdn import WangManchesterStack, structural_log_multipliers
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -34,9 +34,9 @@ class WMObserver(BoundedKKLObserver):
     def init_member(self, stack, k, gen, out_bias) -> None:  # noqa: ANN001
         stack.init_member(k, gen, out_bias)
 
-    def lipsdp_multipliers(self) -> list[np.ndarray] | None:
-        """T_l = gamma Psi_l^2 (methods.lbdn.structural_multipliers) from the trained s_l."""
+    def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
+        """log T_l = log gamma + 2 s_l (methods.lbdn.structural_log_multipliers), the trained s_l."""
         if not self.state:
             return None
         s = [self.state[f"s.{i}"] for i in range(len(self.hidden))]
-        return structural_multipliers(self.gamma, [np.asarray(si, dtype=np.float64) for si in s])
+        return structural_log_multipliers(self.gamma, [np.asarray(si, dtype=np.float64) for si in s])

@@ -108,3 +108,19 @@ def test_the_best_gamma_rule_says_reproduced_undecided_or_not() -> None:
     noisy = d.copy()
     noisy.loc[noisy.gamma == 1000.0, "val_mse"] = [1.0 + 0.01 * (s - 2) + v for s, v in enumerate((0.9, -0.3, 0.8, -0.2, 0.4))]
     assert best_gamma_verdict(noisy, 1000.0)[1] == "undecided"  # above the best, but not clearly
+
+
+def test_shipped_certificates_bracket_and_bound() -> None:
+    """Every shipped wm row, under every protocol and sigma, has lip_sdp <= gamma (the SDP's own
+    value, to the verification margin); every row with lip_exact has lip_lower <= lip_exact <=
+    lip_sdp; the Fig. 2 networks of every protocol have lip_exact."""
+    df = load(SHIPPED / "runs.csv")
+    ok = df[df.status == "ok"]
+    wm = ok[ok.method == "wm"]
+    assert len(wm) and (wm.lip_sdp <= wm.gamma * (1 + 1e-6)).all()
+    exact = ok[ok.lip_exact.notna()]
+    assert (exact.lip_lower <= exact.lip_exact * (1 + 1e-9)).all()
+    assert (exact.lip_exact <= exact.lip_sdp * (1 + 1e-9)).all()
+    for exp in ("fig2", "fig2_sgd", "fig2_sgd1"):
+        rows = ok[ok.experiment == exp]
+        assert len(rows) and rows.lip_exact.notna().all(), exp

@@ -162,20 +162,43 @@ def test_structural_multipliers_prove_the_prior_bound(gamma: float, hidden: tupl
     a wm certificate never exceeds gamma beyond the verification margin, whatever the SDP solver
     returns."""
     from bench.lipschitz import exact_rho, lipsdp_upper_bound, verified_sqrt_rho
-    from methods.lbdn import structural_multipliers
+    from methods.lbdn import structural_log_multipliers
 
     net = random_stack([gamma] * 3, seed=len(hidden), hidden=hidden, scale=1.0)
     with torch.no_grad():
         W = net.explicit()
     for k in range(3):
         Ws = [(w[k].detach().numpy(), b[k].detach().numpy()) for w, b in W]
-        lams = structural_multipliers(gamma, [s[k].detach().numpy() for s in net.s])
+        logs = structural_log_multipliers(gamma, [s[k].detach().numpy() for s in net.s])
+        lams = [np.exp(v) for v in logs]
         assert exact_rho([w for w, _ in Ws], lams) <= gamma**2 * (1 + 1e-9)
         proven = verified_sqrt_rho([w for w, _ in Ws], lams)
         assert proven is not None and proven <= gamma * (1 + 1e-6)
-        value, _, _ = lipsdp_upper_bound(Ws, multipliers=lams)
+        value, _, _ = lipsdp_upper_bound(Ws, log_multipliers=logs)
         assert value <= gamma * (1 + 1e-6)
     # and they are not a formality: multipliers of another layer scaling fail
     wrong = [lam * np.linspace(0.2, 5.0, lam.size) for lam in lams]
     rho = exact_rho([w for w, _ in Ws], wrong)
     assert rho is None or rho > gamma**2 * (1 + 1e-6)
+
+
+def test_a_network_with_psi_of_e_to_the_500_is_still_certified_within_gamma() -> None:
+    """A WM layer with s of several hundred (as batch-1 SGD at gamma = 1000 trains: s = -517) has
+    incoming rows near 1e224 and outgoing columns near 1e-224; the certificate rebalances in
+    logarithms and stays within gamma, and the exact constant lies inside the bracket."""
+    from bench.lipschitz import certify
+    from methods.lbdn import structural_log_multipliers
+
+    gamma = 1000.0
+    net = random_stack([gamma], seed=3)
+    with torch.no_grad():
+        net.s[0][0, 1] = -516.7
+        net.s[0][0, 3] = 300.0
+        net.s[1][0, 2] = 20.0
+        W = net.explicit()
+    weights = [(w[0].detach().numpy(), b[0].detach().numpy()) for w, b in W]
+    assert max(np.abs(w).max() for w, _ in weights) > 1e200  # the scales of the trained network
+    logs = structural_log_multipliers(gamma, [s[0].detach().numpy() for s in net.s])
+    cert = certify(weights, np.random.default_rng(0).standard_normal((400, 4)), log_multipliers=logs)
+    assert cert.lip_sdp <= gamma * (1 + 1e-6)
+    assert cert.lip_lower <= cert.lip_exact * (1 + 1e-9) and cert.lip_exact <= cert.lip_sdp * (1 + 1e-9)
