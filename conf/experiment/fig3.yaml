@@ -6,6 +6,8 @@ defaults:
   - override /method: wm
 experiment: fig3
 noise: 0.0
+lipschitz:
+  exact: false  # lip_exact on the Fig. 2 networks only: bench.paper's time budget
 hydra:
   sweeper:
     params:

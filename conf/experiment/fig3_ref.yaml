@@ -5,6 +5,8 @@ defaults:
   - paper_data
 experiment: fig3_ref
 noise: 0.0
+lipschitz:
+  exact: false  # lip_exact on the Fig. 2 networks only: bench.paper's time budget
 hydra:
   sweeper:
     params:

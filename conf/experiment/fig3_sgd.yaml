@@ -7,6 +7,8 @@ defaults:
   - override /train: paper
 experiment: fig3_sgd
 noise: 0.0
+lipschitz:
+  exact: false  # lip_exact on the Fig. 2 networks only: bench.paper's time budget
 hydra:
   sweeper:
     params:
