@@ -224,28 +224,35 @@ def fig_exact(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[6])
 
 
-def plot_all(out_dir: str | Path) -> list[Path]:
-    """Every figure whose table is present in ``out_dir``."""
+def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
+    """Every figure whose table is present in ``out_dir``, drawn by ``n_jobs`` processes (each
+    figure by the same code in any process: the same bytes)."""
     out_dir = Path(out_dir)
     df = load(out_dir / "runs.csv")
-    paths: list[Path] = []
+    tasks: list[tuple] = []
     if (out_dir / "sample.csv").exists():
-        paths += fig_sample(out_dir)
+        tasks.append((fig_sample, out_dir))
     for exp2, exp3, label, suffix in PROTOCOLS:
         if (df.experiment == exp2).any():
-            paths += fig_training(df, out_dir, exp2, label, suffix)
+            tasks.append((fig_training, df, out_dir, exp2, label, suffix))
         if exp3 is not None and (df.experiment == exp3).any():
-            paths += fig_noisy(df, out_dir, exp3, label, suffix)
+            tasks.append((fig_noisy, df, out_dir, exp3, label, suffix))
     main2 = next((p[0] for p in PROTOCOLS if (df.experiment == p[0]).any()), None)
     if main2 is not None:
-        paths += fig_bound(df, out_dir, main2)
+        tasks.append((fig_bound, df, out_dir, main2))
     if "lip_exact" in df and df.lip_exact.notna().any():
-        paths += fig_exact(df, out_dir)
+        tasks.append((fig_exact, df, out_dir))
     if (df.experiment == "fig2_nz7").any() and (df.experiment == "fig2").any():
-        paths += fig_filter_dimension(df, out_dir)
+        tasks.append((fig_filter_dimension, df, out_dir))
     if (out_dir / "trajectories.csv").exists():
-        paths += fig_trajectories(out_dir)
-    return paths
+        tasks.append((fig_trajectories, out_dir))
+    if n_jobs > 1 and len(tasks) > 1:
+        from joblib import Parallel, delayed
+
+        parts = Parallel(n_jobs=min(n_jobs, len(tasks)))(delayed(t[0])(*t[1:]) for t in tasks)
+    else:
+        parts = [t[0](*t[1:]) for t in tasks]
+    return [p for part in parts for p in part]
 
 
 def main(argv: list[str] | None = None) -> int:

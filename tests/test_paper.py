@@ -113,7 +113,7 @@ def test_the_best_gamma_rule_says_reproduced_undecided_or_not() -> None:
 def test_shipped_certificates_bracket_and_bound() -> None:
     """Every shipped wm row, under every protocol and sigma, has lip_sdp <= gamma (the SDP's own
     value, to the verification margin); every row with lip_exact has lip_lower <= lip_exact <=
-    lip_sdp; the Fig. 2 networks of every protocol have lip_exact."""
+    lip_sdp; the Fig. 2 networks of the paper's protocol (batch 64 and 1) have lip_exact."""
     df = load(SHIPPED / "runs.csv")
     ok = df[df.status == "ok"]
     wm = ok[ok.method == "wm"]
@@ -121,6 +121,6 @@ def test_shipped_certificates_bracket_and_bound() -> None:
     exact = ok[ok.lip_exact.notna()]
     assert (exact.lip_lower <= exact.lip_exact * (1 + 1e-9)).all()
     assert (exact.lip_exact <= exact.lip_sdp * (1 + 1e-9)).all()
-    for exp in ("fig2", "fig2_sgd", "fig2_sgd1"):
+    for exp in ("fig2_sgd", "fig2_sgd1"):
         rows = ok[ok.experiment == exp]
         assert len(rows) and rows.lip_exact.notna().all(), exp

@@ -5,6 +5,8 @@ defaults:
   - paper_data
   - override /method: wm
 experiment: fig2
+lipschitz:
+  exact: false  # lip_exact on the paper protocol's Fig. 2 networks (fig2_sgd, fig2_sgd1): the time budget
 hydra:
   sweeper:
     params:
