@@ -79,7 +79,9 @@ def fig2_claims(f2: pd.DataFrame, failed: pd.DataFrame) -> list[tuple[str, str, 
     rows, counted). Every comparison between gammas is a paired t-test over the seeds at 5 %."""
     rows = []
     seeds = f"{f2.seed.nunique()} seeds"
-    lost = f"; {len(failed)} runs failed ({', '.join(sorted(set(failed.status)))}), left out" if len(failed) else ""
+    lost = (f"; {len(failed)} run{'s' if len(failed) > 1 else ''} failed ({', '.join(sorted(set(failed.status)))}: "
+            + ", ".join(f"γ={r.gamma:g} σ={r.noise:g} seed {r.seed}" for r in failed.itertuples())
+            + "; the reason in each metrics.json), left out" if len(failed) else "")
     ratio = (f2.lip_sdp / f2.gamma).max()
     rows.append(("Posterior LipSDP constants lie below the prior bound", "L_S < gamma for every gamma",
                  f"max lip_sdp / gamma = {ratio:.4f} over {len(f2)} runs ({seeds}){lost}",
@@ -161,14 +163,17 @@ def exact_row(f2: pd.DataFrame) -> tuple[str, str, str, str]:
                                                  else "measured; the bracket fails on some row")
 
 
-def fig3_claims(f3: pd.DataFrame) -> list[tuple[str, str, str, str]]:
+def fig3_claims(f3: pd.DataFrame, failed: pd.DataFrame) -> list[tuple[str, str, str, str]]:
     rows = []
+    lost = (f"; {len(failed)} run{'s' if len(failed) > 1 else ''} failed ({', '.join(sorted(set(failed.status)))}: "
+            + ", ".join(sorted({f"γ={r.gamma:g} seed {r.seed}" for r in failed.itertuples()}))
+            + ", every test σ), left out" if len(failed) else "")
     low = f3[f3.test_noise == f3.test_noise.min()]
     m = _means(low, "gamma", "test_mse")
     k = int(np.argmin(m.values))
     rows.append(("Noiselessly trained, low test noise: a larger L_S lowers the error over a large range",
                  "roughly monotone decrease in gamma",
-                 f"σ={low.test_noise.min():g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()),
+                 f"σ={low.test_noise.min():g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()) + lost,
                  "reproduced" if k >= 3 and np.all(np.diff(m.values[:k + 1]) <= 0) else "not reproduced"))
     parts, strong = [], []
     for s, d in f3.groupby("test_noise"):
@@ -192,7 +197,7 @@ def protocol_claims(df: pd.DataFrame, exp2: str, exp3: str | None) -> list[tuple
     ok = usable(df)
     f2, f3 = ok[ok.experiment == exp2], ok[ok.experiment == exp3] if exp3 else ok.iloc[:0]
     rows = fig2_claims(f2, df[(df.experiment == exp2) & (df.status != "ok")]) if len(f2) else []
-    return rows + (fig3_claims(f3) if len(f3) else [])
+    return rows + (fig3_claims(f3, df[(df.experiment == exp3) & (df.status != "ok")]) if len(f3) else [])
 
 
 def shared_claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
@@ -303,7 +308,11 @@ def write_timings(out_dir: Path, seconds: dict[str, float]) -> None:
 def _values(d: pd.DataFrame, col: str) -> str:
     if col not in d:
         return "?"
-    vals = sorted(d[col].dropna().unique(), key=str)
+    vals = list(d[col].dropna().unique())
+    try:
+        vals = sorted(vals)  # numbers in order
+    except TypeError:
+        vals = sorted(vals, key=str)
     return " / ".join(f"{v:g}" if isinstance(v, (int, float, np.number)) else str(v) for v in vals)
 
 
@@ -395,8 +404,10 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
                for k, *_ in PROTOCOLS}
     of = {k: sum(1 for c in verdict[k] if not c.startswith("(beyond")) for k, *_ in PROTOCOLS}
     nearest = max((k for k, *_ in PROTOCOLS if of[k]), key=lambda k: counted[k] / of[k], default=None)
-    lines += ["", "Claims reproduced: " + ", ".join(f"{h} {counted[k]} of {of[k]}" for k, h, _, _ in PROTOCOLS if of[k])
-              + (f"; nearest the paper: {dict((k, h) for k, h, _, _ in PROTOCOLS)[nearest]}." if nearest else ".")]
+    lines += ["", "Claims of the paper reproduced (of those each protocol ran): "
+              + ", ".join(f"{h} {counted[k]} of {of[k]}" for k, h, _, _ in PROTOCOLS if of[k])
+              + (f"; nearest the paper by that share: {dict((k, h) for k, h, _, _ in PROTOCOLS)[nearest]}."
+                 if nearest else ".")]
     for key, header, _, _ in PROTOCOLS:
         if not per[key]:
             continue
