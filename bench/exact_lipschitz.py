@@ -409,6 +409,8 @@ def exact_lipschitz(weights: NPWeights, points: np.ndarray | None = None, max_ne
     n = Ws[0].shape[1]
     if sum(W.shape[0] for W in Ws[:-1]) > max_neurons:
         return ExactResult(None, time.perf_counter() - start, 0, 0, 0, "too large")
+    if len(Ws) == 1:  # no hidden layer: a linear map, one region
+        return ExactResult(float(np.linalg.norm(Ws[0], 2)), time.perf_counter() - start, 1, 0, 0, "ok")
     rng = np.random.default_rng(seed)
     pts = [rng.standard_normal((n_random, n)) * s for s in (1.0, 10.0, 100.0)]
     if points is not None and len(points):

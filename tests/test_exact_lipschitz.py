@@ -48,6 +48,7 @@ def test_closed_forms() -> None:
     # relu(z1) + relu(z2): gradient (1, 1) on the positive quadrant.
     quadrant = [(np.eye(2), np.zeros(2)), (np.ones((1, 2)), np.zeros(1))]
     assert exact_lipschitz(quadrant).value == pytest.approx(np.sqrt(2), rel=1e-12)
+    assert exact_lipschitz([(A, np.zeros(3))]).value == pytest.approx(np.linalg.norm(A, 2), rel=1e-12)  # no hidden layer
 
 
 def test_a_thin_region_far_from_every_sample() -> None:
