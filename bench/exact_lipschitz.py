@@ -12,8 +12,12 @@ and the maximum is attained (inside the region). This module finds it by a depth
 over the hidden neurons in order (layer 1 first): a node is a partial pattern and the polyhedron
 of inputs that take it; a child fixes the next neuron's sign. A child is realizable when its
 polyhedron has an interior: a witness point inside it (an input whose pattern is known), or the
-largest inscribed ball of radius t > ``tol`` found by a linear program (scipy's HiGHS; the
-Chebyshev centre, rows normalized so that t is a distance in input units). The search prunes:
+largest inscribed ball of radius t > ``tol`` found by a linear program (HiGHS through highspy,
+the solver and the package scipy's ``linprog`` uses, called directly for its per-call cost;
+:func:`chebyshev_scipy` is the same LP through ``linprog``, which the tests compare; the
+Chebyshev centre, rows normalized so that t is a distance in input units). Before the search,
+which hyperplanes of a layer cut the region is decided once at the layer's root (the others'
+signs are fixed for the whole subtree). The search prunes:
 
 - **witnesses first**: the inputs given (the training data) and random points are sorted into
   the tree at no LP cost; an LP is solved only for a side no witness reaches;
@@ -23,7 +27,13 @@ Chebyshev centre, rows normalized so that t is a distance in input units). The s
       tail_k * ||Q_{A u U}||_2                          (k < H), or
       ||W_H[:, A] Q_A||_2 + ||W_H[:, U]||_2 ||Q_U||_2   (k = H, the triangle inequality),
   with tail_k >= max over every 0/1 diagonal D of ||W_H D_H ... D_{k+1} W_k||_2 (by enumerating
-  the vertices when the layers after k are one of at most 12 neurons, else the product of norms).
+  the vertices when the layers after k are one of at most 12 neurons, else the product of norms);
+  a Frobenius norm (>= the spectral norm) is tried before each singular value decomposition;
+- **the last two layers jointly**: on the second-to-last hidden layer with few neurons open, the
+  exact maximum over every completion of it and every pattern of the last layer (||J_D|| is
+  convex in each diagonal entry, so the vertices bound the box);
+- **best first on the last hidden layer**: every completion's ||J_D|| at once, sorted; the first
+  realizable one above the best value is the region's maximum.
 
 The value is exact up to the LP's tolerance: a region whose inscribed ball is thinner than
 ``tol`` (1e-9) is taken as empty. Networks with more than ``max_neurons`` (32) hidden neurons
