@@ -10,6 +10,7 @@ runs.csv schema, the ``experiment`` column telling the figures apart; ``sample.c
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import sys
 import time
@@ -84,13 +85,36 @@ def _run_cli(cli: Callable[[], None], argv: list[str]) -> int:
     return 0
 
 
+# Columns that say when and by which commit a row was written, not what it holds.
+BOOKKEEPING_COLUMNS = ("created", "code_version")
+
+
+def write_table(df: pd.DataFrame, path: Path) -> None:
+    """Write a study's table (every setting too), unless the file there holds the same rows but
+    for :data:`BOOKKEEPING_COLUMNS`: a rerun that only re-executed runs whose failure is cached
+    (they fail again, the same way) leaves the shipped table, and so its timings, as they were."""
+    df = df.reset_index(drop=True)
+    if path.exists():
+        try:
+            old = pd.read_csv(path)
+        except (OSError, ValueError, pd.errors.ParserError):
+            old = None
+        if old is not None and list(old.columns) == header_for(list(df.columns)) and len(old) == len(df):
+            fresh = pd.read_csv(io.StringIO(df.to_csv(index=False, columns=header_for(list(df.columns)))))
+            keep = [c for c in fresh.columns if c not in BOOKKEEPING_COLUMNS]
+            if fresh[keep].equals(old[keep]):
+                return
+    df.to_csv(path, index=False, columns=header_for(list(df.columns)))
+
+
 def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFrame:
     """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4."""
     df = load(work_dir)
     df = df[df.experiment.isin(experiments)].copy()
     df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
     out_dir.mkdir(parents=True, exist_ok=True)
-    df.to_csv(out_dir / "runs.csv", index=False, columns=header_for(list(df.columns)))  # every setting too
+    write_table(df, out_dir / "runs.csv")
+    df = load(out_dir / "runs.csv")  # the table as shipped: the report and figures read only it
     fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
     if len(fig1):
         s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz", allow_pickle=False)
@@ -141,7 +165,8 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
     before = table.read_bytes() if table.exists() else None
     df = load(work_dir)
     df = df[df.experiment.isin(tags)].sort_values(sort_by, kind="stable")
-    df.to_csv(table, index=False, columns=header_for(list(df.columns)))
+    write_table(df, table)
+    df = load(table)
     unchanged = before is not None and table.read_bytes() == before  # every run was skipped
     ok = df[df.status == "ok"]
     draw(ok, out_dir)

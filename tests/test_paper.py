@@ -124,3 +124,23 @@ def test_shipped_certificates_bracket_and_bound() -> None:
     for exp in ("fig2_sgd", "fig2_sgd1"):
         rows = ok[ok.experiment == exp]
         assert len(rows) and rows.lip_exact.notna().all(), exp
+
+
+def test_a_rerun_that_changes_only_bookkeeping_keeps_the_table(tmp_path: Path) -> None:
+    """A rerun that re-executes runs whose failure is cached writes the same rows but for their
+    creation time and commit: the study's table (and so its timings) stays as it was."""
+    import pandas as pd
+
+    from bench.paper import write_table
+    from bench.results import header_for
+
+    df = pd.DataFrame({"run_id": ["a", "b"], "status": ["ok", "failed:fit"], "test_rmse": [0.5, None],
+                       "created": ["2026-01-01", "2026-01-01"], "code_version": ["0.1.0+g1", "0.1.0+g1"]})
+    df = df.reindex(columns=header_for(list(df.columns)))  # every column of a table
+    path = tmp_path / "runs.csv"
+    write_table(df, path)
+    first = path.read_bytes()
+    write_table(df.assign(created=["2026-02-02", "2026-02-02"], code_version="0.1.0+g2"), path)
+    assert path.read_bytes() == first
+    write_table(df.assign(test_rmse=[0.6, None]), path)  # a result changed: written
+    assert path.read_bytes() != first
