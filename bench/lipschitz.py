@@ -489,8 +489,9 @@ def certify(weights: NPWeights, points: np.ndarray | None = None, seed: int = 0,
             solver: str = "CVXOPT", log_multipliers: list[np.ndarray] | None = None,
             config: LipschitzConfig | None = None) -> Certificate:
     """All the constants of one network; ``points`` (inputs) for the lower bound and the exact
-    constant's witnesses; ``multipliers``: a candidate for LipSDP's (see
-    :func:`lipsdp_upper_bound`); ``config``: the ``lipschitz.*`` keys (default: their defaults)."""
+    constant's witnesses; ``log_multipliers``: the logarithms of a candidate for LipSDP's
+    multipliers (see :func:`lipsdp_upper_bound`); ``config``: the ``lipschitz.*`` keys (default:
+    their defaults)."""
     return certify_many([weights], [points], [seed], solver, [log_multipliers], config)[0]
 
 

@@ -89,10 +89,11 @@ def _run_cli(cli: Callable[[], None], argv: list[str]) -> int:
 BOOKKEEPING_COLUMNS = ("created", "code_version")
 
 
-def write_table(df: pd.DataFrame, path: Path) -> None:
+def write_table(df: pd.DataFrame, path: Path) -> bool:
     """Write a study's table (every setting too), unless the file there holds the same rows but
     for :data:`BOOKKEEPING_COLUMNS`: a rerun that only re-executed runs whose failure is cached
-    (they fail again, the same way) leaves the shipped table, and so its timings, as they were."""
+    (they fail again, the same way) leaves the shipped table, and so its timings, as they were.
+    Returns whether it wrote."""
     df = df.reset_index(drop=True)
     if path.exists():
         try:
@@ -103,17 +104,19 @@ def write_table(df: pd.DataFrame, path: Path) -> None:
             fresh = pd.read_csv(io.StringIO(df.to_csv(index=False, columns=header_for(list(df.columns)))))
             keep = [c for c in fresh.columns if c not in BOOKKEEPING_COLUMNS]
             if fresh[keep].equals(old[keep]):
-                return
+                return False
     df.to_csv(path, index=False, columns=header_for(list(df.columns)))
+    return True
 
 
-def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFrame:
-    """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4."""
+def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> tuple[pd.DataFrame, bool]:
+    """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4; and
+    whether ``runs.csv`` was written (False: the same rows as before)."""
     df = load(work_dir)
     df = df[df.experiment.isin(experiments)].copy()
     df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_table(df, out_dir / "runs.csv")
+    written = write_table(df, out_dir / "runs.csv")
     df = load(out_dir / "runs.csv")  # the table as shipped: the report and figures read only it
     fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
     if len(fig1):
@@ -133,7 +136,7 @@ def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> pd.DataFra
         frames.append(pd.DataFrame(part))
     if frames:
         pd.concat(frames).to_csv(out_dir / "trajectories.csv", index=False)
-    return df
+    return df, written
 
 
 def run_study(name: str, description: str, experiments: list[str], tags: list[str], sort_by: list[str],
@@ -162,12 +165,9 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
         if code == 2:
             return 2
     table = out_dir / "runs.csv"
-    before = table.read_bytes() if table.exists() else None
     df = load(work_dir)
-    df = df[df.experiment.isin(tags)].sort_values(sort_by, kind="stable")
-    write_table(df, table)
+    unchanged = not write_table(df[df.experiment.isin(tags)].sort_values(sort_by, kind="stable"), table)
     df = load(table)
-    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
     ok = df[df.status == "ok"]
     draw(ok, out_dir)
     if not (args.skip_runs or (unchanged and read_timings(out_dir))):
@@ -201,10 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     seconds, code = ({}, 0) if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
     if code == 2:
         return 2  # a bad input: nothing ran, nothing to collect
-    table = out_dir / "runs.csv"
-    before = table.read_bytes() if table.exists() else None
-    df = collect(work_dir, out_dir, ALL_EXPERIMENTS)
-    unchanged = before is not None and table.read_bytes() == before  # every run was skipped
+    df, written = collect(work_dir, out_dir, ALL_EXPERIMENTS)
+    unchanged = not written  # every run was skipped (or repeated a cached failure)
     from bench.plot import plot_all
     from bench.report import read_timings, write_report, write_timings
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import matplotlib
 
@@ -19,11 +20,24 @@ from bench.results import load  # noqa: E402
 
 FIGURES = ["fig_1_sample", "fig_2_training", "fig_3_noisy_environments", "fig_4_trajectories",
            "fig_5_bound", "fig_6_filter_dimension", "fig_7_exact_lipschitz"]
-# The training protocols of the wm sweeps: (Fig. 2 experiment, Fig. 3 experiment, label, suffix
-# of its figure files). The paper's own (SGD, batch 64) draws the main figures.
-PROTOCOLS = [("fig2_sgd", "fig3_sgd", "SGD at lr 1e-3, batch 64 (the paper's protocol)", ""),
-             ("fig2", "fig3", "Adam, cosine schedule (the suite's default)", "_adam"),
-             ("fig2_sgd1", None, "SGD at lr 1e-3, batch 1 (the paper's protocol)", "_sgd1")]
+class Protocol(NamedTuple):
+    """A training protocol of the wm sweeps, as the figures and the report name it."""
+
+    key: str
+    header: str  # the report's column
+    label: str  # the figures' titles
+    fig2: str  # its Fig. 2 experiment
+    fig3: str | None  # its Fig. 3 experiment (None: not run)
+    suffix: str  # of its figure files ("": the main figures)
+
+
+# The paper's own (SGD, batch 64) draws the main figures; the report's columns in this order.
+PROTOCOLS = (Protocol("sgd64", "SGD, batch 64 (paper)", "SGD at lr 1e-3, batch 64 (the paper's protocol)",
+                      "fig2_sgd", "fig3_sgd", ""),
+             Protocol("sgd1", "SGD, batch 1 (paper)", "SGD at lr 1e-3, batch 1 (the paper's protocol)",
+                      "fig2_sgd1", None, "_sgd1"),
+             Protocol("adam", "Adam (suite default)", "Adam, cosine schedule (the suite's default)",
+                      "fig2", "fig3", "_adam"))
 
 
 def _band(ax, df: pd.DataFrame, x: str, y: str, **kw) -> None:  # noqa: ANN001
@@ -60,7 +74,7 @@ def fig_sample(out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[0])
 
 
-def fig_training(df: pd.DataFrame, out_dir: Path, exp: str = "fig2_sgd", label: str = PROTOCOLS[0][2],
+def fig_training(df: pd.DataFrame, out_dir: Path, exp: str = "fig2_sgd", label: str = PROTOCOLS[0].label,
                  suffix: str = "") -> list[Path]:
     wm = df[(df.experiment == exp) & (df.status == "ok")]
     ref = df[(df.experiment == "fig2_ref") & (df.status == "ok")]
@@ -102,7 +116,7 @@ def best_by_validation(d: pd.DataFrame) -> float:
     return float(d.groupby("gamma").val_mse.mean().idxmin())
 
 
-def fig_noisy(df: pd.DataFrame, out_dir: Path, exp: str = "fig3_sgd", label: str = PROTOCOLS[0][2],
+def fig_noisy(df: pd.DataFrame, out_dir: Path, exp: str = "fig3_sgd", label: str = PROTOCOLS[0].label,
               suffix: str = "") -> list[Path]:
     wm = usable(df[df.experiment == exp])
     ref = usable(df[df.experiment == "fig3_ref"])
@@ -171,7 +185,7 @@ def fig_bound(df: pd.DataFrame, out_dir: Path, exp: str = "fig2_sgd") -> list[Pa
     axes[0, 0].set_ylabel("loss")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Fig. 5 (new): the generalization bound against the measured generalized loss "
-                 f"(wm trained by {dict((p[0], p[2]) for p in PROTOCOLS).get(exp, exp)})", fontsize=10)
+                 f"(wm trained by {next((p.label for p in PROTOCOLS if p.fig2 == exp), exp)})", fontsize=10)
     fig.tight_layout()
     return _save(fig, out_dir, FIGURES[4])
 
@@ -204,19 +218,19 @@ def fig_filter_dimension(df: pd.DataFrame, out_dir: Path) -> list[Path]:
 def fig_exact(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     """(Not in the paper) How tight the certificates are: lip_sdp / lip_exact and lip_lower /
     lip_exact versus gamma for the Fig. 2 networks, one panel per training protocol."""
-    d = df[df.experiment.isin([p[0] for p in PROTOCOLS]) & (df.status == "ok")]
+    d = df[df.experiment.isin([p.fig2 for p in PROTOCOLS]) & (df.status == "ok")]
     d = d[d.lip_exact.notna()] if "lip_exact" in d else d.iloc[:0]
-    shown = [p for p in PROTOCOLS if (d.experiment == p[0]).any()]
+    shown = [p for p in PROTOCOLS if (d.experiment == p.fig2).any()]
     fig, axes = plt.subplots(1, len(shown), figsize=(4.4 * len(shown), 3.6), squeeze=False, sharey=True)
-    for ax, (exp, _, label, _) in zip(axes[0], shown):
-        e = d[d.experiment == exp].assign(sdp=lambda t: t.lip_sdp / t.lip_exact,
+    for ax, p in zip(axes[0], shown):
+        e = d[d.experiment == p.fig2].assign(sdp=lambda t: t.lip_sdp / t.lip_exact,
                                           lower=lambda t: t.lip_lower / t.lip_exact)
         for i, sigma in enumerate(sorted(e.noise.unique())):
             _band(ax, e[e.noise == sigma], "gamma", "sdp", color=f"C{i}", label=f"LipSDP, σ = {sigma:g}")
             _band(ax, e[e.noise == sigma], "gamma", "lower", color=f"C{i}", ls="--", marker="v",
                   label=f"lower bound, σ = {sigma:g}")
         ax.axhline(1.0, color="k", lw=0.8)
-        ax.set(xscale="log", xlabel="prior bound γ", title=label.split(" (")[0], ylabel="bound / lip_exact")
+        ax.set(xscale="log", xlabel="prior bound γ", title=p.label.split(" (")[0], ylabel="bound / lip_exact")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Fig. 7 (new): LipSDP and the sampled lower bound against the exact Lipschitz constant "
                  "(Fig. 2 networks)", fontsize=10)
@@ -232,12 +246,12 @@ def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
     tasks: list[tuple] = []
     if (out_dir / "sample.csv").exists():
         tasks.append((fig_sample, out_dir))
-    for exp2, exp3, label, suffix in PROTOCOLS:
-        if (df.experiment == exp2).any():
-            tasks.append((fig_training, df, out_dir, exp2, label, suffix))
-        if exp3 is not None and (df.experiment == exp3).any():
-            tasks.append((fig_noisy, df, out_dir, exp3, label, suffix))
-    main2 = next((p[0] for p in PROTOCOLS if (df.experiment == p[0]).any()), None)
+    for p in PROTOCOLS:
+        if (df.experiment == p.fig2).any():
+            tasks.append((fig_training, df, out_dir, p.fig2, p.label, p.suffix))
+        if p.fig3 is not None and (df.experiment == p.fig3).any():
+            tasks.append((fig_noisy, df, out_dir, p.fig3, p.label, p.suffix))
+    main2 = next((p.fig2 for p in PROTOCOLS if (df.experiment == p.fig2).any()), None)
     if main2 is not None:
         tasks.append((fig_bound, df, out_dir, main2))
     if "lip_exact" in df and df.lip_exact.notna().any():

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from bench.plot import PROTOCOLS
 from bench.results import load
 
 
@@ -47,11 +48,6 @@ def best_gamma_verdict(d: pd.DataFrame, claimed: float | None) -> tuple[list[flo
     return near, "not reproduced" if worse else "undecided"
 
 
-# The training protocols of the wm sweeps, in the report's column order: (key, column header,
-# Fig. 2 experiment, Fig. 3 experiment).
-PROTOCOLS = [("sgd64", "SGD, batch 64 (paper)", "fig2_sgd", "fig3_sgd"),
-             ("sgd1", "SGD, batch 1 (paper)", "fig2_sgd1", None),
-             ("adam", "Adam (suite default)", "fig2", "fig3")]
 PAPER_BEST = {1.0: 100.0, 5.0: 30.0, 10.0: 10.0}
 
 
@@ -257,7 +253,7 @@ def shared_claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
 def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
     """Every (claim, the paper, measured, verdict) row of the report: the shared ones, then each
     protocol's."""
-    return shared_claims(df) + [r for _, _, e2, e3 in PROTOCOLS for r in protocol_claims(df, e2, e3)]
+    return shared_claims(df) + [r for p in PROTOCOLS for r in protocol_claims(df, p.fig2, p.fig3)]
 
 
 def filter_dimension(f2: pd.DataFrame, nz7: pd.DataFrame) -> tuple[str, str, str, str]:
@@ -319,7 +315,7 @@ def _values(d: pd.DataFrame, col: str) -> str:
 def setup(df: pd.DataFrame) -> str:
     """The setup paragraph, read from the table's own setting columns (what was run, not what
     was meant to be run): the data of the Figs. 2-3 wm rows, then each protocol's training."""
-    exps = [e for _, _, e2, e3 in PROTOCOLS for e in (e2, e3) if e]
+    exps = [e for p in PROTOCOLS for e in (p.fig2, p.fig3) if e]
     wm = df[(df.method == "wm") & df.experiment.isin(exps)]
     if wm.empty:
         return "Setup: no wm runs of Figs. 2-3 in this table."
@@ -332,13 +328,13 @@ def setup(df: pd.DataFrame) -> str:
             f"of {_values(wm, 'data.t_test')} time units, {'/'.join(f'{v:g}' for v in sorted((tt - burn).unique()))} "
             "scored after the burn-in. Training, per protocol (the paper: SGD at lr 1e-3, no batch size given):")
     lines = [text, ""]
-    for _, header, e2, e3 in PROTOCOLS:
-        d = wm[wm.experiment.isin([e2, e3])]
+    for p in PROTOCOLS:
+        d = wm[wm.experiment.isin([p.fig2, p.fig3])]
         if d.empty:
-            lines.append(f"- {header}: not in this table.")
+            lines.append(f"- {p.header}: not in this table.")
             continue
         n = d.groupby(["experiment", "gamma", "noise", "test_noise"]).seed.nunique().rename("n").to_frame()
-        lines.append(f"- {header} ({', '.join(e for e in (e2, e3) if e and (d.experiment == e).any())}): "
+        lines.append(f"- {p.header} ({', '.join(e for e in (p.fig2, p.fig3) if e and (d.experiment == e).any())}): "
                      f"{_values(d, 'optimizer')} at lr {_values(d, 'train.lr')} (schedule {_values(d, 'train.schedule')}), "
                      f"{_values(d, 'epochs')} epochs, batch {_values(d, 'train.batch_size')}; seeds per point "
                      f"{_values(n, 'n')}; training {d.fit_seconds.sum():.0f} s in all ({d.drop_duplicates('run_id').fit_seconds.median():.2f} s "
@@ -392,27 +388,27 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
         "Each protocol's verdict (its numbers in the sections below):",
         "",
     ]
-    per = {key: protocol_claims(df, e2, e3) for key, _, e2, e3 in PROTOCOLS}
+    per = {p.key: protocol_claims(df, p.fig2, p.fig3) for p in PROTOCOLS}
     order = list(dict.fromkeys(c for rows in per.values() for c, *_ in rows))
     paper = {c: p for rows in per.values() for c, p, *_ in rows}
     verdict = {key: {c: v for c, _, _, v in rows} for key, rows in per.items()}
-    lines += ["| claim | the paper | " + " | ".join(h for _, h, _, _ in PROTOCOLS) + " |",
+    lines += ["| claim | the paper | " + " | ".join(p.header for p in PROTOCOLS) + " |",
               "|---|---|" + "---|" * len(PROTOCOLS)]
     for c in order:
-        lines.append(f"| {c} | {paper[c]} | " + " | ".join(verdict[k].get(c, "not run") for k, *_ in PROTOCOLS) + " |")
+        lines.append(f"| {c} | {paper[c]} | " + " | ".join(verdict[p.key].get(c, "not run") for p in PROTOCOLS) + " |")
     counted = {k: sum(v.startswith("reproduced") for c, v in verdict[k].items() if not c.startswith("(beyond"))
-               for k, *_ in PROTOCOLS}
-    of = {k: sum(1 for c in verdict[k] if not c.startswith("(beyond")) for k, *_ in PROTOCOLS}
-    nearest = max((k for k, *_ in PROTOCOLS if of[k]), key=lambda k: counted[k] / of[k], default=None)
+               for k in per}
+    of = {k: sum(1 for c in verdict[k] if not c.startswith("(beyond")) for k in per}
+    nearest = max((p for p in PROTOCOLS if of[p.key]), key=lambda p: counted[p.key] / of[p.key], default=None)
     lines += ["", "Claims of the paper reproduced (of those each protocol ran): "
-              + ", ".join(f"{h} {counted[k]} of {of[k]}" for k, h, _, _ in PROTOCOLS if of[k])
-              + (f"; nearest the paper by that share: {dict((k, h) for k, h, _, _ in PROTOCOLS)[nearest]}."
+              + ", ".join(f"{p.header} {counted[p.key]} of {of[p.key]}" for p in PROTOCOLS if of[p.key])
+              + (f"; nearest the paper by that share: {nearest.header}."
                  if nearest else ".")]
-    for key, header, _, _ in PROTOCOLS:
-        if not per[key]:
+    for p in PROTOCOLS:
+        if not per[p.key]:
             continue
-        lines += ["", f"### Measured: {header}", "", "| claim | measured | verdict |", "|---|---|---|"]
-        lines += [f"| {c} | {m} | {v} |" for c, _, m, v in per[key]]
+        lines += ["", f"### Measured: {p.header}", "", "| claim | measured | verdict |", "|---|---|---|"]
+        lines += [f"| {c} | {m} | {v} |" for c, _, m, v in per[p.key]]
     lines += ["", "## Claims that do not depend on the protocol", "",
               "| claim | the paper | measured | verdict |", "|---|---|---|---|"]
     for c, p, m, v in shared_claims(df):

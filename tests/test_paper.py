@@ -25,7 +25,7 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
     paths = plot_all(tmp_path)
     # Every figure (the paper protocol's under the plain names, the other protocols' with a suffix).
     expected = {f"{fig}{suffix}.{ext}" for fig in FIGURES for ext in ("png", "pdf")
-                for suffix in ("", *(s for *_, s in PROTOCOLS if s)) if (SHIPPED / f"{fig}{suffix}.{ext}").exists()}
+                for suffix in ("", *(p.suffix for p in PROTOCOLS if p.suffix)) if (SHIPPED / f"{fig}{suffix}.{ext}").exists()}
     assert {f"{fig}.{ext}" for fig in FIGURES for ext in ("png", "pdf")} <= expected
     assert {p.name for p in paths} == expected
     for p in paths:
@@ -138,9 +138,9 @@ def test_a_rerun_that_changes_only_bookkeeping_keeps_the_table(tmp_path: Path) -
                        "created": ["2026-01-01", "2026-01-01"], "code_version": ["0.1.0+g1", "0.1.0+g1"]})
     df = df.reindex(columns=header_for(list(df.columns)))  # every column of a table
     path = tmp_path / "runs.csv"
-    write_table(df, path)
+    assert write_table(df, path)
     first = path.read_bytes()
-    write_table(df.assign(created=["2026-02-02", "2026-02-02"], code_version="0.1.0+g2"), path)
+    assert not write_table(df.assign(created=["2026-02-02", "2026-02-02"], code_version="0.1.0+g2"), path)
     assert path.read_bytes() == first
-    write_table(df.assign(test_rmse=[0.6, None]), path)  # a result changed: written
+    assert write_table(df.assign(test_rmse=[0.6, None]), path)  # a result changed: written
     assert path.read_bytes() != first
