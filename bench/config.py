@@ -27,7 +27,7 @@ from bench.lipschitz_config import LipschitzConfig
 from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
 from bench.registry import load_target
 from bench.train import TrainConfig
-from methods.base import BuildContext, MethodConfig, Observer
+from methods.base import BuildContext, MethodConfig, NeuralMethodConfig, Observer
 from systems.base import System
 
 __all__ = ["ConfigError", "RunConfig", "RunSpec", "resolve"]
@@ -137,8 +137,11 @@ class RunSpec:
 
     def build_observer(self) -> Observer:
         """The (unfitted) observer: the method record's factory."""
-        return self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,
-                                              self.test_noise))
+        observer = self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,
+                                                  self.test_noise))
+        if isinstance(self.method, NeuralMethodConfig):
+            observer.scale_states = self.method.scale_states  # type: ignore[attr-defined]
+        return observer
 
 
 def plain(cfg: Any) -> Any:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -224,9 +224,43 @@ def _recordings(system: RecordedSystem, numbers: list[int]) -> tuple[np.ndarray,
     return np.stack([t[:T] for t, _ in loaded]), np.stack([x[:T] for _, x in loaded])
 
 
+# The training part of a data set (what the test noise does not change), memoized per process:
+# the runs of a sweep over test_noise build only their test part.
+_TRAINING_PARTS: dict[str, dict[str, Any]] = {}
+
+
 def _make_dataset(
     system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
 ) -> Dataset:
+    key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), int(seed)))
+    if key not in _TRAINING_PARTS:
+        if len(_TRAINING_PARTS) >= 32:
+            _TRAINING_PARTS.clear()
+        _TRAINING_PARTS[key] = _training_part(system, kkl, cfg, noise, seed)
+    train = _TRAINING_PARTS[key]
+    if system.recorded:
+        t_test, x_test = _recordings(system, cfg.test_files)
+    else:
+        t_test = time_grid(cfg.t_test, cfg.dt)
+        x_test = simulate(system, system.sample_x0(stream(seed, STREAM_TEST_X0), cfg.n_test), t_test)
+    y_test_clean = system.h(x_test)
+    y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
+    return Dataset(
+        **train,
+        t_test=t_test,
+        x_test=x_test,
+        y_test=y_test,
+        y_test_clean=y_test_clean,
+        k_burn=int(round(cfg.burn_in / cfg.dt)),
+        noise=float(noise),
+        test_noise=float(test_noise),
+        state_names=system.names(),
+        angle_states=tuple(system.angle_states),
+    )
+
+
+def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, seed: int) -> dict[str, Any]:
+    """The training and validation samples of a data set, with z_train_clean, eps and x_mean."""
     k_burn = int(round(cfg.burn_in / cfg.dt))
     if system.recorded and cfg.train_on == "recordings":
         # Each recording filtered on its own time stamps, then the post-burn-in samples of all
@@ -261,29 +295,12 @@ def _make_dataset(
     perm = rng.permutation(cfg.m)
     n_val = int(round(cfg.val_fraction * cfg.m))
     train, val = flat[perm[n_val:]], flat[perm[:n_val]]
-
-    if system.recorded:
-        t_test, x_test = _recordings(system, cfg.test_files)
-    else:
-        t_test = time_grid(cfg.t_test, cfg.dt)
-        x_test = simulate(system, system.sample_x0(stream(seed, STREAM_TEST_X0), cfg.n_test), t_test)
-    y_test_clean = system.h(x_test)
-    y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
-    return Dataset(
+    return dict(
         z_train=z_s[train],
         x_train=x_s[train],
         z_val=z_s[val],
         x_val=x_s[val],
         z_train_clean=zc_s[train],
-        t_test=t_test,
-        x_test=x_test,
-        y_test=y_test,
-        y_test_clean=y_test_clean,
-        k_burn=k_burn,
         eps=float(np.linalg.norm(za_s[flat] - zc_s[flat], axis=1).max()),
         x_mean=x_s.mean(axis=0),
-        noise=float(noise),
-        test_noise=float(test_noise),
-        state_names=system.names(),
-        angle_states=tuple(system.angle_states),
     )

@@ -21,7 +21,6 @@ the seeds; a difference it does not find is reported as "no difference within th
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -284,4 +283,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from bench.quick_exit import run_and_exit
+
+    run_and_exit(main)

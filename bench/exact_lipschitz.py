@@ -45,7 +45,7 @@ Command line: ``python -m bench.lipschitz`` prints it beside the other certifica
 from __future__ import annotations
 
 import contextlib
-import itertools
+import functools
 import os
 import sys
 import time
@@ -68,16 +68,15 @@ class ExactResult:
     status: str  # ok | too large | time limit
 
 
-def _vertex_max(mats: list[np.ndarray]) -> float:
-    """max over 0/1 diagonals D of ||mats[-1] D mats[-2] ... D mats[0]||_2 with one hidden
-    layer between consecutive matrices (only called for a single hidden layer of <= 12)."""
-    (W_in, W_out) = mats
-    n = W_in.shape[0]
-    best = 0.0
-    for bits in itertools.product((0.0, 1.0), repeat=n):
-        d = np.array(bits)
-        best = max(best, float(np.linalg.norm(W_out @ (d[:, None] * W_in), 2)))
-    return best
+def _patterns(n: int) -> np.ndarray:
+    """Every 0/1 pattern of n neurons, one row each (``(2^n, n)``, bool; row r is r's bits)."""
+    return ((np.arange(2 ** n)[:, None] >> np.arange(n)[None, :]) & 1).astype(bool)
+
+
+def _vertex_max(W_in: np.ndarray, W_out: np.ndarray) -> float:
+    """max over 0/1 diagonals D of ||W_out D W_in||_2 (one hidden layer of at most 12)."""
+    d = _patterns(W_in.shape[0]).astype(float)
+    return float(_spectral_norms((W_out[None] * d[:, None, :]) @ W_in).max())
 
 
 def _spectral_norms(M: np.ndarray, above: float = -np.inf) -> np.ndarray:
@@ -104,7 +103,7 @@ def _tails(Ws: list[np.ndarray]) -> list[float]:
         if k == H:
             tails.append(float(np.linalg.norm(Ws[H], 2)))
         elif k == H - 1 and Ws[k].shape[0] <= 12:
-            tails.append(_vertex_max([Ws[k], Ws[H]]))
+            tails.append(_vertex_max(Ws[k], Ws[H]))
         else:
             tails.append(float(np.prod([np.linalg.norm(W, 2) for W in Ws[k:]])))
     return tails
@@ -185,13 +184,10 @@ def chebyshev(G: np.ndarray, h: np.ndarray) -> tuple[float, np.ndarray | None]:
     return _solver().chebyshev(G, h)
 
 
-_SOLVER: list[_HiGHS] = []
-
-
+@functools.cache
 def _solver() -> _HiGHS:
-    if not _SOLVER:
-        _SOLVER.append(_HiGHS())
-    return _SOLVER[0]
+    """The process's one HiGHS instance (made at the first LP)."""
+    return _HiGHS()
 
 
 MAX_ENUMERATED = 16  # the last hidden layer's open neurons enumerated at once (2^16 completions)
@@ -230,14 +226,16 @@ class _Search:
             ok &= np.all(u != 0.0, axis=1)
         return ok
 
-    def seed(self, X: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        """The witnesses among X (inside a region), and the best value their own Jacobians give."""
+    def seed(self, X: np.ndarray) -> list[np.ndarray]:
+        """The witnesses among X (those inside a region; a witness is kept as its layers'
+        pre-activations, all the search reads of it), and the best value their own Jacobians
+        give."""
         pre = self.pre(X)
         keep = self.inside(pre)
-        X, pre = X[keep], [u[keep] for u in pre]
+        pre = [u[keep] for u in pre]
         signs = np.concatenate([u > 0 for u in pre], axis=1)
         if not len(signs):
-            return X, pre
+            return pre
         keys = signs @ (1 << np.arange(signs.shape[1], dtype=np.int64))  # one integer per pattern
         _, first = np.unique(keys, return_index=True)
         s = signs[first].astype(float)  # (U, neurons): the distinct patterns, their Jacobians at once
@@ -248,7 +246,7 @@ class _Search:
             off += m
         J = np.einsum("ij,pjk->pik", self.Ws[-1], P)
         self.best = max(self.best, float(np.linalg.svd(J, compute_uv=False)[:, 0].max()))
-        return X, pre
+        return pre
 
     def prunable(self, k: int, Q: np.ndarray, active: np.ndarray, open_: np.ndarray) -> bool:
         """Whether no completion can beat the best value: the Frobenius norm (>= the spectral
@@ -265,13 +263,12 @@ class _Search:
         matrices; ||J_D|| is convex in each diagonal entry, so the vertices bound the box)."""
         if k != self.H - 2 or not len(open_) or len(open_) + self.Ws[-2].shape[0] > JOINT_MAX:
             return False
-        bits = ((np.arange(2 ** len(open_))[:, None] >> np.arange(len(open_))[None, :]) & 1).astype(bool)
-        d = np.broadcast_to(sign > 0, (len(bits), len(sign))).copy()
-        d[:, open_] = bits
-        A = np.einsum("ij,pj,jk->pik", self.Ws[k + 1], d.astype(float), Q)  # (2^u, m_last, n)
-        m = self.Ws[-2].shape[0]
-        last = ((np.arange(2 ** m)[:, None] >> np.arange(m)[None, :]) & 1).astype(float)
-        M = np.einsum("oj,qj,pjn->pqon", self.Ws[-1], last, A).reshape(-1, self.Ws[-1].shape[0], Q.shape[1])
+        d = np.broadcast_to(sign > 0, (2 ** len(open_), len(sign))).copy()
+        d[:, open_] = _patterns(len(open_))
+        A = (self.Ws[k + 1][None] * d[:, None, :]) @ Q  # (2^u, m_last, n): W D Q per completion
+        last = _patterns(self.Ws[-2].shape[0]).astype(float)
+        WD = self.Ws[-1][None] * last[:, None, :]  # (2^m, out, m_last): W_H D_H per pattern
+        M = (WD[None] @ A[:, None]).reshape(-1, self.Ws[-1].shape[0], Q.shape[1])
         return _max_norm_at_most(M, self.best)
 
     def bound(self, k: int, Q: np.ndarray, active: np.ndarray, open_: np.ndarray, fro: bool = False) -> float:
@@ -291,9 +288,10 @@ class _Search:
         each = float(np.sum(np.linalg.norm(WH[:, open_], axis=0) * np.linalg.norm(Q[open_], axis=1)))
         return part + min(whole, each)
 
-    def witness_lp(self, G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]] | None:
-        """Points inside {G x <= h} with an inscribed ball of radius > tol (its centre and a few
-        points of the ball), or None when the polyhedron is thinner than tol."""
+    def witness_lp(self, G: np.ndarray, h: np.ndarray) -> list[np.ndarray] | None:
+        """Witnesses inside {G x <= h} with an inscribed ball of radius > tol (its centre and a
+        few points of the ball, as pre-activations), or None when the polyhedron is thinner
+        than tol."""
         if time.perf_counter() > self.deadline:
             raise _Timeout
         self.lps += 1
@@ -305,11 +303,12 @@ class _Search:
         X = np.vstack([x, x + 0.9 * t * u])
         pre = self.pre(X)
         keep = self.inside(pre)
-        return X[keep], [p[keep] for p in pre]
+        return [p[keep] for p in pre]
 
     def layer(self, k: int, Q: np.ndarray, c: np.ndarray, G: np.ndarray, h: np.ndarray,
-              wx: np.ndarray, wp: list[np.ndarray]) -> None:
-        """A region complete through hidden layer k - 1; Q x + c is layer k's pre-activation."""
+              wp: list[np.ndarray]) -> None:
+        """A region complete through hidden layer k - 1; Q x + c is layer k's pre-activation;
+        ``wp`` the witnesses inside it."""
         m = Q.shape[0]
         if self.prunable(k, Q, np.zeros(0, int), np.arange(m)):
             self.pruned += 1
@@ -335,29 +334,29 @@ class _Search:
                 if found is None:
                     sign[i] = -side
                 else:
-                    wx, wp = np.vstack([wx, found[0]]), [np.vstack([u, v]) for u, v in zip(wp, found[1])]
+                    wp = [np.vstack([u, v]) for u, v in zip(wp, found)]
         cut = np.flatnonzero(sign == 0)
         if k == self.H - 1 and len(cut) <= MAX_ENUMERATED:
-            self.last_layer(Q, c, sign, cut, G, h, wx, wp)
+            self.last_layer(Q, c, sign, cut, G, h, wp)
             return
         if k == self.H - 1:  # the largest open contributions first: the bound tightens fastest
             weight = np.linalg.norm(self.Ws[-1][:, cut], axis=0) * np.linalg.norm(Q[cut], axis=1)
             cut = cut[np.argsort(-weight, kind="stable")]
-        self.branch(k, Q, c, sign, cut, 0, G, h, wx, wp)
+        self.branch(k, Q, c, sign, cut, 0, G, h, wp)
 
     def completions(self, Q: np.ndarray, sign: np.ndarray, cut: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every 0/1 completion of the last hidden layer's open neurons ``cut`` (rows of signs,
         +1 / -1) and ||W_H D Q||_2 for each, largest first."""
-        bits = ((np.arange(2 ** len(cut))[:, None] >> np.arange(len(cut))[None, :]) & 1).astype(bool)
+        bits = _patterns(len(cut))
         d = np.broadcast_to(sign > 0, (len(bits), len(sign))).copy()
         d[:, cut] = bits
-        M = np.einsum("om,pm,mn->pon", self.Ws[-1], d.astype(float), Q)
+        M = (self.Ws[-1][None] * d[:, None, :]) @ Q
         norms = _spectral_norms(M, self.best)  # exact above the best value (the only ones used)
         order = np.argsort(-norms, kind="stable")
         return np.where(bits[order], 1, -1), norms[order]
 
     def last_layer(self, Q: np.ndarray, c: np.ndarray, sign: np.ndarray, cut: np.ndarray,
-                   G: np.ndarray, h: np.ndarray, wx: np.ndarray, wp: list[np.ndarray]) -> None:
+                   G: np.ndarray, h: np.ndarray, wp: list[np.ndarray]) -> None:
         """The last hidden layer on a region, best first: its completions sorted by ||J_D||, the
         first realizable one above the best value so far is the region's maximum."""
         signs, norms = self.completions(Q, sign, cut)
@@ -375,7 +374,7 @@ class _Search:
             return
 
     def branch(self, k: int, Q: np.ndarray, c: np.ndarray, sign: np.ndarray, cut: np.ndarray, idx: int,
-               G: np.ndarray, h: np.ndarray, wx: np.ndarray, wp: list[np.ndarray]) -> None:
+               G: np.ndarray, h: np.ndarray, wp: list[np.ndarray]) -> None:
         active = np.flatnonzero(sign > 0)
         if self.prunable(k, Q, active, cut[idx:]) or self.joint_prunable(k, Q, sign, cut[idx:]):
             self.pruned += 1
@@ -388,23 +387,24 @@ class _Search:
                 self.best = max(self.best, float(np.linalg.norm(self.Ws[-1] @ P, 2)))
                 return
             W, b = self.Ws[k + 1], self.bs[k + 1]
-            self.layer(k + 1, W @ P, W @ cp + b, G, h, wx, wp)
+            self.layer(k + 1, W @ P, W @ cp + b, G, h, wp)
             return
         i = cut[idx]
         a, ci = Q[i], c[i]
         for side in (1, -1):
             row, rhs = -side * a, side * ci  # side * (a x + c_i) >= 0
+            G2, h2 = np.vstack([G, row]), np.concatenate([h, [rhs]])
             sel = side * wp[k][:, i] > 0
             if sel.any():
-                wx2, wp2 = wx[sel], [u[sel] for u in wp]
+                wp2 = [u[sel] for u in wp]
             else:
-                found = self.witness_lp(np.vstack([G, row]), np.concatenate([h, [rhs]]))
+                found = self.witness_lp(G2, h2)
                 if found is None:
                     continue
-                wx2, wp2 = found
+                wp2 = found
             sign2 = sign.copy()
             sign2[i] = side
-            self.branch(k, Q, c, sign2, cut, idx + 1, np.vstack([G, row]), np.concatenate([h, [rhs]]), wx2, wp2)
+            self.branch(k, Q, c, sign2, cut, idx + 1, G2, h2, wp2)
 
 
 def exact_lipschitz(weights: NPWeights, points: np.ndarray | None = None, max_neurons: int = 32,
@@ -427,10 +427,10 @@ def exact_lipschitz(weights: NPWeights, points: np.ndarray | None = None, max_ne
         p = np.asarray(points, dtype=float)
         pts += [p, p + rng.standard_normal(p.shape) * p.std(axis=0)]
     search = _Search(Ws, bs, tol, start + time_limit, rng)
-    wx, wp = search.seed(np.concatenate(pts))
+    wp = search.seed(np.concatenate(pts))
     status = "ok"
     try:
-        search.layer(0, Ws[0], bs[0], np.zeros((0, n)), np.zeros(0), wx, wp)
+        search.layer(0, Ws[0], bs[0], np.zeros((0, n)), np.zeros(0), wp)
     except _Timeout:
         status = "time limit"
     seconds = time.perf_counter() - start

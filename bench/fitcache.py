@@ -4,7 +4,7 @@ A fit is keyed by its training identity (``bench.identity.training_id``: the run
 less its test environment, with the sources of the system, the data pipeline and the method), so
 that runs differing only in ``test_noise`` train once, a batched sweep can train ahead for every
 process, and a killed sweep keeps what it trained. A certificate is keyed by the weights' bytes
-(``bench.identity.certificate_key``). Entries are read without pickle (``torch.load`` with
+(``bench.identity.certificate_key``), lip_T by its training set's bytes. Entries are read without pickle (``torch.load`` with
 ``weights_only=True``, JSON): a cache directory shared by others cannot run code here, and an
 entry that does not load as plain tensors and numbers is recomputed.
 """
@@ -75,4 +75,23 @@ def load_certificate(cache_dir: Path, key: str) -> Certificate | None:
     try:
         return Certificate(**json.loads(path.read_text()))
     except (OSError, ValueError, TypeError):  # torn or foreign: certify again
+        return None
+
+
+def _lip_t_path(cache_dir: Path, key: str) -> Path:
+    return cache_dir / f"lipT-{key}.json"
+
+
+def save_immersion(cache_dir: Path, key: str, value: float) -> None:
+    """Keep lip_T of a training set (keyed by its samples' bytes): every run on it reads it back."""
+    write_atomically(_lip_t_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps({"lip_T": value})))
+
+
+def load_immersion(cache_dir: Path, key: str) -> float | None:
+    path = _lip_t_path(cache_dir, key)
+    if not path.exists():
+        return None
+    try:
+        return float(json.loads(path.read_text())["lip_T"])
+    except (OSError, ValueError, TypeError, KeyError):  # torn or foreign: compute again
         return None

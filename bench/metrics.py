@@ -26,6 +26,18 @@ def _mse(err: np.ndarray) -> float:
 Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray]  # y (b, T), x (b, T, n), k_burn, t
 
 
+def estimate_calls(data: Dataset, validation: Validation | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The ``(t, y)`` of the estimates :func:`evaluate` asks for: the test trajectories, with the
+    validation trajectories in the same call where they share the test's grid (the simulated
+    systems), else in a call of their own (a recorded system's)."""
+    t, y = data.t_test, data.y_test
+    if validation is None:
+        return [(t, y)]
+    if np.array_equal(validation[3], t):
+        return [(t, np.concatenate([data.y_test, validation[0]]))]
+    return [(t, y), (validation[3], validation[0])]
+
+
 def evaluate(observer: Observer, data: Dataset, generalized: bool = True,
              validation: Validation | None = None) -> dict[str, float | None]:
     with stage("evaluation"):
@@ -45,13 +57,14 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     methods without validation samples: its loss is ``val_mse``. Angle states (a recorded
     pendulum's) are scored by wrapped differences."""
     angles = data.angle_states
-    y, t = data.y_test, data.t_test
-    same_grid = validation is not None and np.array_equal(validation[3], t)
-    if same_grid:  # one call for both (the simulated systems)
-        y = np.concatenate([data.y_test, validation[0]])
+    (t, y), *rest = estimate_calls(data, validation)
+    same_grid = validation is not None and not rest
     start = time.perf_counter()
     x_all = observer.estimate(t, y)
     per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
+    ahead = getattr(observer, "ahead_seconds_per_step", None)
+    if ahead is not None:  # computed in lockstep with other runs': that lockstep's cost per step
+        per_step = ahead
     x_hat = x_all[:len(data.y_test)]
     k = data.k_burn
     diverged = observer.divergence(x_all)  # the Kalman filters': "" or why; None: not checked

@@ -8,7 +8,8 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
    plain element-wise cvxpy formulation compiled for every network; 2 x 64 by CVXOPT and by the
    structured barrier method; 2 x 256.
 3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory;
-6. the 35-run sweep end to end with its stage profile, against the authors'-style training alone;
+6. the 35-run sweep end to end with its stage profile (and again without lip_exact), against the
+   authors'-style training alone;
 7. appending a row to a table of 10 000 rows against one of 100.
 """
 
@@ -260,6 +261,12 @@ def bench_sweep(author_epochs: int = 300) -> None:
                        cwd=ROOT, check=True)
         start = time.perf_counter() - t0
     status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    with tempfile.TemporaryDirectory() as tmp:  # the same sweep without lip_exact (off by choice)
+        t0 = time.perf_counter()
+        plain = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *SWEEP,
+                                "lipschitz.exact=false", f"results_dir={tmp}/res", f"hydra.sweep.dir={tmp}/sweep"],
+                               cwd=ROOT, capture_output=True, text=True)
+        wall_plain = time.perf_counter() - t0
     # The reference: the authors'-style training of the same 35 networks, one at a time (timed
     # on 2 of them at the paper's epochs and extrapolated), on the paper's data of seed 0.
     from hydra import compose, initialize_config_dir
@@ -280,6 +287,9 @@ def bench_sweep(author_epochs: int = 300) -> None:
     record("sweep", "35-run sweep end to end (batched launcher)", wall, author / wall,
            f"{status}; ratio = the authors'-style training alone of the 35 networks one at a time "
            f"({author:.0f} s, extrapolated from {n_author}) / this sweep's wall time")
+    record("sweep", "the same, lipschitz.exact=false", wall_plain, author / wall_plain,
+           f"{'ok' if plain.returncode == 0 else f'exit {plain.returncode}'}; the certificates of the "
+           "sweep as they were before lip_exact")
     record("sweep", "process start (imports)", start, None, "one python -c 'import bench.run, ...'")
     if exact is not None:
         record("lip_exact", "2x8 networks of the sweep, median per network", float(exact.median()), None,

@@ -4,6 +4,7 @@ and the row it writes (every setting of the run has a column, see :func:`setting
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import math
 import sys
@@ -16,12 +17,19 @@ import torch
 
 from bench.bound import generalization_bound, generalization_bound_corrected, immersion_lipschitz
 from bench.data import Dataset, dataset_for, validation_trajectory
-from bench.fitcache import load_certificate, load_fit, save_certificate, save_fit
+from bench.fitcache import (
+    load_certificate,
+    load_fit,
+    load_immersion,
+    save_certificate,
+    save_fit,
+    save_immersion,
+)
 from bench.identity import certificate_key, run_source, training_id
 from bench.kkl import h2_norm
 from bench.lipschitz import Certificate, certify_many
 from bench.lipschitz_config import LipschitzConfig
-from bench.metrics import evaluate
+from bench.metrics import estimate_calls, evaluate
 from bench.records import flatten
 from bench.stages import stage
 from bench.version import code_version
@@ -73,7 +81,28 @@ def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str | None = No
     return row
 
 
-_LIP_T: dict[tuple[bytes, bytes], float] = {}
+_LIP_T: dict[str, float] = {}
+
+
+def immersion_constant(spec: RunSpec, data: Dataset) -> float:
+    """lip_T of the run's training set (``immersion_lipschitz``: it depends on the noiseless
+    sample only), once per training set: kept in memory and, with the cache on, on disk (a
+    batched sweep computes it while it prepares the data, and its jobs read it back)."""
+    digest = hashlib.sha256()
+    for a in (data.x_train, data.z_train_clean):
+        digest.update(repr(a.shape).encode())
+        digest.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    key = digest.hexdigest()[:24]
+    if key not in _LIP_T:
+        value = load_immersion(spec.cache_dir, key) if spec.cache_dir is not None else None
+        if value is None:
+            value = immersion_lipschitz(data.z_train_clean, data.x_train)
+            if spec.cache_dir is not None:
+                save_immersion(spec.cache_dir, key, value)
+        if len(_LIP_T) > 64:
+            _LIP_T.clear()
+        _LIP_T[key] = value
+    return _LIP_T[key]
 
 
 def network_certificate(spec: RunSpec, weights: list, data: Dataset,
@@ -108,6 +137,41 @@ def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[
     return certs  # type: ignore[return-value]
 
 
+def estimate_ahead(specs: list[RunSpec]) -> int:
+    """Estimate the test and validation trajectories of the model-based filters among ``specs``
+    in lockstep (``methods.kalman_base.estimate_together``: one batch per method, model and
+    grid, every trajectory of every run one filter of it), so that each run's own estimate is
+    then served from memory, at the lockstep's cost per step. A run whose data or filter fails
+    here is left to its job, which fails the same way and records it. Returns how many runs
+    were estimated ahead."""
+    from methods.kalman_base import KalmanObserver, estimate_together
+
+    groups: dict[tuple, list[tuple[Any, Any, Any]]] = {}
+    runs = 0
+    for spec in specs:
+        try:
+            observer = spec.build_observer()
+            if not isinstance(observer, KalmanObserver):
+                continue
+            data = dataset_for(spec)
+            observer.fit(data)
+            calls = estimate_calls(data, validation_trajectory(spec))
+        except Exception:  # noqa: BLE001 - its job records the failure
+            continue
+        runs += 1
+        for t, y in calls:
+            key = (observer.lockstep_key(), np.shape(y)[1:], np.ndim(t) == 1)
+            groups.setdefault(key, []).append((observer, t, y))
+    for calls in groups.values():
+        if len(calls) > 1:
+            try:
+                with stage("evaluation"):
+                    estimate_together(calls)
+            except Exception:  # noqa: BLE001 - each run estimates alone, and records what fails
+                continue
+    return runs
+
+
 def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
                  multipliers: list[np.ndarray] | None = None) -> dict[str, Any]:
     """The Lipschitz columns and Theorem 1's bound of a trained network."""
@@ -119,12 +183,7 @@ def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
                   multipliers: list[np.ndarray] | None) -> dict[str, Any]:
     cert = network_certificate(spec, weights, data, multipliers)
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
-    key = (data.x_train.tobytes(), data.z_train_clean.tobytes())
-    if key not in _LIP_T:  # lip_T depends on the noiseless sample only: once per training set
-        if len(_LIP_T) > 64:
-            _LIP_T.clear()
-        _LIP_T[key] = immersion_lipschitz(data.z_train_clean, data.x_train)
-    lip_T = _LIP_T[key]
+    lip_T = immersion_constant(spec, data)
     D = float(np.linalg.norm(data.x_train, axis=1).max())
     args = (train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2, spec.noise, spec.data.dt,
             spec.alpha, data.eps)

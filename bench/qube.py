@@ -13,7 +13,6 @@ test recording 8 for the best wm, the mlp and the EKF), ``timings.csv`` and ``RE
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -167,4 +166,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from bench.quick_exit import run_and_exit
+
+    run_and_exit(main)

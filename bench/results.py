@@ -163,13 +163,18 @@ def _raw_rows(table: Path, strict: bool) -> tuple[list[dict[str, str]], int]:
     lines = list(csv.reader(io.StringIO(text)))
     if not lines:
         return [], 0
-    header = lines[0]
+    return _parse_rows(table, lines[0], lines[1:], not text.endswith("\n"), strict, first=2)
+
+
+def _parse_rows(table: Path, header: list[str], lines: list[list[str]], torn_tail: bool, strict: bool,
+                first: int) -> tuple[list[dict[str, str]], int]:
+    """:func:`_raw_rows` of the records ``lines`` (the first is line ``first`` of the file)."""
     rows, bad = [], 0
-    torn_tail = not text.endswith("\n")
-    for n, fields in enumerate(lines[1:], start=2):
+    last = first + len(lines) - 1
+    for n, fields in enumerate(lines, start=first):
         if not fields:
             continue
-        if n == len(lines) and torn_tail:
+        if n == last and torn_tail:
             bad += 1  # a line without its newline is an append still being written (or killed)
             continue
         problem = None
@@ -263,11 +268,60 @@ def _parses(value: str, column: str) -> bool:
         return column in BOOL_COLUMNS and value in ("True", "False")
 
 
+# ok_run_ids' reading of each table so far: (file identity, bytes read, the next line's number,
+# header, result).
+_OK_SEEN: dict[Path, tuple[tuple[int, int], int, int, list[str], dict[str, float]]] = {}
+
+
 def ok_run_ids(table: Path) -> dict[str, float]:
     """The run_ids whose last row is ``ok``, with their validation loss (NaN where empty), for
     resuming a sweep. A table that does not parse raises :class:`ResultsFormatError` (a run
-    must not append to it)."""
+    must not append to it).
+
+    Every job of a sweep asks before it runs, so the answer is kept per table and brought up to
+    date from the rows appended since (appends only add whole lines at the end): the cost is the
+    new rows', not the table's. A table rewritten meanwhile (a new column, a compaction: another
+    file, or a shorter one), or a tail not yet complete, is read whole, as the first time."""
     if not table.exists() or _read_header(table) is None:
+        _OK_SEEN.pop(table, None)
         return {}
-    rows = latest_rows(_raw_rows(table, strict=True)[0])
-    return {r["run_id"]: float(r.get("val_mse") or "nan") for r in rows if r.get("status") == "ok"}
+    st = table.stat()
+    ident = (st.st_dev, st.st_ino)
+    seen = _OK_SEEN.get(table)
+    if seen is not None and seen[0] == ident and seen[1] <= st.st_size:
+        _, offset, line, header, done = seen
+        with open(table, "rb") as fh:
+            fh.seek(offset)
+            tail = fh.read().decode()
+        if tail.endswith("\n") or not tail:
+            lines = list(csv.reader(io.StringIO(tail)))
+            with open(table, newline="") as fh:  # the header, in case the file was rewritten in place
+                same_header = next(csv.reader(fh), None) == header
+            if same_header:
+                rows, _ = _parse_rows(table, header, lines, False, True, first=line)
+                done = dict(done)
+                _apply_ok(done, rows)
+                _OK_SEEN[table] = (ident, offset + len(tail.encode()), line + len(lines), header, done)
+                return dict(done)
+    with open(table, "rb") as fh:
+        raw = fh.read()
+    text = raw.decode()
+    lines = list(csv.reader(io.StringIO(text)))
+    header = lines[0]
+    rows, _ = _parse_rows(table, header, lines[1:], not text.endswith("\n"), True, first=2)
+    done: dict[str, float] = {}
+    _apply_ok(done, rows)
+    if text.endswith("\n"):
+        _OK_SEEN[table] = (ident, len(raw), len(lines) + 1, header, done)
+    else:  # an append being written: read whole again next time
+        _OK_SEEN.pop(table, None)
+    return dict(done)
+
+
+def _apply_ok(done: dict[str, float], rows: list[dict[str, str]]) -> None:
+    """Bring ``done`` up to date with rows in file order: a run's last row decides."""
+    for r in rows:
+        if r.get("status") == "ok":
+            done[r["run_id"]] = float(r.get("val_mse") or "nan")
+        else:
+            done.pop(r["run_id"], None)

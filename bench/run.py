@@ -284,4 +284,6 @@ def cli() -> None:
 
 
 if __name__ == "__main__":
-    cli()
+    from bench.quick_exit import run_and_exit
+
+    run_and_exit(cli)

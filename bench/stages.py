@@ -1,7 +1,7 @@
 """Stage timers for ``bench.perf``'s profile of a sweep: where a sweep's time goes.
 
 With ``KKL_PROFILE=PATH`` in the environment, every timed block appends one JSON line
-``{"stage": NAME, "seconds": S, "pid": PID}`` to PATH (processes of a sweep append to the same
+``{"stage": NAME, "seconds": S, "pid": PID, "end": UNIX_TIME}`` to PATH (processes of a sweep append to the same
 file); without it, :func:`stage` costs one dictionary lookup. Times are exclusive: a block's time
 excludes the stages timed inside it (evaluation excludes the filtering it calls)."""
 
@@ -32,7 +32,8 @@ def stage(name: str) -> Iterator[None]:
         if _STACK:
             _STACK[-1] += total
         with open(path, "a") as fh:
-            fh.write(json.dumps({"stage": name, "seconds": total - nested, "pid": os.getpid()}) + "\n")
+            fh.write(json.dumps({"stage": name, "seconds": total - nested, "pid": os.getpid(),
+                                 "end": time.time()}) + "\n")
 
 
 def read(path: str) -> dict[str, float]:

@@ -9,6 +9,7 @@ import sys
 import time
 import warnings
 from collections import defaultdict
+from concurrent.futures import as_completed
 from dataclasses import asdict
 from typing import Any
 
@@ -17,7 +18,9 @@ from omegaconf import DictConfig
 from bench.config import RunSpec, resolve
 from bench.data import dataset_for
 from bench.fitcache import fit_path, save_fit
+from bench.pool import Workers
 from bench.results import TABLE_NAME, ok_run_ids
+from methods.base import NeuralMethodConfig
 
 
 def spec_of(job_config: DictConfig) -> RunSpec:
@@ -27,78 +30,116 @@ def spec_of(job_config: DictConfig) -> RunSpec:
         return resolve(job_config)
 
 
-def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> float:
-    """Train one stack, write each member's fit and certificate to the cache (the certificate
-    once per network here, not once per run that shares it)."""
+def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> list[int]:
+    """Train one stack and write each member's fit to the cache; the positions of the members
+    that trained (a failed member's fit records its failure, and its job says so)."""
     import torch
 
-    from bench.pipeline import network_certificates
     from methods.base import fit_together
 
     torch.set_num_threads(1)
     kept = []
-    for spec, key in zip(specs, keys):
+    for i, spec in enumerate(specs):
         try:
-            kept.append((spec, key, dataset_for(spec)))
+            kept.append((i, spec, dataset_for(spec)))
         except Exception:  # noqa: BLE001 - the job records it as its own failed row
             continue
     if not kept:
-        return 0.0
-    specs, keys, datasets = (list(t) for t in zip(*kept))
+        return []
+    index, specs, datasets = (list(t) for t in zip(*kept))
     observers = [s.build_observer() for s in specs]
-    start = time.perf_counter()
     reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
-    for spec, key, obs, rep in zip(specs, keys, observers, reports):
-        save_fit(spec.cache_dir, key, obs, rep)  # type: ignore[arg-type]
-    good = [i for i, rep in enumerate(reports) if rep.error is None]  # a failed fit: its job says so
-    try:
-        network_certificates([specs[i] for i in good], [observers[i].weights for i in good],
-                             [datasets[i] for i in good], [observers[i].lipsdp_log_multipliers() for i in good])
-    except Exception:  # noqa: BLE001 - each job certifies again and records a failure
-        pass
-    return time.perf_counter() - start
+    for spec, i, obs, rep in zip(specs, index, observers, reports):
+        save_fit(spec.cache_dir, keys[i], obs, rep)  # type: ignore[arg-type]
+    return [i for i, rep in zip(index, reports) if rep.error is None]
 
 
-def _simulate(spec: RunSpec) -> None:
-    """Into the caches; the data set itself is not sent back to the parent. A simulation that
-    fails (a blow-up) is left to its job, which records it as a failed row."""
+def _certify(specs: list[RunSpec], keys: list[str]) -> None:
+    """Certify trained networks from the fit cache into the certificate cache (once per
+    network, not once per run that shares it); a failure is left to the jobs, which certify
+    again and record it."""
+    from threadpoolctl import threadpool_limits
+
+    from bench.fitcache import load_fit
+    from bench.pipeline import network_certificates
+
     try:
-        dataset_for(spec)
+        observers, datasets = [], []
+        for spec, key in zip(specs, keys):
+            obs = spec.build_observer()
+            if load_fit(spec.cache_dir, key, obs) is None:  # type: ignore[arg-type]
+                return
+            observers.append(obs)
+            datasets.append(dataset_for(spec))
+        with threadpool_limits(1):
+            network_certificates(specs, [o.weights for o in observers], datasets,
+                                 [o.lipsdp_log_multipliers() for o in observers])
     except Exception:  # noqa: BLE001
         pass
 
 
-def _simulate_once(specs: list[RunSpec], n_jobs: int) -> None:
-    """Simulate each distinct seed's trajectories once, seeds spread over the processes, into the
-    trajectory cache, before the stacks start (they would otherwise all simulate the same seeds
-    at the same time)."""
-    distinct: dict[str, RunSpec] = {}
-    for spec in specs:
-        distinct.setdefault(repr((spec.system, spec.data, spec.seed, str(spec.results_dir))), spec)
-    jobs = list(distinct.values())
-    if n_jobs > 1 and len(jobs) > 1:
-        from joblib import Parallel, delayed
+def _prepare(spec: RunSpec) -> None:
+    """A data set into the caches (its trajectories; lip_T of a network's training set); nothing
+    is sent back to the launcher. A simulation that fails (a blow-up) is left to its job, which
+    records it as a failed row."""
+    from bench.pipeline import immersion_constant
 
-        Parallel(n_jobs=min(n_jobs, len(jobs)))(delayed(_simulate)(s) for s in jobs)
-    else:
-        for spec in jobs:
-            _simulate(spec)
+    try:
+        data = dataset_for(spec)
+        if isinstance(spec.method, NeuralMethodConfig):
+            immersion_constant(spec, data)
+    except Exception:  # noqa: BLE001
+        pass
 
 
-def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[str, Any]:
-    """Train, in stacks, the networks of ``specs`` that have neither an ok row nor a cached fit."""
+def data_key(spec: RunSpec) -> str:
+    """What a run's trajectories and lip_T depend on (not its noise levels)."""
+    return repr((spec.system, spec.data, spec.kkl, spec.seed, str(spec.results_dir), spec.cache))
+
+
+# Networks per certificate task: small enough for the two processes to share the certificates
+# evenly (lip_exact's time varies tenfold between networks), large enough to keep the lower
+# bounds' ascents stacked.
+CERTIFY_GROUP = 3
+
+
+def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128,
+           workers: Workers | None = None) -> dict[str, Any]:
+    """Prepare the data of ``specs`` (each distinct data set once) and train, in stacks, the
+    networks that have neither an ok row nor a cached fit, then certify them; in ``workers``
+    (made here if None). The stacks start longest first; a finished stack's certificates are
+    tasks that whichever process is free takes."""
+    own = workers is None
+    workers = workers if workers is not None else Workers(n_jobs)
+    try:
+        return _prefit(specs, max_stack, workers)
+    finally:
+        if own:
+            workers.close()
+
+
+def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str, Any]:
     from bench.identity import run_id, training_id
-    from methods.base import NeuralMethodConfig
 
+    start = time.perf_counter()
+    # The runs still to do, networks first (a network's data set also gets its lip_T): each new
+    # data set among them is submitted as soon as it is found, so that the workers simulate
+    # while this process works out what to train.
+    order = sorted(range(len(specs)), key=lambda i: not isinstance(specs[i].method, NeuralMethodConfig))
+    prepared: dict[str, Any] = {}
     todo: dict[str, RunSpec] = {}
     done: dict[Any, dict[str, float]] = {}
-    for spec in specs:
-        if not isinstance(spec.method, NeuralMethodConfig) or not spec.cache:
+    for spec in (specs[i] for i in order):
+        if not spec.cache:
             continue
         table = spec.results_dir / TABLE_NAME
         if table not in done:
             done[table] = ok_run_ids(table)  # once per table, not once per spec
         if not spec.force and run_id(spec) in done[table]:
+            continue
+        if data_key(spec) not in prepared:
+            prepared[data_key(spec)] = workers.submit(_prepare, spec)
+        if not isinstance(spec.method, NeuralMethodConfig):
             continue
         key = training_id(spec)
         if not fit_path(spec.cache_dir, key).exists():
@@ -110,6 +151,7 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
                 spec.data.m, spec.data.val_fraction, spec.kkl.n_z, spec.system.n, str(spec.results_dir))
         groups[arch].append(key)
     chunks: list[list[str]] = []
+    n_jobs = workers.n_jobs
     for keys in groups.values():
         # a stack's step costs about the same for 18 networks as for 35: split a group across the
         # processes only when there are fewer groups than processes to keep them busy
@@ -117,24 +159,27 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128) -> dict[
         n_chunks = max(-(-len(keys) // max_stack), spread)
         size = -(-len(keys) // n_chunks)
         chunks += [keys[i:i + size] for i in range(0, len(keys), size)]
+    for f in prepared.values():
+        f.result()
     if not chunks:
-        return {"trained": 0, "stacks": 0, "seconds": 0.0}
-    start = time.perf_counter()
-    _simulate_once(list(todo.values()), n_jobs)
+        return {"trained": 0, "stacks": 0, "seconds": time.perf_counter() - start}
     print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
           f"{min(n_jobs, len(chunks))} processes", file=sys.stderr)
     # Longest first (a method's ``train_cost`` hint times the stack's size): the processes take
     # the stacks in turn, and a long one last would keep one process busy while the other idles.
     chunks.sort(key=lambda c: -len(c) * getattr(type(todo[c[0]].method), "train_cost", 1.0))
-    jobs = [([todo[k] for k in chunk], chunk, f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)")
-            for i, chunk in enumerate(chunks)]
-    if n_jobs > 1 and len(jobs) > 1:
-        from joblib import Parallel, delayed
-
-        Parallel(n_jobs=min(n_jobs, len(jobs)))(delayed(_train_chunk)(*job) for job in jobs)
-    else:
-        for job in jobs:
-            _train_chunk(*job)
+    trains = {workers.submit(_train_chunk, [todo[k] for k in chunk], chunk,
+                             f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)"): chunk
+              for i, chunk in enumerate(chunks)}
+    certs = []
+    for f in as_completed(trains):
+        chunk = trains[f]
+        trained = [chunk[i] for i in f.result()]
+        for i in range(0, len(trained), CERTIFY_GROUP):
+            part = trained[i:i + CERTIFY_GROUP]
+            certs.append(workers.submit(_certify, [todo[k] for k in part], part))
+    for f in certs:
+        f.result()
     seconds = time.perf_counter() - start
     print(f"[prefit] done in {seconds:.1f} s", file=sys.stderr)
     return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}

@@ -80,6 +80,9 @@ class NeuralMethodConfig(MethodConfig):
 
     trains: ClassVar[bool] = True
     hidden: list[int] = setting([8, 8], ge=1, doc="hidden widths")
+    scale_states: bool = setting(False, doc="train on the states standardized by the training samples' "
+                                 "mean and standard deviation (per state; the saved network maps back to "
+                                 "physical units, and a prior bound gamma holds for the standardized map)")
 
     def check(self, key: str) -> None:
         if not self.hidden:
@@ -141,6 +144,7 @@ class NeuralKKLObserver(Observer):
         self.train_cfg = train
         self.weights: list[tuple[np.ndarray, np.ndarray]] | None = None
         self.state: dict[str, torch.Tensor] = {}
+        self.scale_states = False  # method.scale_states (set by the run's spec)
 
     # --- what a subclass provides -------------------------------------------------------------
     @classmethod
@@ -214,14 +218,23 @@ def fit_together(
         raise ValueError("fit_together: members must share one method and architecture")
     if len({d.z_train.shape for d in datasets}) != 1:
         raise ValueError("fit_together: members' training sets must have one shape")
+    if len({m.scale_states for m in members}) != 1:
+        raise ValueError("fit_together: members must share method.scale_states")
     stack = cls.build_stack(members)
     f64 = torch.float64
     z_tr = torch.as_tensor(np.stack([d.z_train for d in datasets]), dtype=f64)
     x_tr = torch.as_tensor(np.stack([d.x_train for d in datasets]), dtype=f64)
     z_va = torch.as_tensor(np.stack([d.z_val for d in datasets]), dtype=f64)
     x_va = torch.as_tensor(np.stack([d.x_val for d in datasets]), dtype=f64)
+    scaled = members[0].scale_states
+    if scaled:  # method.scale_states: each member learns (x - mean) / std of its own training samples
+        shift = x_tr.mean(1, keepdim=True)
+        spread = x_tr.std(1, keepdim=True)
+        spread = torch.where(spread > 0, spread, torch.ones_like(spread))  # a constant state stays as it is
+        x_tr, x_va = (x_tr - shift) / spread, (x_va - shift) / spread
     for k, (member, d) in enumerate(zip(members, datasets, strict=False)):
-        member.init_member(stack, k, member.init_generator(), torch.as_tensor(d.x_train.mean(0)))
+        out_bias = torch.zeros(d.x_train.shape[1], dtype=f64) if scaled else torch.as_tensor(d.x_train.mean(0))
+        member.init_member(stack, k, member.init_generator(), out_bias)
     with stage("training"):
         result = train_stack(
             stack, z_tr, x_tr, z_va, x_va, members[0].train_cfg,
@@ -233,11 +246,21 @@ def fit_together(
     K = len(members)
     n_params = sum(p.numel() for p in stack.parameters()) // K
     reports = []
-    for k, member in enumerate(members):
+    for k, (member, d) in enumerate(zip(members, datasets, strict=True)):
         member.weights = [(W[k].detach().numpy().copy(), b[k].detach().numpy().copy()) for W, b in weights]
         member.state = _member_state(stack, k)
+        train_mse, val_mse = float(result.train_mse[k]), float(result.val_mse[k])
+        if scaled:
+            # Back to physical units, folded into the output layer: x = std * f(z) + mean. The
+            # losses reported are then the physical ones, as for every other network.
+            s, mu = spread[k, 0].numpy(), shift[k, 0].numpy()
+            W_out, b_out = member.weights[-1]
+            member.weights[-1] = (s[:, None] * W_out, s * b_out + mu)
+            member.state["out_scale"], member.state["out_shift"] = spread[k, 0].clone(), shift[k, 0].clone()
+            train_mse, val_mse = (float(np.mean(np.sum((numpy_forward(zz, member.weights) - xx) ** 2, -1)))
+                                  for zz, xx in ((d.z_train, d.x_train), (d.z_val, d.x_val)))
         reports.append(FitReport(
-            train_mse=float(result.train_mse[k]), val_mse=float(result.val_mse[k]),
+            train_mse=train_mse, val_mse=val_mse,
             n_params=n_params, fit_seconds=result.seconds / K, history=result.history[k],
             error=result.failed[k] if result.failed else None,
         ))

@@ -16,7 +16,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 
 from bench.records import ConfigError
 from methods.base import BuildContext
-from methods.kalman_base import KalmanConfig, KalmanObserver
+from methods.kalman_base import FilterParams, KalmanConfig, KalmanObserver
 from methods.model_step import rk4_step_jacobian
 from systems.base import System
 
@@ -60,16 +60,18 @@ class EKFObserver(KalmanObserver):
     def update_args(self) -> tuple:
         return (self.h_jacobian, self.hx)
 
-    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
+    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None,
+                    params: FilterParams | None = None) -> np.ndarray:
         """filterpy's ExtendedKalmanFilter.update and predict for a batch of filters: x (B, n),
-        P (B, n, n), measurements y (B, T) (or (B, T, p)), the model's steps dt or ``steps``."""
+        P (B, n, n), measurements y (B, T) (or (B, T, p)), the model's steps dt or ``steps``;
+        each filter's own x0, P0, q and R in ``params`` (default: this observer's)."""
         B, T = y.shape[:2]
         n, p = self.system.n, self.system.n_y
         Y = y.reshape(B, T, p)
         eye = np.eye(n)
-        Q, R = self.q * eye, self.R
-        x = np.repeat(self.x0[None], B, axis=0)
-        P = np.repeat(self.P0[None], B, axis=0)
+        x, P, q, r = self.filter_params(B) if params is None else params
+        Q, R = q[:, None, None] * eye, r[:, None, None]  # (B, n, n), (B, 1, 1)
+        x, P = x.copy(), P.copy()
         out = np.empty((B, T, n))
         traces = np.empty((T, B))
         for k in range(T):
@@ -87,7 +89,7 @@ class EKFObserver(KalmanObserver):
             if k < T - 1:
                 x, F = rk4_step_jacobian(self.model, x, self.step_of(steps, k), self.n_sub)
                 P = F @ P @ F.transpose(0, 2, 1) + Q
-        self.max_trace = float(np.max(traces)) if np.all(np.isfinite(traces)) else np.inf
+        self.set_traces(traces)
         return out
 
     def predict_all(self, filters: list[_NonlinearEKF], dt: float | np.ndarray) -> None:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -84,6 +86,14 @@ def tuned_q(system: str, method: str, sigma: float) -> float | None:
     return entries[float(nearest)]
 
 
+# Each filter's initial state (B, n), covariance (B, n, n), q (B,) and R (B,).
+FilterParams = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+# Estimates computed ahead, in lockstep with other runs' (:func:`estimate_together`), by their
+# inputs (:meth:`KalmanObserver.input_key`): the estimate, its max_trace, seconds per step.
+_AHEAD: dict[str, tuple[np.ndarray, float, float]] = {}
+
+
 DIVERGED_RANGE = 20.0  # an estimate this many training spreads from the initial guess has diverged
 DIVERGED_TRACE = 1e6  # and so has a covariance whose trace grew this many times P0's
 
@@ -100,6 +110,8 @@ class KalmanObserver(Observer):
         self.x0: np.ndarray | None = None
         self.P0: np.ndarray | None = None
         self.max_trace = 0.0  # the largest trace(P) of the last estimate, over trajectories and steps
+        self.trace_max = np.zeros(0)  # and per trajectory
+        self.ahead_seconds_per_step: float | None = None  # the last estimate was computed ahead at this cost
 
     def fit(self, data: Dataset) -> FitReport:
         """Nothing is learned: the initial guess and P0 come from the training trajectory."""
@@ -142,8 +154,40 @@ class KalmanObserver(Observer):
         against (equal to 1e-10)."""
         if self.x0 is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
+        ahead = _AHEAD.pop(self.input_key(t, y), None)
+        if ahead is not None:  # computed in lockstep with other runs' (estimate_together)
+            x_hat, self.max_trace, self.ahead_seconds_per_step = ahead
+            return x_hat
+        self.ahead_seconds_per_step = None
         y = self._outputs(y)
         return self.run_batched(y, self._steps(t, y.shape[0], y.shape[1]))
+
+    def filter_params(self, batch: int) -> FilterParams:
+        """This observer's x0, P0, q and R for ``batch`` filters (new arrays)."""
+        assert self.x0 is not None and self.P0 is not None
+        return (np.repeat(self.x0[None], batch, axis=0), np.repeat(self.P0[None], batch, axis=0),
+                np.full(batch, self.q), np.full(batch, self.R))
+
+    def set_traces(self, traces: np.ndarray) -> None:
+        """Keep the largest trace(P) of an estimate (``traces (T, B)``), overall and per filter."""
+        finite = np.all(np.isfinite(traces), axis=0)
+        self.trace_max = np.where(finite, np.max(traces, axis=0), np.inf)
+        self.max_trace = float(np.max(self.trace_max)) if len(self.trace_max) else 0.0
+
+    def lockstep_key(self) -> tuple:
+        """What filters must share to run in one lockstep (:func:`estimate_together`): the
+        method, the model and its parameters, the integration; not x0, P0, q or R."""
+        return (type(self).__name__, type(self.model).__name__, repr(sorted(self.model.params().items())),
+                repr(sorted(self.model.option_values().items())), self.n_sub, self.dt)
+
+    def input_key(self, t: np.ndarray | None, y: np.ndarray) -> str:
+        """An estimate's inputs, as a key: the observer's settings and what it estimates from."""
+        digest = hashlib.sha256(repr((self.lockstep_key(), self.q, self.R)).encode())
+        for a in (self.x0, self.P0, y, t):
+            a = np.zeros(0) if a is None else np.ascontiguousarray(a, dtype=float)
+            digest.update(repr(a.shape).encode())
+            digest.update(a.tobytes())
+        return digest.hexdigest()
 
     def _outputs(self, y: np.ndarray) -> np.ndarray:
         """y as ``(batch, T)`` (one output) or ``(batch, T, p)``."""
@@ -191,3 +235,48 @@ class KalmanObserver(Observer):
 
     def settings(self) -> dict[str, Any]:
         return {"q": self.q, "p0": self.p0, "R": self.R, "n_sub": self.n_sub}
+
+
+def estimate_together(calls: list[tuple[KalmanObserver, np.ndarray | None, np.ndarray]]) -> list[np.ndarray]:
+    """Several filters' estimates (``(observer, t, y)`` each, as :meth:`KalmanObserver.estimate`
+    takes them) advanced in one lockstep: every trajectory of every call is one filter of one
+    batch, with its own x0, P0, q and R, so that the per-step cost of the numpy calls is paid
+    once for all of them. The observers must share :meth:`KalmanObserver.lockstep_key` and the
+    number of time steps; each estimate equals the observer's own (tested) and each observer
+    gets the max_trace of its own trajectories. The answers are also kept for the observers'
+    next :meth:`~KalmanObserver.estimate` of the same inputs (the run's own call), with the
+    lockstep's seconds per step and trajectory."""
+    first = calls[0][0]
+    ys, steps, params = [], [], []
+    for obs, t, y in calls:
+        if obs.lockstep_key() != first.lockstep_key():
+            raise ValueError("estimate_together: the filters differ in method, model or integration")
+        if obs.x0 is None:
+            raise RuntimeError(f"{obs.name}: estimate() before fit()")
+        yy = obs._outputs(y)
+        ys.append(yy)
+        steps.append(obs._steps(t, yy.shape[0], yy.shape[1]))
+        params.append(obs.filter_params(yy.shape[0]))
+    if len({y.shape[1:] for y in ys}) != 1 or len({s is None for s in steps}) != 1:
+        raise ValueError("estimate_together: the calls differ in their number of steps or time grid")
+    start = time.perf_counter()
+    Y = np.concatenate(ys)
+    S = None if steps[0] is None else np.concatenate(steps)
+    P = tuple(np.concatenate([pp[i] for pp in params]) for i in range(4))
+    x_all = first.run_batched(Y, S, P)  # type: ignore[arg-type]
+    per_step = (time.perf_counter() - start) / (Y.shape[0] * Y.shape[1])
+    traces, out, at = first.trace_max, [], 0
+    for (obs, t, y), yy in zip(calls, ys, strict=True):
+        b = yy.shape[0]
+        x_hat = x_all[at:at + b]
+        own = traces[at:at + b]
+        max_trace = float(np.max(own)) if len(own) else 0.0
+        at += b
+        _AHEAD[obs.input_key(t, y)] = (x_hat, max_trace, per_step)
+        out.append(x_hat)
+    return out
+
+
+def forget_ahead() -> None:
+    """Drop the estimates computed ahead that no run asked for (a run that failed first)."""
+    _AHEAD.clear()

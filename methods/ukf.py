@@ -17,7 +17,7 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 from bench.kkl import KKLFilter
 from bench.records import setting
 from methods.base import BuildContext
-from methods.kalman_base import KalmanConfig, KalmanObserver
+from methods.kalman_base import FilterParams, KalmanConfig, KalmanObserver
 from methods.model_step import rk4_step
 from systems.base import System
 
@@ -67,18 +67,19 @@ class UKFObserver(KalmanObserver):
         ukf.P = self.P0.copy()
         return ukf
 
-    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
+    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None,
+                    params: FilterParams | None = None) -> np.ndarray:
         """filterpy's UnscentedKalmanFilter (Merwe points, its weights) for a batch of filters:
         x (B, n), P (B, n, n), sigma points (B, 2n + 1, n), measurements y (B, T) (or
-        (B, T, p)), the model's steps dt or ``steps``."""
+        (B, T, p)), the model's steps dt or ``steps``; each filter's own x0, P0, q and R in
+        ``params`` (default: this observer's)."""
         B, T = y.shape[:2]
         n, p = self.system.n, self.system.n_y
         points = MerweScaledSigmaPoints(n, alpha=self.alpha, beta=2.0, kappa=3.0 - n)
         Wm, Wc = points.Wm, points.Wc
         scale = points.alpha ** 2 * (n + points.kappa)  # lambda + n
-        Q = self.q * np.eye(n)
-        x = np.repeat(self.x0[None], B, axis=0)
-        P = np.repeat(self.P0[None], B, axis=0)
+        x, P, q, R = self.filter_params(B) if params is None else params
+        Q = q[:, None, None] * np.eye(n)  # (B, n, n)
         # The first predict (filterpy's order: predict before update), from the prior's points;
         # then P is reset to P0 and the points stay those of the predicted (x, P).
         sigmas = self._sigma_points(x, P, scale)
@@ -91,7 +92,7 @@ class UKFObserver(KalmanObserver):
                 h = self.model.h(sigmas)  # (B, 2n + 1)
                 zp = h @ Wm
                 dz = h - zp[:, None]
-                S = (dz * dz) @ Wc + self.R
+                S = (dz * dz) @ Wc + R
                 dx = sigmas - x[:, None]
                 Pxz = np.einsum("i,bij,bi->bj", Wc, dx, dz)
                 K = Pxz * (1.0 / S)[:, None]
@@ -101,7 +102,7 @@ class UKFObserver(KalmanObserver):
                 h = self.model.h(sigmas)  # (B, 2n + 1, p)
                 zp = np.einsum("i,bip->bp", Wm, h)
                 dz = h - zp[:, None]
-                S = np.einsum("bip,i,biq->bpq", dz, Wc, dz) + self.R * np.eye(p)
+                S = np.einsum("bip,i,biq->bpq", dz, Wc, dz) + R[:, None, None] * np.eye(p)
                 Pxz = np.einsum("i,bij,bip->bjp", Wc, sigmas - x[:, None], dz)
                 K = Pxz @ np.linalg.inv(S)
                 x = x + (K @ (y[:, k] - zp)[..., None])[..., 0]
@@ -114,7 +115,7 @@ class UKFObserver(KalmanObserver):
                                       self.n_sub)
                 x, P = self._unscented(propagated, Wm, Wc, Q)
                 sigmas = self._sigma_points(x, P, scale)  # filterpy's predict redraws the points
-        self.max_trace = float(np.max(traces)) if np.all(np.isfinite(traces)) else np.inf
+        self.set_traces(traces)
         return out
 
     @staticmethod
@@ -123,6 +124,9 @@ class UKFObserver(KalmanObserver):
         x = np.einsum("i,bij->bj", Wm, sigmas)
         d = sigmas - x[:, None]
         return x, np.einsum("bij,i,bik->bjk", d, Wc, d) + Q
+
+    def lockstep_key(self) -> tuple:
+        return (*super().lockstep_key(), self.alpha)
 
     def _sigma_points(self, x: np.ndarray, P: np.ndarray, scale: float) -> np.ndarray:
         """Merwe's points x, x + U_k, x - U_k with U the upper Cholesky factor of scale * P;

@@ -35,8 +35,15 @@ class WMObserver(BoundedKKLObserver):
         stack.init_member(k, gen, out_bias)
 
     def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
-        """log T_l = log gamma + 2 s_l (methods.lbdn.structural_log_multipliers), the trained s_l."""
+        """log T_l = log gamma + 2 s_l (methods.lbdn.structural_log_multipliers), the trained s_l.
+        With ``method.scale_states`` the saved network is diag(std) f + mean, f the WM network:
+        its LMI holds at rho = c^2 gamma^2 with T_l times c^2, c = max std (the LMI is linear in
+        (rho, T) and W_L^T diag(std)^2 W_L <= c^2 W_L^T W_L), so log T_l gains 2 log c."""
         if not self.state:
             return None
         s = [self.state[f"s.{i}"] for i in range(len(self.hidden))]
-        return structural_log_multipliers(self.gamma, [np.asarray(si, dtype=np.float64) for si in s])
+        logs = structural_log_multipliers(self.gamma, [np.asarray(si, dtype=np.float64) for si in s])
+        if "out_scale" in self.state:
+            c = float(np.max(np.asarray(self.state["out_scale"], dtype=np.float64)))
+            logs = [lt + 2.0 * np.log(c) for lt in logs]
+        return logs

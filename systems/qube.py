@@ -101,10 +101,12 @@ class Qube(RecordedSystem):
     default_train_files: ClassVar[tuple[int, ...]] = (1, 2, 3, 4, 5, 6, 7)
     default_test_files: ClassVar[tuple[int, ...]] = (8, 9, 10)
     # 32-32 ReLU networks: the default 8-8 of the simulated systems underfits the recordings.
+    # Standardized states (method.scale_states): the rates are 10-25 times the angles, and one
+    # unweighted loss (and one Lipschitz bound) on physical units spends the fit on the rates.
     # The Kalman filters' q: the lowest val_mse (on the training recordings) over q in
     # {1e-6, ..., 1e-2}; R's floor is the encoders' quantization (2 pi / 1024 / sqrt 12 ~ 2e-3 rad).
     method_defaults: ClassVar[dict[str, dict[str, Any]]] = {
-        **{name: {"hidden": [32, 32]} for name in ("wm", "mlp", "pon", "sn", "orth", "aol")},
+        **{name: {"hidden": [32, 32], "scale_states": True} for name in ("wm", "mlp", "pon", "sn", "orth", "aol")},
         "ekf": {"q": 1e-5, "r_floor": 1e-5}, "ukf": {"q": 1e-6, "r_floor": 1e-5}}
 
     # --- the model ---------------------------------------------------------------------------

@@ -29,6 +29,40 @@ def test_batched_filters_equal_filterpy(tmp_path, system: str, method: str) -> N
     np.testing.assert_allclose(batched, reference, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.parametrize("method", ["ekf", "ukf"])
+def test_filters_in_lockstep_equal_each_run_alone(tmp_path, method: str) -> None:
+    """estimate_together: the filters of runs with other seeds (x0, P0), test noises (R) and q,
+    advanced as one batch, give each run's own estimate and covariance trace; the run's next
+    estimate of the same inputs is then served from the lockstep."""
+    from methods.kalman_base import _AHEAD, estimate_together, forget_ahead
+
+    base = [f"method={method}", "data.t_end=40", "data.m=200", "data.burn_in=10", "data.n_test=2",
+            "data.t_test=20", f"results_dir={tmp_path}"]
+    runs = []
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        for seed, sigma, q in ((0, 0.5, 1e-4), (1, 3.0, 1e-2), (2, 0.1, 0.0)):
+            spec = resolve(compose(config_name="config", overrides=[*base, f"seed={seed}",
+                                                                     f"test_noise={sigma}", f"method.q={q}"]))
+            data = dataset_for(spec)
+            obs = spec.build_observer()
+            obs.fit(data)
+            runs.append((obs, data))
+    alone = []
+    for obs, data in runs:
+        alone.append((obs.estimate(data.t_test, data.y_test), obs.max_trace))
+    together = estimate_together([(obs, data.t_test, data.y_test) for obs, data in runs])
+    for (x_alone, _), x in zip(alone, together, strict=True):
+        np.testing.assert_allclose(x, x_alone, rtol=1e-12, atol=1e-12)
+    assert len(_AHEAD) == 3
+    for (obs, data), (x_alone, trace) in zip(runs, alone, strict=True):
+        served = obs.estimate(data.t_test, data.y_test)
+        np.testing.assert_allclose(served, x_alone, rtol=1e-12, atol=1e-12)
+        assert obs.max_trace == pytest.approx(trace, rel=1e-12) and obs.ahead_seconds_per_step > 0
+    assert not _AHEAD  # each served once
+    assert runs[0][0].estimate(runs[0][1].t_test, runs[0][1].y_test) is not None and runs[0][0].ahead_seconds_per_step is None
+    forget_ahead()
+
+
 def test_the_tuned_q_is_the_nearest_tabulated_sigmas(tmp_path, monkeypatch) -> None:
     import methods.kalman_base as kb
 

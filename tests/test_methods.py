@@ -105,3 +105,40 @@ def test_ekf_with_a_wrong_model_does_worse(tmp_path: Path) -> None:
     true = run(tmp_path / "a", *base)
     wrong = run(tmp_path / "b", *base, "+method.model.rho=20.0")
     assert wrong["test_rmse"] > 1.5 * true["test_rmse"], (true["test_rmse"], wrong["test_rmse"])
+
+
+@pytest.mark.parametrize("method", ["mlp", "wm"])
+def test_scale_states_trains_on_standardized_states_and_saves_physical_units(tmp_path: Path, method: str) -> None:
+    """method.scale_states: the network trained on the raw states is the one trained (without it)
+    on the states standardized by hand, its output layer scaled back; the reported losses are in
+    physical units; for wm the certified constant is at most gamma times the largest spread."""
+    from dataclasses import replace
+
+    from bench.data import dataset_for
+    from bench.lipschitz import certify
+    from methods.base import fit_together
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[*TINY, f"method={method}", "gamma=3",
+                                                       f"results_dir={tmp_path}", "train.epochs=5"])
+    spec = resolve(cfg)
+    data = dataset_for(spec)
+    mean, std = data.x_train.mean(0), data.x_train.std(0, ddof=1)
+    by_hand = replace(data, x_train=(data.x_train - mean) / std, x_val=(data.x_val - mean) / std)
+    plain, scaled = spec.build_observer(), spec.build_observer()
+    scaled.scale_states = True
+    fit_together([plain], [by_hand], progress=False)
+    report = fit_together([scaled], [data], progress=False)[0]
+    (W, b), (Ws, bs) = plain.weights[-1], scaled.weights[-1]
+    assert np.allclose(std[:, None] * W, Ws, rtol=1e-7, atol=1e-9) and np.allclose(std * b + mean, bs, rtol=1e-7)
+    for (A, a), (B, c) in zip(plain.weights[:-1], scaled.weights[:-1]):
+        assert np.allclose(A, B, rtol=1e-7, atol=1e-9) and np.allclose(a, c, rtol=1e-7, atol=1e-9)
+    x_hat = scaled.estimate(None, data.y_test)
+    assert x_hat.shape == data.x_test.shape
+    from methods.relu_net import numpy_forward
+
+    physical = np.mean(np.sum((numpy_forward(data.z_train, scaled.weights) - data.x_train) ** 2, -1))
+    assert report.train_mse == pytest.approx(physical, rel=1e-12)
+    if method == "wm":
+        cert = certify(scaled.weights, data.z_train, log_multipliers=scaled.lipsdp_log_multipliers())
+        assert cert.lip_sdp <= 3 * std.max() * (1 + 1e-6)

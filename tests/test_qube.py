@@ -11,11 +11,15 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
+from hydra import compose, initialize_config_dir
 from scipy.integrate import odeint
 
 from bench.checks import jacobian_error
+from bench.config import resolve
+from bench.data import dataset_for
 from bench.estimate import main as estimate_main
 from bench.kkl import KKLFilter
+from bench.registry import CONF_DIR
 from bench.results import load
 from systems.qube import COLUMNS, RECORDINGS, Qube
 from tests.conftest import ROOT
@@ -94,8 +98,14 @@ def test_every_method_runs_on_the_recordings(tmp_path) -> None:
     assert (nets.hidden == "32-32").all()  # the system's own default
     assert (df.rmse_theta < df.trivial_rmse_theta).all()
     assert (nets.lip_lower <= nets.lip_sdp).all()
+    # Standardized states (the system's default): gamma bounds the map onto the standardized
+    # states, so the saved network's certified constant is at most gamma times the largest spread.
+    assert nets["method.scale_states"].all()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = resolve(compose(config_name="config", overrides=[*QUICK, f"results_dir={tmp_path}"]))
+    c = float(dataset_for(spec).x_train.std(0, ddof=1).max())
     bounded = nets[nets.gamma.notna()]
-    assert len(bounded) == 4 and (bounded.lip_sdp <= bounded.gamma * (1 + 1e-6)).all()
+    assert len(bounded) == 4 and (bounded.lip_sdp <= c * bounded.gamma * (1 + 1e-6)).all()
 
 
 def test_other_outputs_and_training_on_the_model(tmp_path) -> None:

@@ -84,6 +84,40 @@ def test_a_rerun_replaces_its_row_when_read_and_compact_rewrites_the_file(tmp_pa
     assert len(table.read_text().splitlines()) == 3 and load(table).equals(df)
 
 
+def test_ok_run_ids_reads_only_new_rows_and_agrees_with_a_full_read(tmp_path: Path) -> None:
+    """The jobs' "already done?" check keeps its reading and takes only the rows appended since,
+    with the same answer as reading the table whole, through replaced runs, a torn tail, a new
+    column and a compaction."""
+    import bench.results as results
+    from bench.results import compact, ok_run_ids
+
+    table = tmp_path / "runs.csv"
+
+    def full() -> dict[str, float]:
+        results._OK_SEEN.clear()
+        return ok_run_ids(table)
+
+    assert ok_run_ids(table) == {}
+    steps = [{"run_id": "a", "status": "ok", "val_mse": 0.5}, {"run_id": "b", "status": "failed:fit"},
+             {"run_id": "a", "status": "failed:fit"}, {"run_id": "b", "status": "ok", "val_mse": 0.25},
+             {"run_id": "c", "status": "ok", "val_mse": 1.0}]
+    for row in steps:
+        append_row(table, row)
+        assert ok_run_ids(table) == (fresh := full()) and ok_run_ids(table) == fresh
+    assert list(fresh) == ["b", "c"] and fresh["b"] == 0.25
+    with open(table, "a") as fh:
+        fh.write("d,o")  # an append being written
+    assert ok_run_ids(table) == full() == fresh
+    append_row(table, {"run_id": "d", "status": "ok", "val_mse": 2.0})  # cuts the torn line first
+    assert ok_run_ids(table) == full() and "d" in ok_run_ids(table)
+    seen = ok_run_ids(table)
+    append_row(table, {"run_id": "e", "status": "ok", "val_mse": 3.0, "method.rho": 1.0})  # rewritten
+    assert ok_run_ids(table) == {**seen, "e": 3.0} == full()
+    append_row(table, {"run_id": "a", "status": "ok", "val_mse": 4.0})
+    compact(table)
+    assert ok_run_ids(table) == {**seen, "e": 3.0, "a": 4.0} == full()
+
+
 def test_a_torn_last_line_is_cut_before_the_next_append(tmp_path: Path) -> None:
     table = tmp_path / "runs.csv"
     append_row(table, {"run_id": "a", "status": "ok"})

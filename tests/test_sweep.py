@@ -86,3 +86,82 @@ def test_batched_launcher_rows_match_single_runs(tmp_path) -> None:
     assert len(batched) == 4 and set(batched.status) == {"ok"}
     assert batched.loc[(10.0, 1)].run_id == single.run_id
     assert batched.loc[(10.0, 1)].train_mse == pytest.approx(single.train_mse, rel=1e-7)
+
+
+def test_filters_of_a_sweep_in_lockstep_match_single_runs(tmp_path) -> None:
+    """The batched launcher estimates the EKF and UKF jobs of a sweep in lockstep: each row is
+    the single run's (the timing apart), and its estimate's cost is the lockstep's share."""
+    res = tmp_path / "res"
+    args = [*FAST, "test_noise=0.3"]
+    sweep = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "method=ekf,ukf",
+             "seed=0,1,2,3", *args, f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    out = subprocess.run(sweep, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    batched = load(res).set_index(["method", "seed"]).sort_index()
+    assert len(batched) == 8 and set(batched.status) == {"ok"}
+    for method in ("ekf", "ukf"):
+        one = [sys.executable, "-m", "bench.run", f"method={method}", "seed=2", *args,
+               f"results_dir={tmp_path / method}", f"hydra.run.dir={tmp_path / 'one' / method}"]
+        assert subprocess.run(one, cwd=ROOT, capture_output=True, timeout=300).returncode == 0
+        single = load(tmp_path / method).iloc[0]
+        row = batched.loc[(method, 2)]
+        assert row.run_id == single.run_id
+        for col in ("test_rmse", "val_mse", "gen_mse", "rmse_x1", "rmse_x3"):
+            assert row[col] == pytest.approx(single[col], rel=1e-10, nan_ok=True), col
+        assert row.diverged == single.diverged
+    # Each method's 4 jobs in two shares (one per process), each share one lockstep of 2 runs.
+    counts = batched.groupby("method").estimate_seconds_per_step.value_counts()
+    assert (batched.estimate_seconds_per_step > 0).all() and counts.eq(2).all() and len(counts) == 4
+
+
+def test_the_launchers_job_runner_writes_what_hydras_run_job_writes(tmp_path) -> None:
+    """run_sweep_job (fewer copies of the config) against Hydra's run_job on the same job: the
+    same .hydra files byte for byte, the same job log, return value, configs and directories."""
+    import copy
+
+    from hydra import compose, initialize_config_dir
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import JobStatus, run_job
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import OmegaConf, open_dict
+
+    import bench.schema  # noqa: F401 - the structured schema the config names
+    from bench.registry import CONF_DIR
+    from hydra_plugins.kkl_batched_launcher.batched_launcher import run_sweep_job
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["gamma=3", "seed=2"], return_hydra_config=True)
+        with open_dict(cfg):
+            cfg.hydra.mode = RunMode.MULTIRUN
+            cfg.hydra.sweep.dir = str(tmp_path / "sweep")
+            cfg.hydra.job.num, cfg.hydra.job.id = 7, 7
+            cfg.hydra.job.name = "job"
+            cfg.hydra.overrides.task = ["gamma=3", "seed=2"]
+        from hydra._internal.callbacks import Callbacks
+
+        context = HydraContext(config_loader=None, callbacks=Callbacks(cfg))  # type: ignore[arg-type]
+        HydraConfig.instance().set_config(cfg)
+
+        def task(task_cfg):  # noqa: ANN001, ANN202
+            (tmp_path / "seen.yaml").write_text(OmegaConf.to_yaml(task_cfg) + HydraConfig.get().runtime.output_dir)
+            return float(task_cfg.gamma) + HydraConfig.get().job.num
+
+        outputs = []
+        for runner in ("hydra", "ours"):
+            job = copy.deepcopy(cfg)
+            if runner == "hydra":
+                ret = run_job(task_function=task, config=job, job_dir_key="hydra.sweep.dir",
+                              job_subdir_key="hydra.sweep.subdir", hydra_context=context)
+            else:
+                ret = run_sweep_job(task, job, context)
+            run_dir = tmp_path / "sweep" / "7"
+            files = {p.name: p.read_bytes() for p in sorted((run_dir / ".hydra").iterdir())}
+            outputs.append((ret.status, ret.return_value, OmegaConf.to_yaml(ret.cfg), OmegaConf.to_yaml(ret.hydra_cfg),
+                            ret.overrides, ret.working_dir, ret.task_name, files, (tmp_path / "seen.yaml").read_text(),
+                            sorted(p.name for p in run_dir.iterdir())))
+            import shutil
+
+            shutil.rmtree(tmp_path / "sweep")
+    assert outputs[0][0] == JobStatus.COMPLETED and outputs[0][1] == 10.0
+    assert sorted(outputs[0][7]) == ["config.yaml", "hydra.yaml", "overrides.yaml"]
+    assert outputs[0] == outputs[1]

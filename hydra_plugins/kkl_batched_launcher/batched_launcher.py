@@ -1,25 +1,42 @@
 """``python -m bench.run -m hydra/launcher=batched ...``: batched training for a sweep.
 
-The launcher composes every job's config once, trains all networks that are not cached yet as
-stacks (:func:`bench.sweep.prefit`: one loop per architecture, the stacks spread over ``n_jobs``
-processes), then runs the jobs in ``n_jobs`` worker processes (joblib's loky), each a share of the jobs run as Hydra's basic launcher would run them (``run_job``: the run directory with its
-``.hydra`` files, the task, the row). Each job loads its network from the fit cache and only
-evaluates, certifies and writes its row.
+The launcher composes every job's config once, prepares every distinct data set and trains all
+networks that are not cached yet as stacks (:func:`bench.sweep.prefit`: one loop per
+architecture, the stacks and their certificates spread over ``n_jobs`` processes), then runs the
+jobs in the same processes, a few at a time, each as Hydra's basic launcher would run it
+(:func:`run_sweep_job`, Hydra's ``run_job`` with fewer copies: the run directory with its
+``.hydra`` files, the task, the row). Each job loads its network and certificate from the caches
+and only evaluates and writes its row; the model-based filters' jobs of one method are estimated
+together first, in one lockstep per process (``bench.pipeline.estimate_ahead``). The processes
+are forked from this one (:mod:`bench.pool`): they start with its imports and the composed jobs.
 """
 
+import copy
+import os
 import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hydra import version
 from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import OverrideType
 from hydra.core.singleton import Singleton
-from hydra.core.utils import JobReturn, JobStatus, run_job, setup_globals
+from hydra.core.utils import (
+    JobReturn,
+    JobRuntime,
+    JobStatus,
+    _flush_loggers,
+    _save_config,
+    configure_log,
+    env_override,
+    setup_globals,
+)
 from hydra.plugins.launcher import Launcher
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 from bench.stages import stage
 
@@ -86,22 +103,119 @@ class JobFailed(RuntimeError):
     """A job's exception, carried back from a worker process with its own type and message."""
 
 
-def _run_share(share: list[tuple[int, DictConfig]], hydra_context: Any, task_function: Any,
-               singleton_state: dict[Any, Any]) -> list[tuple[int, bool, Any]]:
-    """Run a share of the jobs in one worker process, as Hydra's launchers run a job; returns
-    (index, completed, the task's return value or the job's exception)."""
+# Jobs per task of the job phase: small enough that the processes finish together.
+JOBS_PER_TASK = 4
+
+
+def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) -> JobReturn:
+    """Hydra's ``run_job`` (``hydra.core.utils``) for a job of this launcher (``job_dir_key``
+    ``hydra.sweep.dir``, ``job_subdir_key`` ``hydra.sweep.subdir``, logging configured): the same
+    run directory, ``.hydra`` files (byte for byte, tested), logging, callbacks, environment and
+    return value, with two of its four copies of the job's config left out. ``run_job`` copies
+    Hydra's node into its singleton twice (before and after setting the output directory) and
+    then deep-copies both that copy and the whole job config; here the singleton's copy is made
+    once and its output directory set in place, and the returned Hydra config is the singleton's
+    copy itself (this job owns it): about 4 ms of its 13 ms a job (the rest is the task's own
+    copy of the config and the three YAML files)."""
+    callbacks = hydra_context.callbacks
+    old_cwd = os.getcwd()
+    hc = HydraConfig.instance()
+    orig_hydra_cfg = hc.cfg
+    hc.set_config(config)
+    output_dir = os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
+                                              str(OmegaConf.select(config, "hydra.sweep.subdir"))))
+    for node in (config.hydra.runtime, hc.cfg.hydra.runtime):  # type: ignore[union-attr]
+        with read_write(node), open_dict(node):
+            node.output_dir = output_dir
+    chdir = False
+    try:
+        ret = JobReturn()
+        task_cfg = copy.deepcopy(config)
+        with read_write(task_cfg), open_dict(task_cfg):
+            del task_cfg["hydra"]
+        ret.cfg = task_cfg
+        hydra_cfg = hc.cfg
+        ret.hydra_cfg = hydra_cfg
+        ret.overrides = OmegaConf.to_container(config.hydra.overrides.task)  # type: ignore[assignment]
+        Path(output_dir).mkdir(parents=True, exist_ok=True)
+        chdir = hydra_cfg.hydra.job.chdir  # type: ignore[union-attr]
+        if chdir is None:
+            chdir = not version.base_at_least("1.2")
+        if chdir:
+            os.chdir(output_dir)
+        ret.working_dir = output_dir if chdir else os.getcwd()
+        configure_log(config.hydra.job_logging, config.hydra.verbose)
+        if config.hydra.output_subdir is not None:
+            hydra_output = Path(output_dir) / Path(config.hydra.output_subdir)
+            _save_config(task_cfg, "config.yaml", hydra_output)
+            _save_config(hydra_cfg, "hydra.yaml", hydra_output)  # type: ignore[arg-type]
+            _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
+        with env_override(hydra_cfg.hydra.job.env_set):  # type: ignore[union-attr]
+            callbacks.on_job_start(config=config, task_function=task_function)
+            try:
+                ret.return_value = task_function(task_cfg)
+                ret.status = JobStatus.COMPLETED
+            except Exception as e:  # noqa: BLE001 - as run_job: the job's failure is its return value
+                ret.return_value = e
+                ret.status = JobStatus.FAILED
+        ret.task_name = JobRuntime.instance().get("name")
+        _flush_loggers()
+        callbacks.on_job_end(config=config, job_return=ret)
+        return ret
+    finally:
+        hc.cfg = orig_hydra_cfg
+        if chdir:
+            os.chdir(old_cwd)
+
+
+def job_tasks(specs: list[Any], n_jobs: int) -> list[list[int]]:
+    """The job phase's tasks (lists of job indices): the model-based filters' jobs of one method
+    and system in ``n_jobs`` shares (each share estimated in one lockstep, ``bench.pipeline.
+    estimate_ahead``), longest first; every other job in tasks of :data:`JOBS_PER_TASK`."""
+    from methods.kalman_base import KalmanConfig
+
+    lockstep: dict[tuple, list[int]] = {}
+    others: list[int] = []
+    for i, spec in enumerate(specs):
+        if isinstance(spec.method, KalmanConfig):
+            lockstep.setdefault((type(spec.method), spec.system.name), []).append(i)
+        else:
+            others.append(i)
+    tasks = []
+    for idx in lockstep.values():
+        size = max(-(-len(idx) // n_jobs), 1)
+        tasks += [idx[a:a + size] for a in range(0, len(idx), size)]
+    tasks.sort(key=len, reverse=True)
+    return tasks + [others[a:a + JOBS_PER_TASK] for a in range(0, len(others), JOBS_PER_TASK)]
+
+
+def _run_jobs(indices: list[int]) -> list[tuple[int, bool, Any]]:
+    """Run some jobs of the sweep (:data:`bench.pool.SHARED`, inherited at fork) as Hydra's
+    launchers run a job, the model-based filters among them estimated first in one lockstep;
+    returns (index, completed, the task's return value or the job's exception) for each."""
+    from bench.identity import run_id
+    from bench.pipeline import estimate_ahead
+    from bench.pool import SHARED
+    from bench.results import TABLE_NAME, ok_run_ids
+    from methods.kalman_base import KalmanConfig, forget_ahead
+
     setup_globals()
-    Singleton.set_state(singleton_state)
+    Singleton.set_state(SHARED["singleton_state"])
+    specs = [SHARED["specs"][i] for i in indices]
+    todo = [s for s in specs if isinstance(s.method, KalmanConfig)
+            and (s.force or run_id(s) not in ok_run_ids(s.results_dir / TABLE_NAME))]
+    if len(todo) > 1:
+        estimate_ahead(todo)
     out = []
-    for i, cfg in share:
+    for i in indices:
         with stage("hydra"):
-            ret = run_job(hydra_context=hydra_context, task_function=task_function, config=cfg,
-                          job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+            ret = run_sweep_job(SHARED["task_function"], SHARED["job_configs"][i], SHARED["hydra_context"])
         if ret.status == JobStatus.COMPLETED:
             out.append((i, True, ret._return_value))
         else:
             exc = ret._return_value
             out.append((i, False, JobFailed(f"{type(exc).__name__}: {exc}")))
+    forget_ahead()
     return out
 
 
@@ -132,19 +246,17 @@ class BatchedLauncher(Launcher):
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
-        prefit(specs, n_jobs=self.n_jobs, max_stack=self.max_stack)
-        jobs = list(enumerate(self.job_configs))
-        shares = [s for s in (jobs[k::self.n_jobs] for k in range(self.n_jobs)) if s]
-        state = Singleton.get_state()
-        if len(shares) > 1:  # loky worker processes (cloudpickle), as Hydra's joblib launcher
-            from joblib import Parallel, delayed
+        from bench.pool import SHARED, Workers
 
-            parts = Parallel(n_jobs=len(shares), backend="loky")(
-                delayed(_run_share)(share, self.hydra_context, self.task_function, state)
-                for share in shares)
-            results = [r for part in parts for r in part]
-        else:
-            results = _run_share(shares[0], self.hydra_context, self.task_function, state) if shares else []
+        SHARED.update(hydra_context=self.hydra_context, task_function=self.task_function,
+                      job_configs=self.job_configs, specs=specs, singleton_state=Singleton.get_state())
+        try:
+            with Workers(self.n_jobs) as workers:
+                prefit(specs, max_stack=self.max_stack, workers=workers)
+                parts = workers.map(_run_jobs, [(task,) for task in job_tasks(specs, workers.n_jobs)])
+        finally:
+            SHARED.clear()
+        results = [r for part in parts for r in part]
         returns = []
         for i, completed, value in sorted(results, key=lambda r: r[0]):
             ret = JobReturn()
