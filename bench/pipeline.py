@@ -106,20 +106,20 @@ def immersion_constant(spec: RunSpec, data: Dataset) -> float:
 
 
 def network_certificate(spec: RunSpec, weights: list, data: Dataset,
-                        multipliers: list[np.ndarray] | None = None) -> Certificate:
+                        log_multipliers: list[np.ndarray] | None = None) -> Certificate:
     """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64, with
     the logarithms of the network's own structural multipliers as one more candidate), computed once per network:
     with the cache on, a run whose network has the same bytes (another test noise, or the batched
     sweep's prefit) reads them back."""
-    return network_certificates([spec], [weights], [data], [multipliers])[0]
+    return network_certificates([spec], [weights], [data], [log_multipliers])[0]
 
 
 def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[Dataset],
-                         multipliers: list[list[np.ndarray] | None]) -> list[Certificate]:
+                         log_multipliers: list[list[np.ndarray] | None]) -> list[Certificate]:
     """:func:`network_certificate` of several networks (a trained stack): the ones the cache
     lacks are certified together (``certify_many``: their lower bounds as one stack)."""
     keys = [certificate_key(w, d.z_train, s.seed, m, s.lipschitz.values())
-            for s, w, d, m in zip(specs, weights, datas, multipliers)]
+            for s, w, d, m in zip(specs, weights, datas, log_multipliers)]
     certs = [load_certificate(s.cache_dir, k) if s.cache_dir is not None else None for s, k in zip(specs, keys)]
     todo = [i for i, c in enumerate(certs) if c is None]
     by_config: dict[LipschitzConfig, list[int]] = {}
@@ -128,7 +128,7 @@ def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[
     for config, idx in by_config.items():
         with stage("certificates"):
             new = certify_many([weights[i] for i in idx], [datas[i].z_train for i in idx],
-                               [specs[i].seed for i in idx], log_multipliers=[multipliers[i] for i in idx],
+                               [specs[i].seed for i in idx], log_multipliers=[log_multipliers[i] for i in idx],
                                config=config)
         for i, cert in zip(idx, new):
             certs[i] = cert
@@ -173,15 +173,15 @@ def estimate_ahead(specs: list[RunSpec]) -> int:
 
 
 def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
-                 multipliers: list[np.ndarray] | None = None) -> dict[str, Any]:
+                 log_multipliers: list[np.ndarray] | None = None) -> dict[str, Any]:
     """The Lipschitz columns and Theorem 1's bound of a trained network."""
     with stage("certificates"):
-        return _certificates(spec, weights, data, train_mse, multipliers)
+        return _certificates(spec, weights, data, train_mse, log_multipliers)
 
 
 def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
-                  multipliers: list[np.ndarray] | None) -> dict[str, Any]:
-    cert = network_certificate(spec, weights, data, multipliers)
+                  log_multipliers: list[np.ndarray] | None) -> dict[str, Any]:
+    cert = network_certificate(spec, weights, data, log_multipliers)
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
     lip_T = immersion_constant(spec, data)
     D = float(np.linalg.norm(data.x_train, axis=1).max())

@@ -194,12 +194,15 @@ def train_stack(
             losses.append(loss_k)
             objectives.append(objective)
         if not torch.isfinite(torch.stack(objectives)).all():
-            # A network whose loss is not finite has failed; the others train on (every update
-            # is per network, so its NaNs stay in its own slice of the stack).
-            bad = ~torch.isfinite(torch.stack(losses)).all(0)
+            # A network whose objective (its loss, plus pon's regularizer) is not finite has
+            # failed, as in the step's masking; the others train on (every update is per
+            # network, so its NaNs stay in its own slice of the stack).
+            bad = ~torch.isfinite(torch.stack(objectives)).all(0)
+            loss_bad = ~torch.isfinite(torch.stack(losses)).all(0)
             for k in torch.nonzero(bad).flatten().tolist():
-                failed[k] = failed[k] or f"non-finite training loss at epoch {_epoch}"
-            if all(failed) or not bad.any():
+                what = "loss" if loss_bad[k] else "objective (loss + regularizer)"
+                failed[k] = failed[k] or f"non-finite training {what} at epoch {_epoch}"
+            if all(failed):
                 raise FloatingPointError(f"non-finite training loss at epoch {_epoch}")
         epoch_loss = (torch.stack(losses) * sizes).sum(0) / m  # (K,): the mean over the epoch
         if sched is not None:

@@ -98,12 +98,11 @@ class NormalizedStack(StackModel):
             loss, grads = mse_and_grads(z, x, [(W.detach(), b.detach()) for W, b in zip(Ws, self.b, strict=True)])
         finite = torch.isfinite(loss)
         if finite.any():
-            if not finite.all():  # a diverged network: zero gradients, the others train on
-                grads = [(g.where(finite.view(-1, 1, 1), 0.0), gb.where(finite.view(-1, 1), 0.0)) for g, gb in grads]
             torch.autograd.backward(Ws, [g for g, _ in grads])
             for b, (_, g) in zip(self.b, grads, strict=True):
                 b.grad = g
-            if not finite.all():
+            if not finite.all():  # a diverged network: zero gradients (after the backward pass,
+                # where its NaNs stay in its own slice), the others train on
                 zero_failed(self.parameters(), finite)
         return loss, loss
 
