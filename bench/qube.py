@@ -118,7 +118,11 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
              "wrapped differences; alpha is measured from the hanging position. Mean over seeds "
              "(the spread is the standard deviation); ratio = RMSE / the constant predictor's "
              "(the training data's mean state). wm is shown at its gamma of lowest mean validation "
-             "loss (validation samples come from the training data, never the test recordings).", "",
+             "loss (validation samples come from the training data, never the test recordings). The "
+             "networks learn the states standardized by the training samples' mean and spread "
+             "(`method.scale_states`, this system's default), so wm's gamma bounds the map onto the "
+             "standardized states; saved in physical units, its certified constant is at most gamma "
+             "times the largest spread.", "",
              "| method | trained on | runs | " + " | ".join(f"RMSE {s} (ratio)" for s in STATES) + " |",
              "|---|---|---|" + "---|" * len(STATES)]
     for _, r in table.iterrows():
