@@ -48,7 +48,10 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> list[int]:
         return []
     index, specs, datasets = (list(t) for t in zip(*kept))
     observers = [s.build_observer() for s in specs]
-    reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
+    try:
+        reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
+    except Exception:  # noqa: BLE001 - every member failed (or the stack did): each job trains
+        return []      # alone and records its own failure as a row, and the sweep goes on
     for spec, i, obs, rep in zip(specs, index, observers, reports):
         save_fit(spec.cache_dir, keys[i], obs, rep)  # type: ignore[arg-type]
     return [i for i, rep in zip(index, reports) if rep.error is None]

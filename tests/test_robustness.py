@@ -31,6 +31,13 @@ def test_nan_loss_is_a_failed_row(run_cli, fast_overrides, tmp_path) -> None:
     assert df.status[0] == "failed:fit"
 
 
+def test_a_batched_stack_whose_every_network_diverges_gives_failed_rows(run_cli, fast_overrides, tmp_path) -> None:
+    assert run_cli("-m", "hydra/launcher=batched", *fast_overrides, "method=mlp", "train=paper",
+                   "train.lr=1e8", "train.epochs=3", "seed=0") == 1
+    df = load(tmp_path / "res")
+    assert len(df) == 1 and df.status[0] == "failed:fit"
+
+
 def test_certificate_failure_is_a_failed_row(run_cli, fast_overrides, tmp_path, monkeypatch) -> None:
     def broken(*args, **kwargs):
         raise RuntimeError("no certificate")
