@@ -16,11 +16,12 @@ from typing import Any
 from omegaconf import DictConfig
 
 from bench.config import RunSpec, resolve
-from bench.data import dataset_for
+from bench.data import STREAM_TEST_X0, STREAM_TRAIN_X0, STREAM_VAL_X0, dataset_for, stream
 from bench.fitcache import fit_path, save_fit
 from bench.pool import Workers
 from bench.results import TABLE_NAME, ok_run_ids
 from methods.base import NeuralMethodConfig
+from methods.kalman_base import KalmanConfig
 
 
 def spec_of(job_config: DictConfig) -> RunSpec:
@@ -59,12 +60,12 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> list[int]:
 
 def _certify(specs: list[RunSpec], keys: list[str]) -> None:
     """Certify trained networks from the fit cache into the certificate cache (once per
-    network, not once per run that shares it); a failure is left to the jobs, which certify
-    again and record it."""
+    network, not once per run that shares it), and their training sets' lip_T; a failure is
+    left to the jobs, which certify again and record it."""
     from threadpoolctl import threadpool_limits
 
     from bench.fitcache import load_fit
-    from bench.pipeline import network_certificates
+    from bench.pipeline import immersion_constant, network_certificates
 
     try:
         observers, datasets = [], []
@@ -77,27 +78,40 @@ def _certify(specs: list[RunSpec], keys: list[str]) -> None:
         with threadpool_limits(1):
             network_certificates(specs, [o.weights for o in observers], datasets,
                                  [o.lipsdp_log_multipliers() for o in observers])
+            for spec, data in zip(specs, datasets):
+                immersion_constant(spec, data)
     except Exception:  # noqa: BLE001
         pass
 
 
-def _prepare(spec: RunSpec) -> None:
-    """A data set into the caches (its trajectories; lip_T of a network's training set); nothing
-    is sent back to the launcher. A simulation that fails (a blow-up) is left to its job, which
-    records it as a failed row."""
-    from bench.pipeline import immersion_constant
+# The parts of a run's trajectories, each a task of its own (a seed's training trajectory and its
+# test trajectories take about as long): ``val`` is the filters' validation trajectory.
+PARTS = {"train": STREAM_TRAIN_X0, "test": STREAM_TEST_X0, "val": STREAM_VAL_X0}
 
+
+def simulate_part(spec: RunSpec, part: str) -> None:
+    """One part of a run's trajectories into the trajectory cache, from the initial states, grid
+    and cache key ``bench.data`` uses (a test checks that the run's data set then simulates
+    nothing): ``train`` (``data.n_train`` over ``t_end``), ``test`` (``n_test`` over ``t_test``)
+    or ``val``. Recordings are not simulated. A simulation that fails (a blow-up) is left to
+    the job, which records it as a failed row."""
+    import bench.simulate as simulate_module
+
+    system, cfg = spec.system, spec.data
+    if system.recorded and not (part == "train" and cfg.train_on == "model"):
+        return
+    simulate_module.CACHE_DIR = spec.cache_dir
+    count, horizon = (cfg.n_train, cfg.t_end) if part == "train" else (cfg.n_test if part == "test" else 1, cfg.t_test)
     try:
-        data = dataset_for(spec)
-        if isinstance(spec.method, NeuralMethodConfig):
-            immersion_constant(spec, data)
+        x0 = system.sample_x0(stream(spec.seed, PARTS[part]), count)
+        simulate_module.simulate(system, x0, simulate_module.time_grid(horizon, cfg.dt))
     except Exception:  # noqa: BLE001
         pass
 
 
 def data_key(spec: RunSpec) -> str:
-    """What a run's trajectories and lip_T depend on (not its noise levels)."""
-    return repr((spec.system, spec.data, spec.kkl, spec.seed, str(spec.results_dir), spec.cache))
+    """What a run's trajectories depend on (not its noise levels, nor its filter)."""
+    return repr((spec.system, spec.data, spec.seed, str(spec.results_dir), spec.cache))
 
 
 # Networks per certificate task: small enough for the two processes to share the certificates
@@ -125,14 +139,13 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str,
     from bench.identity import run_id, training_id
 
     start = time.perf_counter()
-    # The runs still to do, networks first (a network's data set also gets its lip_T): each new
-    # data set among them is submitted as soon as it is found, so that the workers simulate
-    # while this process works out what to train.
-    order = sorted(range(len(specs)), key=lambda i: not isinstance(specs[i].method, NeuralMethodConfig))
-    prepared: dict[str, Any] = {}
+    # The runs still to do: the trajectories of each new data set among them are submitted as
+    # soon as it is found, so that the workers simulate while this process works out what to
+    # train.
+    prepared: dict[tuple[str, str], Any] = {}
     todo: dict[str, RunSpec] = {}
     done: dict[Any, dict[str, float]] = {}
-    for spec in (specs[i] for i in order):
+    for spec in specs:
         if not spec.cache:
             continue
         table = spec.results_dir / TABLE_NAME
@@ -140,8 +153,10 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str,
             done[table] = ok_run_ids(table)  # once per table, not once per spec
         if not spec.force and run_id(spec) in done[table]:
             continue
-        if data_key(spec) not in prepared:
-            prepared[data_key(spec)] = workers.submit(_prepare, spec)
+        key = data_key(spec)
+        for part in ("train", "test", "val"):
+            if (key, part) not in prepared and (part != "val" or isinstance(spec.method, KalmanConfig)):
+                prepared[key, part] = workers.submit(simulate_part, spec, part)
         if not isinstance(spec.method, NeuralMethodConfig):
             continue
         key = training_id(spec)

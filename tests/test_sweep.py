@@ -165,3 +165,37 @@ def test_the_launchers_job_runner_writes_what_hydras_run_job_writes(tmp_path) ->
     assert outputs[0][0] == JobStatus.COMPLETED and outputs[0][1] == 10.0
     assert sorted(outputs[0][7]) == ["config.yaml", "hydra.yaml", "overrides.yaml"]
     assert outputs[0] == outputs[1]
+
+
+QUBE_MODEL = ["system=qube", "data.train_on=model", "data.m=600", "train.epochs=3", "data.test_files=[8]"]
+
+
+@pytest.mark.parametrize("overrides", [[*FAST, "method=wm", "gamma=3"], [*FAST, "method=ekf"], QUBE_MODEL])
+def test_the_prefits_simulations_are_the_data_sets_own(tmp_path, monkeypatch, overrides) -> None:
+    """bench.sweep.simulate_part puts a run's trajectories in the cache under the keys bench.data
+    asks for: the run's data set (and a filter's validation trajectory) then simulates nothing."""
+    from hydra import compose, initialize_config_dir
+
+    import bench.data
+    import bench.simulate
+    from bench.config import resolve
+    from bench.data import dataset_for, validation_trajectory
+    from bench.registry import CONF_DIR
+    from bench.sweep import simulate_part
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = resolve(compose(config_name="config", overrides=[*overrides, f"results_dir={tmp_path}"]))
+    bench.simulate._MEMORY.clear()  # what earlier tests simulated in this process
+    for part in ("train", "test", "val"):
+        simulate_part(spec, part)
+    bench.simulate._MEMORY.clear()
+    bench.data._DATASETS.clear()
+    bench.data._TRAINING_PARTS.clear()
+
+    def refuse(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        raise AssertionError("simulated again: the prefit's cache key differs from the data set's")
+
+    monkeypatch.setattr(bench.simulate, "_integrate", refuse)
+    data = dataset_for(spec)
+    validation_trajectory(spec)
+    assert data.x_train.shape[0] > 0
