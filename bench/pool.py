@@ -9,10 +9,12 @@ context, the job configs) is put in :data:`SHARED` before the first task is subm
 workers inherit it and nothing of it is pickled; a task's arguments and return value are pickled
 as usual. Tasks run as workers free up (a short task does not wait for a long one's partner).
 
-Each worker uses one BLAS and one torch thread (the workers are the parallelism). Forking is
-safe here because the launcher's process has not run torch's parallel kernels (it composes and
-schedules), and BLAS libraries reset their thread pools at fork. Where ``fork`` is not available (not Linux) the tasks run one after
-another in this process, with the same results.
+Each worker uses one BLAS and one torch thread (the workers are the parallelism). That is also
+what makes forking safe: a worker sets its single thread before its first kernel, so it never
+enters an OpenMP parallel region the launcher's process may have started (the launcher itself
+only composes and schedules; a test suite's process may have trained before), and BLAS libraries
+reset their thread pools at fork. Where ``fork`` is not available (not Linux) the tasks run one
+after another in this process, with the same results.
 """
 
 from __future__ import annotations
