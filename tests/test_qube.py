@@ -152,3 +152,19 @@ def test_estimate_reproduces_the_test_rmse_on_a_recording(tmp_path, method, caps
     written = pd.read_csv(out)
     assert list(written.columns) == ["time", "theta", "alpha", "theta_dot", "alpha_dot"]
     assert written.alpha.abs().max() <= np.pi  # the device's convention: 0 upright, wrapped
+
+
+def test_the_shipped_study_reaches_its_alpha_target() -> None:
+    """results/qube/runs.csv (as `python -m bench.qube` wrote it): wm at its gamma of lowest
+    validation loss and the mlp, both trained on the recordings, estimate alpha on the test
+    recordings below 0.5 x the constant predictor's RMSE."""
+    from bench.qube import TARGET, summary
+
+    df = load(ROOT / "results" / "qube" / "runs.csv")
+    ok = df[df.status == "ok"]
+    table = summary(ok).set_index(["method", "trained on"])
+    recordings = table.xs("recordings", level="trained on")
+    wm = [m for m in recordings.index if m.startswith("wm")]
+    assert len(wm) == 1 and recordings.loc[wm[0], "alpha_ratio"] < TARGET
+    assert recordings.loc["mlp", "alpha_ratio"] < TARGET
+    assert (ok[ok.method == "wm"]["method.scale_states"]).all()
