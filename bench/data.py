@@ -197,6 +197,20 @@ def dataset_for(spec: RunSpec) -> Dataset:
     return make_dataset(spec.system, spec.kkl, spec.data, spec.noise, spec.test_noise, spec.seed)
 
 
+SIMULATED_PARTS = ("train", "test", "val")
+
+
+def simulated_part(system: System, cfg: DataConfig, seed: int, part: str) -> np.ndarray:
+    """The states of one part (:data:`SIMULATED_PARTS`) of a data set's simulated trajectories
+    (cached by :func:`bench.simulate.simulate`): ``train``, ``data.n_train`` trajectories over
+    ``t_end``; ``test``, ``n_test`` over ``t_test``; ``val``, the filters' one validation
+    trajectory over the test grid; each part from its own stream of initial states."""
+    x0_stream, count, horizon = {"train": (STREAM_TRAIN_X0, cfg.n_train, cfg.t_end),
+                                 "test": (STREAM_TEST_X0, cfg.n_test, cfg.t_test),
+                                 "val": (STREAM_VAL_X0, 1, cfg.t_test)}[part]
+    return simulate(system, system.sample_x0(stream(seed, x0_stream), count), time_grid(horizon, cfg.dt))
+
+
 def validation_trajectory(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
     """For methods without validation samples (the model-based filters): one fresh trajectory of
     ``data.t_test`` (the test grid) from the seed's own validation stream, measured at the
@@ -211,10 +225,9 @@ def validation_trajectory(spec: RunSpec) -> tuple[np.ndarray, np.ndarray, int, n
     if system.recorded:
         t, x = _recordings(system, cfg.train_files)
         return measure(system, x, spec.noise, stream(spec.seed, STREAM_VAL_NOISE)), x, k_burn, t
-    t = time_grid(cfg.t_test, cfg.dt)
-    x = simulate(system, system.sample_x0(stream(spec.seed, STREAM_VAL_X0), 1), t)
+    x = simulated_part(system, cfg, spec.seed, "val")
     y = measure(system, x, spec.noise, stream(spec.seed, STREAM_VAL_NOISE))
-    return y, x, k_burn, t
+    return y, x, k_burn, time_grid(cfg.t_test, cfg.dt)
 
 
 def _recordings(system: RecordedSystem, numbers: list[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -242,7 +255,7 @@ def _make_dataset(
         t_test, x_test = _recordings(system, cfg.test_files)
     else:
         t_test = time_grid(cfg.t_test, cfg.dt)
-        x_test = simulate(system, system.sample_x0(stream(seed, STREAM_TEST_X0), cfg.n_test), t_test)
+        x_test = simulated_part(system, cfg, seed, "test")
     y_test_clean = system.h(x_test)
     y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
     return Dataset(
@@ -277,8 +290,7 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
             parts.append((x_i[k_burn:], z_i[k_burn:], zc_i[k_burn:], za_i[k_burn:]))
         x_s, z_s, zc_s, za_s = (np.concatenate([p[j] for p in parts]) for j in range(4))
     else:
-        t = time_grid(cfg.t_end, cfg.dt)
-        x = simulate(system, system.sample_x0(stream(seed, STREAM_TRAIN_X0), cfg.n_train), t)  # (k, T, n)
+        x = simulated_part(system, cfg, seed, "train")  # (k, T, n)
         y_clean = system.h(x)
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
         z = kkl.filter(y)

@@ -62,9 +62,8 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     start = time.perf_counter()
     x_all = observer.estimate(t, y)
     per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
-    ahead = getattr(observer, "ahead_seconds_per_step", None)
-    if ahead is not None:  # computed in lockstep with other runs': that lockstep's cost per step
-        per_step = ahead
+    if observer.ahead_seconds_per_step is not None:  # computed in lockstep with other runs'
+        per_step = observer.ahead_seconds_per_step
     x_hat = x_all[:len(data.y_test)]
     k = data.k_burn
     diverged = observer.divergence(x_all)  # the Kalman filters': "" or why; None: not checked

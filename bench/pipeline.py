@@ -137,17 +137,15 @@ def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[
     return certs  # type: ignore[return-value]
 
 
-def estimate_ahead(specs: list[RunSpec]) -> int:
+def estimate_ahead(specs: list[RunSpec]) -> None:
     """Estimate the test and validation trajectories of the model-based filters among ``specs``
     in lockstep (``methods.kalman_base.estimate_together``: one batch per method, model and
     grid, every trajectory of every run one filter of it), so that each run's own estimate is
     then served from memory, at the lockstep's cost per step. A run whose data or filter fails
-    here is left to its job, which fails the same way and records it. Returns how many runs
-    were estimated ahead."""
+    here is left to its job, which fails the same way and records it."""
     from methods.kalman_base import KalmanObserver, estimate_together
 
     groups: dict[tuple, list[tuple[Any, Any, Any]]] = {}
-    runs = 0
     for spec in specs:
         try:
             observer = spec.build_observer()
@@ -158,7 +156,6 @@ def estimate_ahead(specs: list[RunSpec]) -> int:
             calls = estimate_calls(data, validation_trajectory(spec))
         except Exception:  # noqa: BLE001 - its job records the failure
             continue
-        runs += 1
         for t, y in calls:
             key = (observer.lockstep_key(), np.shape(y)[1:], np.ndim(t) == 1)
             groups.setdefault(key, []).append((observer, t, y))
@@ -169,7 +166,6 @@ def estimate_ahead(specs: list[RunSpec]) -> int:
                     estimate_together(calls)
             except Exception:  # noqa: BLE001 - each run estimates alone, and records what fails
                 continue
-    return runs
 
 
 def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,

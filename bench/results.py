@@ -281,39 +281,31 @@ def ok_run_ids(table: Path) -> dict[str, float]:
     Every job of a sweep asks before it runs, so the answer is kept per table and brought up to
     date from the rows appended since (appends only add whole lines at the end): the cost is the
     new rows', not the table's. A table rewritten meanwhile (a new column, a compaction: another
-    file, or a shorter one), or a tail not yet complete, is read whole, as the first time."""
-    if not table.exists() or _read_header(table) is None:
+    file, or a shorter one) is read from its first row again, and a tail not yet complete is read
+    again next time."""
+    header = _read_header(table) if table.exists() else None
+    if header is None:
         _OK_SEEN.pop(table, None)
         return {}
     st = table.stat()
     ident = (st.st_dev, st.st_ino)
     seen = _OK_SEEN.get(table)
-    if seen is not None and seen[0] == ident and seen[1] <= st.st_size:
-        _, offset, line, header, done = seen
-        with open(table, "rb") as fh:
-            fh.seek(offset)
-            tail = fh.read().decode()
-        if tail.endswith("\n") or not tail:
-            lines = list(csv.reader(io.StringIO(tail)))
-            with open(table, newline="") as fh:  # the header, in case the file was rewritten in place
-                same_header = next(csv.reader(fh), None) == header
-            if same_header:
-                rows, _ = _parse_rows(table, header, lines, False, True, first=line)
-                done = dict(done)
-                _apply_ok(done, rows)
-                _OK_SEEN[table] = (ident, offset + len(tail.encode()), line + len(lines), header, done)
-                return dict(done)
+    if seen is None or seen[0] != ident or seen[1] > st.st_size or seen[3] != header:
+        with open(table, "rb") as fh:  # from the first row on (line 2, after the header)
+            seen = (ident, len(fh.readline()), 2, header, {})
+    _, offset, line, _, done = seen
     with open(table, "rb") as fh:
+        fh.seek(offset)
         raw = fh.read()
     text = raw.decode()
     lines = list(csv.reader(io.StringIO(text)))
-    header = lines[0]
-    rows, _ = _parse_rows(table, header, lines[1:], not text.endswith("\n"), True, first=2)
-    done: dict[str, float] = {}
+    complete = not text or text.endswith("\n")
+    rows, _ = _parse_rows(table, header, lines, not complete, True, first=line)
+    done = dict(done)
     _apply_ok(done, rows)
-    if text.endswith("\n"):
-        _OK_SEEN[table] = (ident, len(raw), len(lines) + 1, header, done)
-    else:  # an append being written: read whole again next time
+    if complete:
+        _OK_SEEN[table] = (ident, offset + len(raw), line + len(lines), header, done)
+    else:  # an append being written: the rows are read again next time
         _OK_SEEN.pop(table, None)
     return dict(done)
 

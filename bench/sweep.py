@@ -9,14 +9,16 @@ import sys
 import time
 import warnings
 from collections import defaultdict
+from collections.abc import Iterable, Iterator
 from concurrent.futures import as_completed
 from dataclasses import asdict
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig
 
 from bench.config import RunSpec, resolve
-from bench.data import STREAM_TEST_X0, STREAM_TRAIN_X0, STREAM_VAL_X0, dataset_for, stream
+from bench.data import SIMULATED_PARTS, dataset_for, simulated_part
 from bench.fitcache import fit_path, save_fit
 from bench.pool import Workers
 from bench.results import TABLE_NAME, ok_run_ids
@@ -84,27 +86,18 @@ def _certify(specs: list[RunSpec], keys: list[str]) -> None:
         pass
 
 
-# The parts of a run's trajectories, each a task of its own (a seed's training trajectory and its
-# test trajectories take about as long): ``val`` is the filters' validation trajectory.
-PARTS = {"train": STREAM_TRAIN_X0, "test": STREAM_TEST_X0, "val": STREAM_VAL_X0}
-
-
 def simulate_part(spec: RunSpec, part: str) -> None:
-    """One part of a run's trajectories into the trajectory cache, from the initial states, grid
-    and cache key ``bench.data`` uses (a test checks that the run's data set then simulates
-    nothing): ``train`` (``data.n_train`` over ``t_end``), ``test`` (``n_test`` over ``t_test``)
-    or ``val``. Recordings are not simulated. A simulation that fails (a blow-up) is left to
-    the job, which records it as a failed row."""
+    """One part of a run's trajectories (``bench.data.simulated_part``: ``train``, ``test`` or
+    ``val``) into the trajectory cache, a task of its own (a seed's training trajectory and its
+    test trajectories take about as long). Recordings are not simulated. A simulation that
+    fails (a blow-up) is left to the job, which records it as a failed row."""
     import bench.simulate as simulate_module
 
-    system, cfg = spec.system, spec.data
-    if system.recorded and not (part == "train" and cfg.train_on == "model"):
+    if spec.system.recorded and not (part == "train" and spec.data.train_on == "model"):
         return
     simulate_module.CACHE_DIR = spec.cache_dir
-    count, horizon = (cfg.n_train, cfg.t_end) if part == "train" else (cfg.n_test if part == "test" else 1, cfg.t_test)
     try:
-        x0 = system.sample_x0(stream(spec.seed, PARTS[part]), count)
-        simulate_module.simulate(system, x0, simulate_module.time_grid(horizon, cfg.dt))
+        simulated_part(spec.system, spec.data, spec.seed, part)
     except Exception:  # noqa: BLE001
         pass
 
@@ -118,6 +111,20 @@ def data_key(spec: RunSpec) -> str:
 # evenly (lip_exact's time varies tenfold between networks), large enough to keep the lower
 # bounds' ascents stacked.
 CERTIFY_GROUP = 3
+
+
+def pending(specs: Iterable[RunSpec]) -> Iterator[RunSpec]:
+    """The specs still to run: forced, or without an ok row in their table (each table read
+    once), in order, as they are found."""
+    from bench.identity import run_id
+
+    done: dict[Path, dict[str, float]] = {}
+    for spec in specs:
+        table = spec.results_dir / TABLE_NAME
+        if table not in done:
+            done[table] = ok_run_ids(table)
+        if spec.force or run_id(spec) not in done[table]:
+            yield spec
 
 
 def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128,
@@ -136,7 +143,7 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128,
 
 
 def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str, Any]:
-    from bench.identity import run_id, training_id
+    from bench.identity import training_id
 
     start = time.perf_counter()
     # The runs still to do: the trajectories of each new data set among them are submitted as
@@ -144,19 +151,11 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str,
     # train.
     prepared: dict[tuple[str, str], Any] = {}
     todo: dict[str, RunSpec] = {}
-    done: dict[Any, dict[str, float]] = {}
-    for spec in specs:
-        if not spec.cache:
-            continue
-        table = spec.results_dir / TABLE_NAME
-        if table not in done:
-            done[table] = ok_run_ids(table)  # once per table, not once per spec
-        if not spec.force and run_id(spec) in done[table]:
-            continue
-        key = data_key(spec)
-        for part in ("train", "test", "val"):
-            if (key, part) not in prepared and (part != "val" or isinstance(spec.method, KalmanConfig)):
-                prepared[key, part] = workers.submit(simulate_part, spec, part)
+    for spec in pending(s for s in specs if s.cache):
+        data = data_key(spec)
+        for part in SIMULATED_PARTS:
+            if (data, part) not in prepared and (part != "val" or isinstance(spec.method, KalmanConfig)):
+                prepared[data, part] = workers.submit(simulate_part, spec, part)
         if not isinstance(spec.method, NeuralMethodConfig):
             continue
         key = training_id(spec)

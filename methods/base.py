@@ -93,6 +93,9 @@ class Observer(ABC):
     """fit on a data set, then estimate states from outputs on the time grid."""
 
     name: ClassVar[str]
+    # The cost per step and trajectory of the last estimate when it was computed ahead, with other
+    # runs' (the Kalman filters' lockstep); None: the estimate call itself is timed.
+    ahead_seconds_per_step: float | None = None
 
     def __init__(self, system: System, kkl: KKLFilter, seed: int) -> None:
         self.system, self.kkl, self.seed = system, kkl, int(seed)

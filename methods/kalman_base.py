@@ -111,7 +111,6 @@ class KalmanObserver(Observer):
         self.P0: np.ndarray | None = None
         self.max_trace = 0.0  # the largest trace(P) of the last estimate, over trajectories and steps
         self.trace_max = np.zeros(0)  # and per trajectory
-        self.ahead_seconds_per_step: float | None = None  # the last estimate was computed ahead at this cost
 
     def fit(self, data: Dataset) -> FitReport:
         """Nothing is learned: the initial guess and P0 come from the training trajectory."""

@@ -193,17 +193,15 @@ def _run_jobs(indices: list[int]) -> list[tuple[int, bool, Any]]:
     """Run some jobs of the sweep (:data:`bench.pool.SHARED`, inherited at fork) as Hydra's
     launchers run a job, the model-based filters among them estimated first in one lockstep;
     returns (index, completed, the task's return value or the job's exception) for each."""
-    from bench.identity import run_id
     from bench.pipeline import estimate_ahead
     from bench.pool import SHARED
-    from bench.results import TABLE_NAME, ok_run_ids
+    from bench.sweep import pending
     from methods.kalman_base import KalmanConfig, forget_ahead
 
     setup_globals()
     Singleton.set_state(SHARED["singleton_state"])
     specs = [SHARED["specs"][i] for i in indices]
-    todo = [s for s in specs if isinstance(s.method, KalmanConfig)
-            and (s.force or run_id(s) not in ok_run_ids(s.results_dir / TABLE_NAME))]
+    todo = list(pending(s for s in specs if isinstance(s.method, KalmanConfig)))
     if len(todo) > 1:
         estimate_ahead(todo)
     out = []
