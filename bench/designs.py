@@ -264,7 +264,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
     ]
     if timings:
         lines += ["## Cost", "", "Wall time of the last `python -m bench.designs` that ran the sweeps "
-                  "(from `timings.csv`): " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".", ""]
+                  "(from `timings.csv`; `training`: both sweeps planned and their networks trained together, "
+                  "`jobs`: the jobs of both): " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".", ""]
     path = out_dir / "REPORT.md"
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path

@@ -128,7 +128,13 @@ def _file_digest(path: Path) -> str:
 
 def source_hash(modules: Iterable[str]) -> str:
     """A hash of the source files of ``modules`` and everything of the suite's or the user's
-    they import (file contents, by module name: moving a checkout changes nothing)."""
+    they import (file contents, by module name: moving a checkout changes nothing). Once per
+    process and list of modules, as each file's digest is (a run's id needs it several times)."""
+    return _source_hash(tuple(modules))
+
+
+@functools.cache
+def _source_hash(modules: tuple[str, ...]) -> str:
     files: dict[str, str] = {}
     for module in modules:
         for name, path in _closure(module):

@@ -22,7 +22,8 @@ import pandas as pd
 
 from bench.results import header_for, load
 
-# fig3 first: it trains the gamma = 10, seed 0 network that fig1 and fig4 then take from the cache.
+# The sweeps' networks are trained together before any sweep's jobs run (fig1 and fig4 evaluate
+# fig3's gamma = 10, seed 0 network), and the jobs of all of them run together.
 # The default run: the figures' wm sweeps under the suite's Adam default and under the paper's
 # SGD (batch 64), the references and the filter-dimension study.
 EXPERIMENTS = ["fig3", "fig3_sgd", "fig1", "fig4", "fig2", "fig2_sgd", "fig2_ref", "fig3_ref", "fig2_nz7"]
@@ -34,36 +35,50 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tuple[dict[str, float], int]:
-    """Run the experiments' sweeps one after another in this process (``bench.run``'s command
-    line, in-process: imports, the worker processes and their caches are shared by all six).
-    The one-line summary of every run goes to ``work_dir/paper.log``; progress and errors to
-    stderr. Returns the seconds per sweep and the worst exit code: a bad input (2) stops at the
-    first sweep, before any run; failed runs (1) do not stop the others."""
+    """Run the experiments' sweeps in this process as one session (``bench.run``'s command line,
+    in-process; a :func:`bench.sweep.session`): every sweep is first planned (checked: a bad
+    input anywhere stops here, before any run), then the networks of all of them are trained
+    together (``training``: one architecture's networks of every sweep in the same stacks), then
+    the jobs of every sweep run (``jobs``: all at once in two worker processes, each sweep's
+    command line collecting its own). The one-line summary of every run goes to
+    ``work_dir/paper.log``; progress and errors to stderr. Returns those seconds and the worst
+    exit code: a bad input (2) stops before any run; failed runs (1) do not stop the others."""
     from bench.run import cli
+    from bench.sweep import session
 
     seconds: dict[str, float] = {}
     worst = 0
     work_dir.mkdir(parents=True, exist_ok=True)
+    argvs = {name: ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work_dir}",
+                    f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra] for name in experiments}
     log = open(work_dir / "paper.log", "a")  # noqa: SIM115 - held for the whole reproduction
     saved_stdout = os.dup(1)
     sys.stdout.flush()
     os.dup2(log.fileno(), 1)  # the workers inherit it, too
     try:
-        for name in experiments:
+        with session() as planned:
             start = time.perf_counter()
-            argv = ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work_dir}",
-                    f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra]
-            print(f"[paper] {name}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
-            code = _run_cli(cli, argv)
-            seconds[name] = time.perf_counter() - start
-            worst = max(worst, code)
-            if code == 2:
-                print(f"[paper] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
-                break
-            if code != 0:
-                print(f"[paper] {name}: some runs failed (exit {code}); their rows say why",
-                      file=sys.stderr)
-            print(f"[paper] {name}: {seconds[name]:.1f} s", file=sys.stderr, flush=True)
+            for name in experiments:
+                if _run_cli(cli, argvs[name]) == 2:
+                    print(f"[paper] {name}: stopped at a bad input (see the error above); nothing ran",
+                          file=sys.stderr)
+                    return seconds, 2
+            print(f"[paper] {len(experiments)} sweeps planned in {time.perf_counter() - start:.1f} s; "
+                  "training their networks together", file=sys.stderr, flush=True)
+            planned.prefit()
+            seconds["training"] = time.perf_counter() - start
+            print(f"[paper] training: {seconds['training']:.1f} s", file=sys.stderr, flush=True)
+            jobs = time.perf_counter()
+            for name in experiments:
+                start = time.perf_counter()
+                print(f"[paper] {name}: python -m bench.run {' '.join(argvs[name])}", file=sys.stderr, flush=True)
+                code = _run_cli(cli, argvs[name])
+                worst = max(worst, code)
+                if code != 0:
+                    print(f"[paper] {name}: some runs failed (exit {code}); their rows say why",
+                          file=sys.stderr)
+                print(f"[paper] {name}: done after {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
+            seconds["jobs"] = time.perf_counter() - jobs
     finally:
         sys.stdout.flush()
         os.dup2(saved_stdout, 1)
@@ -203,14 +218,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2  # a bad input: nothing ran, nothing to collect
     df, written = collect(work_dir, out_dir, ALL_EXPERIMENTS)
     unchanged = not written  # every run was skipped (or repeated a cached failure)
-    from bench.plot import plot_all
-    from bench.report import read_timings, write_report, write_timings
+    from bench.plot import figure_tasks
+    from bench.pool import Workers
+    from bench.report import read_timings, report_body, write_report, write_timings
 
-    figures = plot_all(out_dir)
+    with Workers(2) as workers:  # the figures in two processes, the report's claims meanwhile here
+        drawn = [workers.submit(task[0], *task[1:]) for task in figure_tasks(out_dir)]
+        body = report_body(out_dir, df)
+        figures = [p for f in drawn for p in f.result()]
     wall = time.perf_counter() - start
     if args.skip_runs or (unchanged and read_timings(out_dir)):
         timings = read_timings(out_dir)  # the same table as before: its timings are the old ones
     elif set(args.only) != set(EXPERIMENTS):  # a part: its sweeps' times join the earlier ones
+        seconds = {", ".join(args.only): sum(seconds.values())}  # its training and its jobs
         old = read_timings(out_dir)
         write_timings(out_dir, {**{k: v for k, v in old.items() if k != "total"}, **seconds,
                                 **({"total": old["total"]} if "total" in old else {})})
@@ -220,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         write_timings(out_dir, {**seconds, "total": wall,
                                 **{k: old[k] for k in EXTRA_EXPERIMENTS if k in old and k not in seconds}})
         timings = read_timings(out_dir)  # as written (rounded): the report regenerates from it
-    write_report(out_dir, df, timings)
+    write_report(out_dir, df, timings, body)
     print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")
     return code
 

@@ -10,7 +10,8 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
 3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory;
 6. the 35-run sweep end to end with its stage profile (and again without lip_exact), against the
    authors'-style training alone;
-7. appending a row to a table of 10 000 rows against one of 100.
+7. ``bench.paper`` at the content of its 45 s target, from an empty work directory;
+8. appending a row to a table of 10 000 rows against one of 100.
 """
 
 from __future__ import annotations
@@ -301,6 +302,33 @@ def bench_sweep(author_epochs: int = 300) -> None:
                "the sweep's processes (exclusive times)")
 
 
+# bench.paper's content before its second training protocol and lip_exact were added: the
+# experiments its 45 s target was set on.
+PAPER_CONTENT = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
+
+
+def bench_paper() -> None:
+    """``python -m bench.paper --only`` :data:`PAPER_CONTENT` from an empty work directory, wall
+    time of the command (with its imports), and its own split (``timings.csv``)."""
+    import pandas as pd
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "bench.paper", "--work-dir", f"{tmp}/work",
+                              "--results-dir", f"{tmp}/res", "--only", *PAPER_CONTENT], cwd=ROOT,
+                             capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        timings = pd.read_csv(f"{tmp}/res/timings.csv") if out.returncode == 0 else None
+        rows = len(pd.read_csv(f"{tmp}/res/runs.csv")) if out.returncode == 0 else 0
+    status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    split = ""
+    if timings is not None and len(timings):
+        split = f"; as it reports itself: {float(timings.seconds.iloc[0]):.1f} s training and jobs"
+    record("paper", f"bench.paper --only {' '.join(PAPER_CONTENT)}", wall, None,
+           f"{status}; {rows} rows from an empty work directory, tables, figures and REPORT.md "
+           f"(the content of the 45 s target: Adam only, no lip_exact on Fig. 2){split}")
+
+
 def _exact_times(table: Path):  # noqa: ANN202 - a pandas Series or None
     """lip_exact's seconds per network in a sweep's table (None if it has none)."""
     import pandas as pd
@@ -344,12 +372,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
     parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
     parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
-    parser.add_argument("--only", choices=["sweep", "table"], help="run one benchmark only (no CSV)")
+    parser.add_argument("--only", choices=["sweep", "table", "paper"], help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
     if args.only:
-        {"sweep": bench_sweep, "table": bench_table}[args.only]()
+        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper}[args.only]()
         return 0
     bench_sweep()
+    bench_paper()
     bench_table()
     bench_training(args.epochs)
     bench_lipsdp()

@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from bench.pool import Workers  # noqa: E402
 from bench.results import load  # noqa: E402
 
 FIGURES = ["fig_1_sample", "fig_2_training", "fig_3_noisy_environments", "fig_4_trajectories",
@@ -238,9 +239,9 @@ def fig_exact(df: pd.DataFrame, out_dir: Path) -> list[Path]:
     return _save(fig, out_dir, FIGURES[6])
 
 
-def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
-    """Every figure whose table is present in ``out_dir``, drawn by ``n_jobs`` processes (each
-    figure by the same code in any process: the same bytes)."""
+def figure_tasks(out_dir: str | Path) -> list[tuple]:
+    """The figures whose table is present in ``out_dir``, as ``(function, *arguments)`` tasks
+    (each returns the paths it wrote)."""
     out_dir = Path(out_dir)
     df = load(out_dir / "runs.csv")
     tasks: list[tuple] = []
@@ -254,19 +255,29 @@ def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
     main2 = next((p.fig2 for p in PROTOCOLS if (df.experiment == p.fig2).any()), None)
     if main2 is not None:
         tasks.append((fig_bound, df, out_dir, main2))
-    if "lip_exact" in df and df.lip_exact.notna().any():
+    fig2_rows = df[df.experiment.isin([p.fig2 for p in PROTOCOLS])]
+    if "lip_exact" in df and fig2_rows.lip_exact.notna().any():  # Fig. 7 shows the Fig. 2 networks
         tasks.append((fig_exact, df, out_dir))
     if (df.experiment == "fig2_nz7").any() and (df.experiment == "fig2").any():
         tasks.append((fig_filter_dimension, df, out_dir))
     if (out_dir / "trajectories.csv").exists():
         tasks.append((fig_trajectories, out_dir))
-    if n_jobs > 1 and len(tasks) > 1:
-        from joblib import Parallel, delayed
+    return tasks
 
-        parts = Parallel(n_jobs=min(n_jobs, len(tasks)))(delayed(t[0])(*t[1:]) for t in tasks)
-    else:
-        parts = [t[0](*t[1:]) for t in tasks]
-    return [p for part in parts for p in part]
+
+def plot_all(out_dir: str | Path, n_jobs: int = 2, workers: Workers | None = None) -> list[Path]:
+    """Every figure whose table is present in ``out_dir`` (:func:`figure_tasks`), drawn in
+    ``workers`` (forked processes, :mod:`bench.pool`; ``n_jobs`` of them made here if None). Each
+    figure is drawn by the same code in any process: the same bytes."""
+    tasks = figure_tasks(out_dir)
+    own = workers is None
+    workers = Workers(min(n_jobs, len(tasks)) if len(tasks) > 1 else 1) if own else workers
+    try:
+        futures = [workers.submit(t[0], *t[1:]) for t in tasks]
+        return [p for f in futures for p in f.result()]
+    finally:
+        if own:
+            workers.close()
 
 
 def main(argv: list[str] | None = None) -> int:

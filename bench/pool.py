@@ -36,12 +36,14 @@ def can_fork() -> bool:
 
 def _one_thread() -> None:
     """A worker's BLAS and torch use one thread each (the workers are the parallelism: more
-    threads only contend, as joblib's workers limit them too)."""
-    import torch
+    threads only contend, as joblib's workers limit them too). torch is limited if the parent
+    had imported it (a sweep's launcher always has; drawing figures does not need it)."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
-    torch.set_num_threads(1)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
 
 
 class Workers:

@@ -154,7 +154,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     lines += ["| gamma | recordings | model |", "|---|---|---|"]
     for g in by_gamma.index:
         lines.append(f"| {g:g} | {by_gamma[g]:.2f} | {by_model.get(g, np.nan):.2f} |")
-    lines += ["", "## Cost", "", "| sweep | seconds |", "|---|---|"]
+    lines += ["", "## Cost", "", "The sweeps are planned and their networks trained together first (`training`), "
+              "then the jobs of every sweep run together (`jobs`).", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]
     (out_dir / "REPORT.md").write_text("\n".join(lines) + "\n")
 

@@ -366,13 +366,35 @@ def lip_T_growth(out_dir: Path) -> list[str]:
             "So the bound's (L_S L_T + 1)² factor is a lower estimate of what the theorem needs."]
 
 
-def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> Path:
+def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float],
+                 body: list[str] | None = None) -> Path:
     """REPORT.md from the tables alone (``runs.csv`` and ``timings.csv``): regenerated from the
-    same tables it is the same bytes."""
+    same tables it is the same bytes. ``body`` is :func:`report_body` of the same table, if the
+    caller computed it already (while the figures were drawn)."""
+    lines = (report_body(out_dir, df) if body is None else body) + wall_time(timings)
+    path = out_dir / "REPORT.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def wall_time(timings: dict[str, float]) -> list[str]:
+    """The report's last section, from ``timings.csv``: the command's total, the training of
+    every sweep's networks together and the jobs of every sweep, and the experiments run apart."""
+    wall = timings.get("total", float("nan"))
+    apart = {k: v for k, v in timings.items() if k not in ("total", "training", "jobs")}
+    parts = ""
+    if "training" in timings and "jobs" in timings:
+        parts = (f": the sweeps planned and their networks trained together {timings['training']:.0f} s, "
+                 f"then the jobs of every sweep {timings['jobs']:.0f} s")
+    return ["", "## Wall time", "",
+            f"Total {wall:.0f} s on this machine for the default run (every experiment but fig2_sgd1){parts}. "
+            + "Run apart (`--only`): " + (", ".join(f"{k} {v:.0f} s" for k, v in apart.items()) or "none") + "."]
+
+
+def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
+    """REPORT.md's lines up to its wall time: every claim, computed from ``df``."""
     code = ", ".join(sorted(set(df.code_version.dropna()))) or "unknown"
     sources = ", ".join(sorted(set(df.source_hash.dropna()))) if "source_hash" in df else ""
-    seconds = {k: v for k, v in timings.items() if k != "total"}
-    wall = timings.get("total", float("nan"))
     lines = [
         "# Reproduction report: Tang, Lipschitz-bounded KKL observers (Sec. IV, Lorenz)",
         "",
@@ -432,14 +454,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
               "- The theorem's bound uses lip_T estimated from sample pairs (a lower estimate that "
               "grows with the sample: above), with n_z = 4 below the 2n + 1 = 7 of the existence "
               "result; the n_z = 7 row above measures what the filter dimension changes. The bound is "
-              "far above the measured loss, as the paper's Remark 1 anticipates.",
-              "", "## Wall time", "",
-              f"Total {wall:.0f} s on this machine for the default run (every experiment but "
-              "fig2_sgd1); per sweep: " + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items())
-              + " (fig2_sgd1 run apart, `--only fig2_sgd1`)."]
-    path = out_dir / "REPORT.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+              "far above the measured loss, as the paper's Remark 1 anticipates."]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -270,6 +270,10 @@ class SweepFailureReport(Callback):
     """At the end of a multirun: say how many runs failed and exit non-zero if any did."""
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        from bench.sweep import planning
+
+        if planning() is not None:  # a planned sweep ran nothing (yet)
+            return
         path = Path(config.hydra.sweep.dir) / "failed_runs.txt"
         if path.exists():
             lines = [line for line in path.read_text().splitlines() if line.strip()]

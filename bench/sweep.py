@@ -1,17 +1,20 @@
 """Batched training of a sweep: every network the sweep needs and the fit cache lacks
 is trained in stacks of one architecture (``methods.base.fit_together``), each member with its
 own data, initialization and minibatch order, and written to the fit cache; the sweep's jobs
-then only evaluate. Stacks are spread over processes to use every core."""
+then only evaluate. Stacks are spread over processes to use every core. A :func:`session`
+trains the networks of several sweeps together (the batched launcher plans each sweep first)."""
 
 from __future__ import annotations
 
 import sys
+import threading
 import time
 import warnings
 from collections import defaultdict
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import as_completed
-from dataclasses import asdict
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +23,7 @@ from omegaconf import DictConfig
 from bench.config import RunSpec, resolve
 from bench.data import SIMULATED_PARTS, dataset_for, simulated_part
 from bench.fitcache import fit_path, save_fit
-from bench.pool import Workers
+from bench.pool import SHARED, Workers
 from bench.results import TABLE_NAME, ok_run_ids
 from methods.base import NeuralMethodConfig
 from methods.kalman_base import KalmanConfig
@@ -113,6 +116,43 @@ def data_key(spec: RunSpec) -> str:
 CERTIFY_GROUP = 3
 
 
+# A stack's step costs a fixed part (the kernels' per-call overhead, whatever the stack's size)
+# plus a part per network; measured for wm at batch 64 on this project's machine, 0.45 ms +
+# 0.02 ms per network: the fixed part is worth about this many networks.
+STACK_OVERHEAD = 22.0
+
+
+def _train_cost(spec: RunSpec) -> float:
+    """The method's ``train_cost`` hint (time per network and step, wm = 1) times the epochs
+    and steps per epoch: what one network of the stack costs, in wm steps."""
+    m = spec.data.m or 1000
+    samples = m - int(round(spec.data.val_fraction * m))
+    steps = spec.train.epochs * -(-samples // spec.train.batch_size)
+    return getattr(type(spec.method), "train_cost", 1.0) * steps
+
+
+def stack_seconds(size: int, cost: float) -> float:
+    """A stack's relative time: ``cost`` (:func:`_train_cost`) times its size plus the fixed part."""
+    return cost * (size + STACK_OVERHEAD)
+
+
+def stack_chunks(groups: dict[Any, tuple[list[str], float]], n_jobs: int, max_stack: int) -> list[list[str]]:
+    """The stacks to train: each group (one architecture's networks, ``(keys, cost)``) in stacks of
+    at most ``max_stack`` networks, and split further, up to one stack per process, while it
+    would take more than a process's share of the whole (:func:`stack_seconds`); groups of fewer
+    than 16 networks are not split for that (the fixed part of a step dominates)."""
+    share = sum(stack_seconds(len(keys), cost) for keys, cost in groups.values()) / max(n_jobs, 1)
+    chunks: list[list[str]] = []
+    for keys, cost in groups.values():
+        n_chunks = -(-len(keys) // max_stack)
+        while (n_chunks < min(n_jobs, len(keys) // 8)
+               and stack_seconds(-(-len(keys) // n_chunks), cost) > share * (1 + 1e-9)):
+            n_chunks += 1
+        size = -(-len(keys) // n_chunks)
+        chunks += [keys[i:i + size] for i in range(0, len(keys), size)]
+    return chunks
+
+
 def pending(specs: Iterable[RunSpec]) -> Iterator[RunSpec]:
     """The specs still to run: forced, or without an ok row in their table (each table read
     once), in order, as they are found."""
@@ -128,34 +168,41 @@ def pending(specs: Iterable[RunSpec]) -> Iterator[RunSpec]:
 
 
 def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128,
-           workers: Workers | None = None) -> dict[str, Any]:
+           workers: Workers | None = None, prepared: dict[tuple[str, str], Any] | None = None) -> dict[str, Any]:
     """Prepare the data of ``specs`` (each distinct data set once) and train, in stacks, the
     networks that have neither an ok row nor a cached fit, then certify them; in ``workers``
     (made here if None). The stacks start longest first; a finished stack's certificates are
-    tasks that whichever process is free takes."""
+    tasks that whichever process is free takes. ``prepared`` holds the simulations submitted
+    already (:func:`simulate_parts`)."""
     own = workers is None
     workers = workers if workers is not None else Workers(n_jobs)
     try:
-        return _prefit(specs, max_stack, workers)
+        return _prefit(specs, max_stack, workers, {} if prepared is None else prepared)
     finally:
         if own:
             workers.close()
 
 
-def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str, Any]:
+def simulate_parts(spec: RunSpec, workers: Workers, prepared: dict[tuple[str, str], Any]) -> None:
+    """Submit the simulations of a run's data set (:func:`simulate_part`) not in ``prepared``
+    yet, and note them there (each distinct data set's parts once)."""
+    data = data_key(spec)
+    for part in SIMULATED_PARTS:
+        if (data, part) not in prepared and (part != "val" or isinstance(spec.method, KalmanConfig)):
+            prepared[data, part] = workers.submit(simulate_part, spec, part)
+
+
+def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
+            prepared: dict[tuple[str, str], Any]) -> dict[str, Any]:
     from bench.identity import training_id
 
     start = time.perf_counter()
     # The runs still to do: the trajectories of each new data set among them are submitted as
     # soon as it is found, so that the workers simulate while this process works out what to
     # train.
-    prepared: dict[tuple[str, str], Any] = {}
     todo: dict[str, RunSpec] = {}
     for spec in pending(s for s in specs if s.cache):
-        data = data_key(spec)
-        for part in SIMULATED_PARTS:
-            if (data, part) not in prepared and (part != "val" or isinstance(spec.method, KalmanConfig)):
-                prepared[data, part] = workers.submit(simulate_part, spec, part)
+        simulate_parts(spec, workers, prepared)
         if not isinstance(spec.method, NeuralMethodConfig):
             continue
         key = training_id(spec)
@@ -167,24 +214,17 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str,
         arch = (type(spec.method), repr(method), tuple(sorted(asdict(spec.train).items())),
                 spec.data.m, spec.data.val_fraction, spec.kkl.n_z, spec.system.n, str(spec.results_dir))
         groups[arch].append(key)
-    chunks: list[list[str]] = []
-    n_jobs = workers.n_jobs
-    for keys in groups.values():
-        # a stack's step costs about the same for 18 networks as for 35: split a group across the
-        # processes only when there are fewer groups than processes to keep them busy
-        spread = 1 if len(groups) >= n_jobs else min(n_jobs, len(keys) // 8 or 1)
-        n_chunks = max(-(-len(keys) // max_stack), spread)
-        size = -(-len(keys) // n_chunks)
-        chunks += [keys[i:i + size] for i in range(0, len(keys), size)]
+    chunks = stack_chunks({a: (keys, _train_cost(todo[keys[0]])) for a, keys in groups.items()},
+                          workers.n_jobs, max_stack)
     for f in prepared.values():
         f.result()
     if not chunks:
         return {"trained": 0, "stacks": 0, "seconds": time.perf_counter() - start}
     print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
-          f"{min(n_jobs, len(chunks))} processes", file=sys.stderr)
-    # Longest first (a method's ``train_cost`` hint times the stack's size): the processes take
-    # the stacks in turn, and a long one last would keep one process busy while the other idles.
-    chunks.sort(key=lambda c: -len(c) * getattr(type(todo[c[0]].method), "train_cost", 1.0))
+          f"{min(workers.n_jobs, len(chunks))} processes", file=sys.stderr)
+    # Longest first (:func:`stack_seconds`): the processes take the stacks in turn, and a long one
+    # last would keep one process busy while the other idles.
+    chunks.sort(key=lambda c: -stack_seconds(len(c), _train_cost(todo[c[0]])))
     trains = {workers.submit(_train_chunk, [todo[k] for k in chunk], chunk,
                              f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)"): chunk
               for i, chunk in enumerate(chunks)}
@@ -200,3 +240,140 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers) -> dict[str,
     seconds = time.perf_counter() - start
     print(f"[prefit] done in {seconds:.1f} s", file=sys.stderr)
     return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}
+
+
+@dataclass
+class Plan:
+    """One sweep's jobs (their checked specs, and their composed configs or how to compose
+    them) and what its jobs need in a worker (:data:`bench.pool.SHARED`, inherited at fork),
+    with the launcher's settings."""
+
+    job_configs: list[DictConfig]
+    specs: list[Any]
+    hydra_context: Any
+    task_function: Any
+    singleton_state: Any
+    n_jobs: int
+    max_stack: int
+    compose: Callable[[], list[DictConfig]] | None = None  # the job configs, if not composed yet
+
+    def composed(self) -> list[DictConfig]:
+        """The job configs, composed now if they were not (in the Hydra state of the sweep)."""
+        if not self.job_configs and self.compose is not None:
+            from hydra.core.singleton import Singleton
+
+            saved = Singleton.get_state()
+            Singleton.set_state(self.singleton_state)
+            try:
+                self.job_configs = self.compose()
+            finally:
+                Singleton.set_state(saved)
+        return self.job_configs
+
+
+class Session:
+    """Sweeps of one process launched as one. While :attr:`planning`, a batched launch composes
+    and checks its jobs and records them (:meth:`add`), running nothing (and the sweeper notes
+    which sweeps it checked); the trajectories of each planned sweep are simulated meanwhile, in
+    worker processes of their own. :meth:`prefit` then trains the networks of all planned sweeps
+    together (:func:`prefit`: stacks across sweeps, so one architecture's networks of every sweep
+    share one loop and the processes stay busy across a sweep's end) and certifies them; the
+    sweeps' launches then run their jobs in workers forked once every plan is known (they
+    inherit the plans). The first planned sweep's launcher settings (``n_jobs``, ``max_stack``)
+    are the session's."""
+
+    def __init__(self) -> None:
+        self.planning = True
+        self.plans: dict[tuple, Plan] = {}
+        self.checked: set[tuple] = set()  # the sweeps the sweeper checked while planning
+        self.specs: dict[tuple, RunSpec] = {}  # (sweep dir, a job's overrides) -> its spec, as checked
+        self.workers: Any = None  # the jobs' workers, from the end of prefit
+        self.jobs: dict[tuple, list[Any]] = {}  # per plan, its job tasks' futures (once started)
+        self._prep: Workers | None = None  # the simulations', the stacks' and the certificates'
+        self._prepared: dict[tuple[str, str], Any] = {}
+
+    def add(self, key: tuple, plan: Plan) -> None:
+        """Record a planned sweep and submit the simulations its runs need."""
+        self.plans[key] = plan
+        if self._prep is None:
+            self._prep = Workers(plan.n_jobs)
+        for spec in pending(s for s in plan.specs if s.cache):
+            simulate_parts(spec, self._prep, self._prepared)
+
+    def prefit(self) -> dict[str, Any]:
+        self.planning = False
+        if not self.plans:
+            return {}
+        first = next(iter(self.plans.values()))
+        specs = [s for plan in self.plans.values() for s in plan.specs]
+        assert self._prep is not None
+        # The prefit waits on its workers in a thread, while this one composes the jobs' configs
+        # (not needed before the jobs run)
+        done: dict[str, Any] = {}
+
+        def train() -> None:
+            try:
+                done["report"] = prefit(specs, max_stack=first.max_stack, workers=self._prep,
+                                        prepared=self._prepared)
+            except BaseException as exc:  # noqa: BLE001 - raised below, in this thread
+                done["error"] = exc
+
+        trainer = threading.Thread(target=train, name="prefit")
+        trainer.start()
+        try:
+            from bench.stages import stage
+
+            for plan in self.plans.values():
+                with stage("compose"):
+                    plan.composed()
+        finally:
+            trainer.join()
+            self._prep.close()
+        if "error" in done:
+            raise done["error"]
+        report = done["report"]
+        SHARED["plans"] = self.plans  # before the jobs' workers fork, at their first task
+        self.workers = Workers(first.n_jobs)
+        return report
+
+    def close(self) -> None:
+        for workers in (self._prep, self.workers):
+            if workers is not None:
+                workers.close()
+        SHARED.clear()
+
+
+_SESSION: Session | None = None
+
+
+@contextmanager
+def session() -> Iterator[Session]:
+    """``with session() as s:`` launch the sweeps (planned), ``s.prefit()``, launch them again
+    (the same command lines, in the same order: now they run)."""
+    global _SESSION
+    _SESSION = Session()
+    try:
+        yield _SESSION
+    finally:
+        _SESSION.close()
+        _SESSION = None
+
+
+def current_session() -> Session | None:
+    return _SESSION
+
+
+def planning() -> Session | None:
+    """The session being planned, if any (its sweeps are checked and recorded, not run)."""
+    return _SESSION if _SESSION is not None and _SESSION.planning else None
+
+
+def planned(key: tuple) -> Plan | None:
+    """The plan of a sweep (by :func:`plan_key`) that a running session has trained for."""
+    if _SESSION is None or _SESSION.planning:
+        return None
+    return _SESSION.plans.get(key)
+
+
+def plan_key(config: DictConfig, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> tuple:
+    return (str(config.hydra.sweep.dir), initial_job_idx, tuple(tuple(o) for o in job_overrides))

@@ -20,7 +20,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from bench.records import Record, at_least, positive, setting
-from methods.relu_net import Weights, relu_forward
+from methods.relu_net import Weights, mean_square, mse_and_grads, relu_forward
 
 
 @dataclass(frozen=True)
@@ -46,21 +46,46 @@ class StackModel(nn.Module):
                        regularizer: Callable[[Weights], torch.Tensor] | None = None
                        ) -> tuple[torch.Tensor, torch.Tensor]:
         """One step's per-network loss (eq. 10) and objective (loss + regularizer), ``(K,)``
-        each, with the gradient of the summed objective left in every parameter's ``.grad``
-        (by autograd here; a stack may override this with a hand-written backward pass).
-        A network whose objective is not finite gets zero gradients (:func:`zero_failed`)."""
+        each, with the gradient of the summed objective left in every parameter's ``.grad``.
+        Autograd records only the map from the parameters to the plain weights (and the
+        regularizer): the network's own backward pass over the minibatch is written out
+        (:func:`methods.relu_net.mse_and_grads`, plus the regularizer's own gradient where it
+        has ``value_and_grads``) and the weight gradients are pushed back through that map; the
+        same gradients as autograd through everything (tests/test_methods.py). A stack may
+        override this with a backward pass written out through its map, too. A
+        network whose objective is not finite gets zero gradients (:func:`zero_failed`)."""
         for p in self.parameters():
             p.grad = None
         weights = self.explicit()  # recomputed every step: never a stale weight
-        loss = per_network_mse(weights, z, x)
-        objective = loss if regularizer is None else loss + regularizer(weights)
+        written = hasattr(regularizer, "value_and_grads")  # its gradient written out, too
+        penalty = None
+        with torch.no_grad():
+            plain = [(W.detach(), b.detach()) for W, b in weights]
+            loss, grads = mse_and_grads(z, x, plain)
+            if written:
+                penalty, penalty_grads = regularizer.value_and_grads(plain)  # type: ignore[union-attr]
+                grads = [(gW + pW, gb) for (gW, gb), pW in zip(grads, penalty_grads, strict=True)]
+        if regularizer is not None and not written:
+            penalty = regularizer(weights)  # recorded by autograd
+        objective = loss if penalty is None else loss + penalty.detach()
         finite = torch.isfinite(objective)
-        if finite.all():
-            objective.sum().backward()
-        elif finite.any():
-            objective.where(finite, 0.0).sum().backward()
-            zero_failed(self.parameters(), finite)
-        return loss.detach(), objective.detach()
+        if finite.any():
+            outputs: list[torch.Tensor] = []
+            output_grads: list[torch.Tensor | None] = []
+            for t, g in zip((t for layer in weights for t in layer), (g for layer in grads for g in layer)):
+                if t.grad_fn is None:  # a parameter itself (an MLP's weights, every bias)
+                    t.grad = g
+                else:
+                    outputs.append(t)
+                    output_grads.append(g)
+            if penalty is not None and not written:
+                outputs.append(penalty.where(finite, 0.0).sum())
+                output_grads.append(None)
+            if outputs:
+                torch.autograd.backward(outputs, output_grads)
+            if not finite.all():  # after the backward pass, where a failed network's NaNs stay
+                zero_failed(self.parameters(), finite)  # in its own slice: the others train on
+        return loss, objective
 
 
 def zero_failed(params: Iterable[torch.Tensor], finite: torch.Tensor) -> None:
@@ -87,8 +112,8 @@ def per_network_mse(weights: Weights, z: torch.Tensor, x: torch.Tensor) -> torch
     """Mean over samples of ||x_hat - x||^2 for every network: ``(K,)``. Without autograd
     (validation) the same numbers are computed in place, allocating one tensor per layer."""
     if not torch.is_grad_enabled():
-        return relu_forward(z, weights, inplace=True).sub_(x).square_().sum(-1).mean(-1)
-    return (relu_forward(z, weights) - x).pow(2).sum(-1).mean(-1)
+        return mean_square(relu_forward(z, weights, inplace=True).sub_(x))
+    return mean_square(relu_forward(z, weights) - x)
 
 
 def make_optimizer(params: list[nn.Parameter], cfg: TrainConfig) -> torch.optim.Optimizer:

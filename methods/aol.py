@@ -37,4 +37,7 @@ class AOLConfig(NormalizedConfig):
     """``method=aol``: ``gamma`` is the prior bound, applied at the input."""
 
     name: ClassVar[str] = "aol"
+    # A training step's cost per network relative to wm's, for balancing the batched sweep's
+    # stacks over the processes (the designs study measured 0.19 s per network against wm's 0.21 s).
+    train_cost: ClassVar[float] = 0.9
     observer: ClassVar[type[NormalizedObserver]] = AOLObserver

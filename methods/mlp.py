@@ -50,6 +50,9 @@ class MLPConfig(NeuralMethodConfig):
     """``method=mlp``: only the widths."""
 
     name: ClassVar[str] = "mlp"
+    # A training step's cost per network relative to wm's, for balancing the batched sweep's
+    # stacks over the processes (a stack of 70 steps in 0.82 ms against wm's 1.63 ms).
+    train_cost: ClassVar[float] = 0.5
 
     def build(self, ctx: BuildContext) -> MLPObserver:
         return MLPObserver(ctx.system, ctx.kkl, ctx.seed, self.hidden, ctx.train)

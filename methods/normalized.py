@@ -25,9 +25,9 @@ import torch
 from torch import nn
 
 from bench.records import positive
-from bench.train import StackModel, zero_failed
+from bench.train import StackModel
 from methods.base import BoundedKKLObserver, BuildContext, NeuralKKLObserver, NeuralMethodConfig
-from methods.relu_net import Weights, mse_and_grads
+from methods.relu_net import Weights
 
 Normalizer = Callable[[torch.Tensor], torch.Tensor]  # (K, out, in) -> (K, out, in), ||.||_2 <= 1
 
@@ -82,29 +82,6 @@ class NormalizedStack(StackModel):
 
     def explicit(self) -> Weights:
         return list(zip(self.explicit_weights(), self.b, strict=True))
-
-    def loss_and_grads(self, z: torch.Tensor, x: torch.Tensor,
-                       regularizer: Callable[[Weights], torch.Tensor] | None = None
-                       ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Autograd through the normalization only: the network's own backward pass is written
-        out (:func:`methods.relu_net.mse_and_grads`) and its weight gradients are pushed
-        through W_l = c_l N(V_l); the same gradients as autograd through everything."""
-        if regularizer is not None:
-            return super().loss_and_grads(z, x, regularizer)
-        for p in self.parameters():
-            p.grad = None
-        Ws = self.explicit_weights()
-        with torch.no_grad():
-            loss, grads = mse_and_grads(z, x, [(W.detach(), b.detach()) for W, b in zip(Ws, self.b, strict=True)])
-        finite = torch.isfinite(loss)
-        if finite.any():
-            torch.autograd.backward(Ws, [g for g, _ in grads])
-            for b, (_, g) in zip(self.b, grads, strict=True):
-                b.grad = g
-            if not finite.all():  # a diverged network: zero gradients (after the backward pass,
-                # where its NaNs stay in its own slice), the others train on
-                zero_failed(self.parameters(), finite)
-        return loss, loss
 
 
 class NormalizedObserver(BoundedKKLObserver):

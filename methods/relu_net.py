@@ -32,6 +32,13 @@ def relu_activations(z: torch.Tensor, weights: Weights, inplace: bool = False) -
     return hs
 
 
+def mean_square(r: torch.Tensor) -> torch.Tensor:
+    """The mean over samples of ||r_i||^2 for every network, ``r (K, B, n) -> (K,)``: one sum over
+    each network's B * n contiguous entries (a sum over an inner axis of n = 3 first costs
+    eight times as long)."""
+    return r.square().flatten(1).sum(-1).div_(r.shape[1])
+
+
 def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
                   ) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Tensor]]]:
     """Every network's loss (eq. 10: the mean over the batch of ||x_hat - x||^2), ``(K,)``, and
@@ -41,7 +48,7 @@ def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
     hs = relu_activations(z, weights, inplace=True)  # the backward pass needs only relu(u) > 0
     L = len(weights)
     r = hs[-1] - x
-    loss = r.pow(2).sum(-1).mean(-1)
+    loss = mean_square(r)
     g = r * (2.0 / z.shape[1])  # d loss / d x_hat
     grads: list[tuple[torch.Tensor, torch.Tensor]] = [None] * L  # type: ignore[list-item]
     for i in reversed(range(L)):
@@ -49,6 +56,44 @@ def mse_and_grads(z: torch.Tensor, x: torch.Tensor, weights: Weights
         if i > 0:
             g = torch.ops.aten.threshold_backward(torch.bmm(g, weights[i][0]), hs[i], 0.0)
     return loss, grads
+
+
+def top_singular(V: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The largest singular value of each ``V[k]`` and its singular vectors: ``sigma (K,)``,
+    ``u (K, out)``, ``v (K, in)`` with V v = sigma u. From one symmetric eigendecomposition of
+    the smaller Gram matrix (V V^T or V^T V), without gradients; u v^T is the gradient of sigma
+    (where the top singular value is simple)."""
+    wide = V.shape[-2] < V.shape[-1]
+    Vt = V.transpose(-1, -2)
+    evals, evecs = torch.linalg.eigh(torch.bmm(V, Vt) if wide else torch.bmm(Vt, V))
+    sigma = evals[:, -1].clamp_min(0.0).sqrt()
+    top = evecs[:, :, -1]  # u (left) for a wide V, v (right) otherwise
+    other = torch.bmm(Vt if wide else V, top.unsqueeze(-1)).squeeze(-1)
+    other = other / torch.where(sigma > 0, sigma, 1.0).unsqueeze(-1)
+    u, v = (top, other) if wide else (other, top)
+    return sigma, u, v
+
+
+def sigma_max(V: torch.Tensor) -> torch.Tensor:
+    """The largest singular value of each ``V[k]``, ``(K,)``, differentiable with the gradient
+    u v^T (:func:`top_singular`). The same numbers as ``torch.linalg.matrix_norm(V, ord=2)``
+    (tests/test_methods.py), at a third of the cost of an SVD and its backward pass on a stack
+    of 8 x 8 weights."""
+    return _SigmaMax.apply(V)
+
+
+class _SigmaMax(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, V: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
+        sigma, u, v = top_singular(V)
+        ctx.save_for_backward(u, v)
+        return sigma
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, g: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
+        u, v = ctx.saved_tensors
+        return g.view(-1, 1, 1) * u.unsqueeze(-1) * v.unsqueeze(-2)
 
 
 def numpy_forward(z: np.ndarray, weights: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:

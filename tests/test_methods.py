@@ -142,3 +142,70 @@ def test_scale_states_trains_on_standardized_states_and_saves_physical_units(tmp
     if method == "wm":
         cert = certify(scaled.weights, data.z_train, log_multipliers=scaled.lipsdp_log_multipliers())
         assert cert.lip_sdp <= 3 * std.max() * (1 + 1e-6)
+
+
+def test_sigma_max_is_the_spectral_norm_with_its_gradient() -> None:
+    import torch
+
+    from methods.relu_net import sigma_max
+
+    gen = torch.Generator().manual_seed(0)
+    for shape in ((5, 8, 4), (5, 3, 8), (5, 8, 8)):
+        V = torch.randn(*shape, generator=gen, dtype=torch.float64, requires_grad=True)
+        W = V.detach().clone().requires_grad_(True)
+        sigma_max(V).sum().backward()
+        torch.linalg.matrix_norm(W, ord=2).sum().backward()
+        torch.testing.assert_close(sigma_max(V.detach()), torch.linalg.matrix_norm(W.detach(), ord=2),
+                                   rtol=1e-12, atol=0)
+        torch.testing.assert_close(V.grad, W.grad, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("stack_of", ["mlp", "pon", "pon by autograd", "sn", "wm with a regularizer"])
+def test_the_training_steps_gradients_equal_autograd_through_everything(stack_of: str) -> None:
+    """The step's written-out backward pass (the network's, and pon's regularizer's) gives the
+    gradients of autograd through the whole objective, and the same loss and objective."""
+    import torch
+
+    from bench.train import per_network_mse
+    from methods.lbdn import WangManchesterStack
+    from methods.mlp import MLPStack
+    from methods.normalized import NormalizedStack
+    from methods.pon import ProductOfNorms
+    from methods.sn import spectral_normalize
+
+    K, f64 = 4, torch.float64
+    gen = torch.Generator().manual_seed(1)
+    lam = torch.tensor([0.0, 1e-3, 1e-1, 1.0], dtype=f64)
+    regularizer = None
+    if stack_of.startswith("wm"):
+        stack = WangManchesterStack(4, [8, 8], 3, torch.tensor([1.0, 3.0, 10.0, 30.0], dtype=f64))
+        for k in range(K):
+            stack.init_member(k, gen, torch.zeros(3, dtype=f64))
+        regularizer = ProductOfNorms(lam).__call__  # a plain callable: autograd
+    elif stack_of == "sn":
+        stack = NormalizedStack([4, 8, 8, 3], torch.tensor([1.0, 3.0, 10.0, 30.0], dtype=f64),
+                                spectral_normalize, "even")
+        for k in range(K):
+            stack.init_member(k, gen, torch.zeros(3, dtype=f64))
+    else:
+        stack = MLPStack([4, 8, 8, 3], K)
+        for k in range(K):
+            stack.init_member(k, gen, torch.zeros(3, dtype=f64))
+        if stack_of == "pon":
+            regularizer = ProductOfNorms(lam)
+        elif stack_of == "pon by autograd":
+            regularizer = ProductOfNorms(lam).__call__
+    z = torch.randn(K, 32, 4, generator=gen, dtype=f64)
+    x = torch.randn(K, 32, 3, generator=gen, dtype=f64)
+    loss, objective = stack.loss_and_grads(z, x, regularizer)
+    written = [p.grad.clone() for p in stack.parameters()]
+    for p in stack.parameters():
+        p.grad = None
+    weights = stack.explicit()
+    ref_loss = per_network_mse(weights, z, x)
+    ref_objective = ref_loss if regularizer is None else ref_loss + ProductOfNorms(lam)(weights)
+    ref_objective.sum().backward()
+    torch.testing.assert_close(loss, ref_loss.detach(), rtol=1e-12, atol=0)
+    torch.testing.assert_close(objective, ref_objective.detach(), rtol=1e-12, atol=0)
+    for g, p in zip(written, stack.parameters()):
+        torch.testing.assert_close(g, p.grad, rtol=1e-9, atol=1e-12)

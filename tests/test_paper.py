@@ -34,6 +34,18 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
         assert p.read_bytes() == (SHIPPED / p.name).read_bytes(), f"{p.name} differs"
 
 
+def test_a_part_of_the_reproduction_draws_its_own_figures(tmp_path: Path) -> None:
+    """``--only`` a part (here Figs. 1 and 2 under Adam): the figures of its rows, and no
+    Fig. 7, whose exact constants are the Fig. 2 networks' (fig1 has one, fig2 none)."""
+    for name in TABLES:
+        shutil.copy(SHIPPED / name, tmp_path / name)
+    df = load(tmp_path / "runs.csv")
+    df[df.experiment.isin(["fig1", "fig2", "fig2_ref"])].to_csv(tmp_path / "runs.csv", index=False)
+    names = {p.stem for p in plot_all(tmp_path)}
+    assert {"fig_1_sample", "fig_2_training_adam", "fig_5_bound"} <= names
+    assert not any(n.startswith("fig_7") for n in names)
+
+
 def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
     from bench.report import read_timings, write_report
 

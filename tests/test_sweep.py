@@ -199,3 +199,105 @@ def test_the_prefits_simulations_are_the_data_sets_own(tmp_path, monkeypatch, ov
     data = dataset_for(spec)
     validation_trajectory(spec)
     assert data.x_train.shape[0] > 0
+
+
+def test_stacks_are_split_to_share_the_processes() -> None:
+    """A group of networks is split (up to one stack per process) while one stack of it would
+    take more than a process's share; small groups and the stack-size limit as documented."""
+    from bench.sweep import stack_chunks
+
+    def sizes(groups, n_jobs=2, max_stack=128):
+        chunks = stack_chunks({name: ([f"{name}{i}" for i in range(n)], cost) for name, (n, cost) in groups.items()},
+                              n_jobs, max_stack)
+        return sorted(len(c) for c in chunks)
+
+    assert sizes({"wm": (35, 1.0)}) == [17, 18]  # alone: both processes
+    assert sizes({"wm": (140, 1.0), "mlp": (20, 0.5), "pon": (20, 1.5)}) == [20, 20, 70, 70]
+    assert sizes({"wm": (35, 1.0), "orth": (35, 2.3)}) == [17, 18, 35]  # orth alone is over a share
+    assert sizes({"wm": (10, 1.0)}) == [10]  # the fixed part of a step dominates: not split
+    assert sizes({"wm": (300, 1.0)}, max_stack=128) == [100, 100, 100]
+    assert sizes({"wm": (35, 1.0)}, n_jobs=1) == [35]
+
+
+def test_a_session_trains_its_sweeps_together_and_writes_their_rows(tmp_path) -> None:
+    """bench.paper's sweeps as one session: planned, their networks trained in one prefit (a
+    network two sweeps share trained once), then run; each row equals the one its sweep writes
+    alone (timings apart). A bad input in a later sweep stops the session before any run."""
+    script = ("import sys; from pathlib import Path; from bench.paper import run_sweeps; "
+              "seconds, code = run_sweeps(Path(sys.argv[1]), sys.argv[2].split(','), sys.argv[3:]); "
+              "print(sorted(seconds), file=sys.stderr); sys.exit(code)")
+    work = tmp_path / "work"
+    out = subprocess.run([sys.executable, "-c", script, str(work), "smoke,fig1", *FAST], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    # fig1's network (gamma 10, seed 0, noiseless) is one of smoke's four
+    assert out.stderr.count("[prefit] training") == 1 and "[prefit] training 4 networks" in out.stderr
+    assert "['jobs', 'training']" in out.stderr
+    together = load(work)
+    assert sorted(together.experiment) == ["fig1", "smoke", "smoke", "smoke", "smoke"]
+    alone_res = tmp_path / "alone"
+    sweep = [sys.executable, "-m", "bench.run", "-m", "+experiment=smoke", "hydra/launcher=batched", *FAST,
+             f"results_dir={alone_res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    assert subprocess.run(sweep, cwd=ROOT, capture_output=True, timeout=600).returncode == 0
+    alone = load(alone_res).set_index("run_id").sort_index()
+    smoke = together[together.experiment == "smoke"].set_index("run_id").sort_index()
+    assert list(smoke.index) == list(alone.index)
+    for col in ("train_mse", "val_mse", "test_rmse", "gen_mse", "lip_sdp", "lip_exact", "bound"):
+        np.testing.assert_allclose(smoke[col].to_numpy(float), alone[col].to_numpy(float), rtol=1e-9, err_msg=col)
+    fig1 = together[together.experiment == "fig1"].iloc[0]
+    twin = smoke[(smoke.gamma == 10.0) & (smoke.seed == 0)].iloc[0]
+    assert fig1.train_mse == twin.train_mse and fig1.fit_seconds == twin.fit_seconds  # one fit
+
+    conf = tmp_path / "conf" / "experiment"
+    conf.mkdir(parents=True)
+    (conf / "bad.yaml").write_text("# @package _global_\nexperiment: bad\ngamma: -1.0\n")
+    fresh = tmp_path / "fresh"
+    out = subprocess.run([sys.executable, "-c", script, str(fresh), "smoke,bad", *FAST,
+                          f"hydra.searchpath=[file://{tmp_path / 'conf'}]"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 2, out.stderr
+    assert [line for line in out.stderr.splitlines() if line.startswith("error:")] == [
+        line for line in out.stderr.splitlines() if "gamma" in line and line.startswith("error:")]
+    assert "[prefit]" not in out.stderr and not (fresh / "runs.csv").exists()
+
+
+PLAN_ALL = """
+import sys
+from pathlib import Path
+from bench.paper import _run_cli
+from bench.registry import options
+from bench.run import cli
+from bench.identity import run_id
+from bench.sweep import session, spec_of
+work = Path(sys.argv[1])
+with session() as s:
+    for name in sorted(options("experiment")):
+        code = _run_cli(cli, ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work}",
+                              f"hydra.sweep.dir={work}/multirun/{name}"])
+        assert code == 0, (name, code)
+    s.planning = False
+    n = 0
+    for plan in s.plans.values():
+        assert not plan.job_configs  # composed only when needed
+        configs = plan.composed()
+        assert len(configs) == len(plan.specs)
+        for config, spec in zip(configs, plan.specs):
+            again = spec_of(config)
+            assert again.resolved() == spec.resolved() and run_id(again) == run_id(spec), spec.resolved()
+            assert (again.results_dir, again.cache_dir, again.force) == (spec.results_dir, spec.cache_dir, spec.force)
+            n += 1
+print(len(s.plans), n)
+"""
+
+
+def test_a_sessions_checked_specs_are_the_composed_jobs_specs(tmp_path) -> None:
+    """A session plans each sweep with the specs its sweeper checked (from the jobs' plain run
+    configs) and composes the jobs' configs later: for every experiment the suite ships, each
+    job's spec from its composed config is the checked one, field for field."""
+    from bench.registry import options
+
+    out = subprocess.run([sys.executable, "-c", PLAN_ALL, str(tmp_path)], cwd=ROOT, capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    plans, jobs = map(int, out.stdout.split())
+    assert plans == len(options("experiment")) and jobs > 2000

@@ -9,6 +9,11 @@ jobs in the same processes, a few at a time, each as Hydra's basic launcher woul
 and only evaluates and writes its row; the model-based filters' jobs of one method are estimated
 together first, in one lockstep per process (``bench.pipeline.estimate_ahead``). The processes
 are forked from this one (:mod:`bench.pool`): they start with its imports and the composed jobs.
+
+Several sweeps of one process can be launched as one (:func:`session`, used by ``bench.paper``
+and the studies beside it): each sweep is first *planned* (composed and checked, nothing run),
+then the networks of all of them are trained together, one architecture's networks of every
+sweep in the same stacks, and each sweep's jobs then run in the same worker processes.
 """
 
 import copy
@@ -189,25 +194,41 @@ def job_tasks(specs: list[Any], n_jobs: int) -> list[list[int]]:
     return tasks + [others[a:a + JOBS_PER_TASK] for a in range(0, len(others), JOBS_PER_TASK)]
 
 
-def _run_jobs(indices: list[int]) -> list[tuple[int, bool, Any]]:
-    """Run some jobs of the sweep (:data:`bench.pool.SHARED`, inherited at fork) as Hydra's
-    launchers run a job, the model-based filters among them estimated first in one lockstep;
-    returns (index, completed, the task's return value or the job's exception) for each."""
+def submit_jobs(plans: dict[tuple, Any], workers: Any) -> dict[tuple, list[Any]]:
+    """Every planned sweep's job tasks (:func:`job_tasks`) submitted to ``workers`` at once, the
+    model-based filters' lockstep shares (the longest tasks) first: no process waits at a sweep's
+    end while the other finishes it. The futures of each sweep's tasks, by its plan's key."""
+    from methods.kalman_base import KalmanConfig
+
+    tasks = [(key, task) for key, plan in plans.items() for task in job_tasks(plan.specs, workers.n_jobs)]
+    tasks.sort(key=lambda kt: not isinstance(plans[kt[0]].specs[kt[1][0]].method, KalmanConfig))
+    futures: dict[tuple, list[Any]] = {key: [] for key in plans}
+    for key, task in tasks:
+        futures[key].append(workers.submit(_run_jobs, key, task))
+    return futures
+
+
+def _run_jobs(key: tuple, indices: list[int]) -> list[tuple[int, bool, Any]]:
+    """Run some jobs of the sweep ``key`` (its :class:`Plan` in :data:`bench.pool.SHARED`,
+    inherited at fork) as Hydra's launchers run a job, the model-based filters among them
+    estimated first in one lockstep; returns (index, completed, the task's return value or the
+    job's exception) for each."""
     from bench.pipeline import estimate_ahead
     from bench.pool import SHARED
     from bench.sweep import pending
     from methods.kalman_base import KalmanConfig, forget_ahead
 
+    plan = SHARED["plans"][key]  # a bench.sweep.Plan
     setup_globals()
-    Singleton.set_state(SHARED["singleton_state"])
-    specs = [SHARED["specs"][i] for i in indices]
+    Singleton.set_state(plan.singleton_state)
+    specs = [plan.specs[i] for i in indices]
     todo = list(pending(s for s in specs if isinstance(s.method, KalmanConfig)))
     if len(todo) > 1:
         estimate_ahead(todo)
     out = []
     for i in indices:
         with stage("hydra"):
-            ret = run_sweep_job(SHARED["task_function"], SHARED["job_configs"][i], SHARED["hydra_context"])
+            ret = run_sweep_job(plan.task_function, plan.job_configs[i], plan.hydra_context)
         if ret.status == JobStatus.COMPLETED:
             out.append((i, True, ret._return_value))
         else:
@@ -230,39 +251,77 @@ class BatchedLauncher(Launcher):
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:  # noqa: E501
-        from bench.sweep import prefit, spec_of
+        from bench import sweep
+        from bench.sweep import plan_key, planned, planning, prefit
 
         setup_globals()
         assert self.config is not None and self.hydra_context is not None
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
-        from bench.config import ConfigError
-        with stage("compose"):
-            self.job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
-                                            initial_job_idx)
-        try:
-            specs = [spec_of(c) for c in self.job_configs]
-        except ConfigError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            sys.exit(2)
+        key = plan_key(self.config, job_overrides, initial_job_idx)
+        plan = planned(key)
+        if (s := planning()) is not None:  # recorded; the session trains, then launches again
+            plan = self._plan(job_overrides, initial_job_idx, s.specs)
+            s.add(key, plan)
+            return [self._return(i, job_overrides[i], True, None) for i in range(len(job_overrides))]
+        if plan is None:
+            plan = self._plan(job_overrides, initial_job_idx)
+        self.job_configs = plan.composed()
         from bench.pool import SHARED, Workers
 
-        SHARED.update(hydra_context=self.hydra_context, task_function=self.task_function,
-                      job_configs=self.job_configs, specs=specs, singleton_state=Singleton.get_state())
-        try:
-            with Workers(self.n_jobs) as workers:
-                prefit(specs, max_stack=self.max_stack, workers=workers)
-                parts = workers.map(_run_jobs, [(task,) for task in job_tasks(specs, workers.n_jobs)])
-        finally:
-            SHARED.clear()
+        session = sweep.current_session()
+        if session is not None and key in session.plans:  # trained by the session's prefit
+            if not session.jobs:  # the session's first sweep to run: every sweep's jobs start now
+                session.jobs = submit_jobs(session.plans, session.workers)
+            parts = [f.result() for f in session.jobs[key]]
+        else:
+            SHARED["plans"] = {key: plan}
+            try:
+                with Workers(self.n_jobs) as workers:
+                    prefit(plan.specs, max_stack=self.max_stack, workers=workers)
+                    parts = workers.map(_run_jobs, [(key, task) for task in job_tasks(plan.specs, workers.n_jobs)])
+            finally:
+                SHARED.clear()
         results = [r for part in parts for r in part]
         returns = []
         for i, completed, value in sorted(results, key=lambda r: r[0]):
-            ret = JobReturn()
-            ret.cfg = self.job_configs[i]
-            ret.overrides = list(job_overrides[i])
-            ret.status = JobStatus.COMPLETED if completed else JobStatus.FAILED
-            ret.return_value = value  # a failed job's exception: Hydra raises it with its message
             if not completed:
-                print(f"error: job {i} ({' '.join(ret.overrides)}) failed: {value}", file=sys.stderr)
-            returns.append(ret)
+                print(f"error: job {i} ({' '.join(job_overrides[i])}) failed: {value}", file=sys.stderr)
+            returns.append(self._return(i, job_overrides[i], completed, value))
         return returns
+
+    def _plan(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
+              checked: dict[tuple, Any] | None = None) -> Any:
+        """Every job's config and checked spec (a bad input stops here: one line, exit 2), as a
+        :class:`bench.sweep.Plan`. With every job's spec in ``checked`` (a session's, from its
+        sweeper's check of the same jobs), the configs are composed later, when needed."""
+        import functools
+
+        from bench.config import ConfigError
+        from bench.sweep import Plan, spec_of
+
+        assert self.config is not None and self.hydra_context is not None
+        sweep_dir = str(self.config.hydra.sweep.dir)
+        known = [(checked or {}).get((sweep_dir, tuple(o))) for o in job_overrides]
+        if all(spec is not None for spec in known):
+            compose = functools.partial(compose_jobs, self.hydra_context.config_loader, self.config,
+                                        job_overrides, initial_job_idx)
+            return Plan([], known, self.hydra_context, self.task_function, Singleton.get_state(),
+                        self.n_jobs, self.max_stack, compose)
+        with stage("compose"):
+            job_configs = compose_jobs(self.hydra_context.config_loader, self.config, job_overrides,
+                                       initial_job_idx)
+        try:
+            specs = [spec_of(c) for c in job_configs]
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+        return Plan(job_configs, specs, self.hydra_context, self.task_function, Singleton.get_state(),
+                    self.n_jobs, self.max_stack)
+
+    def _return(self, i: int, overrides: Sequence[str], completed: bool, value: Any) -> JobReturn:
+        ret = JobReturn()
+        ret.cfg = self.job_configs[i] if i < len(self.job_configs) else None  # (not composed yet)
+        ret.overrides = list(overrides)
+        ret.status = JobStatus.COMPLETED if completed else JobStatus.FAILED
+        ret.return_value = value  # a failed job's exception: Hydra raises it with its message
+        return ret

@@ -103,12 +103,23 @@ def _resolved(d: dict[str, Any]) -> dict[str, Any]:
 class FastSweeper(BasicSweeper):
     def sweep(self, arguments: list[str]) -> Any:
         from bench.stages import stage
+        from bench.sweep import current_session
 
-        with stage("sweep check"):
-            self._check_all(arguments)
+        # A session's sweep is checked once, while it is planned (the same command line again)
+        key = (str(self.config.hydra.sweep.dir), tuple(arguments))
+        session = current_session()
+        if session is None or key not in session.checked:
+            with stage("sweep check"):
+                specs = self._check_all(arguments)
+            if session is not None and session.planning:  # the launcher plans with these
+                session.checked.add(key)
+                session.specs.update(((str(self.config.hydra.sweep.dir), tuple(job)), spec)
+                                     for job, spec in specs)
         return super().sweep(arguments)
 
-    def _check_all(self, arguments: list[str]) -> None:
+    def _check_all(self, arguments: list[str]) -> list[tuple[list[str], Any]]:
+        """Every job's overrides with its checked spec (``bench.config.RunSpec``); a bad input
+        exits here (one line, code 2)."""
         from hydra.core.override_parser.overrides_parser import OverridesParser
         from hydra.errors import HydraException
         from omegaconf.errors import OmegaConfBaseException
@@ -127,8 +138,8 @@ class FastSweeper(BasicSweeper):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                for cfg in job_run_configs(self.hydra_context.config_loader, self.config, jobs):
-                    resolve(cfg)
+                return [(job, resolve(cfg)) for job, cfg in
+                        zip(jobs, job_run_configs(self.hydra_context.config_loader, self.config, jobs))]
             except (HydraException, OmegaConfBaseException) as exc:
                 print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
                 sys.exit(2)
