@@ -272,15 +272,16 @@ class Plan:
 
 
 class Session:
-    """Sweeps of one process launched as one. While :attr:`planning`, a batched launch composes
-    and checks its jobs and records them (:meth:`add`), running nothing (and the sweeper notes
-    which sweeps it checked); the trajectories of each planned sweep are simulated meanwhile, in
-    worker processes of their own. :meth:`prefit` then trains the networks of all planned sweeps
-    together (:func:`prefit`: stacks across sweeps, so one architecture's networks of every sweep
-    share one loop and the processes stay busy across a sweep's end) and certifies them; the
-    sweeps' launches then run their jobs in workers forked once every plan is known (they
-    inherit the plans). The first planned sweep's launcher settings (``n_jobs``, ``max_stack``)
-    are the session's."""
+    """Sweeps of one process launched as one. While :attr:`planning`, a batched launch records
+    its jobs with the specs its sweeper checked (:meth:`add`), running nothing; the trajectories
+    of each planned sweep are simulated meanwhile, in worker processes of their own.
+    :meth:`prefit` then trains the networks of all planned sweeps together (:func:`prefit`:
+    stacks across sweeps, so one architecture's networks of every sweep share one loop and the
+    processes stay busy across a sweep's end) and certifies them, while this process composes the
+    jobs' configs. The sweeps' launches then run their jobs in workers forked once every plan is
+    known (they inherit the plans): the first launch submits the jobs of every sweep
+    (:attr:`jobs`), each launch collects its own. The first planned sweep's launcher settings
+    (``n_jobs``, ``max_stack``) are the session's."""
 
     def __init__(self) -> None:
         self.planning = True

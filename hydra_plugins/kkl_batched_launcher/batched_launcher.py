@@ -10,10 +10,11 @@ and only evaluates and writes its row; the model-based filters' jobs of one meth
 together first, in one lockstep per process (``bench.pipeline.estimate_ahead``). The processes
 are forked from this one (:mod:`bench.pool`): they start with its imports and the composed jobs.
 
-Several sweeps of one process can be launched as one (:func:`session`, used by ``bench.paper``
-and the studies beside it): each sweep is first *planned* (composed and checked, nothing run),
+Several sweeps of one process can be launched as one (:func:`bench.sweep.session`, used by
+``bench.paper`` and the studies beside it): each sweep is first *planned* (checked, nothing run),
 then the networks of all of them are trained together, one architecture's networks of every
-sweep in the same stacks, and each sweep's jobs then run in the same worker processes.
+sweep in the same stacks, and the jobs of every sweep then run together in two processes, each
+sweep's launch collecting its own (:func:`submit_jobs`).
 """
 
 import copy
