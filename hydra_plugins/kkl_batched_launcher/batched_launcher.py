@@ -199,13 +199,26 @@ def submit_jobs(plans: dict[tuple, Any], workers: Any) -> dict[tuple, list[Any]]
     """Every planned sweep's job tasks (:func:`job_tasks`) submitted to ``workers`` at once, the
     model-based filters' lockstep shares (the longest tasks) first: no process waits at a sweep's
     end while the other finishes it. The futures of each sweep's tasks, by its plan's key."""
+    from tqdm.auto import tqdm
+
     from methods.kalman_base import KalmanConfig
 
     tasks = [(key, task) for key, plan in plans.items() for task in job_tasks(plan.specs, workers.n_jobs)]
     tasks.sort(key=lambda kt: not isinstance(plans[kt[0]].specs[kt[1][0]].method, KalmanConfig))
+    bar = tqdm(total=sum(len(task) for _, task in tasks), desc="jobs", unit="run", disable=None,
+               leave=False, mininterval=0.5)  # on a terminal: every sweep's jobs, as they end
+
+    def done(n: int) -> Any:
+        def update(_future: Any) -> None:
+            bar.update(n)
+            if bar.n >= bar.total:
+                bar.close()
+        return update
+
     futures: dict[tuple, list[Any]] = {key: [] for key in plans}
     for key, task in tasks:
         futures[key].append(workers.submit(_run_jobs, key, task))
+        futures[key][-1].add_done_callback(done(len(task)))
     return futures
 
 
