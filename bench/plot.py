@@ -265,19 +265,14 @@ def figure_tasks(out_dir: str | Path) -> list[tuple]:
     return tasks
 
 
-def plot_all(out_dir: str | Path, n_jobs: int = 2, workers: Workers | None = None) -> list[Path]:
-    """Every figure whose table is present in ``out_dir`` (:func:`figure_tasks`), drawn in
-    ``workers`` (forked processes, :mod:`bench.pool`; ``n_jobs`` of them made here if None). Each
-    figure is drawn by the same code in any process: the same bytes."""
+def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
+    """Every figure whose table is present in ``out_dir`` (:func:`figure_tasks`), drawn by
+    ``n_jobs`` forked processes (:mod:`bench.pool`). Each figure is drawn by the same code in any
+    process: the same bytes."""
     tasks = figure_tasks(out_dir)
-    own = workers is None
-    workers = Workers(min(n_jobs, len(tasks)) if len(tasks) > 1 else 1) if own else workers
-    try:
+    with Workers(min(n_jobs, len(tasks)) if len(tasks) > 1 else 1) as workers:
         futures = [workers.submit(t[0], *t[1:]) for t in tasks]
         return [p for f in futures for p in f.result()]
-    finally:
-        if own:
-            workers.close()
 
 
 def main(argv: list[str] | None = None) -> int:
