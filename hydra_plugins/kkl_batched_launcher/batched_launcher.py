@@ -265,25 +265,24 @@ class BatchedLauncher(Launcher):
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:  # noqa: E501
-        from bench import sweep
-        from bench.sweep import plan_key, planned, planning, prefit
+        from bench.sweep import current_session, plan_key, planned, planning, prefit
 
         setup_globals()
         assert self.config is not None and self.hydra_context is not None
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         key = plan_key(self.config, job_overrides, initial_job_idx)
-        plan = planned(key)
         if (s := planning()) is not None:  # recorded; the session trains, then launches again
-            plan = self._plan(job_overrides, initial_job_idx, s.specs)
-            s.add(key, plan)
+            s.add(key, self._plan(job_overrides, initial_job_idx, s.specs))
             return [self._return(i, job_overrides[i], True, None) for i in range(len(job_overrides))]
+        plan = planned(key)
+        trained = plan is not None  # by the session's prefit
         if plan is None:
             plan = self._plan(job_overrides, initial_job_idx)
         self.job_configs = plan.composed()
         from bench.pool import SHARED, Workers
 
-        session = sweep.current_session()
-        if session is not None and key in session.plans:  # trained by the session's prefit
+        if trained:
+            session = current_session()
             if not session.jobs:  # the session's first sweep to run: every sweep's jobs start now
                 session.jobs = submit_jobs(session.plans, session.workers)
             parts = [f.result() for f in session.jobs[key]]

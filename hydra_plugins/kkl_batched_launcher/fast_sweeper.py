@@ -106,15 +106,14 @@ class FastSweeper(BasicSweeper):
         from bench.sweep import current_session
 
         # A session's sweep is checked once, while it is planned (the same command line again)
-        key = (str(self.config.hydra.sweep.dir), tuple(arguments))
+        sweep_dir = str(self.config.hydra.sweep.dir)
         session = current_session()
-        if session is None or key not in session.checked:
+        if session is None or (sweep_dir, tuple(arguments)) not in session.checked:
             with stage("sweep check"):
                 specs = self._check_all(arguments)
             if session is not None and session.planning:  # the launcher plans with these
-                session.checked.add(key)
-                session.specs.update(((str(self.config.hydra.sweep.dir), tuple(job)), spec)
-                                     for job, spec in specs)
+                session.checked.add((sweep_dir, tuple(arguments)))
+                session.specs.update(((sweep_dir, tuple(job)), spec) for job, spec in specs)
         return super().sweep(arguments)
 
     def _check_all(self, arguments: list[str]) -> list[tuple[list[str], Any]]:
