@@ -11,7 +11,8 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
 6. the 35-run sweep end to end with its stage profile (and again without lip_exact), against the
    authors'-style training alone;
 7. ``bench.paper`` at the content of its 45 s target, from an empty work directory;
-8. appending a row to a table of 10 000 rows against one of 100.
+8. appending a row to a table of 10 000 rows against one of 100;
+9. (``--only steps``, not in the CSV) one training step per method and stack size.
 """
 
 from __future__ import annotations
@@ -129,6 +130,56 @@ def bench_training(epochs: int) -> None:
     record("train", "one at a time, this suite's loop (per network)", alone / len(members),
            alone / stacked, f"{1e3 * alone / len(members) / steps:.2f} ms per step (K = 1: the same "
            "hand-written step, fused Adam)")
+
+
+def bench_steps(sizes: tuple[int, ...] = (18, 70), steps: int = 400) -> None:
+    """One training step of a stack (batch 64, the paper's 4 -> 8 -> 8 -> 3 widths), per method
+    and stack size: wm, mlp, pon with its gradient written out and pon by autograd through the
+    SVD; and the loss of a stack of 70 as one sum against the sum over the inner axis first."""
+    from bench.train import make_stepper
+    from methods.lbdn import WangManchesterStack
+    from methods.mlp import MLPStack
+    from methods.pon import ProductOfNorms
+    from methods.relu_net import mean_square
+
+    torch.set_num_threads(1)
+    f64 = torch.float64
+
+    def step_ms(net, regularizer, K: int) -> float:  # noqa: ANN001
+        gen = torch.Generator().manual_seed(0)
+        for k in range(K):
+            net.init_member(k, gen, torch.zeros(3, dtype=f64))
+        step = make_stepper(torch.optim.Adam(net.parameters(), lr=1e-3, fused=True))
+        z, x = torch.randn(K, 64, 4, generator=gen, dtype=f64), torch.randn(K, 64, 3, generator=gen, dtype=f64)
+        for _ in range(20):
+            net.loss_and_grads(z, x, regularizer)
+            step()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            net.loss_and_grads(z, x, regularizer)
+            step()
+        return (time.perf_counter() - t0) / steps
+
+    for K in sizes:
+        lam = torch.full((K,), 1e-3, dtype=f64)
+        wm = step_ms(WangManchesterStack(4, [8, 8], 3, torch.ones(K, dtype=f64)), None, K)
+        record("step", f"wm, a stack of {K}", wm, None, f"{1e3 * wm:.2f} ms a step, {1e6 * wm / K:.1f} us per network")
+        for name, reg in (("mlp", None), ("pon, gradient written out", ProductOfNorms(lam)),
+                          ("pon, by autograd (SVD)", ProductOfNorms(lam).__call__)):
+            t = step_ms(MLPStack([4, 8, 8, 3], K), reg, K)
+            record("step", f"{name}, a stack of {K}", t, t / wm, f"{1e3 * t:.2f} ms a step; ratio = this / wm's step")
+    r = torch.randn(70, 64, 3, dtype=f64)
+    times = {}
+    for name, fn in (("inner axis first", lambda: r.pow(2).sum(-1).mean(-1)), ("one sum", lambda: mean_square(r))):
+        for _ in range(50):
+            fn()
+        t0 = time.perf_counter()
+        for _ in range(2000):
+            fn()
+        times[name] = (time.perf_counter() - t0) / 2000
+    record("step", "the loss of a stack of 70, one sum", times["one sum"], times["inner axis first"] / times["one sum"],
+           f"{1e6 * times['one sum']:.0f} us; ratio = the sum over the inner axis first "
+           f"({1e6 * times['inner axis first']:.0f} us) / one sum")
 
 
 def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
@@ -372,10 +423,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
     parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
     parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
-    parser.add_argument("--only", choices=["sweep", "table", "paper"], help="run one benchmark only (no CSV)")
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps"], help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
     if args.only:
-        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper}[args.only]()
+        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps}[args.only]()
         return 0
     bench_sweep()
     bench_paper()

@@ -117,8 +117,9 @@ CERTIFY_GROUP = 3
 
 
 # A stack's step costs a fixed part (the kernels' per-call overhead, whatever the stack's size)
-# plus a part per network; measured for wm at batch 64 on this project's machine, 0.45 ms +
-# 0.02 ms per network: the fixed part is worth about this many networks.
+# plus a part per network (``python -m bench.perf --only steps``, wm at batch 64 on this project's
+# machine: 0.75-0.88 ms a step at 18 networks, 1.67-1.73 ms at 70): the fixed part is worth about
+# this many networks.
 STACK_OVERHEAD = 22.0
 
 
