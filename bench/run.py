@@ -19,7 +19,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError
 
 import bench.schema  # noqa: F401 - registers the structured-config schema
@@ -129,12 +129,38 @@ def run_task(cfg: DictConfig) -> float:
     return objective(row)
 
 
-def write_yaml(config: dict[str, Any], path: Path) -> None:
-    """``OmegaConf.save(OmegaConf.create(config), path)``, the same bytes (tested), without building
-    the OmegaConf tree: the YAML dump OmegaConf ends in, on plain values (tuples as lists)."""
+def _dumper() -> Any:
+    """OmegaConf's YAML dumper (its string representer quotes strings that read as other types),
+    on libyaml's C emitter where PyYAML has it: the same text (tested on every shipped
+    experiment's job configs) in a third of the time."""
     import yaml
     from omegaconf._utils import get_omega_conf_dumper
 
+    python = get_omega_conf_dumper()
+    if not getattr(yaml, "__with_libyaml__", False):
+        return python
+    global _C_DUMPER
+    if _C_DUMPER is None:
+        _C_DUMPER = type("OmegaConfCDumper", (yaml.CDumper,), {})
+        _C_DUMPER.add_representer(str, python.str_representer)
+    return _C_DUMPER
+
+
+_C_DUMPER: Any = None
+
+
+def yaml_text(data: Any) -> str:
+    """``OmegaConf.to_yaml(data)`` of a config, or the same dump of plain values."""
+    import yaml
+
+    if isinstance(data, (DictConfig, ListConfig)):
+        data = OmegaConf.to_container(data, resolve=False, enum_to_str=True)
+    return yaml.dump(data, default_flow_style=False, allow_unicode=True, sort_keys=False, Dumper=_dumper())
+
+
+def write_yaml(config: dict[str, Any], path: Path) -> None:
+    """``OmegaConf.save(OmegaConf.create(config), path)``, the same bytes (tested), without building
+    the OmegaConf tree: the YAML dump OmegaConf ends in, on plain values (tuples as lists)."""
     def plain(v: Any) -> Any:
         if isinstance(v, dict):
             return {str(k): plain(x) for k, x in v.items()}
@@ -142,8 +168,7 @@ def write_yaml(config: dict[str, Any], path: Path) -> None:
             return [plain(x) for x in v]
         return v
 
-    path.write_text(yaml.dump(plain(config), default_flow_style=False, allow_unicode=True, sort_keys=False,
-                              Dumper=get_omega_conf_dumper()), encoding="utf-8")
+    path.write_text(yaml_text(plain(config)), encoding="utf-8")
 
 
 def objective(row: dict[str, Any]) -> float:

@@ -185,12 +185,18 @@ def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128,
             workers.close()
 
 
+def _parts(spec: RunSpec) -> list[tuple[str, str]]:
+    """The simulated parts a run needs, by data set (the validation trajectory is the
+    model-based filters' only)."""
+    data = data_key(spec)
+    return [(data, part) for part in SIMULATED_PARTS if part != "val" or isinstance(spec.method, KalmanConfig)]
+
+
 def simulate_parts(spec: RunSpec, workers: Workers, prepared: dict[tuple[str, str], Any]) -> None:
     """Submit the simulations of a run's data set (:func:`simulate_part`) not in ``prepared``
     yet, and note them there (each distinct data set's parts once)."""
-    data = data_key(spec)
-    for part in SIMULATED_PARTS:
-        if (data, part) not in prepared and (part != "val" or isinstance(spec.method, KalmanConfig)):
+    for data, part in _parts(spec):
+        if (data, part) not in prepared:
             prepared[data, part] = workers.submit(simulate_part, spec, part)
 
 
@@ -296,11 +302,28 @@ class Session:
         self._prepared: dict[tuple[str, str], Any] = {}
 
     def add(self, key: tuple, plan: Plan) -> None:
-        """Record a planned sweep and submit the simulations its runs need."""
+        """Record a planned sweep and submit the simulations its runs need.
+
+        The simulations are submitted before the runs still to do are known: which runs are done
+        is read from their ids, which hash the suite's sources (about 0.4 s, once per process),
+        and the workers simulate meanwhile. Those no pending run needs are then cancelled if they
+        have not started (the trajectories of a finished sweep are usually cached: loading them
+        costs milliseconds). A sweep launched on its own is a session of one plan
+        (:func:`run_alone`)."""
         self.plans[key] = plan
         if self._prep is None:
             self._prep = Workers(plan.n_jobs)
-        for spec in pending(s for s in plan.specs if s.cache):
+        early: dict[tuple[str, str], Any] = {}
+        for spec in plan.specs if self._prep.n_jobs > 1 else ():  # (one process: nothing runs meanwhile)
+            for k in _parts(spec) if spec.cache else ():
+                if k not in self._prepared and k not in early:
+                    early[k] = self._prep.submit(simulate_part, spec, k[1])
+        todo = list(pending(s for s in plan.specs if s.cache))
+        needed = {k for spec in todo for k in _parts(spec)}
+        for k, future in early.items():
+            if k in needed or not future.cancel():
+                self._prepared[k] = future
+        for spec in todo:
             simulate_parts(spec, self._prep, self._prepared)
 
     def prefit(self) -> dict[str, Any]:
@@ -344,6 +367,22 @@ class Session:
             if workers is not None:
                 workers.close()
         SHARED.clear()
+
+
+def run_alone(key: tuple, plan: Plan) -> list[Any]:
+    """One sweep as a session of its own (not the process's: :func:`planned` does not see it):
+    its simulations start at once, its networks train while this process composes its jobs'
+    configs, then its jobs run. Each job task's results, in order."""
+    from hydra_plugins.kkl_batched_launcher.batched_launcher import submit_jobs
+
+    alone = Session()
+    try:
+        alone.add(key, plan)
+        alone.prefit()
+        alone.jobs = submit_jobs(alone.plans, alone.workers)
+        return [f.result() for f in alone.jobs[key]]
+    finally:
+        alone.close()
 
 
 _SESSION: Session | None = None

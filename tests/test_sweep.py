@@ -266,7 +266,8 @@ import sys
 from pathlib import Path
 from bench.paper import _run_cli
 from bench.registry import options
-from bench.run import cli
+from omegaconf import OmegaConf, open_dict
+from bench.run import cli, yaml_text
 from bench.identity import run_id
 from bench.sweep import session, spec_of
 work = Path(sys.argv[1])
@@ -281,6 +282,12 @@ with session() as s:
         assert not plan.job_configs  # composed only when needed
         configs = plan.composed()
         assert len(configs) == len(plan.specs)
+        for config in (configs[0], configs[-1]):  # the launcher's YAML files, as Hydra writes them
+            task = config.copy()
+            with open_dict(task):
+                del task["hydra"]
+            for node in (task, config.hydra, config.hydra.overrides.task):
+                assert yaml_text(node) == OmegaConf.to_yaml(node)
         for config, spec in zip(configs, plan.specs):
             again = spec_of(config)
             assert again.resolved() == spec.resolved() and run_id(again) == run_id(spec), spec.resolved()
@@ -293,7 +300,8 @@ print(len(s.plans), n)
 def test_a_sessions_checked_specs_are_the_composed_jobs_specs(tmp_path) -> None:
     """A session plans each sweep with the specs its sweeper checked (from the jobs' plain run
     configs) and composes the jobs' configs later: for every experiment the suite ships, each
-    job's spec from its composed config is the checked one, field for field."""
+    job's spec from its composed config is the checked one, field for field; and the YAML files
+    the launcher writes on libyaml's emitter (first and last job of each) are OmegaConf's text."""
     from bench.registry import options
 
     out = subprocess.run([sys.executable, "-c", PLAN_ALL, str(tmp_path)], cwd=ROOT, capture_output=True,
@@ -301,3 +309,33 @@ def test_a_sessions_checked_specs_are_the_composed_jobs_specs(tmp_path) -> None:
     assert out.returncode == 0, out.stderr[-3000:]
     plans, jobs = map(int, out.stdout.split())
     assert plans == len(options("experiment")) and jobs > 2000
+
+
+@pytest.mark.parametrize("jobs", [
+    [["gamma=1", "seed=2"], ["gamma=3", "seed=2", "data.m=200"]],
+    [["+experiment=fig2", "method=wm", "noise=0.1", "gamma=10", "seed=1"], ["method=ekf", "seed=0"]],
+])
+def test_the_launchers_job_configs_are_hydras(jobs) -> None:
+    """compose_jobs (one composition per choice of config groups, the values set into a copy)
+    gives each job the config Hydra's own per-job composition (load_sweep_config) gives, Hydra's
+    node included (its override_dirname from all the job's overrides, for example)."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf, open_dict
+
+    import bench.schema  # noqa: F401 - the structured schema the config names
+    from bench.registry import CONF_DIR
+    from hydra_plugins.kkl_batched_launcher.batched_launcher import compose_jobs
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        loader = GlobalHydra.instance().config_loader()
+        master = loader.load_configuration(config_name="config", overrides=["hydra/launcher=batched"],
+                                           run_mode=RunMode.MULTIRUN)
+        ours = compose_jobs(loader, master, jobs, 3)
+        for idx, (job, cfg) in enumerate(zip(jobs, ours, strict=True), start=3):
+            theirs = loader.load_sweep_config(master, list(job))
+            with open_dict(theirs):
+                theirs.hydra.job.id, theirs.hydra.job.num = idx, idx
+            assert OmegaConf.to_yaml(cfg) == OmegaConf.to_yaml(theirs)
+            assert cfg.hydra.job.override_dirname  # (the values' overrides are in it)

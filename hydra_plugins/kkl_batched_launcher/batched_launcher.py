@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra import version
+from hydra._internal.config_loader_impl import get_overrides_dirname
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -36,7 +37,6 @@ from hydra.core.utils import (
     JobRuntime,
     JobStatus,
     _flush_loggers,
-    _save_config,
     configure_log,
     env_override,
     setup_globals,
@@ -61,9 +61,11 @@ def _is_group(key: str, config_loader: Any) -> bool:
     return "/" in key or config_loader.repository.group_exists(key)
 
 
-def split_jobs(config_loader: Any, job_overrides: Sequence[Sequence[str]]) -> Iterator[tuple[tuple[str, ...], list]]:
+def split_jobs(config_loader: Any, job_overrides: Sequence[Sequence[str]],
+               parsed_jobs: list[list[Any]] | None = None) -> Iterator[tuple[tuple[str, ...], list]]:
     """Each job's overrides, parsed once per distinct override (parsing costs ~0.6 ms an
-    override), split into its config-group choices (as written) and its value overrides."""
+    override), split into its config-group choices (as written) and its value overrides (each
+    job's parsed overrides, in order, appended to ``parsed_jobs`` if given)."""
     parser = OverridesParser.create(config_loader=config_loader)
     parsed_lines: dict[str, Any] = {}
     for overrides in job_overrides:
@@ -71,6 +73,8 @@ def split_jobs(config_loader: Any, job_overrides: Sequence[Sequence[str]]) -> It
             if line not in parsed_lines:
                 parsed_lines[line] = parser.parse_overrides([line])[0]
         parsed = [parsed_lines[line] for line in overrides]
+        if parsed_jobs is not None:
+            parsed_jobs.append(parsed)
         groups = tuple(o.input_line for o in parsed if _is_group(o.key_or_group, config_loader))
         yield groups, [o for o in parsed if not _is_group(o.key_or_group, config_loader)]
 
@@ -83,7 +87,8 @@ def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence
     override of another kind (a deletion) is composed by Hydra itself."""
     bases: dict[tuple[str, ...], DictConfig] = {}
     configs = []
-    split = split_jobs(config_loader, job_overrides)
+    parsed_jobs: list[list[Any]] = []
+    split = split_jobs(config_loader, job_overrides, parsed_jobs)
     for idx, (overrides, (groups, values)) in enumerate(zip(job_overrides, split), start=start):
         if any(o.type == OverrideType.DEL for o in values):
             cfg = config_loader.load_sweep_config(master, list(overrides))
@@ -101,6 +106,11 @@ def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence
             cfg.hydra.job.id = idx
             cfg.hydra.job.num = idx
             cfg.hydra.overrides.task = list(overrides)
+            # as Hydra's composition sets it from all the job's overrides (the base knows its groups')
+            dirname = cfg.hydra.job.config.override_dirname
+            cfg.hydra.job.override_dirname = get_overrides_dirname(
+                overrides=[o for o in parsed_jobs[-1] if not o.is_hydra_override()], kv_sep=dirname.kv_sep,
+                item_sep=dirname.item_sep, exclude_keys=dirname.exclude_keys)
         configs.append(cfg)
     return configs
 
@@ -151,11 +161,15 @@ def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) ->
             os.chdir(output_dir)
         ret.working_dir = output_dir if chdir else os.getcwd()
         configure_log(config.hydra.job_logging, config.hydra.verbose)
-        if config.hydra.output_subdir is not None:
+        if config.hydra.output_subdir is not None:  # as Hydra's _save_config, on the C emitter
+            from bench.run import yaml_text
+
             hydra_output = Path(output_dir) / Path(config.hydra.output_subdir)
-            _save_config(task_cfg, "config.yaml", hydra_output)
-            _save_config(hydra_cfg, "hydra.yaml", hydra_output)  # type: ignore[arg-type]
-            _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
+            hydra_output.mkdir(parents=True, exist_ok=True)
+            for node, name in ((task_cfg, "config.yaml"), (hydra_cfg, "hydra.yaml"),
+                               (config.hydra.overrides.task, "overrides.yaml")):
+                with open(hydra_output / name, "w", encoding="utf-8") as fh:
+                    fh.write(yaml_text(node))
         with env_override(hydra_cfg.hydra.job.env_set):  # type: ignore[union-attr]
             callbacks.on_job_start(config=config, task_function=task_function)
             try:
@@ -260,12 +274,14 @@ class BatchedLauncher(Launcher):
         self.task_function: Any = None
         self.hydra_context: Any = None
         self.job_configs: list[DictConfig] = []
+        # (sweep dir, a job's overrides) -> its spec, as the suite's sweeper checked it
+        self.checked: dict[tuple, Any] = {}
 
     def setup(self, *, hydra_context: Any, task_function: Any, config: DictConfig) -> None:
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:  # noqa: E501
-        from bench.sweep import current_session, plan_key, planned, planning, prefit
+        from bench.sweep import current_session, plan_key, planned, planning, run_alone
 
         setup_globals()
         assert self.config is not None and self.hydra_context is not None
@@ -275,25 +291,16 @@ class BatchedLauncher(Launcher):
             s.add(key, self._plan(job_overrides, initial_job_idx, s.specs))
             return [self._return(i, job_overrides[i], True, None) for i in range(len(job_overrides))]
         plan = planned(key)
-        trained = plan is not None  # by the session's prefit
-        if plan is None:
-            plan = self._plan(job_overrides, initial_job_idx)
-        self.job_configs = plan.composed()
-        from bench.pool import SHARED, Workers
-
-        if trained:
+        if plan is not None:  # trained by the session's prefit
+            self.job_configs = plan.composed()
             session = current_session()
             if not session.jobs:  # the session's first sweep to run: every sweep's jobs start now
                 session.jobs = submit_jobs(session.plans, session.workers)
             parts = [f.result() for f in session.jobs[key]]
-        else:
-            SHARED["plans"] = {key: plan}
-            try:
-                with Workers(self.n_jobs) as workers:
-                    prefit(plan.specs, max_stack=self.max_stack, workers=workers)
-                    parts = workers.map(_run_jobs, [(key, task) for task in job_tasks(plan.specs, workers.n_jobs)])
-            finally:
-                SHARED.clear()
+        else:  # with the specs the sweeper checked: simulations start before the configs are composed
+            plan = self._plan(job_overrides, initial_job_idx, self.checked)
+            parts = run_alone(key, plan)
+            self.job_configs = plan.composed()
         results = [r for part in parts for r in part]
         returns = []
         for i, completed, value in sorted(results, key=lambda r: r[0]):

@@ -111,9 +111,12 @@ class FastSweeper(BasicSweeper):
         if session is None or (sweep_dir, tuple(arguments)) not in session.checked:
             with stage("sweep check"):
                 specs = self._check_all(arguments)
+            checked = {(sweep_dir, tuple(job)): spec for job, spec in specs}
             if session is not None and session.planning:  # the launcher plans with these
                 session.checked.add((sweep_dir, tuple(arguments)))
-                session.specs.update(((sweep_dir, tuple(job)), spec) for job, spec in specs)
+                session.specs.update(checked)
+            elif isinstance(getattr(self.launcher, "checked", None), dict):  # the batched launcher's
+                self.launcher.checked.update(checked)
         return super().sweep(arguments)
 
     def _check_all(self, arguments: list[str]) -> list[tuple[list[str], Any]]:
