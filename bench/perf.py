@@ -12,7 +12,9 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
    authors'-style training alone;
 7. ``bench.paper`` at the content of its 45 s target, from an empty work directory;
 8. appending a row to a table of 10 000 rows against one of 100;
-9. (``--only steps``, not in the CSV) one training step per method and stack size.
+9. (``--only steps``, not in the CSV) one training step per method and stack size;
+10. batching the simulation and the networks' estimates, measured against the suite's way;
+11. a batched job's ``.hydra`` files on PyYAML's Python emitter against libyaml's.
 """
 
 from __future__ import annotations
@@ -353,6 +355,113 @@ def bench_sweep(author_epochs: int = 300) -> None:
                "the sweep's processes (exclusive times)")
 
 
+def bench_batching() -> None:
+    """Two ways to batch a sweep's work, measured against what the suite does:
+
+    - **simulation**: the 35-run sweep's trajectories (5 seeds: 5 training trajectories over
+      [0, 500] and 25 test trajectories over [0, 120]) integrated as two stacked ODEs (one LSODA
+      solve per horizon, ``f`` vectorized over the stack, the same tolerances) against one solve
+      per trajectory (``bench.simulate``), with the stacked trajectories' error against the
+      suite's: the largest over the first time unit (about one Lyapunov time of the scaled
+      Lorenz system) and the attractor's statistics (each state's mean and standard deviation
+      after the burn-in);
+    - **evaluation**: the estimates of the 7 networks of one seed's data set (one per gamma) on
+      its 5 test trajectories, as 7 products per layer against one stacked product per layer."""
+    from scipy.integrate import odeint
+
+    import bench.simulate as sim
+    from bench.data import STREAM_TEST_X0, STREAM_TRAIN_X0, stream
+    from methods.relu_net import numpy_forward
+    from systems.lorenz import Lorenz
+
+    system = Lorenz()
+    seeds = range(5)
+    parts = {"train": (np.vstack([system.sample_x0(stream(s, STREAM_TRAIN_X0), 1) for s in seeds]),
+                       sim.time_grid(system.t_end, system.dt)),
+             "test": (np.vstack([system.sample_x0(stream(s, STREAM_TEST_X0), system.n_test) for s in seeds]),
+                      sim.time_grid(system.t_test, system.dt))}
+    alone, stacked, t_alone, t_stacked = {}, {}, 0.0, 0.0
+    for name, (x0, t) in parts.items():
+        start = time.perf_counter()
+        alone[name] = np.stack([sim._integrate(system, x0[i:i + 1], t)[0] for i in range(len(x0))])
+        t_alone += time.perf_counter() - start
+        n = x0.shape
+
+        def rhs(x: np.ndarray, _t: float, n: tuple = n) -> np.ndarray:
+            return system.f(x.reshape(n)).ravel()
+
+        start = time.perf_counter()
+        x = odeint(rhs, x0.ravel(), t, rtol=sim.RTOL, atol=sim.ATOL, mxstep=sim.MAX_STEPS)
+        t_stacked += time.perf_counter() - start
+        stacked[name] = x.reshape(len(t), *n).transpose(1, 0, 2)
+    t = parts["train"][1]
+    short = sum(np.max(np.abs(stacked[k][:, :int(round(1.0 / system.dt)) + 1] - alone[k][:, :int(round(1.0 / system.dt)) + 1]))
+                for k in parts) / 2
+    after = t >= system.burn_in
+    a, b = alone["train"][:, after], stacked["train"][:, after]
+    stat = max(np.max(np.abs(b.mean(1) - a.mean(1)) / a.std(1)), np.max(np.abs(b.std(1) / a.std(1) - 1)))
+    record("batching", "simulation: the sweep's 30 trajectories, one LSODA solve each (the suite)", t_alone)
+    record("batching", "simulation: the same as two stacked solves (one per horizon)", t_stacked, t_alone / t_stacked,
+           f"ratio = one at a time / stacked; stacked against one at a time: max |dx| {short:.1e} over "
+           f"t <= 1, attractor mean and std within {stat:.3f} (in std units) after the burn-in; not adopted")
+    rng = np.random.default_rng(0)
+    nets = [[(rng.standard_normal((8, 4)), rng.standard_normal(8)), (rng.standard_normal((8, 8)), rng.standard_normal(8)),
+             (rng.standard_normal((3, 8)), rng.standard_normal(3))] for _ in range(7)]
+    z = rng.standard_normal((system.n_test, len(parts["test"][1]), 4))
+    reps = 20
+    start = time.perf_counter()
+    for _ in range(reps):
+        one = [numpy_forward(z, w) for w in nets]
+    t_one = (time.perf_counter() - start) / reps
+    Ws = [np.stack([w[layer][0] for w in nets]) for layer in range(3)]
+    bs = [np.stack([w[layer][1] for w in nets])[:, None, :] for layer in range(3)]
+    start = time.perf_counter()
+    for _ in range(reps):
+        h = z.reshape(1, -1, 4)
+        for layer in range(3):
+            h = h @ Ws[layer].transpose(0, 2, 1) + bs[layer]
+            if layer < 2:
+                h = np.maximum(h, 0.0)
+    t_all = (time.perf_counter() - start) / reps
+    diff = max(float(np.max(np.abs(h[k].reshape(one[k].shape) - one[k]))) for k in range(7))
+    record("batching", "evaluation: 7 networks on 5 test trajectories, one at a time (the suite)", t_one)
+    record("batching", "evaluation: the same, one stacked product per layer", t_all, t_one / t_all,
+           f"ratio = one at a time / stacked; largest difference {diff:.1e}; not adopted")
+
+
+def bench_job_files() -> None:
+    """A batched job's three ``.hydra`` files (the task's config, Hydra's node, the overrides) as
+    OmegaConf writes them (PyYAML's Python emitter) against the launcher's ``yaml_text`` (the same
+    text on libyaml's C emitter), for one job of the default config."""
+    import copy
+    import warnings
+
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf, open_dict
+
+    from bench.run import CONF_DIR, yaml_text
+
+    with warnings.catch_warnings(), initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        warnings.simplefilter("ignore")
+        cfg = compose(config_name="config", overrides=["gamma=3", "seed=1"], return_hydra_config=True)
+    task = copy.deepcopy(cfg)
+    with open_dict(task):
+        del task["hydra"]
+    nodes = (task, cfg.hydra, cfg.hydra.overrides.task)
+    same = all(yaml_text(n) == OmegaConf.to_yaml(n) for n in nodes)
+    reps = 50
+    times = {}
+    for name, dump in (("omegaconf", OmegaConf.to_yaml), ("ours", yaml_text)):
+        start = time.perf_counter()
+        for _ in range(reps):
+            for n in nodes:
+                dump(n)
+        times[name] = (time.perf_counter() - start) / reps
+    record("job files", "a job's 3 .hydra files by OmegaConf.to_yaml (Hydra's run_job)", times["omegaconf"])
+    record("job files", "the same by the launcher's yaml_text (libyaml's emitter)", times["ours"],
+           times["omegaconf"] / times["ours"], f"ratio = OmegaConf / ours; {'the same text' if same else 'TEXT DIFFERS'}")
+
+
 # bench.paper's content before its second training protocol and lip_exact were added: the
 # experiments its 45 s target was set on.
 PAPER_CONTENT = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
@@ -423,10 +532,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
     parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
     parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps"], help="run one benchmark only (no CSV)")
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "jobs"],
+                        help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
     if args.only:
-        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps}[args.only]()
+        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
+         "batching": bench_batching, "jobs": bench_job_files}[args.only]()
         return 0
     bench_sweep()
     bench_paper()
@@ -434,6 +545,8 @@ def main(argv: list[str] | None = None) -> int:
     bench_training(args.epochs)
     bench_lipsdp()
     bench_data()
+    bench_batching()
+    bench_job_files()
     if not args.skip_run:
         bench_run()
     record("memory", "peak RSS of this process", 0.0, None,
