@@ -278,13 +278,26 @@ def bench_data() -> None:
     record("data", "same seed, other noise (trajectories cached)", warm, cold / warm)
 
 
+# Starts ARGV from a small process and prints its peak RSS (kB): a child's peak counts the memory
+# of the process it was forked from, so measured from this one it would be at least this one's.
+_PEAK_OF = """import os, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.executable, [sys.executable, *sys.argv[1:]])
+_, status, usage = os.wait4(pid, 0)
+print(usage.ru_maxrss)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
 def bench_run() -> None:
+    """One ``python -m bench.run``: its wall time and its own peak memory."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        out = subprocess.run([sys.executable, "-m", "bench.run", f"results_dir={tmp}",
+        out = subprocess.run([sys.executable, "-c", _PEAK_OF, "-m", "bench.run", f"results_dir={tmp}",
                               f"hydra.run.dir={tmp}/run"], cwd=ROOT, capture_output=True, text=True)
         wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    peak = int(out.stdout.split()[-1]) / 1024 if out.stdout.split() else math.nan
     status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
     record("run", "python -m bench.run (paper default, wm gamma=10)", wall, None,
            f"{status}; peak RSS of the run {peak:.0f} MiB")
