@@ -21,9 +21,10 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
+if TYPE_CHECKING:
+    import pandas as pd
 
 # The contract of DESIGN.md, in order; then the columns this suite adds.
 CONTRACT_COLUMNS = [
@@ -226,6 +227,8 @@ def load(path: str | Path, strict: bool = True) -> pd.DataFrame:
     """Read a runs table with typed columns, one row per run (its last). A file whose columns
     are not this suite's is refused; so is one with rows that do not parse, unless
     ``strict=False``, which drops them (their count in ``df.attrs["dropped_rows"]``)."""
+    import pandas as pd  # here: a run's process writes tables and never loads one (0.13 s of imports)
+
     path = _table_path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no results table")
