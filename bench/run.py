@@ -132,7 +132,7 @@ def run_task(cfg: DictConfig) -> float:
 def _dumper() -> Any:
     """OmegaConf's YAML dumper (its string representer quotes strings that read as other types),
     on libyaml's C emitter where PyYAML has it: the same text (tested on every shipped
-    experiment's job configs) in a third of the time."""
+    experiment's job configs) in 0.3-0.5 of the time (``python -m bench.perf --only jobs``)."""
     import yaml
     from omegaconf._utils import get_omega_conf_dumper
 

@@ -106,7 +106,8 @@ def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence
             cfg.hydra.job.id = idx
             cfg.hydra.job.num = idx
             cfg.hydra.overrides.task = list(overrides)
-            # as Hydra's composition sets it from all the job's overrides (the base knows its groups')
+            # as Hydra's composition sets it from all the job's overrides (the base knows its groups');
+            # get_overrides_dirname is the function Hydra's config loader calls for it
             dirname = cfg.hydra.job.config.override_dirname
             cfg.hydra.job.override_dirname = get_overrides_dirname(
                 overrides=[o for o in parsed_jobs[-1] if not o.is_hydra_override()], kv_sep=dirname.kv_sep,
@@ -131,8 +132,9 @@ def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) ->
     Hydra's node into its singleton twice (before and after setting the output directory) and
     then deep-copies both that copy and the whole job config; here the singleton's copy is made
     once and its output directory set in place, and the returned Hydra config is the singleton's
-    copy itself (this job owns it): about 4 ms of its 13 ms a job (the rest is the task's own
-    copy of the config and the three YAML files)."""
+    copy itself (this job owns it): about 4 ms of its 13 ms a job. The three YAML files are the
+    text Hydra's ``_save_config`` writes, dumped on libyaml's emitter (``bench.run.yaml_text``:
+    1.6 ms a job against 3.9 ms). What is left is the task's own copy of the config."""
     callbacks = hydra_context.callbacks
     old_cwd = os.getcwd()
     hc = HydraConfig.instance()
