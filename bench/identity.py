@@ -24,6 +24,7 @@ import functools
 import hashlib
 import importlib.util
 import json
+import os
 import sys
 import sysconfig
 from collections.abc import Iterable
@@ -64,9 +65,67 @@ def _module_file(name: str) -> Path | None:
     return path
 
 
+# What this module reads off a source file (its code's digest, the modules it imports) is a
+# function of the file's bytes, so it is kept on disk between processes, keyed by their hash:
+# parsing a run's ~30 files costs about 0.4 s at every command's start, reading them and the
+# cache a few milliseconds. An entry can never be stale; a cache that cannot be read or written
+# is ignored (and rewritten when it can be).
+def _cache_path() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "kkl-bench" / "source-digests.json"
+
+
+_DISK: dict[str, Any] = {}  # key -> entry, as read from the cache (and added to)
+_NEW: dict[str, Any] = {}  # the entries this process found, not written yet
+_LOADED: list[bool] = []  # (one element once the cache was read)
+
+
+def _read_cache() -> dict[str, Any]:
+    try:
+        data = json.loads(_cache_path().read_text())
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def _cached(key: str, compute: Any) -> Any:
+    if not _LOADED:
+        _DISK.update(_read_cache())
+        _LOADED.append(True)
+    if key not in _DISK:
+        _DISK[key] = _NEW[key] = compute()
+    return _DISK[key]
+
+
+def _write_cache() -> None:
+    """Add this process's new entries to the cache file (merged with what others wrote since)."""
+    if not _NEW:
+        return
+    path = _cache_path()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        merged = {**_read_cache(), **_NEW}
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(merged))
+        os.replace(tmp, path)
+        _NEW.clear()
+    except OSError:
+        pass
+
+
+def _source(path: Path) -> tuple[str, str]:
+    """A file's text (as Python reads source: newlines translated) and the hash of its bytes."""
+    return path.read_text(), hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def _imports(path: Path, module: str) -> set[str]:
     """Modules named by the import statements of a file (outside ``if TYPE_CHECKING:``)."""
-    tree = ast.parse(path.read_text(), filename=str(path))
+    text, digest = _source(path)
+    return set(_cached(f"imports:{module}:{digest}", lambda: sorted(_parse_imports(text, path, module))))
+
+
+def _parse_imports(text: str, path: Path, module: str) -> set[str]:
+    tree = ast.parse(text, filename=str(path))
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found: set[str] = set()
 
@@ -116,7 +175,12 @@ def _closure(module: str) -> frozenset[tuple[str, Path]]:
 def _file_digest(path: Path) -> str:
     """The hash of a file's code: its syntax tree without docstrings, so that editing a comment,
     a docstring or the layout changes no identity, while any change of what runs does."""
-    tree = ast.parse(path.read_text(), filename=str(path))
+    text, digest = _source(path)
+    return _cached(f"code:{digest}", lambda: _code_digest(text, path))
+
+
+def _code_digest(text: str, path: Path) -> str:
+    tree = ast.parse(text, filename=str(path))
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
         if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
@@ -139,6 +203,7 @@ def _source_hash(modules: tuple[str, ...]) -> str:
     for module in modules:
         for name, path in _closure(module):
             files[name] = _file_digest(path)
+    _write_cache()
     return hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest()[:16]
 
 

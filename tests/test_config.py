@@ -264,3 +264,35 @@ def test_run_yaml_is_what_omegaconf_writes(tmp_path, overrides) -> None:
     OmegaConf.save(OmegaConf.create(spec.resolved()), tmp_path / "a.yaml")
     write_yaml(spec.resolved(), tmp_path / "b.yaml")
     assert (tmp_path / "a.yaml").read_bytes() == (tmp_path / "b.yaml").read_bytes()
+
+
+def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> None:
+    """bench.identity keeps each file's digest and imports on disk, by the hash of its bytes: a
+    second process reads them and gets the same source hash; a corrupt cache is ignored; an edit
+    of a file's code gives a new hash with the cache in place (the entry is the old bytes')."""
+    import os
+
+    mod = tmp_path / "mods"
+    mod.mkdir()
+    (mod / "usermod.py").write_text("import json\n\n\ndef f(x):\n    return 2 * x\n")
+    script = ("import sys; from bench.identity import source_hash, _NEW; "
+              "print(source_hash(['usermod', 'bench.simulate']), len(_NEW))")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "xdg"), "PYTHONPATH": f"{mod}:{ROOT}"}
+
+    def digest() -> tuple[str, int]:
+        out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        value, unwritten = out.stdout.split()
+        return value, int(unwritten)
+
+    cache = tmp_path / "xdg" / "kkl-bench" / "source-digests.json"
+    first = digest()
+    assert cache.exists() and first[1] == 0  # every new entry written
+    entries = len(__import__("json").loads(cache.read_text()))
+    assert digest() == first and len(__import__("json").loads(cache.read_text())) == entries
+    cache.write_text("{not json")
+    assert digest() == first
+    (mod / "usermod.py").write_text("import json\n\n\ndef f(x):\n    return 3 * x\n")
+    assert digest()[0] != first[0]
+    (mod / "usermod.py").write_text("import json\n\n\ndef f(x):  # a comment\n    return 2 * x\n")
+    assert digest() == first  # new bytes, the same code
