@@ -66,13 +66,18 @@ def _module_file(name: str) -> Path | None:
 
 
 # What this module reads off a source file (its code's digest, the modules it imports) is a
-# function of the file's bytes, so it is kept on disk between processes, keyed by their hash:
-# parsing a run's ~30 files costs about 0.4 s at every command's start, reading them and the
-# cache a few milliseconds. An entry can never be stale; a cache that cannot be read or written
-# is ignored (and rewritten when it can be).
+# function of the file's bytes, of this module's own code and of the Python version (its syntax
+# trees), so it is kept on disk between processes, keyed by all three: parsing a run's ~30 files
+# costs about 0.4 s at every command's start, reading them and the cache a few milliseconds. An
+# entry can never be stale; a cache that cannot be read or written is ignored (and rewritten
+# when it can be). It grows by an entry per new version of a file; deleting it costs one cold
+# start.
 def _cache_path() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "kkl-bench" / "source-digests.json"
+
+
+_KEY = f"{sys.version_info[0]}.{sys.version_info[1]}:{hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]}"
 
 
 _DISK: dict[str, Any] = {}  # key -> entry, as read from the cache (and added to)
@@ -121,7 +126,7 @@ def _source(path: Path) -> tuple[str, str]:
 def _imports(path: Path, module: str) -> set[str]:
     """Modules named by the import statements of a file (outside ``if TYPE_CHECKING:``)."""
     text, digest = _source(path)
-    return set(_cached(f"imports:{module}:{digest}", lambda: sorted(_parse_imports(text, path, module))))
+    return set(_cached(f"imports:{_KEY}:{module}:{digest}", lambda: sorted(_parse_imports(text, path, module))))
 
 
 def _parse_imports(text: str, path: Path, module: str) -> set[str]:
@@ -176,7 +181,7 @@ def _file_digest(path: Path) -> str:
     """The hash of a file's code: its syntax tree without docstrings, so that editing a comment,
     a docstring or the layout changes no identity, while any change of what runs does."""
     text, digest = _source(path)
-    return _cached(f"code:{digest}", lambda: _code_digest(text, path))
+    return _cached(f"code:{_KEY}:{digest}", lambda: _code_digest(text, path))
 
 
 def _code_digest(text: str, path: Path) -> str:

@@ -296,3 +296,15 @@ def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> No
     assert digest()[0] != first[0]
     (mod / "usermod.py").write_text("import json\n\n\ndef f(x):  # a comment\n    return 2 * x\n")
     assert digest() == first  # new bytes, the same code
+    # Entries are keyed by this Python's version and bench.identity's own code as well: one planted
+    # under another version's key is not read; one under this key is (the cache is what is used).
+    import hashlib
+    import json
+
+    from bench.identity import _KEY
+
+    code = hashlib.sha256((mod / "usermod.py").read_bytes()).hexdigest()
+    cache.write_text(json.dumps({f"code:3.0:{_KEY.split(':')[1]}:{code}": "planted"}))
+    assert digest() == first
+    cache.write_text(json.dumps({f"code:{_KEY}:{code}": "planted"}))
+    assert digest()[0] != first[0]
