@@ -14,7 +14,8 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
 8. appending a row to a table of 10 000 rows against one of 100;
 9. (``--only steps``, not in the CSV) one training step per method and stack size;
 10. batching the simulation and the networks' estimates, measured against the suite's way;
-11. a batched job's ``.hydra`` files on PyYAML's Python emitter against libyaml's.
+11. a batched job's ``.hydra`` files on PyYAML's Python emitter against libyaml's;
+12. a run's source hash without and with the digest cache.
 """
 
 from __future__ import annotations
@@ -475,6 +476,27 @@ def bench_job_files() -> None:
            times["omegaconf"] / times["ours"], f"ratio = OmegaConf / ours; {'the same text' if same else 'TEXT DIFFERS'}")
 
 
+def bench_identity() -> None:
+    """The source hash of a run (its system's, its method's and the pipeline's files), computed
+    in a fresh process without the digest cache and again with it (``bench.identity``)."""
+    import os
+
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "XDG_CACHE_HOME": tmp}
+        for name in ("cold", "warm"):
+            code = ("import bench.run, methods.wm, systems.lorenz, bench.identity as identity, time; "
+                    "t = time.perf_counter(); "
+                    "identity.source_hash([*identity.class_modules(systems.lorenz.Lorenz), "
+                    "*identity.class_modules(methods.wm.WMConfig), *identity.RUN_MODULES]); "
+                    "print(time.perf_counter() - t)")
+            out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
+            times[name] = float(out.stdout.split()[-1]) if out.returncode == 0 and out.stdout.split() else math.nan
+    record("identity", "a run's source hash, no digest cache (a fresh process)", times["cold"])
+    record("identity", "the same with the digest cache", times["warm"], times["cold"] / times["warm"],
+           "ratio = without / with the cache (~/.cache/kkl-bench/source-digests.json)")
+
+
 # bench.paper's content before its second training protocol and lip_exact were added: the
 # experiments its 45 s target was set on.
 PAPER_CONTENT = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
@@ -545,12 +567,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
     parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
     parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "jobs"],
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "jobs", "identity"],
                         help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "batching": bench_batching, "jobs": bench_job_files}[args.only]()
+         "batching": bench_batching, "jobs": bench_job_files, "identity": bench_identity}[args.only]()
         return 0
     bench_sweep()
     bench_paper()
@@ -560,6 +582,7 @@ def main(argv: list[str] | None = None) -> int:
     bench_data()
     bench_batching()
     bench_job_files()
+    bench_identity()
     if not args.skip_run:
         bench_run()
     record("memory", "peak RSS of this process", 0.0, None,
