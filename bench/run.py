@@ -7,7 +7,6 @@ one row appended to ``${results_dir}/runs.csv``; the run directory keeps ``.hydr
 
 from __future__ import annotations
 
-import functools
 import os
 import sys
 import warnings
@@ -130,7 +129,6 @@ def run_task(cfg: DictConfig) -> float:
     return objective(row)
 
 
-@functools.cache
 def _dumper() -> Any:
     """OmegaConf's YAML dumper (its string representer quotes strings that read as other types),
     on libyaml's C emitter where PyYAML has it: the same text (tested on every shipped
@@ -141,9 +139,14 @@ def _dumper() -> Any:
     python = get_omega_conf_dumper()
     if not getattr(yaml, "__with_libyaml__", False):
         return python
-    dumper = type("OmegaConfCDumper", (yaml.CDumper,), {})
-    dumper.add_representer(str, python.str_representer)
-    return dumper
+    global _C_DUMPER
+    if _C_DUMPER is None:
+        _C_DUMPER = type("OmegaConfCDumper", (yaml.CDumper,), {})
+        _C_DUMPER.add_representer(str, python.str_representer)
+    return _C_DUMPER
+
+
+_C_DUMPER: Any = None
 
 
 def yaml_text(data: Any) -> str:
