@@ -146,6 +146,8 @@ def _dumper() -> Any:
     return _C_DUMPER
 
 
+# (A module global, not functools.cache: a cached function of bench.run does not pickle by value
+# when bench.run is __main__, as the submitit and joblib launchers need.)
 _C_DUMPER: Any = None
 
 
