@@ -155,17 +155,24 @@ def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
         if refused or kernel_args is None or any(g is None for g in grads):
             opt.step()  # creates the state on the first call; skips parameters without grads
             if not refused and kernel_args is None and all(p in opt.state for p in params):
+                # The step counts (one 0-d tensor per parameter) become views of one vector,
+                # so that one add counts a step for all (torch's _foreach_add_ adds to each
+                # on its own: ~40 us a step for a stack's 11 parameters); opt.step, when it
+                # is called, adds to each view, the same counts.
+                counts = torch.stack([opt.state[p]["step"] for p in params])
+                for i, p in enumerate(params):
+                    opt.state[p]["step"] = counts[i]
                 kernel_args = [[opt.state[p][key] for p in params]
-                               for key in ("exp_avg", "exp_avg_sq", "step")]
+                               for key in ("exp_avg", "exp_avg_sq", "step")] + [[counts]]
             return
-        exp_avgs, exp_avg_sqs, steps = kernel_args
-        torch._foreach_add_(steps, 1)
+        exp_avgs, exp_avg_sqs, steps, (counts,) = kernel_args
+        counts.add_(1)
         try:
             torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
                                lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=0.0,
                                eps=group["eps"], maximize=False)
         except (TypeError, RuntimeError):  # refused while parsing its arguments: nothing changed
-            torch._foreach_sub_(steps, 1)
+            counts.sub_(1)
             refused = True
             opt.step()
 
