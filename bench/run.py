@@ -89,14 +89,21 @@ def task(cfg: DictConfig) -> float:
 
 
 def run_task(cfg: DictConfig) -> float:
-    with warnings.catch_warnings(record=True) as caught:
-        try:
-            spec = resolve(cfg)
-        except ConfigError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            sys.exit(2)
+    from bench.sweep import checked_spec
+
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
+    # A batched job's spec was checked by the sweeper before anything ran; the first job of a
+    # sweep checks its config again, for the warnings a sweep reports once.
+    spec = checked_spec() if multirun and hc.job.num != 0 else None
+    caught: list[warnings.WarningMessage] = []
+    if spec is None:
+        with warnings.catch_warnings(record=True) as caught:
+            try:
+                spec = resolve(cfg)
+            except ConfigError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                sys.exit(2)
     if not multirun or hc.job.num == 0:  # once per sweep, not once per job
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)

@@ -387,6 +387,25 @@ def run_alone(key: tuple, plan: Plan) -> list[Any]:
 
 _SESSION: Session | None = None
 
+# The spec of the batched job whose task is running, as the sweeper checked it.
+_JOB_SPEC: list[RunSpec | None] = [None]
+
+
+@contextmanager
+def checked_spec_for_job(spec: RunSpec | None) -> Iterator[None]:
+    """While a batched launcher's job runs its task: the job's spec as the sweeper checked it
+    (:func:`checked_spec`), the spec of the same config (tested for every shipped experiment)."""
+    _JOB_SPEC[0] = spec
+    try:
+        yield
+    finally:
+        _JOB_SPEC[0] = None
+
+
+def checked_spec() -> RunSpec | None:
+    """The running batched job's checked spec (:func:`checked_spec_for_job`), or None."""
+    return _JOB_SPEC[0]
+
 
 @contextmanager
 def session() -> Iterator[Session]:

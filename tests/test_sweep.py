@@ -158,13 +158,54 @@ def test_the_launchers_job_runner_writes_what_hydras_run_job_writes(tmp_path) ->
             files = {p.name: p.read_bytes() for p in sorted((run_dir / ".hydra").iterdir())}
             outputs.append((ret.status, ret.return_value, OmegaConf.to_yaml(ret.cfg), OmegaConf.to_yaml(ret.hydra_cfg),
                             ret.overrides, ret.working_dir, ret.task_name, files, (tmp_path / "seen.yaml").read_text(),
-                            sorted(p.name for p in run_dir.iterdir())))
+                            sorted(p.name for p in run_dir.iterdir()),
+                            # the task's config (copied without Hydra's node), its flags and metadata, and
+                            # the job's own config afterwards (Hydra's node back in its place)
+                            ret.cfg._metadata, ret.cfg._get_flag("struct"), ret.cfg._get_flag("readonly"),
+                            OmegaConf.get_type(ret.cfg), list(ret.cfg), list(job), OmegaConf.to_yaml(job)))
             import shutil
 
             shutil.rmtree(tmp_path / "sweep")
     assert outputs[0][0] == JobStatus.COMPLETED and outputs[0][1] == 10.0
     assert sorted(outputs[0][7]) == ["config.yaml", "hydra.yaml", "overrides.yaml"]
     assert outputs[0] == outputs[1]
+
+
+def test_a_batched_job_hands_its_checked_spec_to_its_task(tmp_path) -> None:
+    """run_sweep_job's spec is what bench.sweep.checked_spec returns while the task runs (the
+    task then does not check the same config again), not before or after it, and not when the
+    job changes its working directory (a relative results_dir would move)."""
+    import copy
+
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.callbacks import Callbacks
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import open_dict
+
+    import bench.schema  # noqa: F401
+    from bench.registry import CONF_DIR
+    from bench.sweep import checked_spec
+    from hydra_plugins.kkl_batched_launcher.batched_launcher import run_sweep_job
+
+    spec = object()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["gamma=3"], return_hydra_config=True)
+        with open_dict(cfg):
+            cfg.hydra.mode = RunMode.MULTIRUN
+            cfg.hydra.sweep.dir = str(tmp_path / "sweep")
+            cfg.hydra.job.num, cfg.hydra.job.id = 1, 1
+            cfg.hydra.job.name = "job"
+        context = HydraContext(config_loader=None, callbacks=Callbacks(cfg))  # type: ignore[arg-type]
+        seen = []
+        for chdir in (False, True):
+            job = copy.deepcopy(cfg)
+            with open_dict(job):
+                job.hydra.job.chdir = chdir
+            HydraConfig.instance().set_config(job)
+            ret = run_sweep_job(lambda _cfg: seen.append(checked_spec()), job, context, spec)
+            assert ret.return_value is None and checked_spec() is None
+    assert seen[0] is spec and seen[1] is None
 
 
 QUBE_MODEL = ["system=qube", "data.train_on=model", "data.m=600", "train.epochs=3", "data.test_files=[8]"]

@@ -124,7 +124,27 @@ class JobFailed(RuntimeError):
 JOBS_PER_TASK = 4
 
 
-def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) -> JobReturn:
+def task_config(config: DictConfig) -> DictConfig:
+    """The task's config as Hydra's ``run_job`` makes it, ``copy.deepcopy(config)`` and then
+    ``del ["hydra"]``, without copying Hydra's node first: it is set aside (in place, and put
+    back in its place) while the rest is copied. The same config, flags and metadata (tested); a
+    third of the time (Hydra's node is two thirds of a job's config)."""
+    content = config.__dict__.get("_content")
+    if not isinstance(content, dict) or "hydra" not in content:  # not the layout this relies on
+        task_cfg = copy.deepcopy(config)
+        with read_write(task_cfg), open_dict(task_cfg):
+            del task_cfg["hydra"]
+        return task_cfg
+    kept = dict(content)
+    del content["hydra"]
+    try:
+        return copy.deepcopy(config)
+    finally:
+        content.clear()
+        content.update(kept)
+
+
+def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any, spec: Any = None) -> JobReturn:
     """Hydra's ``run_job`` (``hydra.core.utils``) for a job of this launcher (``job_dir_key``
     ``hydra.sweep.dir``, ``job_subdir_key`` ``hydra.sweep.subdir``, logging configured): the same
     run directory, ``.hydra`` files (byte for byte, tested), logging, callbacks, environment and
@@ -132,9 +152,11 @@ def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) ->
     Hydra's node into its singleton twice (before and after setting the output directory) and
     then deep-copies both that copy and the whole job config; here the singleton's copy is made
     once and its output directory set in place, and the returned Hydra config is the singleton's
-    copy itself (this job owns it): about 4 ms of its 13 ms a job. The three YAML files are the
-    text Hydra's ``_save_config`` writes, dumped on libyaml's emitter (``bench.run.yaml_text``:
-    1.6 ms a job against 3.9 ms). What is left is the task's own copy of the config."""
+    copy itself (this job owns it): about 4 ms of its 13 ms a job. The task's config is copied
+    without Hydra's node (:func:`task_config`). The three YAML files are the text Hydra's
+    ``_save_config`` writes, dumped on libyaml's emitter (``bench.run.yaml_text``: 1.6 ms a job
+    against 3.9 ms). ``spec``, the job's spec as the sweeper checked it, is handed to the task
+    (:func:`bench.sweep.checked_spec_for_job`), which then does not check the same config again."""
     callbacks = hydra_context.callbacks
     old_cwd = os.getcwd()
     hc = HydraConfig.instance()
@@ -145,12 +167,12 @@ def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) ->
     for node in (config.hydra.runtime, hc.cfg.hydra.runtime):  # type: ignore[union-attr]
         with read_write(node), open_dict(node):
             node.output_dir = output_dir
+    from bench.sweep import checked_spec_for_job
+
     chdir = False
     try:
         ret = JobReturn()
-        task_cfg = copy.deepcopy(config)
-        with read_write(task_cfg), open_dict(task_cfg):
-            del task_cfg["hydra"]
+        task_cfg = task_config(config)
         ret.cfg = task_cfg
         hydra_cfg = hc.cfg
         ret.hydra_cfg = hydra_cfg
@@ -175,7 +197,8 @@ def run_sweep_job(task_function: Any, config: DictConfig, hydra_context: Any) ->
         with env_override(hydra_cfg.hydra.job.env_set):  # type: ignore[union-attr]
             callbacks.on_job_start(config=config, task_function=task_function)
             try:
-                ret.return_value = task_function(task_cfg)
+                with checked_spec_for_job(spec if not chdir else None):  # (a relative path moves with chdir)
+                    ret.return_value = task_function(task_cfg)
                 ret.status = JobStatus.COMPLETED
             except Exception as e:  # noqa: BLE001 - as run_job: the job's failure is its return value
                 ret.return_value = e
@@ -258,7 +281,7 @@ def _run_jobs(key: tuple, indices: list[int]) -> list[tuple[int, bool, Any]]:
     out = []
     for i in indices:
         with stage("hydra"):
-            ret = run_sweep_job(plan.task_function, plan.job_configs[i], plan.hydra_context)
+            ret = run_sweep_job(plan.task_function, plan.job_configs[i], plan.hydra_context, plan.specs[i])
         if ret.status == JobStatus.COMPLETED:
             out.append((i, True, ret._return_value))
         else:
