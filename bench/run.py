@@ -317,7 +317,13 @@ class SweepFailureReport(Callback):
 
 
 def cli() -> None:
-    validate_argv(sys.argv[1:])
+    argv = tuple(sys.argv[1:])
+    # A session's sweep runs the command line it was planned with: checked then, not again.
+    session = sys.modules["bench.sweep"].current_session() if "bench.sweep" in sys.modules else None
+    if session is None or argv not in session.validated:
+        validate_argv(list(argv))
+        if session is not None and session.planning:
+            session.validated.add(argv)
     task()
 
 

@@ -295,6 +295,7 @@ class Session:
         self.planning = True
         self.plans: dict[tuple, Plan] = {}
         self.checked: set[tuple] = set()  # the sweeps the sweeper checked while planning
+        self.validated: set[tuple[str, ...]] = set()  # the command lines bench.run checked while planning
         self.specs: dict[tuple, RunSpec] = {}  # (sweep dir, a job's overrides) -> its spec, as checked
         self.workers: Any = None  # the jobs' workers, from the end of prefit
         self.jobs: dict[tuple, list[Any]] = {}  # per plan, its job tasks' futures (once started)
@@ -383,6 +384,28 @@ def run_alone(key: tuple, plan: Plan) -> list[Any]:
         return [f.result() for f in alone.jobs[key]]
     finally:
         alone.close()
+
+
+# Hydra's compositions of a sweep's config per choice of config groups (``load_sweep_config``,
+# about 0.1 s each), kept for the sweeper's check and the launcher's jobs to share: by the
+# sweep's config object (``id``, checked with ``is``), for the last few sweeps of the process.
+# (Here, not in the launcher's module: Hydra's plugin scan executes a plugin's module again.)
+_BASES: dict[int, tuple[DictConfig, dict[tuple[str, ...], DictConfig]]] = {}
+_BASES_KEPT = 64
+
+
+def sweep_base(config_loader: Any, master: DictConfig, groups: tuple[str, ...]) -> DictConfig:
+    """``config_loader.load_sweep_config(master, groups)``, composed once per sweep and choice of
+    config groups: the sweeper's check and the launcher share it. Never changed by either (the
+    jobs get copies)."""
+    entry = _BASES.get(id(master))
+    if entry is None or entry[0] is not master:
+        if len(_BASES) >= _BASES_KEPT:
+            _BASES.pop(next(iter(_BASES)))
+        entry = _BASES[id(master)] = (master, {})
+    if groups not in entry[1]:
+        entry[1][groups] = config_loader.load_sweep_config(master, list(groups))
+    return entry[1][groups]
 
 
 _SESSION: Session | None = None

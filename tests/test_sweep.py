@@ -368,12 +368,25 @@ def test_the_launchers_job_configs_are_hydras(jobs) -> None:
     import bench.schema  # noqa: F401 - the structured schema the config names
     from bench.registry import CONF_DIR
     from hydra_plugins.kkl_batched_launcher.batched_launcher import compose_jobs
+    from hydra_plugins.kkl_batched_launcher.fast_sweeper import job_run_configs
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         loader = GlobalHydra.instance().config_loader()
         master = loader.load_configuration(config_name="config", overrides=["hydra/launcher=batched"],
                                            run_mode=RunMode.MULTIRUN)
-        ours = compose_jobs(loader, master, jobs, 3)
+        # the sweeper's check first (as a sweep runs), then the launcher's configs, which copy the
+        # compositions the check made: one per choice of config groups, and left unchanged by it
+        calls = []
+        compose = loader.load_sweep_config
+        loader.load_sweep_config = lambda *a, **k: calls.append(a) or compose(*a, **k)
+        try:
+            checked = list(job_run_configs(loader, master, jobs))
+            ours = compose_jobs(loader, master, jobs, 3)
+        finally:
+            loader.load_sweep_config = compose
+        assert len(calls) == len({tuple(o for o in job if o.split("=")[0] in ("method", "+experiment"))
+                                  for job in jobs})
+        assert [c["seed"] for c in checked] == [int(o.split("=")[1]) for job in jobs for o in job if o.startswith("seed=")]
         for idx, (job, cfg) in enumerate(zip(jobs, ours, strict=True), start=3):
             theirs = loader.load_sweep_config(master, list(job))
             with open_dict(theirs):

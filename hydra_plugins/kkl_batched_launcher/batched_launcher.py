@@ -94,7 +94,9 @@ def compose_jobs(config_loader: Any, master: DictConfig, job_overrides: Sequence
             cfg = config_loader.load_sweep_config(master, list(overrides))
         else:
             if groups not in bases:
-                bases[groups] = config_loader.load_sweep_config(master, list(groups))
+                from bench.sweep import sweep_base
+
+                bases[groups] = sweep_base(config_loader, master, groups)
             cfg = bases[groups].copy()
             for o in values:
                 if o.type == OverrideType.ADD:

@@ -17,7 +17,7 @@ from typing import Any
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.config_store import ConfigStore
-from omegaconf import OmegaConf, open_dict
+from omegaconf import OmegaConf
 
 
 @dataclass
@@ -38,15 +38,15 @@ def job_run_configs(config_loader: Any, master: Any, jobs: list[list[str]]) -> I
     config with its Hydra node costs about 10 ms). Deletions (``~key``) are honoured."""
     from hydra.core.override_parser.types import OverrideType
 
+    from bench.sweep import sweep_base
     from hydra_plugins.kkl_batched_launcher.batched_launcher import split_jobs
 
     bases: dict[tuple[str, ...], dict[str, Any]] = {}
     for groups, values in split_jobs(config_loader, jobs):
         if groups not in bases:
-            cfg = config_loader.load_sweep_config(master, list(groups))
-            with open_dict(cfg):
-                del cfg["hydra"]
-            bases[groups] = OmegaConf.to_container(cfg, resolve=False)
+            # the composition the launcher's job configs are copied from (left as it is)
+            bases[groups] = OmegaConf.to_container(sweep_base(config_loader, master, groups), resolve=False)
+            bases[groups].pop("hydra", None)
         d = copy.deepcopy(bases[groups])
         for o in values:
             if o.key_or_group.startswith("hydra"):
