@@ -26,7 +26,7 @@ from bench.kkl import KKLConfig, KKLFilter
 from bench.lipschitz_config import LipschitzConfig
 from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
 from bench.registry import load_target
-from bench.train import TrainConfig
+from bench.train_config import TrainConfig
 from methods.base import BuildContext, MethodConfig, NeuralMethodConfig, Observer
 from systems.base import System
 

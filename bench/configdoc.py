@@ -15,7 +15,7 @@ from bench.kkl import KKLConfig
 from bench.lipschitz_config import LipschitzConfig
 from bench.records import Record
 from bench.registry import CONF_DIR, load_target, options, target_of
-from bench.train import TrainConfig
+from bench.train_config import TrainConfig
 
 OUT = CONF_DIR.parent / "docs" / "configuration.md"
 
@@ -71,7 +71,7 @@ def page() -> str:
         "",
         *record_table(RunConfig, ""),
         "",
-        "## `train` (`bench.train.TrainConfig`; `train=adam` is these defaults, `train=paper` the paper's SGD)",
+        "## `train` (`bench.train_config.TrainConfig`; `train=adam` is these defaults, `train=paper` the paper's SGD)",
         "",
         *record_table(TrainConfig, "train."),
         "",
@@ -103,8 +103,12 @@ def page() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    path = Path(argv[0]) if argv else OUT
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m bench.configdoc",
+                                     description="Write the page of every config key.")
+    parser.add_argument("path", nargs="?", default=str(OUT), help=f"where (default {OUT})")
+    path = Path(parser.parse_args(sys.argv[1:] if argv is None else argv).path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(page())
     print(f"wrote {path}")

@@ -17,8 +17,6 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-import torch
-
 from bench.lipschitz import Certificate
 from methods.base import FitReport, NeuralKKLObserver
 
@@ -38,6 +36,8 @@ def fit_path(cache_dir: Path, key: str) -> Path:
 
 def save_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver, report: FitReport) -> None:
     assert observer.weights is not None
+    import torch  # (here: a sweep's configs are checked before torch is imported)
+
     blob = {"weights": [[torch.from_numpy(W), torch.from_numpy(b)] for W, b in observer.weights],
             "state": observer.state, "report": asdict(report)}
     write_atomically(fit_path(cache_dir, key), lambda tmp: torch.save(blob, tmp))
@@ -48,6 +48,8 @@ def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitRepor
     if not path.exists():
         return None
     try:
+        import torch
+
         blob = torch.load(path, weights_only=True)  # no pickle: tensors, numbers, lists, dicts
         weights = [(W.numpy().copy(), b.numpy().copy()) for W, b in blob["weights"]]
         state = dict(blob["state"])

@@ -51,6 +51,15 @@ def _module_file(name: str) -> Path | None:
         return None
     module = sys.modules.get(name)
     origin = getattr(module, "__file__", None) if module is not None else None
+    if origin is None and "." in name:
+        # Searching for a submodule imports its parent: not done where the answer is known without
+        # it (a name in an installed package: scipy.signal's 0.4 s for nothing; a name in a plain
+        # module, ``from methods.lbdn import WangManchesterStack``, is that module's attribute).
+        if _installed(name.partition(".")[0]):
+            return None
+        parent = _module_file(name.rpartition(".")[0])
+        if parent is not None and parent.name != "__init__.py":
+            return None
     if origin is None:
         try:
             spec = importlib.util.find_spec(name)
@@ -63,6 +72,21 @@ def _module_file(name: str) -> Path | None:
     if any(str(path).startswith(env) for env in _ENVIRONMENT):
         return None
     return path
+
+
+def _installed(top: str) -> bool:
+    """Whether the top-level package ``top`` is one of the environment's (found without importing
+    it: its search locations)."""
+    module = sys.modules.get(top)
+    locations = list(getattr(module, "__path__", None) or []) if module is not None else None
+    if locations is None:
+        try:
+            spec = importlib.util.find_spec(top)
+        except (ImportError, ValueError, AttributeError):
+            return False
+        locations = list(spec.submodule_search_locations or []) if spec is not None else []
+    return bool(locations) and all(any(str(Path(p).resolve()).startswith(env) for env in _ENVIRONMENT)
+                                   for p in locations)
 
 
 # What this module reads off a source file (its code's digest, the modules it imports) is a

@@ -15,7 +15,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
-from scipy.signal import lfilter
 
 from bench.records import ConfigError, Record, setting
 from bench.stages import stage
@@ -190,7 +189,10 @@ class KKLFilter:
             return z
         y2 = y[..., 0]
         if _is_diagonal(Ad):
-            # Diagonal A: n_z scalar recursions z_{k+1} = a z_k + b y_k, run by lfilter in C.
+            # Diagonal A: n_z scalar recursions z_{k+1} = a z_k + b y_k, run by lfilter in C
+            # (scipy.signal imported here: 0.4 s a process that only checks or simulates spares).
+            from scipy.signal import lfilter
+
             start = np.broadcast_to(z[:, 0], (batch, self.n_z))
             for i, (a, b) in enumerate(zip(np.diag(Ad), Bd)):
                 # out[k] = b y_k + a out[k-1] with out[-1] = z_0: out[k] = z_{k+1}.

@@ -48,7 +48,6 @@ import numpy as np
 
 from bench.exact_lipschitz import exact_lipschitz
 from bench.lipschitz_config import LipschitzConfig
-from methods.relu_net import WeightsFileError, load_weights, numpy_forward, relu_forward
 
 NPWeights = list[tuple[np.ndarray, np.ndarray]]
 EPS = np.finfo(np.float64).eps
@@ -439,6 +438,8 @@ def lower_bounds(nets: list[NPWeights], points: list[np.ndarray], seeds: list[in
     value does not depend on the others in the stack (to round-off)."""
     import torch
 
+    from methods.relu_net import numpy_forward, relu_forward
+
     if len({tuple(W.shape for W, _ in net) for net in nets}) > 1:
         raise ValueError("lower_bounds: the networks must share one architecture")
     best, z0, d0, lrs = [], [], [], []
@@ -544,6 +545,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--points", help="a .npy of inputs for the lower bound (default: N(0, I))")
     parser.add_argument("--solver", default="CVXOPT", help="cvxpy solver for LipSDP (default CVXOPT)")
     args = parser.parse_args(argv)
+    from methods.relu_net import WeightsFileError, load_weights
+
     path = Path(args.weights)
     if path.is_dir():
         path = path / "weights.npz"

@@ -141,7 +141,7 @@ def bench_steps(sizes: tuple[int, ...] = (18, 70), steps: int = 400) -> None:
     SVD; and the loss of a stack of 70 as one sum against the sum over the inner axis first."""
     from bench.train import make_stepper
     from methods.lbdn import WangManchesterStack
-    from methods.mlp import MLPStack
+    from methods.mlp_stack import MLPStack
     from methods.pon import ProductOfNorms
     from methods.relu_net import mean_square
 

@@ -15,7 +15,6 @@ from typing import Any
 
 import hydra
 import numpy as np
-import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
@@ -25,7 +24,6 @@ from omegaconf.errors import ConfigAttributeError
 import bench.schema  # noqa: F401 - registers the structured-config schema
 from bench.config import ConfigError, RunSpec, resolve
 from bench.identity import run_id
-from bench.pipeline import base_row, execute
 from bench.registry import CONF_DIR, options, searchpath_from_argv
 from bench.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
 from bench.stages import stage
@@ -119,6 +117,10 @@ def run_task(cfg: DictConfig) -> float:
         print(f"[skip] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} already has an "
               f"ok row in {table} (force=true redoes it)")
         return done[rid]
+    import torch  # here: a sweep checks its configs and starts its simulations before torch's import
+
+    from bench.pipeline import base_row, execute
+
     torch.set_num_threads(spec.run.threads)
     np.seterr(all="ignore")
     write_yaml(spec.resolved(), run_dir / "run.yaml")

@@ -22,7 +22,7 @@ from bench.data import DataConfig
 from bench.kkl import KKLConfig
 from bench.lipschitz_config import LipschitzConfig
 from bench.records import schema_of
-from bench.train import TrainConfig
+from bench.train_config import TrainConfig
 
 
 def config_schema():  # noqa: ANN201 - an OmegaConf DictConfig

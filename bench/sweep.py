@@ -299,7 +299,8 @@ class Session:
         self.specs: dict[tuple, RunSpec] = {}  # (sweep dir, a job's overrides) -> its spec, as checked
         self.workers: Any = None  # the jobs' workers, from the end of prefit
         self.jobs: dict[tuple, list[Any]] = {}  # per plan, its job tasks' futures (once started)
-        self._prep: Workers | None = None  # the simulations', the stacks' and the certificates'
+        self._sims: Workers | None = None  # the simulations' (forked before torch is imported)
+        self._prep: Workers | None = None  # the stacks' and the certificates' (forked after)
         self._prepared: dict[tuple[str, str], Any] = {}
 
     def add(self, key: tuple, plan: Plan) -> None:
@@ -310,22 +311,27 @@ class Session:
         and the workers simulate meanwhile. Those no pending run needs are then cancelled if they
         have not started (the trajectories of a finished sweep are usually cached: loading them
         costs milliseconds). A sweep launched on its own is a session of one plan
-        (:func:`run_alone`)."""
+        (:func:`run_alone`).
+
+        The simulations' workers are forked at the first plan's, before this process imports
+        torch (a sweep's records are checked without it): they simulate while it imports torch
+        and the training's modules (:meth:`prefit`), about a second, which the stacks' workers,
+        forked after, then inherit."""
         self.plans[key] = plan
-        if self._prep is None:
-            self._prep = Workers(plan.n_jobs)
+        if self._sims is None:
+            self._sims = Workers(plan.n_jobs)
         early: dict[tuple[str, str], Any] = {}
-        for spec in plan.specs if self._prep.n_jobs > 1 else ():  # (one process: nothing runs meanwhile)
+        for spec in plan.specs if self._sims.n_jobs > 1 else ():  # (one process: nothing runs meanwhile)
             for k in _parts(spec) if spec.cache else ():
                 if k not in self._prepared and k not in early:
-                    early[k] = self._prep.submit(simulate_part, spec, k[1])
+                    early[k] = self._sims.submit(simulate_part, spec, k[1])
         todo = list(pending(s for s in plan.specs if s.cache))
         needed = {k for spec in todo for k in _parts(spec)}
         for k, future in early.items():
             if k in needed or not future.cancel():
                 self._prepared[k] = future
         for spec in todo:
-            simulate_parts(spec, self._prep, self._prepared)
+            simulate_parts(spec, self._sims, self._prepared)
 
     def prefit(self) -> dict[str, Any]:
         self.planning = False
@@ -333,7 +339,8 @@ class Session:
             return {}
         first = next(iter(self.plans.values()))
         specs = [s for plan in self.plans.values() for s in plan.specs]
-        assert self._prep is not None
+        import_training()  # while the simulations run; the stacks' workers inherit it
+        self._prep = Workers(first.n_jobs)
         # The prefit waits on its workers in a thread, while this one composes the jobs' configs
         # (not needed before the jobs run)
         done: dict[str, Any] = {}
@@ -356,6 +363,8 @@ class Session:
         finally:
             trainer.join()
             self._prep.close()
+            if self._sims is not None:
+                self._sims.close()
         if "error" in done:
             raise done["error"]
         report = done["report"]
@@ -364,10 +373,25 @@ class Session:
         return report
 
     def close(self) -> None:
-        for workers in (self._prep, self.workers):
+        for workers in (self._sims, self._prep, self.workers):
             if workers is not None:
                 workers.close()
         SHARED.clear()
+
+
+def import_training() -> None:
+    """Import torch and the modules the stacks, the certificates and the jobs run (a sweep's
+    configs are checked and its simulations started before them), so that workers forked after
+    this inherit them instead of each importing them again."""
+    import cvxpy  # noqa: F401 - LipSDP's (bench.lipschitz)
+    import torch
+    import torch._dynamo  # noqa: F401 - torch.optim's optimizers import it when first made: 0.9 s
+    from scipy.signal import lfilter  # noqa: F401 - the KKL filter's (bench.kkl)
+
+    import bench.pipeline  # noqa: F401
+    import bench.train  # noqa: F401
+
+    del torch
 
 
 def run_alone(key: tuple, plan: Plan) -> list[Any]:

@@ -6,6 +6,9 @@ each network alone (up to float round-off). The loss of network k is the paper's
 (eq. 10): the mean over the minibatch of ||x_hat - x||^2; the stack minimizes the sum over k,
 whose gradient with respect to network k's parameters is network k's own gradient, and both
 optimizers (SGD, Adam) act element-wise, so the stacked step equals K separate steps.
+
+The ``train.*`` keys' record, :class:`bench.train_config.TrainConfig`, lives apart (a run's
+config is checked without importing torch) and is importable from here as well.
 """
 
 from __future__ import annotations
@@ -13,27 +16,16 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Literal
 
 import torch
 from torch import nn
 from tqdm.auto import tqdm
 
-from bench.records import Record, at_least, positive, setting
+from bench.train_config import TrainConfig
 from methods.relu_net import Weights, mean_square, mse_and_grads, relu_forward
 
-
-@dataclass(frozen=True)
-class TrainConfig(Record):
-    """The ``train.*`` keys (the defaults are the suite's ``train=adam``; ``train=paper`` is the
-    paper's SGD). ``schedule`` is ``none`` or ``cosine`` (annealed from lr to lr * lr_final)."""
-
-    optimizer: Literal["sgd", "adam"] = setting("adam", doc="torch's SGD or Adam (fused CPU kernels)")
-    lr: float = positive(1e-2, "learning rate")
-    epochs: int = at_least(1, 300, "passes over the training samples (the paper's 300)")
-    batch_size: int = at_least(1, 64, "samples per step (the paper gives none)")
-    schedule: Literal["none", "cosine"] = setting("cosine", doc="cosine: annealed from lr to lr * lr_final")
-    lr_final: float = positive(0.01, "the cosine schedule's final factor")
+__all__ = ["StackModel", "TrainConfig", "TrainResult", "make_optimizer", "make_stepper", "per_network_mse",
+           "train_stack", "zero_failed"]
 
 
 class StackModel(nn.Module):

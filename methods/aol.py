@@ -11,15 +11,18 @@ convolution kernels, which are dense layers.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
-
-import torch
+from typing import TYPE_CHECKING, ClassVar
 
 from methods.normalized import NormalizedConfig, NormalizedObserver
+
+if TYPE_CHECKING:
+    import torch
 
 
 def aol_normalize(V: torch.Tensor) -> torch.Tensor:
     """V diag(sum_j |V^T V|_ij)^(-1/2), batched ``(K, out, in)``; a zero column stays zero."""
+    import torch  # (here: the record below is checked before torch is imported)
+
     t = torch.bmm(V.transpose(-1, -2), V).abs().sum(-1)  # (K, in)
     scale = torch.where(t > 0, t.clamp_min(torch.finfo(V.dtype).tiny).rsqrt(), 0.0)
     return V * scale.unsqueeze(-2)

@@ -12,18 +12,24 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-import torch
 
 from bench.data import STREAM_BATCHES, STREAM_INIT, Dataset, stream
 from bench.kkl import KKLFilter
 from bench.records import ConfigError, Record, setting
 from bench.stages import stage
-from bench.train import StackModel, TrainConfig, train_stack
-from methods.relu_net import Weights, load_weights, numpy_forward, save_weights
+from bench.train_config import TrainConfig
 from systems.base import System
+
+if TYPE_CHECKING:
+    import torch
+
+    from bench.train import StackModel
+
+# torch, the training (bench.train) and the networks (methods.relu_net) are imported where they
+# are used: the records here are what a run's config is checked with, before torch is imported.
 
 
 @dataclass
@@ -110,6 +116,8 @@ class Observer(ABC):
         """Write the trained model into the run directory (default: ``weights.npz`` if the
         observer has ``weights``, a plain ReLU network)."""
         if getattr(self, "weights", None) is not None:
+            from methods.relu_net import save_weights
+
             save_weights(run_dir / "weights.npz", self.weights)
 
     def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
@@ -130,6 +138,8 @@ class Observer(ABC):
         path = run_dir / "weights.npz"
         if not path.exists():
             raise FileNotFoundError(f"{run_dir}: no weights.npz for {self.name or type(self).__name__}")
+        from methods.relu_net import load_weights
+
         self.weights = load_weights(path)
 
 
@@ -167,6 +177,8 @@ class NeuralKKLObserver(Observer):
 
     # --- shared -------------------------------------------------------------------------------
     def init_generator(self) -> torch.Generator:
+        import torch
+
         return torch.Generator().manual_seed(int(stream(self.seed, STREAM_INIT).integers(2**62)))
 
     def batch_seed(self) -> int:
@@ -178,9 +190,15 @@ class NeuralKKLObserver(Observer):
     def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self.weights is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
+        from methods.relu_net import numpy_forward
+
         return numpy_forward(self.kkl.filter(y, t=t), self.weights)
 
     def save(self, run_dir: Path) -> None:
+        import torch
+
+        from methods.relu_net import save_weights
+
         assert self.weights is not None
         save_weights(run_dir / "weights.npz", self.weights)
         torch.save({"method": self.name, "hyper": self.hyper(), "direct": self.state},
@@ -199,6 +217,8 @@ class BoundedKKLObserver(NeuralKKLObserver):
     @staticmethod
     def gammas(members: list[NeuralKKLObserver]) -> torch.Tensor:
         """Every member's bound, ``(K,)`` float64, for the stack."""
+        import torch
+
         return torch.tensor([m.gamma for m in members], dtype=torch.float64)  # type: ignore[attr-defined]
 
     def hyper(self) -> dict[str, Any]:
@@ -216,6 +236,11 @@ def fit_together(
     """Train several observers of one class and architecture as one stack (the batched
     training; a single run is a stack of one). Each member keeps its own data, initialization
     and minibatch order."""
+    import torch
+
+    from bench.train import train_stack
+    from methods.relu_net import Weights, numpy_forward
+
     cls = type(members[0])
     if any(type(m) is not cls or m.hidden != members[0].hidden for m in members):
         raise ValueError("fit_together: members must share one method and architecture")

@@ -16,12 +16,13 @@ the library on the same parameters, values and gradients.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
-
-import torch
+from typing import TYPE_CHECKING, ClassVar
 
 from methods.normalized import NormalizedConfig, NormalizedObserver
 from methods.sn import spectral_normalize
+
+if TYPE_CHECKING:
+    import torch
 
 BETA, EPS, MAXITER, DETACH_AFTER = 0.5, 1e-3, 15, 4  # deel.torchlip.normalizers' defaults
 
@@ -30,6 +31,8 @@ def bjorck(W: torch.Tensor, beta: float = BETA, eps: float = EPS, maxiter: int =
            detach_after: int = DETACH_AFTER) -> torch.Tensor:
     """Bjorck orthonormalization of each ``W[k]`` of ``(K, out, in)``, each network stopping
     on its own."""
+    import torch  # (here: the record below is checked before torch is imported)
+
     tall = W.shape[-2] > W.shape[-1]
     active = torch.ones(W.shape[0], dtype=torch.bool)
     for it in range(maxiter):

@@ -10,22 +10,29 @@ is written out (:meth:`ProductOfNorms.value_and_grads`) and checked against auto
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
-
-import torch
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from bench.kkl import KKLFilter
 from bench.records import nonneg
-from bench.train import TrainConfig
+from bench.train_config import TrainConfig
 from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.mlp import MLPObserver
-from methods.relu_net import Weights, top_singular
 from systems.base import System
+
+if TYPE_CHECKING:
+    import torch
+
+    from methods.relu_net import Weights
+
+# torch is imported where it is used: the record is what a run's config is checked with, before
+# torch is imported.
 
 
 def product_of_norms(weights: Weights) -> torch.Tensor:
     """prod_l ||W_l||_2 for every network of the stack: ``(K,)``, differentiable by autograd
     (through the SVD): the reference for :meth:`ProductOfNorms.value_and_grads`."""
+    import torch
+
     out = torch.ones(weights[0][0].shape[0], dtype=weights[0][0].dtype)
     for W, _ in weights:
         out = out * torch.linalg.matrix_norm(W, ord=2)
@@ -45,6 +52,10 @@ class ProductOfNorms:
     def value_and_grads(self, weights: Weights) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """The value ``(K,)`` and its gradient with respect to every W_l: with sigma_l u_l v_l^T
         the top singular triple of W_l, d/dW_l = lambda prod_{j != l} sigma_j u_l v_l^T."""
+        import torch
+
+        from methods.relu_net import top_singular
+
         triples = [top_singular(W) for W, _ in weights]
         sigmas = torch.stack([sigma for sigma, _, _ in triples])  # (L, K)
         grads = []
@@ -80,6 +91,8 @@ class PONObserver(MLPObserver):
 
     @classmethod
     def regularizer(cls, members: list[NeuralKKLObserver]):  # noqa: ANN206
+        import torch
+
         return ProductOfNorms(torch.tensor([m.weight for m in members], dtype=torch.float64))  # type: ignore[attr-defined]
 
     def hyper(self) -> dict[str, Any]:

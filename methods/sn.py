@@ -13,16 +13,20 @@ parametrization (converged) on the same parameters.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
-
-import torch
+from typing import TYPE_CHECKING, ClassVar
 
 from methods.normalized import NormalizedConfig, NormalizedObserver
-from methods.relu_net import sigma_max
+
+if TYPE_CHECKING:
+    import torch
 
 
 def spectral_normalize(V: torch.Tensor) -> torch.Tensor:
     """V / sigma_max(V), batched: ``(K, out, in)``; a zero matrix stays zero."""
+    import torch  # (here: the record below is checked before torch is imported)
+
+    from methods.relu_net import sigma_max
+
     sigma = sigma_max(V)
     return V / torch.where(sigma > 0, sigma, 1.0).view(-1, 1, 1)
 

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from bench.records import positive
 from methods.base import BoundedKKLObserver, BuildContext, NeuralKKLObserver, NeuralMethodConfig
-from methods.lbdn import WangManchesterStack, structural_log_multipliers
+
+if TYPE_CHECKING:
+    from methods.lbdn import WangManchesterStack
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -28,6 +30,8 @@ class WMObserver(BoundedKKLObserver):
 
     @classmethod
     def build_stack(cls, members: list[NeuralKKLObserver]) -> WangManchesterStack:
+        from methods.lbdn import WangManchesterStack  # (torch: not needed to check a config)
+
         m0 = members[0]
         return WangManchesterStack(m0.kkl.n_z, m0.hidden, m0.system.n, cls.gammas(members))
 
@@ -41,6 +45,8 @@ class WMObserver(BoundedKKLObserver):
         (rho, T) and W_L^T diag(std)^2 W_L <= c^2 W_L^T W_L), so log T_l gains 2 log c."""
         if not self.state:
             return None
+        from methods.lbdn import structural_log_multipliers
+
         s = [self.state[f"s.{i}"] for i in range(len(self.hidden))]
         logs = structural_log_multipliers(self.gamma, [np.asarray(si, dtype=np.float64) for si in s])
         if "out_scale" in self.state:

@@ -308,3 +308,28 @@ def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> No
     assert digest() == first
     cache.write_text(json.dumps({f"code:{_KEY}:{code}": "planted"}))
     assert digest()[0] != first[0]
+
+
+def test_a_runs_config_is_checked_without_importing_torch() -> None:
+    """bench.run and every method's record import no torch: a sweep's configs are checked and its
+    simulations started before this process imports torch (bench.sweep.import_training), which the
+    stacks' workers then inherit."""
+    script = (
+        "import sys, warnings\n"
+        "import bench.run\n"
+        "from hydra import compose, initialize_config_dir\n"
+        "from bench.config import resolve\n"
+        "from bench.registry import CONF_DIR, options\n"
+        "from bench.identity import run_id\n"
+        "warnings.simplefilter('ignore')\n"
+        "with initialize_config_dir(config_dir=str(CONF_DIR), version_base='1.3'):\n"
+        "    for m in options('method'):\n"
+        "        run_id(resolve(compose(config_name='config', overrides=[f'method={m}', 'results_dir=' + sys.argv[1]])))\n"
+        "print(sorted(m for m in ('torch', 'scipy.signal', 'cvxpy') if m in sys.modules))\n"
+    )
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, "-c", script, tmp], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

@@ -12,7 +12,7 @@ from bench.lipschitz import certify
 from bench.train import StackModel, TrainConfig, train_stack
 from methods.aol import AOLObserver, aol_normalize
 from methods.base import fit_together
-from methods.normalized import NormalizedStack
+from methods.normalized_stack import NormalizedStack
 from methods.orth import OrthObserver, bjorck, orthonormalize
 from methods.relu_net import load_weights, numpy_forward, save_weights
 from methods.sn import SNObserver, spectral_normalize

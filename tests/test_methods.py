@@ -168,8 +168,8 @@ def test_the_training_steps_gradients_equal_autograd_through_everything(stack_of
 
     from bench.train import per_network_mse
     from methods.lbdn import WangManchesterStack
-    from methods.mlp import MLPStack
-    from methods.normalized import NormalizedStack
+    from methods.mlp_stack import MLPStack
+    from methods.normalized_stack import NormalizedStack
     from methods.pon import ProductOfNorms
     from methods.sn import spectral_normalize
 
