@@ -29,9 +29,13 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
+
+if TYPE_CHECKING:
+    from systems.base import System
 
 ROOT = Path(__file__).resolve().parent.parent
 ROWS: list[dict] = []
@@ -369,6 +373,38 @@ def bench_sweep(author_epochs: int = 300) -> None:
                "the sweep's processes (exclusive times)")
 
 
+def stacked_simulation(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The trajectories from ``x0 (batch, n)`` on ``t`` as one stacked ODE (``f`` vectorized over
+    the stack; bench.simulate's LSODA at its tolerances): ``(batch, len(t), n)``. One step size
+    serves the whole stack, so a trajectory depends on its batch (what the suite avoids)."""
+    from scipy.integrate import odeint
+
+    import bench.simulate as sim
+
+    shape = x0.shape
+
+    def rhs(x: np.ndarray, _t: float) -> np.ndarray:
+        return system.f(x.reshape(shape)).ravel()
+
+    x = odeint(rhs, x0.ravel(), t, rtol=sim.RTOL, atol=sim.ATOL, mxstep=sim.MAX_STEPS)
+    return x.reshape(len(t), *shape).transpose(1, 0, 2)
+
+
+def short_horizon_error(a: np.ndarray, b: np.ndarray, dt: float, horizon: float = 1.0) -> float:
+    """max |a - b| over the first ``horizon`` time units (about one Lyapunov time of the scaled
+    Lorenz system, before chaotic divergence) of trajectories ``(batch, T, n)``."""
+    k = int(round(horizon / dt)) + 1
+    return float(np.max(np.abs(a[:, :k] - b[:, :k])))
+
+
+def attractor_difference(a: np.ndarray, b: np.ndarray, after: np.ndarray) -> float:
+    """How far the attractor's statistics of ``a`` are from ``b``'s (the reference), per trajectory
+    and state over the samples ``after`` (the burn-in left out): the largest of |mean_a - mean_b|
+    / std_b and |std_a / std_b - 1|."""
+    x, ref = a[:, after], b[:, after]
+    return float(max(np.max(np.abs(x.mean(1) - ref.mean(1)) / ref.std(1)), np.max(np.abs(x.std(1) / ref.std(1) - 1))))
+
+
 def bench_batching() -> None:
     """Two ways to batch a sweep's work, measured against what the suite does:
 
@@ -381,8 +417,6 @@ def bench_batching() -> None:
       after the burn-in);
     - **evaluation**: the estimates of the 7 networks of one seed's data set (one per gamma) on
       its 5 test trajectories, as 7 products per layer against one stacked product per layer."""
-    from scipy.integrate import odeint
-
     import bench.simulate as sim
     from bench.data import STREAM_TEST_X0, STREAM_TRAIN_X0, stream
     from methods.relu_net import numpy_forward
@@ -399,21 +433,11 @@ def bench_batching() -> None:
         start = time.perf_counter()
         alone[name] = np.stack([sim._integrate(system, x0[i:i + 1], t)[0] for i in range(len(x0))])
         t_alone += time.perf_counter() - start
-        n = x0.shape
-
-        def rhs(x: np.ndarray, _t: float, n: tuple = n) -> np.ndarray:
-            return system.f(x.reshape(n)).ravel()
-
         start = time.perf_counter()
-        x = odeint(rhs, x0.ravel(), t, rtol=sim.RTOL, atol=sim.ATOL, mxstep=sim.MAX_STEPS)
+        stacked[name] = stacked_simulation(system, x0, t)
         t_stacked += time.perf_counter() - start
-        stacked[name] = x.reshape(len(t), *n).transpose(1, 0, 2)
-    t = parts["train"][1]
-    short = sum(np.max(np.abs(stacked[k][:, :int(round(1.0 / system.dt)) + 1] - alone[k][:, :int(round(1.0 / system.dt)) + 1]))
-                for k in parts) / 2
-    after = t >= system.burn_in
-    a, b = alone["train"][:, after], stacked["train"][:, after]
-    stat = max(np.max(np.abs(b.mean(1) - a.mean(1)) / a.std(1)), np.max(np.abs(b.std(1) / a.std(1) - 1)))
+    short = sum(short_horizon_error(stacked[k], alone[k], system.dt) for k in parts) / 2
+    stat = attractor_difference(stacked["train"], alone["train"], parts["train"][1] >= system.burn_in)
     record("batching", "simulation: the sweep's 30 trajectories, one LSODA solve each (the suite)", t_alone)
     record("batching", "simulation: the same as two stacked solves (one per horizon)", t_stacked, t_alone / t_stacked,
            f"ratio = one at a time / stacked; stacked against one at a time: max |dx| {short:.1e} over "

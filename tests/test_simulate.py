@@ -51,3 +51,24 @@ def test_a_trajectory_does_not_depend_on_its_batch() -> None:
     together = simulate._integrate(system, x0, t)
     for i in range(3):
         assert np.array_equal(simulate._integrate(system, x0[i:i + 1], t)[0], together[i])
+
+
+def test_a_stacked_simulation_agrees_with_the_suites_to_the_lyapunov_time() -> None:
+    """bench.perf's batching measurement, a sweep's trajectories as one stacked ODE (slower there,
+    so not what the suite does), against one solve per trajectory (bench.simulate): the same
+    trajectories within the first time unit (before chaotic divergence), the same attractor's
+    statistics after the burn-in (each state's mean and standard deviation)."""
+    from bench.data import STREAM_TRAIN_X0, stream
+    from bench.perf import attractor_difference, short_horizon_error, stacked_simulation
+    from bench.simulate import _integrate
+    from systems.lorenz import Lorenz
+
+    system = Lorenz()
+    x0 = np.vstack([system.sample_x0(stream(s, STREAM_TRAIN_X0), 1) for s in range(3)])
+    t = simulate.time_grid(220.0, system.dt)
+    alone = _integrate(system, x0, t)
+    stacked = stacked_simulation(system, x0, t)
+    assert stacked.shape == alone.shape
+    assert short_horizon_error(stacked, alone, system.dt) < 1e-8
+    assert np.max(np.abs(stacked[:, -1] - alone[:, -1])) > 1e-3  # diverged later, as chaos does
+    assert attractor_difference(stacked, alone, t >= system.burn_in) < 0.2
