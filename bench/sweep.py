@@ -384,14 +384,11 @@ def import_training() -> None:
     configs are checked and its simulations started before them), so that workers forked after
     this inherit them instead of each importing them again."""
     import cvxpy  # noqa: F401 - LipSDP's (bench.lipschitz)
-    import torch
-    import torch._dynamo  # noqa: F401 - torch.optim's optimizers import it when first made: 0.9 s
+    import torch._dynamo  # noqa: F401 - torch, and what torch.optim's first optimizer imports: 0.9 s
     from scipy.signal import lfilter  # noqa: F401 - the KKL filter's (bench.kkl)
 
     import bench.pipeline  # noqa: F401
     import bench.train  # noqa: F401
-
-    del torch
 
 
 def run_alone(key: tuple, plan: Plan) -> list[Any]:
