@@ -14,10 +14,10 @@ from bench.data import DataConfig
 from bench.kkl import KKLConfig
 from bench.lipschitz_config import LipschitzConfig
 from bench.records import Record
-from bench.registry import CONF_DIR, load_target, options, target_of
+from bench.registry import load_target, options, target_of
 from bench.train_config import TrainConfig
 
-OUT = CONF_DIR.parent / "docs" / "configuration.md"
+OUT = Path("docs") / "configuration.md"  # (relative: a checkout's docs when run from its root)
 
 
 def _default(f: dataclasses.Field) -> str:

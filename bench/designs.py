@@ -21,6 +21,7 @@ the seeds; a difference it does not find is reported as "no difference within th
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -264,8 +265,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
     ]
     if timings:
         lines += ["## Cost", "", "Wall time of the last `python -m bench.designs` that ran the sweeps "
-                  "(from `timings.csv`; `training`: both sweeps planned and their networks trained together, "
-                  "`jobs`: the jobs of both): " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".", ""]
+                  "(from `timings.csv`: each sweep's command line, and the total): " + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()) + ".", ""]
     path = out_dir / "REPORT.md"
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path
@@ -284,6 +284,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from bench.quick_exit import run_and_exit
-
-    run_and_exit(main)
+    sys.exit(main())

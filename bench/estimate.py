@@ -110,6 +110,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from bench.quick_exit import run_and_exit
-
-    run_and_exit(main)
+    sys.exit(main())

@@ -1,10 +1,12 @@
 """What a result is: hashes of the resolved config and of the source code that produced it.
 
-A run's identity is its resolved records (paths and bookkeeping keys left out) plus the hash of
-the source files that define its system, its method and the pipeline (each module's own file and
-every module of this suite or of the user's folders it imports, found by reading their
-``import`` statements; the standard library and installed packages are the environment, recorded
-by their version columns). Files are hashed by their syntax tree less docstrings: a README edit,
+A run's identity is its resolved records (paths and bookkeeping keys left out), the versions of
+the libraries that shape its numbers (:data:`NUMERIC_LIBRARIES`), and the hash of the source
+files that define its system, its method and the pipeline: each module's own file and every
+module it imports (found by reading their ``import`` statements) that belongs to this suite, to
+the package of a system or method class, or to a user's folder, wherever the code lives (a
+checkout, an editable install or a wheel in site-packages). The standard library and the other
+installed packages are the environment, recorded by their version columns. Files are hashed by their syntax tree less docstrings: a README edit,
 a commit, a comment or a docstring changes nothing; an edit of a system's ``f``, committed or
 not, changes the ids of that system's runs and the keys of their caches.
 
@@ -40,24 +42,48 @@ FIT_MODULES = (*DATA_MODULES, "bench.train", "methods.base")
 RUN_MODULES = (*FIT_MODULES, "bench.pipeline")
 CERTIFICATE_MODULES = ("bench.lipschitz", "bench.exact_lipschitz")
 
+# The suite's own top-level packages: hashed wherever they are installed.
+PROJECT_PACKAGES = frozenset({"bench", "methods", "systems"})
+
+# The libraries whose versions are part of every training's, certificate's and run's identity.
+NUMERIC_LIBRARIES = ("torch", "numpy", "scipy", "cvxpy", "filterpy")
+
+
+@functools.cache
+def library_versions() -> dict[str, str]:
+    """The installed versions of :data:`NUMERIC_LIBRARIES` (read from their metadata, no import)."""
+    from importlib import metadata
+
+    out = {}
+    for name in NUMERIC_LIBRARIES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
 _ENVIRONMENT = tuple(str(Path(p).resolve()) for p in {
     sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")})
 
 
-def _module_file(name: str) -> Path | None:
-    """The source file of a module of this suite or of a user's folder (``None`` for the
-    standard library, installed packages, builtins and modules that do not exist)."""
-    if name in sys.builtin_module_names or name.split(".")[0] in sys.stdlib_module_names:
+def _module_file(name: str, hashed: frozenset[str] = PROJECT_PACKAGES) -> Path | None:
+    """The source file of a module of this suite, of a package in ``hashed`` (top-level names) or
+    of a user's folder (``None`` for the standard library, other installed packages, builtins
+    and modules that do not exist)."""
+    top = name.split(".")[0]
+    if name in sys.builtin_module_names or top in sys.stdlib_module_names:
         return None
+    ours = top in hashed
     module = sys.modules.get(name)
     origin = getattr(module, "__file__", None) if module is not None else None
     if origin is None and "." in name:
         # Searching for a submodule imports its parent: not done where the answer is known without
         # it (a name in an installed package: scipy.signal's 0.4 s for nothing; a name in a plain
         # module, ``from methods.lbdn import WangManchesterStack``, is that module's attribute).
-        if _installed(name.partition(".")[0]):
+        if not ours and _installed(top):
             return None
-        parent = _module_file(name.rpartition(".")[0])
+        parent = _module_file(name.rpartition(".")[0], hashed)
         if parent is not None and parent.name != "__init__.py":
             return None
     if origin is None:
@@ -69,7 +95,7 @@ def _module_file(name: str) -> Path | None:
     if not origin or not origin.endswith(".py"):
         return None
     path = Path(origin).resolve()
-    if any(str(path).startswith(env) for env in _ENVIRONMENT):
+    if not ours and any(str(path).startswith(env) for env in _ENVIRONMENT):
         return None
     return path
 
@@ -182,14 +208,16 @@ def _parse_imports(text: str, path: Path, module: str) -> set[str]:
 
 @functools.cache
 def _closure(module: str) -> frozenset[tuple[str, Path]]:
-    """``module`` and every non-environment module it imports, transitively."""
+    """``module`` and every module it imports, transitively, of this suite, of ``module``'s own
+    top-level package (a user's plugin package, installed or not) or of a user's folder."""
+    hashed = PROJECT_PACKAGES | {module.split(".")[0]}
     seen: dict[str, Path] = {}
     todo = [module]
     while todo:
         name = todo.pop()
         if name in seen:
             continue
-        path = _module_file(name)
+        path = _module_file(name, hashed)
         if path is None:
             continue
         seen[name] = path
@@ -242,7 +270,9 @@ def class_modules(cls: type) -> list[str]:
 
 
 def system_source(system: Any) -> str:
-    return source_hash([*class_modules(type(system)), "bench.simulate"])
+    """What a system's simulated trajectories depend on besides its parameters: its code, the
+    simulation's, and the numeric libraries' versions."""
+    return f"{source_hash([*class_modules(type(system)), 'bench.simulate'])}:{_hash(library_versions(), 8)}"
 
 
 def _hash(obj: Any, digits: int) -> str:
@@ -279,7 +309,8 @@ def fit_source(spec: RunSpec) -> str:
 
 def run_id(spec: RunSpec) -> str:
     """12 hex digits: the resolved config and the source of the code that produces the run."""
-    return _hash({"config": config_identity(spec), "code": run_source(spec)}, 12)
+    return _hash({"config": config_identity(spec), "code": run_source(spec),
+                  "libraries": library_versions()}, 12)
 
 
 def training_id(spec: RunSpec) -> str:
@@ -290,7 +321,7 @@ def training_id(spec: RunSpec) -> str:
     for key in ("test_noise", "experiment", "alpha", "lipschitz"):
         ident.pop(key)
     ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test", "test_files")}
-    return _hash({"config": ident, "code": fit_source(spec)}, 20)
+    return _hash({"config": ident, "code": fit_source(spec), "libraries": library_versions()}, 20)
 
 
 def certificate_key(weights: list, points: Any, seed: int, multipliers: list | None = None,
@@ -308,5 +339,5 @@ def certificate_key(weights: list, points: Any, seed: int, multipliers: list | N
         h.update(b.tobytes())
     if points is not None:
         h.update(points.tobytes())
-    h.update(f"{seed}:{source_hash(CERTIFICATE_MODULES)}".encode())
+    h.update(f"{seed}:{source_hash(CERTIFICATE_MODULES)}:{sorted(library_versions().items())}".encode())
     return h.hexdigest()[:24]

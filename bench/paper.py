@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
 import sys
 import time
 from collections.abc import Callable
@@ -31,73 +30,38 @@ EXPERIMENTS = ["fig3", "fig3_sgd", "fig1", "fig4", "fig2", "fig2_sgd", "fig2_ref
 # rows are collected with the others.
 EXTRA_EXPERIMENTS = ["fig2_sgd1"]
 ALL_EXPERIMENTS = EXPERIMENTS + EXTRA_EXPERIMENTS
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tuple[dict[str, float], int]:
-    """Run the experiments' sweeps in this process as one session (``bench.run``'s command line,
-    in-process; a :func:`bench.sweep.session`): every sweep is first planned (checked: a bad
-    input anywhere stops here, before any run), then the networks of all of them are trained
-    together (``training``: one architecture's networks of every sweep in the same stacks), then
-    the jobs of every sweep run (``jobs``: all at once in two worker processes, each sweep's
-    command line collecting its own). The one-line summary of every run goes to
-    ``work_dir/paper.log``; progress and errors to stderr. Returns those seconds and the worst
-    exit code: a bad input (2) stops before any run; failed runs (1) do not stop the others."""
-    from bench.run import cli
-    from bench.sweep import session
+    """Run each experiment's sweep, one after another, as its command line:
+    ``python -m bench.run -m +experiment=NAME hydra/launcher=batched results_dir=WORK_DIR ...``
+    (a process of its own: the batched launcher composes and checks every job, trains the
+    sweep's networks in stacks, then runs the jobs). A later sweep finds the networks an earlier
+    one trained in the fit cache (Figs. 1 and 4 evaluate Fig. 3's). The one-line summary of every
+    run goes to ``work_dir/paper.log``; progress and errors to stderr. Returns each sweep's
+    seconds and the worst exit code: a bad input (2) stops before the sweep's first run and
+    skips the sweeps after it; failed runs (1) do not stop the others."""
+    import subprocess
 
     seconds: dict[str, float] = {}
     worst = 0
     work_dir.mkdir(parents=True, exist_ok=True)
-    argvs = {name: ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work_dir}",
-                    f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra] for name in experiments}
-    log = open(work_dir / "paper.log", "a")  # noqa: SIM115 - held for the whole reproduction
-    saved_stdout = os.dup(1)
-    sys.stdout.flush()
-    os.dup2(log.fileno(), 1)  # the workers inherit it, too
-    try:
-        with session() as planned:
+    with open(work_dir / "paper.log", "a") as log:
+        for name in experiments:
+            argv = ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work_dir}",
+                    f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra]
+            print(f"[sweep] {name}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
             start = time.perf_counter()
-            for name in experiments:
-                if _run_cli(cli, argvs[name]) == 2:
-                    print(f"[paper] {name}: stopped at a bad input (see the error above); nothing ran",
-                          file=sys.stderr)
-                    return seconds, 2
-            print(f"[paper] {len(experiments)} sweeps planned in {time.perf_counter() - start:.1f} s; "
-                  "training their networks together", file=sys.stderr, flush=True)
-            planned.prefit()
-            seconds["training"] = time.perf_counter() - start
-            print(f"[paper] training: {seconds['training']:.1f} s", file=sys.stderr, flush=True)
-            jobs = time.perf_counter()
-            for name in experiments:
-                start = time.perf_counter()
-                print(f"[paper] {name}: python -m bench.run {' '.join(argvs[name])}", file=sys.stderr, flush=True)
-                code = _run_cli(cli, argvs[name])
-                worst = max(worst, code)
-                if code != 0:
-                    print(f"[paper] {name}: some runs failed (exit {code}); their rows say why",
-                          file=sys.stderr)
-                print(f"[paper] {name}: done after {time.perf_counter() - start:.1f} s", file=sys.stderr, flush=True)
-            seconds["jobs"] = time.perf_counter() - jobs
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved_stdout, 1)
-        os.close(saved_stdout)
-        log.close()
+            code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log).returncode
+            seconds[name] = time.perf_counter() - start
+            if code == 2:
+                print(f"[sweep] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
+                return seconds, 2
+            worst = max(worst, code)
+            if code != 0:
+                print(f"[sweep] {name}: some runs failed (exit {code}); their rows say why", file=sys.stderr)
+            print(f"[sweep] {name}: done after {seconds[name]:.1f} s", file=sys.stderr, flush=True)
     return seconds, worst
-
-
-def _run_cli(cli: Callable[[], None], argv: list[str]) -> int:
-    """``python -m bench.run ARGV`` in this process; its exit code."""
-    saved = sys.argv
-    sys.argv = ["bench.run", *argv]
-    try:
-        cli()
-    except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-    finally:
-        sys.argv = saved
-    return 0
 
 
 # Columns that say when and by which commit a row was written, not what it holds.
@@ -164,8 +128,8 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
     figures and ``report(out_dir, rows, timings)`` REPORT.md; a rerun that skips every run keeps
     the old timings. Exit code 2 on a bad input, 1 if a row failed."""
     parser = argparse.ArgumentParser(prog=f"python -m bench.{name}", description=description)
-    parser.add_argument("--results-dir", default=str(ROOT / "results" / name))
-    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / name))
+    parser.add_argument("--results-dir", default=str(Path("results") / name))
+    parser.add_argument("--work-dir", default=str(Path("outputs") / name))
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
@@ -195,9 +159,9 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
-    parser.add_argument("--results-dir", default=str(ROOT / "results" / "paper"),
+    parser.add_argument("--results-dir", default=str(Path("results") / "paper"),
                         help="where the tables, figures and REPORT.md go (default results/paper)")
-    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "paper"),
+    parser.add_argument("--work-dir", default=str(Path("outputs") / "paper"),
                         help="the sweeps' results_dir: run directories and caches (default outputs/paper)")
     parser.add_argument("--only", nargs="*", default=EXPERIMENTS, choices=ALL_EXPERIMENTS, metavar="EXPERIMENT",
                         help=f"experiments to run (default {', '.join(EXPERIMENTS)}; also "
@@ -230,7 +194,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.skip_runs or (unchanged and read_timings(out_dir)):
         timings = read_timings(out_dir)  # the same table as before: its timings are the old ones
     elif set(args.only) != set(EXPERIMENTS):  # a part: its sweeps' times join the earlier ones
-        seconds = {", ".join(args.only): sum(seconds.values())}  # its training and its jobs
         old = read_timings(out_dir)
         write_timings(out_dir, {**{k: v for k, v in old.items() if k != "total"}, **seconds,
                                 **({"total": old["total"]} if "total" in old else {})})
@@ -246,6 +209,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from bench.quick_exit import run_and_exit
-
-    run_and_exit(main)
+    sys.exit(main())

@@ -14,8 +14,7 @@ to ``results/perf.csv`` (the machine is shared and noisy: read the ratios, not t
 8. appending a row to a table of 10 000 rows against one of 100;
 9. (``--only steps``, not in the CSV) one training step per method and stack size;
 10. batching the simulation and the networks' estimates, measured against the suite's way;
-11. a batched job's ``.hydra`` files on PyYAML's Python emitter against libyaml's;
-12. a run's source hash without and with the digest cache.
+11. a run's source hash without and with the digest cache.
 """
 
 from __future__ import annotations
@@ -143,7 +142,6 @@ def bench_steps(sizes: tuple[int, ...] = (18, 70), steps: int = 400) -> None:
     """One training step of a stack (batch 64, the paper's 4 -> 8 -> 8 -> 3 widths), per method
     and stack size: wm, mlp, pon with its gradient written out and pon by autograd through the
     SVD; and the loss of a stack of 70 as one sum against the sum over the inner axis first."""
-    from bench.train import make_stepper
     from methods.lbdn import WangManchesterStack
     from methods.mlp_stack import MLPStack
     from methods.pon import ProductOfNorms
@@ -156,7 +154,7 @@ def bench_steps(sizes: tuple[int, ...] = (18, 70), steps: int = 400) -> None:
         gen = torch.Generator().manual_seed(0)
         for k in range(K):
             net.init_member(k, gen, torch.zeros(3, dtype=f64))
-        step = make_stepper(torch.optim.Adam(net.parameters(), lr=1e-3, fused=True))
+        step = torch.optim.Adam(net.parameters(), lr=1e-3, fused=True).step
         z, x = torch.randn(K, 64, 4, generator=gen, dtype=f64), torch.randn(K, 64, 3, generator=gen, dtype=f64)
         for _ in range(20):
             net.loss_and_grads(z, x, regularizer)
@@ -467,39 +465,6 @@ def bench_batching() -> None:
            f"ratio = one at a time / stacked; largest difference {diff:.1e}; not adopted")
 
 
-def bench_job_files() -> None:
-    """A batched job's three ``.hydra`` files (the task's config, Hydra's node, the overrides) as
-    OmegaConf writes them (PyYAML's Python emitter) against the launcher's ``yaml_text`` (the same
-    text on libyaml's C emitter), for one job of the default config."""
-    import copy
-    import warnings
-
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf, open_dict
-
-    from bench.run import CONF_DIR, yaml_text
-
-    with warnings.catch_warnings(), initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        warnings.simplefilter("ignore")
-        cfg = compose(config_name="config", overrides=["gamma=3", "seed=1"], return_hydra_config=True)
-    task = copy.deepcopy(cfg)
-    with open_dict(task):
-        del task["hydra"]
-    nodes = (task, cfg.hydra, cfg.hydra.overrides.task)
-    same = all(yaml_text(n) == OmegaConf.to_yaml(n) for n in nodes)
-    reps = 50
-    times = {}
-    for name, dump in (("omegaconf", OmegaConf.to_yaml), ("ours", yaml_text)):
-        start = time.perf_counter()
-        for _ in range(reps):
-            for n in nodes:
-                dump(n)
-        times[name] = (time.perf_counter() - start) / reps
-    record("job files", "a job's 3 .hydra files by OmegaConf.to_yaml (Hydra's run_job)", times["omegaconf"])
-    record("job files", "the same by the launcher's yaml_text (libyaml's emitter)", times["ours"],
-           times["omegaconf"] / times["ours"], f"ratio = OmegaConf / ours; {'the same text' if same else 'TEXT DIFFERS'}")
-
-
 def bench_identity() -> None:
     """The source hash of a run (its system's, its method's and the pipeline's files), computed
     in a fresh process without the digest cache and again with it (``bench.identity``)."""
@@ -591,12 +556,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
     parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
     parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "jobs", "identity"],
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity"],
                         help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "batching": bench_batching, "jobs": bench_job_files, "identity": bench_identity}[args.only]()
+         "batching": bench_batching, "identity": bench_identity}[args.only]()
         return 0
     bench_sweep()
     bench_paper()
@@ -605,7 +570,6 @@ def main(argv: list[str] | None = None) -> int:
     bench_lipsdp()
     bench_data()
     bench_batching()
-    bench_job_files()
     bench_identity()
     if not args.skip_run:
         bench_run()

@@ -281,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.plot", description=(
         "Draw the paper's figures (PNG and PDF) from the CSVs of a results folder: runs.csv, "
         "sample.csv, trajectories.csv."))
-    parser.add_argument("dir", nargs="?", default=str(Path(__file__).resolve().parent.parent / "results" / "paper"),
+    parser.add_argument("dir", nargs="?", default=str(Path("results") / "paper"),
                         help="the folder with the CSVs, where the figures are written (default: results/paper)")
     out_dir = Path(parser.parse_args(sys.argv[1:] if argv is None else argv).dir)
     try:

@@ -13,6 +13,7 @@ test recording 8 for the best wm, the mlp and the EKF), ``timings.csv`` and ``RE
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -154,8 +155,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     lines += ["| gamma | recordings | model |", "|---|---|---|"]
     for g in by_gamma.index:
         lines.append(f"| {g:g} | {by_gamma[g]:.2f} | {by_model.get(g, np.nan):.2f} |")
-    lines += ["", "## Cost", "", "The sweeps are planned and their networks trained together first (`training`), "
-              "then the jobs of every sweep run together (`jobs`).", "", "| part | seconds |", "|---|---|"]
+    lines += ["", "## Cost", "", "Each sweep's seconds (its command line, networks trained in stacks "
+              "then the jobs), and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]
     (out_dir / "REPORT.md").write_text("\n".join(lines) + "\n")
 
@@ -171,6 +172,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    from bench.quick_exit import run_and_exit
-
-    run_and_exit(main)
+    sys.exit(main())

@@ -15,7 +15,17 @@ import yaml
 
 from bench.records import ConfigError
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+
+def _conf_dir() -> Path:
+    """The suite's ``conf`` package, where it is installed (a wheel, an editable install or a
+    checkout on the path)."""
+    spec = importlib.util.find_spec("conf")
+    if spec is not None and spec.origin and Path(spec.origin).name == "__init__.py":
+        return Path(spec.origin).resolve().parent
+    return Path(__file__).resolve().parent.parent / "conf"
+
+
+CONF_DIR = _conf_dir()
 
 
 def searchpath_dirs(entries: Iterable[str]) -> list[Path]:

@@ -378,17 +378,13 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float],
 
 
 def wall_time(timings: dict[str, float]) -> list[str]:
-    """The report's last section, from ``timings.csv``: the command's total, the training of
-    every sweep's networks together and the jobs of every sweep, and the experiments run apart."""
+    """The report's last section, from ``timings.csv``: the command's total and each sweep's
+    seconds (the default run's and those run apart, ``--only``)."""
     wall = timings.get("total", float("nan"))
-    apart = {k: v for k, v in timings.items() if k not in ("total", "training", "jobs")}
-    parts = ""
-    if "training" in timings and "jobs" in timings:
-        parts = (f": the sweeps planned and their networks trained together {timings['training']:.0f} s, "
-                 f"then the jobs of every sweep {timings['jobs']:.0f} s")
+    sweeps = {k: v for k, v in timings.items() if k != "total"}
     return ["", "## Wall time", "",
-            f"Total {wall:.0f} s on this machine for the default run (every experiment but fig2_sgd1){parts}. "
-            + "Run apart (`--only`): " + (", ".join(f"{k} {v:.0f} s" for k, v in apart.items()) or "none") + "."]
+            f"Total {wall:.0f} s for the default run (every experiment but fig2_sgd1). Per sweep: "
+            + (", ".join(f"{k} {v:.0f} s" for k, v in sweeps.items()) or "none") + "."]
 
 
 def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
@@ -461,7 +457,7 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.report", description=(
         "Write REPORT.md from a reproduction folder's runs.csv and timings.csv."))
-    parser.add_argument("dir", nargs="?", default=str(Path(__file__).resolve().parent.parent / "results" / "paper"))
+    parser.add_argument("dir", nargs="?", default=str(Path("results") / "paper"))
     out_dir = Path(parser.parse_args(argv).dir)
     print(write_report(out_dir, load(out_dir / "runs.csv"), read_timings(out_dir)))
     return 0

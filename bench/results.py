@@ -5,7 +5,7 @@ dotted config key (``system.params.rho``, ``method.q``, ``train.lr``, ``data.m``
 user's system or method brings its own). The header grows when a row brings a setting column the
 table lacks.
 
-Appends cost O(1) in the table's size: under an exclusive ``fcntl`` lock one line is appended
+Appends cost O(1) in the table's size: under an exclusive lock (``filelock``) one line is appended
 and synced, so parallel jobs never interleave. A run that is run again (a failed attempt, a
 forced redo, a twin job) appends a new row; readers keep the last row of each ``run_id``, so
 every run stands in the table once. The file is rewritten (atomically: a temporary file renamed
@@ -15,7 +15,6 @@ over it, keeping only each run's last row) only when the header grows, or by :fu
 from __future__ import annotations
 
 import csv
-import fcntl
 import io
 import os
 from collections.abc import Iterator
@@ -74,14 +73,11 @@ def header_for(columns: set[str] | list[str]) -> list[str]:
 
 @contextmanager
 def locked(path: Path) -> Iterator[None]:
-    """An exclusive lock on ``path`` + ``.lock`` (blocking)."""
-    lock_path = path.with_name(path.name + ".lock")
-    with open(lock_path, "a") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    """An exclusive lock on ``path`` + ``.lock`` (blocking; ``filelock``: any platform)."""
+    from filelock import FileLock
+
+    with FileLock(str(path.with_name(path.name + ".lock"))):
+        yield
 
 
 def _format(value: Any) -> str:

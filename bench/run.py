@@ -18,7 +18,7 @@ import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
-from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError
 
 import bench.schema  # noqa: F401 - registers the structured-config schema
@@ -87,21 +87,14 @@ def task(cfg: DictConfig) -> float:
 
 
 def run_task(cfg: DictConfig) -> float:
-    from bench.sweep import checked_spec
-
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
-    # A batched job's spec was checked by the sweeper before anything ran; the first job of a
-    # sweep checks its config again, for the warnings a sweep reports once.
-    spec = checked_spec() if multirun and hc.job.num != 0 else None
-    caught: list[warnings.WarningMessage] = []
-    if spec is None:
-        with warnings.catch_warnings(record=True) as caught:
-            try:
-                spec = resolve(cfg)
-            except ConfigError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                sys.exit(2)
+    with warnings.catch_warnings(record=True) as caught:
+        try:
+            spec = resolve(cfg)
+        except ConfigError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
     if not multirun or hc.job.num == 0:  # once per sweep, not once per job
         for w in caught:
             print(f"warning: {w.message}", file=sys.stderr)
@@ -138,40 +131,8 @@ def run_task(cfg: DictConfig) -> float:
     return objective(row)
 
 
-def _dumper() -> Any:
-    """OmegaConf's YAML dumper (its string representer quotes strings that read as other types),
-    on libyaml's C emitter where PyYAML has it: the same text (tested on every shipped
-    experiment's job configs) in 0.3-0.5 of the time (``python -m bench.perf --only jobs``)."""
-    import yaml
-    from omegaconf._utils import get_omega_conf_dumper
-
-    python = get_omega_conf_dumper()
-    if not getattr(yaml, "__with_libyaml__", False):
-        return python
-    global _C_DUMPER
-    if _C_DUMPER is None:
-        _C_DUMPER = type("OmegaConfCDumper", (yaml.CDumper,), {})
-        _C_DUMPER.add_representer(str, python.str_representer)
-    return _C_DUMPER
-
-
-# (A module global, not functools.cache: a cached function of bench.run does not pickle by value
-# when bench.run is __main__, as the submitit and joblib launchers need.)
-_C_DUMPER: Any = None
-
-
-def yaml_text(data: Any) -> str:
-    """``OmegaConf.to_yaml(data)`` of a config, or the same dump of plain values."""
-    import yaml
-
-    if isinstance(data, (DictConfig, ListConfig)):
-        data = OmegaConf.to_container(data, resolve=False, enum_to_str=True)
-    return yaml.dump(data, default_flow_style=False, allow_unicode=True, sort_keys=False, Dumper=_dumper())
-
-
 def write_yaml(config: dict[str, Any], path: Path) -> None:
-    """``OmegaConf.save(OmegaConf.create(config), path)``, the same bytes (tested), without building
-    the OmegaConf tree: the YAML dump OmegaConf ends in, on plain values (tuples as lists)."""
+    """A run's resolved config as YAML (tuples as lists)."""
     def plain(v: Any) -> Any:
         if isinstance(v, dict):
             return {str(k): plain(x) for k, x in v.items()}
@@ -179,7 +140,7 @@ def write_yaml(config: dict[str, Any], path: Path) -> None:
             return [plain(x) for x in v]
         return v
 
-    path.write_text(yaml_text(plain(config)), encoding="utf-8")
+    OmegaConf.save(OmegaConf.create(plain(config)), path)
 
 
 def objective(row: dict[str, Any]) -> float:
@@ -306,10 +267,6 @@ class SweepFailureReport(Callback):
     """At the end of a multirun: say how many runs failed and exit non-zero if any did."""
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        from bench.sweep import planning
-
-        if planning() is not None:  # a planned sweep ran nothing (yet)
-            return
         path = Path(config.hydra.sweep.dir) / "failed_runs.txt"
         if path.exists():
             lines = [line for line in path.read_text().splitlines() if line.strip()]
@@ -319,17 +276,9 @@ class SweepFailureReport(Callback):
 
 
 def cli() -> None:
-    argv = tuple(sys.argv[1:])
-    # A session's sweep runs the command line it was planned with: checked then, not again.
-    session = sys.modules["bench.sweep"].current_session() if "bench.sweep" in sys.modules else None
-    if session is None or argv not in session.validated:
-        validate_argv(list(argv))
-        if session is not None and session.planning:
-            session.validated.add(argv)
+    validate_argv(sys.argv[1:])
     task()
 
 
 if __name__ == "__main__":
-    from bench.quick_exit import run_and_exit
-
-    run_and_exit(cli)
+    cli()

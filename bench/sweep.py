@@ -1,29 +1,36 @@
-"""Batched training of a sweep: every network the sweep needs and the fit cache lacks
-is trained in stacks of one architecture (``methods.base.fit_together``), each member with its
-own data, initialization and minibatch order, and written to the fit cache; the sweep's jobs
-then only evaluate. Stacks are spread over processes to use every core. A :func:`session`
-trains the networks of several sweeps together (the batched launcher plans each sweep first)."""
+"""The batched sweep, a Python API on Hydra's public interfaces: compose every job, check them
+all, train the sweep's networks in stacks, certify them, then run the jobs.
+
+A sweep's jobs are composed by Hydra (``ConfigLoader.load_sweep_config``, as Hydra's own joblib
+launcher does) and each job's config is the one it runs and the one its ``.hydra/config.yaml``
+records; all of them are checked (``bench.config.resolve``) before anything runs, so a bad
+value anywhere stops the sweep with one line and exit code 2. Every network the sweep needs and
+the fit cache lacks is then trained in stacks of one architecture (``methods.base.fit_together``),
+each member with its own data, initialization and minibatch order, and written to the fit
+cache; the jobs then only evaluate, each run by Hydra's ``run_job`` in a worker process
+(:mod:`bench.pool`). The launcher plugin ``hydra/launcher=batched`` is a thin adapter over
+:func:`run_batched`.
+"""
 
 from __future__ import annotations
 
+import importlib
 import sys
-import threading
 import time
 import warnings
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import as_completed
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig
 
-from bench.config import RunSpec, resolve
+from bench.config import ConfigError, RunSpec, resolve
 from bench.data import SIMULATED_PARTS, dataset_for, simulated_part
 from bench.fitcache import fit_path, save_fit
-from bench.pool import SHARED, Workers
+from bench.pool import Workers
 from bench.results import TABLE_NAME, ok_run_ids
 from methods.base import NeuralMethodConfig
 from methods.kalman_base import KalmanConfig
@@ -158,14 +165,9 @@ def stack_chunks(groups: dict[Any, tuple[list[str], float]], n_jobs: int, max_st
 def pending(specs: Iterable[RunSpec]) -> Iterator[RunSpec]:
     """The specs still to run: forced, or without an ok row in their table (each table read
     once), in order, as they are found."""
-    from bench.identity import run_id
-
     done: dict[Path, dict[str, float]] = {}
     for spec in specs:
-        table = spec.results_dir / TABLE_NAME
-        if table not in done:
-            done[table] = ok_run_ids(table)
-        if spec.force or run_id(spec) not in done[table]:
+        if _is_pending(spec, done):
             yield spec
 
 
@@ -250,235 +252,318 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}
 
 
+def expand(overrides: Sequence[str]) -> list[list[str]]:
+    """The jobs of a sweep: every combination of its sweeping overrides (``gamma=1,10``), in
+    Hydra's basic sweeper's order (a later override of a key replaces an earlier one; the
+    experiment's ``hydra.sweeper.params`` come first). Parsed by Hydra's public override parser."""
+    import itertools
+
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    lists: dict[str, list[str]] = {}
+    for o in OverridesParser.create().parse_overrides(list(overrides)):
+        key = o.get_key_element()
+        if o.is_sweep_override():
+            if not o.is_discrete_sweep():
+                raise ConfigError(f"{key}: only lists of values sweep here (a range or interval "
+                                  f"needs hydra/sweeper=optuna); got {o.input_line.split('=', 1)[1]}")
+            lists[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
+        else:
+            lists[key] = [f"{key}={o.get_value_element_as_str()}"]
+    return [list(job) for job in itertools.product(*lists.values())]
+
+
 @dataclass
-class Plan:
-    """One sweep's jobs (their checked specs, and their composed configs or how to compose
-    them) and what its jobs need in a worker (:data:`bench.pool.SHARED`, inherited at fork),
-    with the launcher's settings."""
+class SweepContext:
+    """What a worker needs to compose and run a sweep's jobs: Hydra's context and global state
+    (handed to the workers as Hydra's joblib launcher hands them, by cloudpickle: Hydra's plugin
+    scan defines its classes anew, which plain pickle refuses), the sweep's config and the task,
+    named by module and name."""
 
-    job_configs: list[DictConfig]
-    specs: list[Any]
     hydra_context: Any
-    task_function: Any
+    master: DictConfig
+    task_module: str
+    task_name: str
     singleton_state: Any
-    n_jobs: int
-    max_stack: int
-    compose: Callable[[], list[DictConfig]] | None = None  # the job configs, if not composed yet
 
-    def composed(self) -> list[DictConfig]:
-        """The job configs, composed now if they were not (in the Hydra state of the sweep)."""
-        if not self.job_configs and self.compose is not None:
-            from hydra.core.singleton import Singleton
+    @classmethod
+    def of(cls, hydra_context: Any, master: DictConfig, task_function: Any) -> SweepContext:
+        from hydra.core.singleton import Singleton
 
-            saved = Singleton.get_state()
-            Singleton.set_state(self.singleton_state)
-            try:
-                self.job_configs = self.compose()
-            finally:
-                Singleton.set_state(saved)
-        return self.job_configs
+        module = task_function.__module__
+        if module == "__main__":  # ``python -m bench.run``: the module it was started as
+            spec = getattr(sys.modules["__main__"], "__spec__", None)
+            module = spec.name if spec is not None else module
+        return cls(hydra_context, master, module, task_function.__qualname__, Singleton.get_state())
+
+    def packed(self) -> bytes:
+        """This context as bytes for the workers (made once per sweep, unpacked once per worker)."""
+        import cloudpickle
+
+        return cloudpickle.dumps(self)
+
+    def enter(self) -> Any:
+        """Set Hydra's global state in this process; the task function."""
+        from hydra.core.singleton import Singleton
+        from hydra.core.utils import setup_globals
+
+        setup_globals()
+        Singleton.set_state(self.singleton_state)
+        return getattr(importlib.import_module(self.task_module), self.task_name)
 
 
-class Session:
-    """Sweeps of one process launched as one. While :attr:`planning`, a batched launch records
-    its jobs with the specs its sweeper checked (:meth:`add`), running nothing; the trajectories
-    of each planned sweep are simulated meanwhile, in worker processes of their own.
-    :meth:`prefit` then trains the networks of all planned sweeps together (:func:`prefit`:
-    stacks across sweeps, so one architecture's networks of every sweep share one loop and the
-    processes stay busy across a sweep's end) and certifies them, while this process composes the
-    jobs' configs. The sweeps' launches then run their jobs in workers forked once every plan is
-    known (they inherit the plans): the first launch submits the jobs of every sweep
-    (:attr:`jobs`), each launch collects its own. The first planned sweep's launcher settings
-    (``n_jobs``, ``max_stack``) are the session's."""
+_UNPACKED: dict[bytes, SweepContext] = {}
 
-    def __init__(self) -> None:
-        self.planning = True
-        self.plans: dict[tuple, Plan] = {}
-        self.checked: set[tuple] = set()  # the sweeps the sweeper checked while planning
-        self.validated: set[tuple[str, ...]] = set()  # the command lines bench.run checked while planning
-        self.specs: dict[tuple, RunSpec] = {}  # (sweep dir, a job's overrides) -> its spec, as checked
-        self.workers: Any = None  # the jobs' workers, from the end of prefit
-        self.jobs: dict[tuple, list[Any]] = {}  # per plan, its job tasks' futures (once started)
-        self._sims: Workers | None = None  # the simulations' (forked before torch is imported)
-        self._prep: Workers | None = None  # the stacks' and the certificates' (forked after)
-        self._prepared: dict[tuple[str, str], Any] = {}
 
-    def add(self, key: tuple, plan: Plan) -> None:
-        """Record a planned sweep and submit the simulations its runs need.
+def unpacked(ctx: SweepContext | bytes) -> SweepContext:
+    """A context handed to a worker (:meth:`SweepContext.packed`), unpacked once per process."""
+    import pickle
 
-        The simulations are submitted before the runs still to do are known: which runs are done
-        is read from their ids, which hash the suite's sources (about 0.4 s, once per process),
-        and the workers simulate meanwhile. Those no pending run needs are then cancelled if they
-        have not started (the trajectories of a finished sweep are usually cached: loading them
-        costs milliseconds). A sweep launched on its own is a session of one plan
-        (:func:`run_alone`).
+    if isinstance(ctx, SweepContext):
+        return ctx
+    if ctx not in _UNPACKED:
+        _UNPACKED.clear()
+        _UNPACKED[ctx] = pickle.loads(ctx)
+    return _UNPACKED[ctx]
 
-        The simulations' workers are forked at the first plan's, before this process imports
-        torch (a sweep's records are checked without it): they simulate while it imports torch
-        and the training's modules (:meth:`prefit`), about a second, which the stacks' workers,
-        forked after, then inherit."""
-        self.plans[key] = plan
-        if self._sims is None:
-            self._sims = Workers(plan.n_jobs)
-        early: dict[tuple[str, str], Any] = {}
-        for spec in plan.specs if self._sims.n_jobs > 1 else ():  # (one process: nothing runs meanwhile)
-            for k in _parts(spec) if spec.cache else ():
-                if k not in self._prepared and k not in early:
-                    early[k] = self._sims.submit(simulate_part, spec, k[1])
-        todo = list(pending(s for s in plan.specs if s.cache))
-        needed = {k for spec in todo for k in _parts(spec)}
-        for k, future in early.items():
-            if k in needed or not future.cancel():
-                self._prepared[k] = future
-        for spec in todo:
-            simulate_parts(spec, self._sims, self._prepared)
 
-    def prefit(self) -> dict[str, Any]:
-        self.planning = False
-        if not self.plans:
-            return {}
-        first = next(iter(self.plans.values()))
-        specs = [s for plan in self.plans.values() for s in plan.specs]
-        import_training()  # while the simulations run; the stacks' workers inherit it
-        self._prep = Workers(first.n_jobs)
-        # The prefit waits on its workers in a thread, while this one composes the jobs' configs
-        # (not needed before the jobs run)
-        done: dict[str, Any] = {}
+def compose_job(ctx: SweepContext, overrides: Sequence[str], idx: int) -> DictConfig:
+    """One job's config, composed by Hydra, with its id and number set as Hydra's launchers set
+    them."""
+    from omegaconf import open_dict
 
-        def train() -> None:
-            try:
-                done["report"] = prefit(specs, max_stack=first.max_stack, workers=self._prep,
-                                        prepared=self._prepared)
-            except BaseException as exc:  # noqa: BLE001 - raised below, in this thread
-                done["error"] = exc
+    cfg = ctx.hydra_context.config_loader.load_sweep_config(ctx.master, list(overrides))
+    with open_dict(cfg):
+        cfg.hydra.job.id = f"{cfg.hydra.job.name}_{idx}"
+        cfg.hydra.job.num = idx
+    return cfg
 
-        trainer = threading.Thread(target=train, name="prefit")
-        trainer.start()
+
+def _compose_chunk(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> bytes:
+    """Compose and check some jobs: (index, config, spec or the error's message) of each, packed."""
+    import cloudpickle
+
+    return cloudpickle.dumps(_composed(ctx, jobs))
+
+
+def _composed(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> list[tuple[int, Any, Any]]:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from bench.run import hydra_error_line
+
+    ctx = unpacked(ctx)
+    ctx.enter()
+    out: list[tuple[int, Any, Any]] = []
+    for idx, overrides in jobs:
         try:
-            from bench.stages import stage
-
-            for plan in self.plans.values():
-                with stage("compose"):
-                    plan.composed()
-        finally:
-            trainer.join()
-            self._prep.close()
-            if self._sims is not None:
-                self._sims.close()
-        if "error" in done:
-            raise done["error"]
-        report = done["report"]
-        SHARED["plans"] = self.plans  # before the jobs' workers fork, at their first task
-        self.workers = Workers(first.n_jobs)
-        return report
-
-    def close(self) -> None:
-        for workers in (self._sims, self._prep, self.workers):
-            if workers is not None:
-                workers.close()
-        SHARED.clear()
+            cfg = compose_job(ctx, overrides, idx)
+        except (HydraException, OmegaConfBaseException) as exc:
+            out.append((idx, None, hydra_error_line(exc)))
+            continue
+        try:
+            out.append((idx, cfg, spec_of(cfg)))
+        except ConfigError as exc:
+            out.append((idx, cfg, str(exc)))
+    return out
 
 
-def import_training() -> None:
-    """Import torch and the modules the stacks, the certificates and the jobs run (a sweep's
-    configs are checked and its simulations started before them), so that workers forked after
-    this inherit them instead of each importing them again."""
-    import cvxpy  # noqa: F401 - LipSDP's (bench.lipschitz)
-    import torch._dynamo  # noqa: F401 - torch, and what torch.optim's first optimizer imports: 0.9 s
-    from scipy.signal import lfilter  # noqa: F401 - the KKL filter's (bench.kkl)
-
-    import bench.pipeline  # noqa: F401
-    import bench.train  # noqa: F401
+# Jobs per composition task and per job task.
+COMPOSE_CHUNK = 4
+JOBS_PER_TASK = 4
 
 
-def run_alone(key: tuple, plan: Plan) -> list[Any]:
-    """One sweep as a session of its own (not the process's: :func:`planned` does not see it):
-    its simulations start at once, its networks train while this process composes its jobs'
-    configs, then its jobs run. Each job task's results, in order."""
-    from hydra_plugins.kkl_batched_launcher.batched_launcher import submit_jobs
+def compose_all(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
+                workers: Workers, prepared: dict[tuple[str, str], Any] | None = None,
+                ) -> tuple[list[DictConfig], list[RunSpec]]:
+    """Every job's config and checked spec. Hydra's composition is the slow part of a large
+    sweep, so this process composes chunks of jobs from the start while the workers, whenever
+    one is free, take chunks from the end, and simulate: each checked job's trajectories are
+    submitted as soon as it is known (into ``prepared``, as :func:`simulate_parts` does), ahead of
+    any chunk still to compose. A bad input raises :class:`ConfigError` naming the job (only
+    trajectory cache entries exist by then: no row)."""
+    import pickle
+    from collections import deque
+    from concurrent.futures import FIRST_COMPLETED, wait
 
-    alone = Session()
-    try:
-        alone.add(key, plan)
-        alone.prefit()
-        alone.jobs = submit_jobs(alone.plans, alone.workers)
-        return [f.result() for f in alone.jobs[key]]
-    finally:
-        alone.close()
+    jobs = [(initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+    chunks = [jobs[a:a + COMPOSE_CHUNK] for a in range(0, len(jobs), COMPOSE_CHUNK)]
+    parallel = workers.n_jobs > 1
+    packed = ctx.packed() if parallel and len(chunks) > 1 and not getattr(workers, "composes_locally", False) else b""
+    prepared = {} if prepared is None else prepared
+    results: list[tuple[int, Any, Any]] = []
+    sims: deque[tuple[RunSpec, str, tuple[str, str]]] = deque()
+    done_ids: dict[Path, dict[str, float]] = {}
+    front, back = 0, len(chunks) - 1
+    running: dict[Any, str] = {}  # future -> "sim" or "compose"
 
+    def found(part: list[tuple[int, Any, Any]]) -> None:
+        results.extend(part)
+        for _idx, _cfg, spec in part:
+            if isinstance(spec, str) or not spec.cache or not parallel or not _is_pending(spec, done_ids):
+                continue
+            for key in _parts(spec):
+                if key not in prepared:
+                    prepared[key] = None  # (queued)
+                    sims.append((spec, key[1], key))
 
-# Hydra's compositions of a sweep's config per choice of config groups (``load_sweep_config``,
-# about 0.1 s each), kept for the sweeper's check and the launcher's jobs to share: by the
-# sweep's config object (``id``, checked with ``is``), for the last few sweeps of the process.
-# (Here, not in the launcher's module: Hydra's plugin scan executes a plugin's module again.)
-_BASES: dict[int, tuple[DictConfig, dict[tuple[str, ...], DictConfig]]] = {}
-_BASES_KEPT = 64
+    def fill() -> None:
+        nonlocal back
+        while len(running) < workers.n_jobs:
+            if sims:
+                spec, part, key = sims.popleft()
+                prepared[key] = f = workers.submit(simulate_part, spec, part)
+                running[f] = "sim"
+            elif packed and back > front:
+                f = workers.submit(_compose_chunk, packed, chunks[back])
+                running[f] = "compose"
+                back -= 1
+            else:
+                return
 
-
-def sweep_base(config_loader: Any, master: DictConfig, groups: tuple[str, ...]) -> DictConfig:
-    """``config_loader.load_sweep_config(master, groups)``, composed once per sweep and choice of
-    config groups: the sweeper's check and the launcher share it. Never changed by either (the
-    jobs get copies)."""
-    entry = _BASES.get(id(master))
-    if entry is None or entry[0] is not master:
-        if len(_BASES) >= _BASES_KEPT:
-            _BASES.pop(next(iter(_BASES)))
-        entry = _BASES[id(master)] = (master, {})
-    if groups not in entry[1]:
-        entry[1][groups] = config_loader.load_sweep_config(master, list(groups))
-    return entry[1][groups]
-
-
-_SESSION: Session | None = None
-
-# The spec of the batched job whose task is running, as the sweeper checked it.
-_JOB_SPEC: list[RunSpec | None] = [None]
-
-
-@contextmanager
-def checked_spec_for_job(spec: RunSpec | None) -> Iterator[None]:
-    """While a batched launcher's job runs its task: the job's spec as the sweeper checked it
-    (:func:`checked_spec`), the spec of the same config (tested for every shipped experiment)."""
-    _JOB_SPEC[0] = spec
-    try:
-        yield
-    finally:
-        _JOB_SPEC[0] = None
-
-
-def checked_spec() -> RunSpec | None:
-    """The running batched job's checked spec (:func:`checked_spec_for_job`), or None."""
-    return _JOB_SPEC[0]
-
-
-@contextmanager
-def session() -> Iterator[Session]:
-    """``with session() as s:`` launch the sweeps (planned), ``s.prefit()``, launch them again
-    (the same command lines, in the same order: now they run)."""
-    global _SESSION
-    _SESSION = Session()
-    try:
-        yield _SESSION
-    finally:
-        _SESSION.close()
-        _SESSION = None
-
-
-def current_session() -> Session | None:
-    return _SESSION
+    while front <= back or running or sims:
+        if parallel and workers.ready():
+            fill()
+        if front <= back:
+            found(_composed(ctx, chunks[front]))
+            front += 1
+        elif sims and not workers.ready():  # the workers are still starting: simulate here
+            spec, part, key = sims.popleft()
+            simulate_part(spec, part)
+            prepared[key] = _done()
+        elif running:
+            wait(list(running), return_when=FIRST_COMPLETED)
+        elif sims:
+            fill()
+        for f in [f for f in running if f.done()]:
+            if running.pop(f) == "compose":
+                found(pickle.loads(f.result()))
+    results.sort(key=lambda r: r[0])
+    for idx, _cfg, spec in results:
+        if isinstance(spec, str):
+            raise ConfigError(f"{spec} ({job_label(idx, job_overrides, initial_job_idx)})")
+    return [r[1] for r in results], [r[2] for r in results]
 
 
-def planning() -> Session | None:
-    """The session being planned, if any (its sweeps are checked and recorded, not run)."""
-    return _SESSION if _SESSION is not None and _SESSION.planning else None
+def job_label(idx: int, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0) -> str:
+    """``job N: KEY=VALUE ...``, the overrides that tell job ``idx`` from the sweep's others."""
+    counts: dict[str, set[str]] = defaultdict(set)
+    for job in job_overrides:
+        for o in job:
+            counts[o.split("=", 1)[0]].add(o)
+    own = [o for o in job_overrides[idx - initial_job_idx] if len(counts[o.split("=", 1)[0]]) > 1]
+    return f"job {idx}: {' '.join(own)}" if own else f"job {idx}"
 
 
-def planned(key: tuple) -> Plan | None:
-    """The plan of a sweep (by :func:`plan_key`) that a running session has trained for."""
-    if _SESSION is None or _SESSION.planning:
-        return None
-    return _SESSION.plans.get(key)
+def _done() -> Any:
+    """A future that is done (a simulation this process ran itself)."""
+    from concurrent.futures import Future
+
+    f: Future = Future()
+    f.set_result(None)
+    return f
 
 
-def plan_key(config: DictConfig, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> tuple:
-    return (str(config.hydra.sweep.dir), initial_job_idx, tuple(tuple(o) for o in job_overrides))
+def _is_pending(spec: RunSpec, done: dict[Path, dict[str, float]]) -> bool:
+    """Whether a run is still to do (forced, or no ok row in its table; each table read once)."""
+    from bench.identity import run_id
+
+    table = spec.results_dir / TABLE_NAME
+    if table not in done:
+        done[table] = ok_run_ids(table)
+    return spec.force or run_id(spec) not in done[table]
+
+
+class JobFailed(RuntimeError):
+    """A job's exception, carried back from a worker process with its own type and message."""
+
+
+def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, DictConfig, RunSpec]] | bytes,
+              ) -> list[tuple[int, bool, Any]]:
+    """Run some jobs as Hydra's launchers run a job (``hydra.core.utils.run_job``), the
+    model-based filters among them estimated first in one lockstep; (index, completed, the
+    task's return value or the job's exception) for each."""
+    import pickle
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import run_job
+
+    from bench.pipeline import estimate_ahead
+    from bench.stages import stage
+    from methods.kalman_base import forget_ahead
+
+    ctx = unpacked(ctx)
+    task = ctx.enter()
+    if isinstance(jobs, bytes):
+        jobs = pickle.loads(jobs)
+    todo = list(pending(s for _, _, s in jobs if isinstance(s.method, KalmanConfig)))
+    if len(todo) > 1:
+        estimate_ahead(todo)
+    out = []
+    for idx, cfg, _spec in jobs:
+        with stage("hydra"):
+            HydraConfig.instance().set_config(cfg)
+            ret = run_job(hydra_context=ctx.hydra_context, task_function=task, config=cfg,
+                          job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+        try:
+            out.append((idx, True, ret.return_value))
+        except Exception as exc:  # noqa: BLE001 - a failed job's value is its exception
+            out.append((idx, False, JobFailed(f"{type(exc).__name__}: {exc}")))
+    forget_ahead()
+    return out
+
+
+def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[list[int]]:
+    """The job phase's tasks (lists of job positions): the model-based filters' jobs of one method
+    and system in ``n_jobs`` shares (each share estimated in one lockstep), longest first; every
+    other job in tasks of :data:`JOBS_PER_TASK`."""
+    lockstep: dict[tuple, list[int]] = {}
+    others: list[int] = []
+    for i, spec in enumerate(specs):
+        if isinstance(spec.method, KalmanConfig):
+            lockstep.setdefault((type(spec.method), spec.system.name), []).append(i)
+        else:
+            others.append(i)
+    tasks = []
+    for idx in lockstep.values():
+        size = max(-(-len(idx) // n_jobs), 1)
+        tasks += [idx[a:a + size] for a in range(0, len(idx), size)]
+    tasks.sort(key=len, reverse=True)
+    return tasks + [others[a:a + JOBS_PER_TASK] for a in range(0, len(others), JOBS_PER_TASK)]
+
+
+def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0,
+                n_jobs: int = 2, max_stack: int = 128, workers: Any = None,
+                ) -> list[tuple[int, bool, Any, DictConfig]]:
+    """A sweep, batched: compose and check every job (:func:`compose_all`), simulate, train and
+    certify what is missing (:func:`prefit`), then run the jobs, in ``workers`` (local worker
+    processes, :class:`bench.pool.Workers`, unless another executor with its interface is given:
+    :class:`bench.pool.SubmititWorkers`). (index, completed, value, config) of each job, in
+    order. A bad input raises :class:`ConfigError` before anything runs."""
+    from tqdm.auto import tqdm
+
+    from bench.stages import stage
+
+    with workers if workers is not None else Workers(n_jobs) as workers:
+        workers.start_soon()  # the workers' server imports torch while this process composes
+        prepared: dict[tuple[str, str], Any] = {}
+        with stage("compose"):
+            configs, specs = compose_all(ctx, job_overrides, initial_job_idx, workers, prepared)
+        prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
+        tasks = job_tasks(specs, workers.n_jobs)
+        import cloudpickle
+
+        packed = ctx.packed() if workers.n_jobs > 1 else ctx
+        pack = cloudpickle.dumps if workers.n_jobs > 1 else (lambda jobs: jobs)
+        bar = tqdm(total=len(specs), desc="jobs", unit="run", disable=None, leave=False, mininterval=0.5)
+        futures = [workers.submit(_run_jobs, packed, pack([(initial_job_idx + i, configs[i], specs[i])
+                                                           for i in task]))
+                   for task in tasks]
+        results = []
+        for f in as_completed(futures):
+            part = f.result()
+            bar.update(len(part))
+            results += part
+        bar.close()
+    results.sort(key=lambda r: r[0])
+    return [(idx, ok, value, configs[idx - initial_job_idx]) for idx, ok, value in results]

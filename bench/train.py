@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 from bench.train_config import TrainConfig
 from methods.relu_net import Weights, mean_square, mse_and_grads, relu_forward
 
-__all__ = ["StackModel", "TrainConfig", "TrainResult", "make_optimizer", "make_stepper", "per_network_mse",
+__all__ = ["StackModel", "TrainConfig", "TrainResult", "make_optimizer", "per_network_mse",
            "train_stack", "zero_failed"]
 
 
@@ -120,57 +120,6 @@ def make_optimizer(params: list[nn.Parameter], cfg: TrainConfig) -> torch.optim.
         return kinds[cfg.optimizer](params, lr=cfg.lr, foreach=True)
 
 
-def make_stepper(opt: torch.optim.Optimizer) -> Callable[[], None]:
-    """``opt.step``, or for torch's fused Adam (no weight decay, amsgrad or maximize) the two
-    kernels its ``step`` ends in, called directly: ``_foreach_add_`` on the step counts, then
-    ``_fused_adam_`` with the group's current lr (so a scheduler still acts). The same update
-    bit for bit (tests/test_train_stepper.py), without the ~0.1 ms of per-call bookkeeping
-    (hooks, profiler range, ``_init_group``) that a stack of tiny networks pays at every step.
-    The first call, any call with a missing gradient, and every call after this torch's kernel
-    refused the arguments once (tested with a stand-in) go through ``opt.step`` itself.
-    """
-    group = opt.param_groups[0] if len(opt.param_groups) == 1 else {}
-    fast = (isinstance(opt, torch.optim.Adam) and group.get("fused") and hasattr(torch, "_fused_adam_")
-            and not (group["amsgrad"] or group["maximize"] or group["weight_decay"]
-                     or group.get("decoupled_weight_decay") or group.get("capturable")
-                     or group.get("differentiable")))
-    if not fast:
-        return lambda: opt.step()  # looked up at each call: a scheduler wraps opt.step later
-    params = list(group["params"])
-    beta1, beta2 = group["betas"]
-    kernel_args: list[list[torch.Tensor]] | None = None  # exp_avg, exp_avg_sq, step per param
-    refused = False  # set for good if this torch's kernel does not take these arguments
-
-    def step() -> None:
-        nonlocal kernel_args, refused
-        grads = [p.grad for p in params]
-        if refused or kernel_args is None or any(g is None for g in grads):
-            opt.step()  # creates the state on the first call; skips parameters without grads
-            if not refused and kernel_args is None and all(p in opt.state for p in params):
-                # The step counts (one 0-d tensor per parameter) become views of one vector,
-                # so that one add counts a step for all (torch's _foreach_add_ adds to each
-                # on its own: ~40 us a step for a stack's 11 parameters); opt.step, when it
-                # is called, adds to each view, the same counts.
-                counts = torch.stack([opt.state[p]["step"] for p in params])
-                for i, p in enumerate(params):
-                    opt.state[p]["step"] = counts[i]
-                kernel_args = [[opt.state[p][key] for p in params]
-                               for key in ("exp_avg", "exp_avg_sq", "step")] + [[counts]]
-            return
-        exp_avgs, exp_avg_sqs, steps, (counts,) = kernel_args
-        counts.add_(1)
-        try:
-            torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False,
-                               lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=0.0,
-                               eps=group["eps"], maximize=False)
-        except (TypeError, RuntimeError):  # refused while parsing its arguments: nothing changed
-            counts.sub_(1)
-            refused = True
-            opt.step()
-
-    return step
-
-
 def train_stack(
     model: StackModel,
     z_train: torch.Tensor,
@@ -191,7 +140,6 @@ def train_stack(
     K, m, _ = z_train.shape
     gens = [torch.Generator().manual_seed(int(s)) for s in batch_seeds]
     opt = make_optimizer(list(model.parameters()), cfg)
-    step = make_stepper(opt)
     sched = None
     if cfg.schedule == "cosine":
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(
@@ -214,7 +162,7 @@ def train_stack(
             zb = z_perm[:, start_i : start_i + cfg.batch_size]
             xb = x_perm[:, start_i : start_i + cfg.batch_size]
             loss_k, objective = model.loss_and_grads(zb, xb, regularizer)
-            step()  # (a non-finite objective is caught at the end of the epoch)
+            opt.step()  # (a non-finite objective is caught at the end of the epoch)
             losses.append(loss_k)
             objectives.append(objective)
         if not torch.isfinite(torch.stack(objectives)).all():

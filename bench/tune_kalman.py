@@ -20,7 +20,6 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
-from bench.paper import ROOT, _run_cli
 from bench.registry import options
 from bench.results import load
 from methods.kalman_base import TUNING_FILE, tuning_table
@@ -32,8 +31,9 @@ METHODS = ["ekf", "ukf"]
 
 
 def sweep(system: str, work_dir: Path, extra: list[str]) -> int:
-    """The search's runs of one system, through the batched launcher; the exit code."""
-    from bench.run import cli
+    """The search's runs of one system, through the batched launcher (its command line, a
+    process of its own); the exit code."""
+    import subprocess
 
     argv = ["-m", "hydra/launcher=batched", "+experiment=paper_data", f"system={system}",
             f"method={','.join(METHODS)}", "method.q=" + ",".join(f"{q:g}" for q in GRID),
@@ -41,7 +41,7 @@ def sweep(system: str, work_dir: Path, extra: list[str]) -> int:
             "seed=" + ",".join(str(s) for s in SEEDS), f"results_dir={work_dir}",
             f"hydra.sweep.dir={work_dir}/multirun/{system}", *extra]
     print(f"[tune] {system}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
-    return _run_cli(cli, argv)
+    return subprocess.run([sys.executable, "-m", "bench.run", *argv]).returncode
 
 
 def choose(df: pd.DataFrame) -> tuple[dict, dict]:
@@ -80,8 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.tune_kalman", description=__doc__.splitlines()[0])
     simulated = [s for s in options("system") if s != "qube"]
     parser.add_argument("--systems", nargs="*", default=simulated, choices=simulated, metavar="SYSTEM")
-    parser.add_argument("--work-dir", default=str(ROOT / "outputs" / "tune_kalman"))
-    parser.add_argument("--out", default=str(TUNING_FILE), help="the table (default conf/tuning/kalman.yaml)")
+    parser.add_argument("--work-dir", default=str(Path("outputs") / "tune_kalman"))
+    parser.add_argument("--out", default="kalman.yaml",
+                        help=f"the table (default ./kalman.yaml; the suite reads {TUNING_FILE})")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
     work_dir = Path(args.work_dir)

@@ -1,4 +1,5 @@
-"""The code version written into every row (and hashed into run_id)."""
+"""The code version written into every row, for the reader: ``<package version>+g<commit>``.
+A run's identity does not use it (``bench.identity`` hashes the source itself)."""
 
 from __future__ import annotations
 

@@ -24,6 +24,7 @@ import yaml
 from bench.data import Dataset
 from bench.kkl import KKLFilter, recorded_steps
 from bench.records import ConfigError, at_least, nonneg, positive, setting
+from bench.registry import CONF_DIR
 from methods.base import FitReport, MethodConfig, Observer
 from systems.base import System
 
@@ -59,7 +60,7 @@ class KalmanConfig(MethodConfig):
                     p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model)
 
 
-TUNING_FILE = Path(__file__).resolve().parent.parent / "conf" / "tuning" / "kalman.yaml"
+TUNING_FILE = CONF_DIR / "tuning" / "kalman.yaml"
 
 
 @functools.lru_cache(maxsize=4)

@@ -114,100 +114,6 @@ def test_filters_of_a_sweep_in_lockstep_match_single_runs(tmp_path) -> None:
     assert (batched.estimate_seconds_per_step > 0).all() and counts.eq(2).all() and len(counts) == 4
 
 
-def test_the_launchers_job_runner_writes_what_hydras_run_job_writes(tmp_path) -> None:
-    """run_sweep_job (fewer copies of the config) against Hydra's run_job on the same job: the
-    same .hydra files byte for byte, the same job log, return value, configs and directories."""
-    import copy
-
-    from hydra import compose, initialize_config_dir
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.core.utils import JobStatus, run_job
-    from hydra.types import HydraContext, RunMode
-    from omegaconf import OmegaConf, open_dict
-
-    import bench.schema  # noqa: F401 - the structured schema the config names
-    from bench.registry import CONF_DIR
-    from hydra_plugins.kkl_batched_launcher.batched_launcher import run_sweep_job
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["gamma=3", "seed=2"], return_hydra_config=True)
-        with open_dict(cfg):
-            cfg.hydra.mode = RunMode.MULTIRUN
-            cfg.hydra.sweep.dir = str(tmp_path / "sweep")
-            cfg.hydra.job.num, cfg.hydra.job.id = 7, 7
-            cfg.hydra.job.name = "job"
-            cfg.hydra.overrides.task = ["gamma=3", "seed=2"]
-        from hydra._internal.callbacks import Callbacks
-
-        context = HydraContext(config_loader=None, callbacks=Callbacks(cfg))  # type: ignore[arg-type]
-        HydraConfig.instance().set_config(cfg)
-
-        def task(task_cfg):  # noqa: ANN001, ANN202
-            (tmp_path / "seen.yaml").write_text(OmegaConf.to_yaml(task_cfg) + HydraConfig.get().runtime.output_dir)
-            return float(task_cfg.gamma) + HydraConfig.get().job.num
-
-        outputs = []
-        for runner in ("hydra", "ours"):
-            job = copy.deepcopy(cfg)
-            if runner == "hydra":
-                ret = run_job(task_function=task, config=job, job_dir_key="hydra.sweep.dir",
-                              job_subdir_key="hydra.sweep.subdir", hydra_context=context)
-            else:
-                ret = run_sweep_job(task, job, context)
-            run_dir = tmp_path / "sweep" / "7"
-            files = {p.name: p.read_bytes() for p in sorted((run_dir / ".hydra").iterdir())}
-            outputs.append((ret.status, ret.return_value, OmegaConf.to_yaml(ret.cfg), OmegaConf.to_yaml(ret.hydra_cfg),
-                            ret.overrides, ret.working_dir, ret.task_name, files, (tmp_path / "seen.yaml").read_text(),
-                            sorted(p.name for p in run_dir.iterdir()),
-                            # the task's config (copied without Hydra's node), its flags and metadata, and
-                            # the job's own config afterwards (Hydra's node back in its place)
-                            ret.cfg._metadata, ret.cfg._get_flag("struct"), ret.cfg._get_flag("readonly"),
-                            OmegaConf.get_type(ret.cfg), list(ret.cfg), list(job), OmegaConf.to_yaml(job)))
-            import shutil
-
-            shutil.rmtree(tmp_path / "sweep")
-    assert outputs[0][0] == JobStatus.COMPLETED and outputs[0][1] == 10.0
-    assert sorted(outputs[0][7]) == ["config.yaml", "hydra.yaml", "overrides.yaml"]
-    assert outputs[0] == outputs[1]
-
-
-def test_a_batched_job_hands_its_checked_spec_to_its_task(tmp_path) -> None:
-    """run_sweep_job's spec is what bench.sweep.checked_spec returns while the task runs (the
-    task then does not check the same config again), not before or after it, and not when the
-    job changes its working directory (a relative results_dir would move)."""
-    import copy
-
-    from hydra import compose, initialize_config_dir
-    from hydra._internal.callbacks import Callbacks
-    from hydra.core.hydra_config import HydraConfig
-    from hydra.types import HydraContext, RunMode
-    from omegaconf import open_dict
-
-    import bench.schema  # noqa: F401
-    from bench.registry import CONF_DIR
-    from bench.sweep import checked_spec
-    from hydra_plugins.kkl_batched_launcher.batched_launcher import run_sweep_job
-
-    spec = object()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["gamma=3"], return_hydra_config=True)
-        with open_dict(cfg):
-            cfg.hydra.mode = RunMode.MULTIRUN
-            cfg.hydra.sweep.dir = str(tmp_path / "sweep")
-            cfg.hydra.job.num, cfg.hydra.job.id = 1, 1
-            cfg.hydra.job.name = "job"
-        context = HydraContext(config_loader=None, callbacks=Callbacks(cfg))  # type: ignore[arg-type]
-        seen = []
-        for chdir in (False, True):
-            job = copy.deepcopy(cfg)
-            with open_dict(job):
-                job.hydra.job.chdir = chdir
-            HydraConfig.instance().set_config(job)
-            ret = run_sweep_job(lambda _cfg: seen.append(checked_spec()), job, context, spec)
-            assert ret.return_value is None and checked_spec() is None
-    assert seen[0] is spec and seen[1] is None
-
-
 QUBE_MODEL = ["system=qube", "data.train_on=model", "data.m=600", "train.epochs=3", "data.test_files=[8]"]
 
 
@@ -260,136 +166,111 @@ def test_stacks_are_split_to_share_the_processes() -> None:
     assert sizes({"wm": (35, 1.0)}, n_jobs=1) == [35]
 
 
-def test_a_session_trains_its_sweeps_together_and_writes_their_rows(tmp_path) -> None:
-    """bench.paper's sweeps as one session: planned, their networks trained in one prefit (a
-    network two sweeps share trained once), then run; each row equals the one its sweep writes
-    alone (timings apart). A bad input in a later sweep stops the session before any run."""
-    script = ("import sys; from pathlib import Path; from bench.paper import run_sweeps; "
-              "seconds, code = run_sweeps(Path(sys.argv[1]), sys.argv[2].split(','), sys.argv[3:]); "
-              "print(sorted(seconds), file=sys.stderr); sys.exit(code)")
-    work = tmp_path / "work"
-    out = subprocess.run([sys.executable, "-c", script, str(work), "smoke,fig1", *FAST], cwd=ROOT,
-                         capture_output=True, text=True, timeout=600)
+def _sweep(tmp_path, *args: str, env: dict | None = None, timeout: int = 600) -> subprocess.CompletedProcess:
+    import os
+
+    cmd = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *FAST, *args,
+           f"results_dir={tmp_path / 'res'}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **(env or {})})
+
+
+def test_every_fork_of_a_sweep_is_from_a_single_threaded_process(tmp_path) -> None:
+    """The workers are forked by a server process with one thread (BLAS pools limited): every fork
+    of a sweep is logged with its thread count, and each is 1."""
+    log = tmp_path / "forks.log"
+    out = _sweep(tmp_path, "gamma=1,10", "seed=0,1,2", env={"KKL_FORK_LOG": str(log)})
     assert out.returncode == 0, out.stderr
-    # fig1's network (gamma 10, seed 0, noiseless) is one of smoke's four
-    assert out.stderr.count("[prefit] training") == 1 and "[prefit] training 4 networks" in out.stderr
-    assert "['jobs', 'training']" in out.stderr
-    together = load(work)
-    assert sorted(together.experiment) == ["fig1", "smoke", "smoke", "smoke", "smoke"]
-    alone_res = tmp_path / "alone"
-    sweep = [sys.executable, "-m", "bench.run", "-m", "+experiment=smoke", "hydra/launcher=batched", *FAST,
-             f"results_dir={alone_res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
-    assert subprocess.run(sweep, cwd=ROOT, capture_output=True, timeout=600).returncode == 0
-    alone = load(alone_res).set_index("run_id").sort_index()
-    smoke = together[together.experiment == "smoke"].set_index("run_id").sort_index()
-    assert list(smoke.index) == list(alone.index)
-    for col in ("train_mse", "val_mse", "test_rmse", "gen_mse", "lip_sdp", "lip_exact", "bound"):
-        np.testing.assert_allclose(smoke[col].to_numpy(float), alone[col].to_numpy(float), rtol=1e-9, err_msg=col)
-    fig1 = together[together.experiment == "fig1"].iloc[0]
-    twin = smoke[(smoke.gamma == 10.0) & (smoke.seed == 0)].iloc[0]
-    assert fig1.train_mse == twin.train_mse and fig1.fit_seconds == twin.fit_seconds  # one fit
-
-    conf = tmp_path / "conf" / "experiment"
-    conf.mkdir(parents=True)
-    (conf / "bad.yaml").write_text("# @package _global_\nexperiment: bad\ngamma: -1.0\n")
-    fresh = tmp_path / "fresh"
-    out = subprocess.run([sys.executable, "-c", script, str(fresh), "smoke,bad", *FAST,
-                          f"hydra.searchpath=[file://{tmp_path / 'conf'}]"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=600)
-    assert out.returncode == 2, out.stderr
-    assert [line for line in out.stderr.splitlines() if line.startswith("error:")] == [
-        line for line in out.stderr.splitlines() if "gamma" in line and line.startswith("error:")]
-    assert "[prefit]" not in out.stderr and not (fresh / "runs.csv").exists()
+    counts = [int(line.split()[1]) for line in log.read_text().splitlines()]
+    assert len(counts) >= 2 and set(counts) == {1}
+    assert len(load(tmp_path / "res")) == 6
 
 
-PLAN_ALL = """
-import sys
-from pathlib import Path
-from bench.paper import _run_cli
-from bench.registry import options
-from omegaconf import OmegaConf, open_dict
-from bench.run import cli, yaml_text
-from bench.identity import run_id
-from bench.sweep import session, spec_of
-work = Path(sys.argv[1])
-with session() as s:
-    for name in sorted(options("experiment")):
-        code = _run_cli(cli, ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work}",
-                              f"hydra.sweep.dir={work}/multirun/{name}"])
-        assert code == 0, (name, code)
-    s.planning = False
-    n = 0
-    for plan in s.plans.values():
-        assert not plan.job_configs  # composed only when needed
-        configs = plan.composed()
-        assert len(configs) == len(plan.specs)
-        for config in (configs[0], configs[-1]):  # the launcher's YAML files, as Hydra writes them
-            task = config.copy()
-            with open_dict(task):
-                del task["hydra"]
-            for node in (task, config.hydra, config.hydra.overrides.task):
-                assert yaml_text(node) == OmegaConf.to_yaml(node)
-        for config, spec in zip(configs, plan.specs):
-            again = spec_of(config)
-            assert again.resolved() == spec.resolved() and run_id(again) == run_id(spec), spec.resolved()
-            assert (again.results_dir, again.cache_dir, again.force) == (spec.results_dir, spec.cache_dir, spec.force)
-            n += 1
-print(len(s.plans), n)
-"""
+def test_a_bad_value_anywhere_in_a_batched_sweep_stops_it_before_any_row(tmp_path) -> None:
+    """Every job is composed by Hydra and checked before anything runs: one line, exit 2, no table."""
+    out = _sweep(tmp_path, "gamma=1,10,-3", "seed=0,1")
+    assert out.returncode == 2
+    errors = [line for line in out.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "gamma" in errors[0] and "-3" in errors[0], out.stderr
+    assert not (tmp_path / "res" / "runs.csv").exists()
 
 
-def test_a_sessions_checked_specs_are_the_composed_jobs_specs(tmp_path) -> None:
-    """A session plans each sweep with the specs its sweeper checked (from the jobs' plain run
-    configs) and composes the jobs' configs later: for every experiment the suite ships, each
-    job's spec from its composed config is the checked one, field for field; and the YAML files
-    the launcher writes on libyaml's emitter (first and last job of each) are OmegaConf's text."""
-    from bench.registry import options
+def test_a_batched_jobs_hydra_files_are_hydras_composition(tmp_path) -> None:
+    """A batched job's .hydra/config.yaml is the config Hydra composes for that job's overrides."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
 
-    out = subprocess.run([sys.executable, "-c", PLAN_ALL, str(tmp_path)], cwd=ROOT, capture_output=True,
-                         text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-3000:]
-    plans, jobs = map(int, out.stdout.split())
-    assert plans == len(options("experiment")) and jobs > 2000
-
-
-@pytest.mark.parametrize("jobs", [
-    [["gamma=1", "seed=2"], ["gamma=3", "seed=2", "data.m=200"]],
-    [["+experiment=fig2", "method=wm", "noise=0.1", "gamma=10", "seed=1"], ["method=ekf", "seed=0"]],
-])
-def test_the_launchers_job_configs_are_hydras(jobs) -> None:
-    """compose_jobs (one composition per choice of config groups, the values set into a copy)
-    gives each job the config Hydra's own per-job composition (load_sweep_config) gives, Hydra's
-    node included (its override_dirname from all the job's overrides, for example)."""
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.types import RunMode
-    from omegaconf import OmegaConf, open_dict
-
-    import bench.schema  # noqa: F401 - the structured schema the config names
+    import bench.schema  # noqa: F401 - registers the structured-config schema
     from bench.registry import CONF_DIR
-    from hydra_plugins.kkl_batched_launcher.batched_launcher import compose_jobs
-    from hydra_plugins.kkl_batched_launcher.fast_sweeper import job_run_configs
 
+    out = _sweep(tmp_path, "gamma=3,30", "seed=1")
+    assert out.returncode == 0, out.stderr
+    job = tmp_path / "sweep" / "1"
+    overrides = OmegaConf.to_container(OmegaConf.load(job / ".hydra" / "overrides.yaml"))
+    assert "gamma=30" in overrides
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        loader = GlobalHydra.instance().config_loader()
-        master = loader.load_configuration(config_name="config", overrides=["hydra/launcher=batched"],
-                                           run_mode=RunMode.MULTIRUN)
-        # the sweeper's check first (as a sweep runs), then the launcher's configs, which copy the
-        # compositions the check made: one per choice of config groups, and left unchanged by it
-        calls = []
-        compose = loader.load_sweep_config
-        loader.load_sweep_config = lambda *a, **k: calls.append(a) or compose(*a, **k)
-        try:
-            checked = list(job_run_configs(loader, master, jobs))
-            ours = compose_jobs(loader, master, jobs, 3)
-        finally:
-            loader.load_sweep_config = compose
-        assert len(calls) == len({tuple(o for o in job if o.split("=")[0] in ("method", "+experiment"))
-                                  for job in jobs})
-        assert [c["seed"] for c in checked] == [int(o.split("=")[1]) for job in jobs for o in job if o.startswith("seed=")]
-        for idx, (job, cfg) in enumerate(zip(jobs, ours, strict=True), start=3):
-            theirs = loader.load_sweep_config(master, list(job))
-            with open_dict(theirs):
-                theirs.hydra.job.id, theirs.hydra.job.num = idx, idx
-            assert OmegaConf.to_yaml(cfg) == OmegaConf.to_yaml(theirs)
-            assert cfg.hydra.job.override_dirname  # (the values' overrides are in it)
+        composed = compose(config_name="config", overrides=[o for o in overrides if not o.startswith("hydra")])
+    written = OmegaConf.load(job / ".hydra" / "config.yaml")
+    assert OmegaConf.to_container(written) == OmegaConf.to_container(composed)
+    hydra_cfg = OmegaConf.load(job / ".hydra" / "hydra.yaml").hydra
+    assert hydra_cfg.job.num == 1 and "gamma=30" in hydra_cfg.job.override_dirname.split(",")
+
+
+def test_killing_the_launcher_alone_leaves_no_worker_and_no_later_row(tmp_path) -> None:
+    """kill -9 of the launcher mid-sweep (its workers untouched): every worker is gone within
+    seconds and the table gets no row after the launcher's death."""
+    import os
+    import signal
+    import time
+
+    cmd = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "gamma=1,3,10,30",
+           "seed=0,1,2", *FAST, "train.epochs=60", f"results_dir={tmp_path / 'res'}",
+           f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    workers: set[int] = set()
+    while time.time() < deadline and proc.poll() is None:
+        workers |= _descendants(proc.pid)
+        if len(workers) >= 3:  # the workers' server and two workers
+            break
+        time.sleep(0.2)
+    time.sleep(4.0)  # mid-sweep
+    workers |= _descendants(proc.pid)
+    assert proc.poll() is None and workers, "the sweep ended before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    table = tmp_path / "res" / "runs.csv"
+    rows_at_kill = len(load(table)) if table.exists() else 0
+    time.sleep(5)
+    alive = [pid for pid in workers if _alive(pid)]
+    assert not alive, f"workers outlived their launcher: {alive}"
+    assert (len(load(table)) if table.exists() else 0) == rows_at_kill
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every process below ``pid`` (from /proc)."""
+    import os
+
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    out, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.add(child)
+            todo.append(child)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

@@ -1,2 +1,3 @@
-"""Hydra launcher ``hydra/launcher=batched``: trains a sweep's networks as stacks first, then
-runs the jobs in parallel through joblib (each job finds its trained network in the cache)."""
+"""Hydra plugins of kkl-bench: the sweeper ``hydra/sweeper=kkl`` (every job composed and checked
+before the first runs, whatever the launcher) and the launcher ``hydra/launcher=batched`` (a
+thin adapter over :func:`bench.sweep.run_batched`: the sweep's networks trained as stacks)."""
