@@ -13,17 +13,17 @@ import sys
 # subcommand -> (module, what it does)
 COMMANDS = {
     "run": ("bench.run", "one run, or a sweep with -m (Hydra overrides)"),
-    "paper": ("bench.paper", "reproduce the paper's case study into results/paper/"),
-    "qube": ("bench.qube", "the Qube hardware study into results/qube/"),
-    "designs": ("bench.designs", "the Lipschitz designs study into results/designs/"),
-    "estimate": ("bench.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
-    "lipschitz": ("bench.lipschitz", "certify a saved network (weights.npz)"),
-    "plot": ("bench.plot", "figures from a results folder"),
-    "report": ("bench.report", "write a reproduction's REPORT.md from its tables"),
-    "results": ("bench.results", "inspect or compact a runs.csv"),
-    "checks": ("bench.checks", "the identified models' checks against the recordings"),
-    "configdoc": ("bench.configdoc", "write the configuration reference"),
-    "tune-kalman": ("bench.tune_kalman", "tune the Kalman filters' process noise"),
+    "paper": ("bench.studies.paper", "reproduce the paper's case study into results/paper/"),
+    "qube": ("bench.studies.qube", "the Qube hardware study into results/qube/"),
+    "designs": ("bench.studies.designs", "the Lipschitz designs study into results/designs/"),
+    "estimate": ("bench.pipeline.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
+    "lipschitz": ("bench.certificates.lipsdp", "certify a saved network (weights.npz)"),
+    "plot": ("bench.studies.plot", "figures from a results folder"),
+    "report": ("bench.studies.report", "write a reproduction's REPORT.md from its tables"),
+    "results": ("bench.store.results", "inspect or compact a runs.csv"),
+    "checks": ("systems.checks", "the identified models' checks against the recordings"),
+    "configdoc": ("bench.config.reference", "write the configuration reference"),
+    "tune-kalman": ("bench.studies.tune_kalman", "tune the Kalman filters' process noise"),
 }
 
 

@@ -19,14 +19,13 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import ConfigAttributeError
 
-import bench.schema  # noqa: F401 - registers the structured-config schema
-from bench.config import ConfigError, RunSpec, resolve
-from bench.identity import run_id
-from bench.registry import CONF_DIR, options, searchpath_from_argv
-from bench.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
+import bench.config.schema  # noqa: F401 - registers the structured-config schema
+from bench.config.identity import run_id
+from bench.config.registry import CONF_DIR, options, searchpath_from_argv
+from bench.config.spec import ConfigError, RunSpec, hydra_error_line, resolve
 from bench.stages import stage
+from bench.store.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
 
 GROUPS = ("system", "method", "train")
 BY_ID = "by_id"
@@ -54,7 +53,7 @@ def _short(v: Any) -> str:
 
 def swept_keys(overrides: list[str]) -> list[str]:
     """The row columns that a job's sweep overrides set (``method.q=1e-4`` -> ``method.q``)."""
-    from bench.pipeline import LEGACY_COLUMNS
+    from bench.pipeline.execute import LEGACY_COLUMNS
 
     keys = []
     for o in overrides:
@@ -112,7 +111,7 @@ def run_task(cfg: DictConfig) -> float:
         return done[rid]
     import torch  # here: a sweep checks its configs and starts its simulations before torch's import
 
-    from bench.pipeline import base_row, execute
+    from bench.pipeline.execute import base_row, execute
 
     torch.set_num_threads(spec.run.threads)
     np.seterr(all="ignore")
@@ -189,22 +188,6 @@ def check_group_choices(argv: list[str]) -> None:
                     print(f"error: {key}: must be one of {', '.join(allowed)}; got {choice!r}",
                           file=sys.stderr)
                     sys.exit(2)
-
-
-def hydra_error_line(exc: BaseException) -> str:
-    """One line from a Hydra/OmegaConf composition error, naming the key."""
-    cause = exc.__cause__ or exc
-    key = getattr(cause, "full_key", None)
-    first = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
-    if key:
-        if isinstance(cause, ConfigAttributeError):
-            return f"{key}: unknown key"
-        return f"{key}: {first}"
-    text = " ".join(str(exc).split())
-    if text.startswith("Could not override '"):
-        key = text[len("Could not override '"):].split("'", 1)[0]
-        return f"{key}: unknown key"
-    return text
 
 
 def validate_argv(argv: list[str]) -> None:

@@ -1,4 +1,4 @@
-"""Stage timers for ``bench.perf``'s profile of a sweep: where a sweep's time goes.
+"""Stage timers for ``benchmarks.perf``'s profile of a sweep: where a sweep's time goes.
 
 With ``KKL_PROFILE=PATH`` in the environment, every timed block appends one JSON line
 ``{"stage": NAME, "seconds": S, "pid": PID, "end": UNIX_TIME}`` to PATH (processes of a sweep append to the same

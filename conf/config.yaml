@@ -2,8 +2,8 @@
 # Wang-Manchester observer at gamma = 10, trained noiselessly.
 #
 # Every key's default lives in one config record (bench/records.py): the top-level keys in
-# bench.config.RunConfig, train.* in bench.train.TrainConfig, data.* in bench.data.DataConfig,
-# kkl.* in bench.kkl.KKLConfig, system.params.* in the System class that system._target_ names,
+# bench.config.spec.RunConfig, train.* in bench.training.train.TrainConfig, data.* in bench.data.datasets.DataConfig,
+# kkl.* in bench.data.kkl.KKLConfig, system.params.* in the System class that system._target_ names,
 # method.* in the MethodConfig that method._target_ names. docs/configuration.md lists them all.
 defaults:
   - config_schema

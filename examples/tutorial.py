@@ -68,7 +68,7 @@ print(bench_run("-m", "hydra/launcher=batched", "method=wm", "gamma=1,10,100", "
 # `groupby` answers the sweep.
 
 # %%
-from bench.results import load  # noqa: E402
+from bench.store.results import load  # noqa: E402
 
 df = load(WORK)
 table = df[df.method == "wm"].groupby("gamma")[["train_mse", "val_mse", "lip_sdp", "test_rmse"]].mean()
@@ -104,8 +104,8 @@ print(f"wrote {WORK / 'val_loss_vs_gamma.png'}")
 # float64 with the solver's multipliers before it is reported) and an empirical lower bound.
 
 # %%
-from bench.lipschitz import certify  # noqa: E402
-from methods.relu_net import load_weights  # noqa: E402
+from bench.certificates.lipsdp import certify  # noqa: E402
+from bench.training.relu_net import load_weights  # noqa: E402
 
 best = df[df.method == "wm"].sort_values("val_mse").iloc[0]
 cert = certify(load_weights(WORK / "by_id" / best.run_id / "weights.npz"))

@@ -1,6 +1,6 @@
 """The Observer interface every method obeys, and the shared machinery of the neural KKL methods.
 
-An observer is fitted on a :class:`bench.data.Dataset` and then estimates a state sequence from a
+An observer is fitted on a :class:`bench.data.datasets.Dataset` and then estimates a state sequence from a
 measured output sequence: ``estimate(t, y) -> x_hat`` with ``y (batch, T)`` (``(batch, T, p)``
 for p outputs), the time stamps ``t (T,)`` or ``(batch, T)`` (the grid of step dt, or a
 recording's own, not uniform) and ``x_hat (batch, T, n)``. KKL methods filter y to z with the configured (A, B) (started at z = 0)
@@ -16,19 +16,19 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from bench.data import STREAM_BATCHES, STREAM_INIT, Dataset, stream
-from bench.kkl import KKLFilter
+from bench.data.datasets import STREAM_BATCHES, STREAM_INIT, Dataset, stream
+from bench.data.kkl import KKLFilter
 from bench.records import ConfigError, Record, setting
 from bench.stages import stage
-from bench.train_config import TrainConfig
+from bench.training.config import TrainConfig
 from systems.base import System
 
 if TYPE_CHECKING:
     import torch
 
-    from bench.train import StackModel
+    from bench.training.train import StackModel
 
-# torch, the training (bench.train) and the networks (methods.relu_net) are imported where they
+# torch, the training (bench.training.train) and the networks (bench.training.relu_net) are imported where they
 # are used: the records here are what a run's config is checked with, before torch is imported.
 
 
@@ -116,14 +116,14 @@ class Observer(ABC):
         """Write the trained model into the run directory (default: ``weights.npz`` if the
         observer has ``weights``, a plain ReLU network)."""
         if getattr(self, "weights", None) is not None:
-            from methods.relu_net import save_weights
+            from bench.training.relu_net import save_weights
 
             save_weights(run_dir / "weights.npz", self.weights)
 
     def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
         """The logarithms of multipliers T_l (one vector per hidden layer) that the trained
         network's own structure proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for
-        ``bench.lipschitz`` to verify as one more candidate beside the SDP's (logarithms, so that
+        ``bench.certificates.lipsdp`` to verify as one more candidate beside the SDP's (logarithms, so that
         badly scaled layers do not overflow them); None (the default) where there are none."""
         return None
 
@@ -138,7 +138,7 @@ class Observer(ABC):
         path = run_dir / "weights.npz"
         if not path.exists():
             raise FileNotFoundError(f"{run_dir}: no weights.npz for {self.name or type(self).__name__}")
-        from methods.relu_net import load_weights
+        from bench.training.relu_net import load_weights
 
         self.weights = load_weights(path)
 
@@ -190,14 +190,14 @@ class NeuralKKLObserver(Observer):
     def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self.weights is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
-        from methods.relu_net import numpy_forward
+        from bench.training.relu_net import numpy_forward
 
         return numpy_forward(self.kkl.filter(y, t=t), self.weights)
 
     def save(self, run_dir: Path) -> None:
         import torch
 
-        from methods.relu_net import save_weights
+        from bench.training.relu_net import save_weights
 
         assert self.weights is not None
         save_weights(run_dir / "weights.npz", self.weights)
@@ -238,8 +238,8 @@ def fit_together(
     and minibatch order."""
     import torch
 
-    from bench.train import train_stack
-    from methods.relu_net import Weights, numpy_forward
+    from bench.training.relu_net import Weights, numpy_forward
+    from bench.training.train import train_stack
 
     cls = type(members[0])
     if any(type(m) is not cls or m.hidden != members[0].hidden for m in members):

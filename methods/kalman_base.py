@@ -21,10 +21,10 @@ from typing import Any, ClassVar
 import numpy as np
 import yaml
 
-from bench.data import Dataset
-from bench.kkl import KKLFilter, recorded_steps
+from bench.data.datasets import Dataset
+from bench.data.kkl import KKLFilter, recorded_steps
 from bench.records import ConfigError, at_least, nonneg, positive, setting
-from bench.registry import CONF_DIR
+from bench.store.paths import conf_dir
 from methods.base import FitReport, MethodConfig, Observer
 from systems.base import System
 
@@ -60,7 +60,7 @@ class KalmanConfig(MethodConfig):
                     p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model)
 
 
-TUNING_FILE = CONF_DIR / "tuning" / "kalman.yaml"
+TUNING_FILE = conf_dir() / "tuning" / "kalman.yaml"
 
 
 @functools.lru_cache(maxsize=4)

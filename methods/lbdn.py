@@ -18,8 +18,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from bench.train import StackModel, zero_failed
-from methods.relu_net import Weights, mse_and_grads
+from bench.training.relu_net import Weights, mse_and_grads
+from bench.training.train import StackModel, zero_failed
 
 SQRT2 = math.sqrt(2.0)
 
@@ -247,7 +247,7 @@ def structural_log_multipliers(gamma: float, ss: list[np.ndarray]) -> list[np.nd
     """The logarithms of LipSDP-Neuron multipliers under which a WM network satisfies the LMI at
     rho = gamma^2: T_l = gamma Psi_l^2 for hidden layer l (Psi_l = diag(exp(s_l))), so
     log T_l = log gamma + 2 s_l (logarithms: a trained s of several hundred would overflow e^2s,
-    while bench.lipschitz's rescalings bring T back into range).
+    while bench.certificates.lipsdp's rescalings bring T back into range).
 
     Why: for one sandwich layer, with du = sqrt2 Psi^-1 N dh and dh' = sqrt2 M^T Psi dx for *any*
     dx (M M^T + N N^T = I from the Cayley transform), and v = Psi dx,
@@ -259,6 +259,6 @@ def structural_log_multipliers(gamma: float, ss: list[np.ndarray]) -> list[np.nd
 
         gamma^2 |dz|^2 - |W_L dx_L|^2 - sum_l 2 dx_l^T (gamma Psi_l^2) (W_{l-1} dx_{l-1} - dx_l) >= 0
 
-    for all (dz, dx_1, ..., dx_L): M(gamma^2, T) <= 0 in bench.lipschitz's notation. The LMI holds
-    with equality in some directions, so bench.lipschitz verifies it at a rho slightly above."""
+    for all (dz, dx_1, ..., dx_L): M(gamma^2, T) <= 0 in bench.certificates.lipsdp's notation. The LMI holds
+    with equality in some directions, so bench.certificates.lipsdp verifies it at a rho slightly above."""
     return [np.log(float(gamma)) + 2.0 * np.asarray(s, dtype=np.float64) for s in ss]

@@ -8,8 +8,8 @@ import math
 import torch
 from torch import nn
 
-from bench.train import StackModel
-from methods.relu_net import Weights
+from bench.training.relu_net import Weights
+from bench.training.train import StackModel
 
 
 class MLPStack(StackModel):

@@ -11,8 +11,8 @@ from typing import Literal
 import torch
 from torch import nn
 
-from bench.train import StackModel
-from methods.relu_net import Weights
+from bench.training.relu_net import Weights
+from bench.training.train import StackModel
 
 Normalizer = Callable[[torch.Tensor], torch.Tensor]  # (K, out, in) -> (K, out, in), ||.||_2 <= 1
 

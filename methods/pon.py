@@ -1,7 +1,7 @@
 """``pon``: the ReLU MLP trained with the product-of-spectral-norms regularizer,
 loss + lambda * prod_l ||W_l||_2 (the paper's L_S(theta), eq. 4), lambda = ``method.weight``.
 
-The largest singular values are exact (:func:`methods.relu_net.top_singular`, the numbers of
+The largest singular values are exact (:func:`bench.training.relu_net.top_singular`, the numbers of
 ``torch.linalg.matrix_norm(ord=2)``), not a power-iteration estimate; the regularizer's gradient
 is written out (:meth:`ProductOfNorms.value_and_grads`) and checked against autograd through
 ``matrix_norm``'s SVD (:func:`product_of_norms`).
@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
-from bench.kkl import KKLFilter
+from bench.data.kkl import KKLFilter
 from bench.records import nonneg
-from bench.train_config import TrainConfig
+from bench.training.config import TrainConfig
 from methods.base import BuildContext, NeuralKKLObserver, NeuralMethodConfig
 from methods.mlp import MLPObserver
 from systems.base import System
@@ -22,7 +22,7 @@ from systems.base import System
 if TYPE_CHECKING:
     import torch
 
-    from methods.relu_net import Weights
+    from bench.training.relu_net import Weights
 
 # torch is imported where it is used: the record is what a run's config is checked with, before
 # torch is imported.
@@ -54,7 +54,7 @@ class ProductOfNorms:
         the top singular triple of W_l, d/dW_l = lambda prod_{j != l} sigma_j u_l v_l^T."""
         import torch
 
-        from methods.relu_net import top_singular
+        from bench.training.relu_net import top_singular
 
         triples = [top_singular(W) for W, _ in weights]
         sigmas = torch.stack([sigma for sigma, _, _ in triples])  # (L, K)

@@ -4,7 +4,7 @@ gamma^(1/L) (L linear layers), so prod_l ||W_l||_2 = gamma exactly (Miyato et al
 torch's ``torch.nn.utils.parametrizations.spectral_norm`` estimates sigma_max by power iteration
 on one 2-D weight of one module; the suite trains stacks of networks (weights ``(K, out, in)``),
 which that parametrization would flatten into one matrix. Here sigma_max is exact in float64
-(:func:`methods.relu_net.sigma_max`: the same numbers as ``torch.linalg.matrix_norm(ord=2)``,
+(:func:`bench.training.relu_net.sigma_max`: the same numbers as ``torch.linalg.matrix_norm(ord=2)``,
 from an eigendecomposition, with the gradient u v^T), during training and in the exported
 weights alike; tests/test_designs.py checks the normalized weight against torch's
 parametrization (converged) on the same parameters.
@@ -25,7 +25,7 @@ def spectral_normalize(V: torch.Tensor) -> torch.Tensor:
     """V / sigma_max(V), batched: ``(K, out, in)``; a zero matrix stays zero."""
     import torch  # (here: the record below is checked before torch is imported)
 
-    from methods.relu_net import sigma_max
+    from bench.training.relu_net import sigma_max
 
     sigma = sigma_max(V)
     return V / torch.where(sigma > 0, sigma, 1.0).view(-1, 1, 1)

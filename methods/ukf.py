@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from bench.kkl import KKLFilter
+from bench.data.kkl import KKLFilter
 from bench.records import setting
 from methods.base import BuildContext
 from methods.kalman_base import FilterParams, KalmanConfig, KalmanObserver

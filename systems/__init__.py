@@ -1,5 +1,5 @@
 """Benchmark systems, one file per system (named by ``_target_`` in ``conf/system/NAME.yaml``;
-``bench.registry`` finds them). Nothing here lists them."""
+``bench.config.registry`` finds them). Nothing here lists them."""
 
 from systems.base import System
 

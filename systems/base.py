@@ -201,5 +201,5 @@ class RecordedSystem(System):
         return columns
 
     def to_recording(self, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The inverse of :meth:`from_recording` (``bench.estimate`` writes the device's)."""
+        """The inverse of :meth:`from_recording` (``bench.pipeline.estimate`` writes the device's)."""
         return columns

@@ -14,15 +14,15 @@ import pytest
 import yaml
 from hydra import compose, initialize_config_dir
 
-from bench.config import RunConfig, resolve
-from bench.data import DataConfig
-from bench.identity import run_id, training_id
-from bench.kkl import KKLConfig
-from bench.pipeline import LEGACY_COLUMNS, base_row
+from bench.config.identity import run_id, training_id
+from bench.config.registry import CONF_DIR, options
+from bench.config.spec import RunConfig, resolve
+from bench.data.datasets import DataConfig
+from bench.data.kkl import KKLConfig
+from bench.pipeline.execute import LEGACY_COLUMNS, base_row
 from bench.records import flatten
-from bench.registry import CONF_DIR, options
-from bench.results import load
-from bench.train import TrainConfig
+from bench.store.results import load
+from bench.training.train import TrainConfig
 from tests.conftest import FAST, ROOT
 
 METHODS = sorted(options("method"))
@@ -91,6 +91,7 @@ def test_every_setting_has_a_column(tmp_path: Path, method: str) -> None:
         assert LEGACY_COLUMNS.get(key, key) in row, key
 
 
+@pytest.mark.slow
 def test_rows_of_a_tuning_sweep_differ_in_the_swept_column(tmp_path: Path) -> None:
     res = tmp_path / "res"
     cmd = [sys.executable, "-m", "bench.run", "-m", "method=ekf", "method.q=1e-4,1e-3", "noise=1",
@@ -139,6 +140,7 @@ def _experiment_dir(tmp_path: Path, body: str) -> Path:
     return conf
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["basic", "batched"])
 def test_a_bad_value_in_an_experiment_file_stops_the_sweep_before_any_row(
         run_cli, fast_overrides, tmp_path, capsys, launcher) -> None:
@@ -150,6 +152,7 @@ def test_a_bad_value_in_an_experiment_file_stops_the_sweep_before_any_row(
     assert not (tmp_path / "res" / "runs.csv").exists()
 
 
+@pytest.mark.slow
 def test_every_job_of_a_large_sweep_is_checked(run_cli, fast_overrides, tmp_path, capsys) -> None:
     """The first bad job is the 21st of 30, after every good one: each job is composed and checked."""
     code = run_cli("-m", *fast_overrides, "gamma=1,2,-1", "seed=range(0,10)", "noise=0")
@@ -159,6 +162,7 @@ def test_every_job_of_a_large_sweep_is_checked(run_cli, fast_overrides, tmp_path
     assert not (tmp_path / "res" / "runs.csv").exists()
 
 
+@pytest.mark.slow
 def test_batched_launcher_reports_a_jobs_own_failure(tmp_path: Path) -> None:
     res = tmp_path / "res"
     base = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *FAST,
@@ -180,8 +184,9 @@ def test_batched_launcher_reports_a_jobs_own_failure(tmp_path: Path) -> None:
     assert "columns differ from this suite's" in out.stderr and "BaseException" not in out.stderr
 
 
+@pytest.mark.slow
 def test_run_directories_are_found_from_the_run_id(run_cli, fast_overrides, tmp_path, capsys) -> None:
-    from bench.lipschitz import main as lipschitz_main
+    from bench.certificates.lipsdp import main as lipschitz_main
 
     assert run_cli(*fast_overrides) == 0
     row = load(tmp_path / "res").iloc[0]
@@ -215,6 +220,7 @@ def _copy_suite(dst: Path) -> Path:
     return dst
 
 
+@pytest.mark.slow
 def test_an_edit_of_f_gives_fresh_numbers_without_any_flag(tmp_path: Path) -> None:
     """In a temporary copy of the suite: run, edit the README (nothing reruns), edit the Van der
     Pol f (uncommitted, no force, cache on): the run reruns with new trajectories."""
@@ -248,7 +254,7 @@ def test_an_edit_of_f_gives_fresh_numbers_without_any_flag(tmp_path: Path) -> No
 
 
 def test_the_configuration_page_is_current() -> None:
-    from bench.configdoc import OUT, page
+    from bench.config.reference import OUT, page
 
     assert (ROOT / OUT).read_text() == page(), "run python -m bench.configdoc"
 
@@ -267,8 +273,9 @@ def test_run_yaml_is_what_omegaconf_writes(tmp_path, overrides) -> None:
     assert (tmp_path / "a.yaml").read_bytes() == (tmp_path / "b.yaml").read_bytes()
 
 
+@pytest.mark.slow
 def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> None:
-    """bench.identity keeps each file's digest and imports on disk, by the hash of its bytes: a
+    """bench.store.identity keeps each file's digest and imports on disk, by the hash of its bytes: a
     second process reads them and gets the same source hash; a corrupt cache is ignored; an edit
     of a file's code gives a new hash with the cache in place (the entry is the old bytes')."""
     import os
@@ -276,8 +283,8 @@ def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> No
     mod = tmp_path / "mods"
     mod.mkdir()
     (mod / "usermod.py").write_text("import json\n\n\ndef f(x):\n    return 2 * x\n")
-    script = ("import sys; from bench.identity import source_hash, _NEW; "
-              "print(source_hash(['usermod', 'bench.simulate']), len(_NEW))")
+    script = ("import sys; from bench.store.identity import source_hash, _NEW; "
+              "print(source_hash(['usermod', 'bench.data.simulate']), len(_NEW))")
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "xdg"), "PYTHONPATH": f"{mod}:{ROOT}"}
 
     def digest() -> tuple[str, int]:
@@ -297,12 +304,12 @@ def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> No
     assert digest()[0] != first[0]
     (mod / "usermod.py").write_text("import json\n\n\ndef f(x):  # a comment\n    return 2 * x\n")
     assert digest() == first  # new bytes, the same code
-    # Entries are keyed by this Python's version and bench.identity's own code as well: one planted
+    # Entries are keyed by this Python's version and bench.store.identity's own code as well: one planted
     # under another version's key is not read; one under this key is (the cache is what is used).
     import hashlib
     import json
 
-    from bench.identity import _KEY
+    from bench.store.identity import _KEY
 
     code = hashlib.sha256((mod / "usermod.py").read_bytes()).hexdigest()
     cache.write_text(json.dumps({f"code:3.0:{_KEY.split(':')[1]}:{code}": "planted"}))
@@ -311,17 +318,18 @@ def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> No
     assert digest()[0] != first[0]
 
 
+@pytest.mark.slow
 def test_a_runs_config_is_checked_without_importing_torch() -> None:
     """bench.run and every method's record import no torch: a sweep's configs are checked and its
-    simulations started before this process imports torch (bench.sweep.import_training), which the
+    simulations started before this process imports torch (bench.sweep.batched.import_training), which the
     stacks' workers then inherit."""
     script = (
         "import sys, warnings\n"
         "import bench.run\n"
         "from hydra import compose, initialize_config_dir\n"
-        "from bench.config import resolve\n"
-        "from bench.registry import CONF_DIR, options\n"
-        "from bench.identity import run_id\n"
+        "from bench.config.spec import resolve\n"
+        "from bench.config.registry import CONF_DIR, options\n"
+        "from bench.config.identity import run_id\n"
         "warnings.simplefilter('ignore')\n"
         "with initialize_config_dir(config_dir=str(CONF_DIR), version_base='1.3'):\n"
         "    for m in options('method'):\n"

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 import torch
 
-from bench.kkl import KKLFilter
-from bench.lipschitz import certify
-from bench.train import StackModel, TrainConfig, train_stack
+from bench.certificates.lipsdp import certify
+from bench.data.kkl import KKLFilter
+from bench.training.relu_net import load_weights, numpy_forward, save_weights
+from bench.training.train import StackModel, TrainConfig, train_stack
 from methods.aol import AOLObserver, aol_normalize
 from methods.base import fit_together
 from methods.normalized_stack import NormalizedStack
 from methods.orth import OrthObserver, bjorck, orthonormalize
-from methods.relu_net import load_weights, numpy_forward, save_weights
 from methods.sn import SNObserver, spectral_normalize
 
 DESIGNS = {"sn": SNObserver, "orth": OrthObserver, "aol": AOLObserver}
@@ -32,6 +32,7 @@ def random_stack(design: str, gammas: list[float], widths: list[int], seed: int,
     return net
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("design", DESIGNS)
 @pytest.mark.parametrize("widths", [[4, 3], [4, 8, 3], [4, 8, 8, 3], [3, 16, 5, 7, 2]])
 @pytest.mark.parametrize("scale", [1e-3, 1.0, 1e3])
@@ -56,6 +57,7 @@ def test_the_bound_holds_by_construction(design: str, widths: list[int], scale: 
     assert cert.lip_lower <= cert.lip_sdp <= gammas[k] * (1 + 1e-6)
 
 
+@pytest.mark.slow
 def test_spectral_normalization_equals_torchs_parametrization() -> None:
     """torch.nn.utils.parametrizations.spectral_norm (power iteration, run to convergence) on the
     same weight gives the same normalized weight."""

@@ -11,15 +11,17 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
-from bench.designs import DESIGNS, budget_front, paired, write_report
-from bench.report import read_timings
-from bench.results import load
+from bench.store.results import load
+from bench.studies.designs import DESIGNS, budget_front, paired, write_report
+from bench.studies.study import read_timings
 from tests.conftest import ROOT
 
 SHIPPED = ROOT / "results" / "designs"
 
 
+@pytest.mark.slow
 def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
     for name in ("runs.csv", "timings.csv"):
         shutil.copy(SHIPPED / name, tmp_path / name)
@@ -55,10 +57,11 @@ def test_the_budget_front_takes_the_best_network_within_the_budget() -> None:
     assert np.isnan(budget_front(d, "sn", [0.5]).loc[0.5]).all()
 
 
+@pytest.mark.slow
 def test_the_command_runs_a_small_study(tmp_path: Path) -> None:
     small = ["gamma=1,100", "seed=0,1", "data.t_end=60", "data.m=300", "data.n_test=1", "data.t_test=30",
              "train.epochs=3"]  # these replace the experiments' own sweep lists of gamma and seed
-    res = subprocess.run([sys.executable, "-m", "bench.designs", "--results-dir", str(tmp_path / "out"),
+    res = subprocess.run([sys.executable, "-m", "bench.studies.designs", "--results-dir", str(tmp_path / "out"),
                           "--work-dir", str(tmp_path / "work"), *small],
                          cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.estimate import main
-from bench.results import load
+from bench.pipeline.estimate import main
+from bench.store.results import load
 from tests.conftest import FAST
 
 
@@ -39,6 +39,7 @@ def runs(tmp_path_factory) -> dict:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["wm", "ekf"])
 def test_estimate_reproduces_the_runs_test_rmse(runs, method, capsys, tmp_path) -> None:
     row, run_dir, csv, e = runs[method]
@@ -70,6 +71,7 @@ def _bad(tmp: Path, csv: Path, edit) -> Path:  # noqa: ANN001
     (lambda df: "", "cannot read a table"),
     (lambda df: "time,y\n", "no rows"),
 ])
+@pytest.mark.slow
 def test_bad_recordings_are_one_line(runs, tmp_path, capsys, edit, message) -> None:
     _, run_dir, csv, _ = runs["wm"]
     assert main([str(run_dir), str(_bad(tmp_path, csv, edit))]) == 2
@@ -77,11 +79,13 @@ def test_bad_recordings_are_one_line(runs, tmp_path, capsys, edit, message) -> N
     assert len(err) == 1 and err[0].startswith("error:") and message in err[0], err
 
 
+@pytest.mark.slow
 def test_a_folder_that_is_not_a_run(runs, tmp_path, capsys) -> None:
     assert main([str(tmp_path), str(runs["wm"][2])]) == 2
     assert "not a run directory" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_time_steps_need_not_be_uniform(runs, tmp_path, capsys) -> None:
     """Every second row (steps of 2 dt) is filtered over its own steps, not refused."""
     _, run_dir, csv, _ = runs["wm"]

@@ -8,8 +8,8 @@ import itertools
 import numpy as np
 import pytest
 
-from bench.exact_lipschitz import chebyshev, chebyshev_scipy, exact_lipschitz
-from bench.lipschitz import LipschitzConfig, certify, jacobian_norms
+from bench.certificates.exact import chebyshev, chebyshev_scipy, exact_lipschitz
+from bench.certificates.lipsdp import LipschitzConfig, certify, jacobian_norms
 
 
 def _net(rng: np.random.Generator, sizes: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -62,6 +62,7 @@ def test_a_thin_region_far_from_every_sample() -> None:
 
 @pytest.mark.parametrize("sizes,seed", [([2, 4, 4, 2], 0), ([3, 5, 3, 1], 1), ([2, 3, 3, 3, 2], 2),
                                         ([4, 8, 3], 3), ([1, 6, 2], 4), ([3, 6, 5, 2], 5)])
+@pytest.mark.slow
 def test_random_tiny_nets_against_brute_force_and_sampling(sizes: list[int], seed: int) -> None:
     net = _net(np.random.default_rng(seed), sizes)
     res = exact_lipschitz(net)
@@ -95,6 +96,7 @@ def test_limits_leave_it_empty() -> None:
     assert late.status == "time limit" and late.value is None
 
 
+@pytest.mark.slow
 def test_inside_the_certified_bracket() -> None:
     rng = np.random.default_rng(7)
     for _ in range(3):

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from bench.config import resolve
-from bench.data import dataset_for
-from bench.registry import CONF_DIR
+from bench.config.registry import CONF_DIR
+from bench.config.spec import resolve
+from bench.pipeline.data import dataset_for
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("system", ["lorenz", "vanderpol", "rossler"])
 @pytest.mark.parametrize("method", ["ekf", "ukf"])
 def test_batched_filters_equal_filterpy(tmp_path, system: str, method: str) -> None:
@@ -29,6 +30,7 @@ def test_batched_filters_equal_filterpy(tmp_path, system: str, method: str) -> N
     np.testing.assert_allclose(batched, reference, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["ekf", "ukf"])
 def test_filters_in_lockstep_equal_each_run_alone(tmp_path, method: str) -> None:
     """estimate_together: the filters of runs with other seeds (x0, P0), test noises (R) and q,
@@ -105,7 +107,7 @@ def test_a_diverged_filter_says_so(tmp_path) -> None:
 def test_the_tuning_picks_the_lowest_mean_loss_among_q_that_never_diverged() -> None:
     import pandas as pd
 
-    from bench.tune_kalman import SEEDS, choose
+    from bench.studies.tune_kalman import SEEDS, choose
 
     rows = []
     for q, losses, diverged in ((1e-4, (0.5, 0.7), False), (1e-3, (0.2, 0.3), False), (1e-2, (0.01, 0.01), True)):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bench.kkl import KKLError, KKLFilter, check_pair, h2_norm
+from bench.data.kkl import KKLError, KKLFilter, check_pair, h2_norm
 
 A = -np.diag([8.0, 4.0, 2.0, 1.0])
 B = np.ones(4)

@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from bench.bound import delta_term, generalization_bound, immersion_lipschitz
-from bench.lipschitz import (
+from bench.certificates.bound import delta_term, generalization_bound, immersion_lipschitz
+from bench.certificates.lipsdp import (
     barrier_multipliers,
     certify,
     exact_rho,
@@ -20,7 +20,7 @@ from bench.lipschitz import (
     product_of_norms,
     verified_sqrt_rho,
 )
-from methods.relu_net import numpy_forward, save_weights
+from bench.training.relu_net import numpy_forward, save_weights
 from tests.conftest import ROOT
 
 
@@ -47,6 +47,7 @@ def max_over_activation_patterns(weights) -> float:
 
 @pytest.mark.parametrize("widths, seed", [([4, 8, 8, 2], 0), ([4, 8, 8, 2], 1), ([4, 6, 5, 2], 2),
                                           ([4, 8, 2], 3), ([3, 5, 4, 3, 1], 4)])
+@pytest.mark.slow
 def test_lipsdp_is_sound_and_tighter_than_product(widths: list[int], seed: int) -> None:
     weights = random_net(widths, seed)
     exact_upper = max_over_activation_patterns(weights)
@@ -84,6 +85,7 @@ def test_barrier_method_matches_the_cvxpy_solution() -> None:
     assert via_barrier == pytest.approx(via_cvxpy, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_verification_rejects_bad_multipliers_and_chain_survives_a_failing_solver() -> None:
     weights = random_net([4, 8, 8, 3], 9)
     Ws = [W / np.linalg.norm(W, 2) for W, _ in weights]
@@ -119,10 +121,11 @@ def test_immersion_lipschitz_and_bound_terms() -> None:
         pytest.approx(0.1 + 21.0**2 * d1)
 
 
+@pytest.mark.slow
 def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
     weights = random_net([4, 8, 8, 3], 11)
     save_weights(tmp_path / "weights.npz", weights)
-    out = subprocess.run([sys.executable, "-m", "bench.lipschitz", str(tmp_path / "weights.npz")],
+    out = subprocess.run([sys.executable, "-m", "bench.certificates.lipsdp", str(tmp_path / "weights.npz")],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "lip_pon=" in out.stdout and "lip_sdp=" in out.stdout and "lip_lower=" in out.stdout
@@ -130,7 +133,7 @@ def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
     (tmp_path / "bad.npz").write_text("not a zip")
     np.savez(tmp_path / "partial.npz", W0=np.ones((2, 2)))
     for name in ("missing.npz", "bad.npz", "partial.npz"):
-        bad = subprocess.run([sys.executable, "-m", "bench.lipschitz", str(tmp_path / name)],
+        bad = subprocess.run([sys.executable, "-m", "bench.certificates.lipsdp", str(tmp_path / name)],
                              cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
         assert bad.stderr.startswith("error:")
@@ -139,7 +142,7 @@ def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
 def test_lower_bounds_of_a_stack_equal_each_networks_own() -> None:
     """The stacked ascent gives each network the value it gets alone (its own points, seed and
     step size), and every value is a valid lower bound (at most the product of norms)."""
-    from bench.lipschitz import lower_bounds, product_of_norms
+    from bench.certificates.lipsdp import lower_bounds, product_of_norms
 
     rng = np.random.default_rng(3)
     nets = [[(rng.standard_normal((8, 4)) * s, rng.standard_normal(8)), (rng.standard_normal((3, 8)), rng.standard_normal(3))]
@@ -154,7 +157,7 @@ def test_lower_bounds_of_a_stack_equal_each_networks_own() -> None:
 def test_the_corrected_bound_dominates_the_printed_one_term_by_term() -> None:
     """Delta_c >= Delta for any inputs, equal when there is no noise and no transient (both then
     reduce to the Hoeffding term), and the Markov term is (2 / alpha)(1 - alpha / 2) times larger."""
-    from bench.bound import delta_term, delta_term_corrected
+    from bench.certificates.bound import delta_term, delta_term_corrected
 
     rng = np.random.default_rng(0)
     for _ in range(200):
@@ -170,7 +173,7 @@ def test_the_corrected_bound_dominates_the_printed_one_term_by_term() -> None:
 def test_rebalancing_keeps_the_function_exactly_and_balances_the_neurons() -> None:
     """A network whose neurons are rescaled by e^(+-20) (incoming times t, outgoing over t: the same
     function, as a WM network's Psi = e^s does) is certified as tightly as the plain one."""
-    from bench.lipschitz import rebalance
+    from bench.certificates.lipsdp import rebalance
 
     rng = np.random.default_rng(5)
     plain = [(rng.standard_normal((8, 4)), rng.standard_normal(8)), (rng.standard_normal((8, 8)), rng.standard_normal(8)),
@@ -192,6 +195,7 @@ def test_rebalancing_keeps_the_function_exactly_and_balances_the_neurons() -> No
     assert lower_bound(scaled, z) <= value
 
 
+@pytest.mark.slow
 def test_badly_scaled_wm_networks_keep_their_certificate_within_gamma(tmp_path) -> None:
     """The paper's protocol at sigma = 10, gamma = 1000 trains wm networks whose sandwich layers
     have |s| of 15-20 (Psi = e^s); their lip_sdp stays within gamma (it reached 4.4e7 and 1.2e5
@@ -199,7 +203,7 @@ def test_badly_scaled_wm_networks_keep_their_certificate_within_gamma(tmp_path) 
     import subprocess
     import sys
 
-    from bench.results import load
+    from bench.store.results import load
     from tests.conftest import ROOT
 
     res = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "train=paper",

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from bench.checks import assert_f_batches, assert_jacobian_matches
-from bench.config import resolve
-from bench.identity import run_id
-from bench.pipeline import base_row, execute
-from bench.registry import CONF_DIR, get_system, options
-from bench.results import COLUMNS, is_setting_column
+from bench.config.identity import run_id
+from bench.config.registry import CONF_DIR, get_system, options
+from bench.config.spec import resolve
+from bench.pipeline.execute import base_row, execute
+from bench.store.results import COLUMNS, is_setting_column
+from systems.checks import assert_f_batches, assert_jacobian_matches
 
 SYSTEMS = sorted(s for s in options("system") if s != "qube")  # the recorded one: tests/test_qube.py
 
@@ -54,6 +54,7 @@ def test_the_jacobian_check_catches_a_wrong_jacobian() -> None:
         assert_jacobian_matches(Wrong())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("system", SYSTEMS)
 @pytest.mark.parametrize("method", ["mlp", "wm", "pon", "sn", "orth", "aol", "ekf", "ukf"])
 def test_every_method_runs_on_every_system(tmp_path: Path, system: str, method: str) -> None:
@@ -87,6 +88,7 @@ def lorenz_noise_1(tmp_path_factory) -> dict[str, dict]:
             for m in ("ekf", "ukf", "mlp", "wm", "pon")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["ekf", "ukf", "mlp", "wm", "pon"])
 def test_every_observer_beats_the_trivial_predictor(lorenz_noise_1, method: str) -> None:
     row = lorenz_noise_1[method]
@@ -100,6 +102,7 @@ def test_pon_weight_shrinks_the_product_of_norms(tmp_path: Path) -> None:
     assert heavy["lip_pon"] < light["lip_pon"]
 
 
+@pytest.mark.slow
 def test_ekf_with_a_wrong_model_does_worse(tmp_path: Path) -> None:
     base = ["method=ekf", "noise=1", "data.t_end=60", "data.n_test=2", "data.t_test=60"]
     true = run(tmp_path / "a", *base)
@@ -114,8 +117,8 @@ def test_scale_states_trains_on_standardized_states_and_saves_physical_units(tmp
     physical units; for wm the certified constant is at most gamma times the largest spread."""
     from dataclasses import replace
 
-    from bench.data import dataset_for
-    from bench.lipschitz import certify
+    from bench.certificates.lipsdp import certify
+    from bench.pipeline.data import dataset_for
     from methods.base import fit_together
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
@@ -135,7 +138,7 @@ def test_scale_states_trains_on_standardized_states_and_saves_physical_units(tmp
         assert np.allclose(A, B, rtol=1e-7, atol=1e-9) and np.allclose(a, c, rtol=1e-7, atol=1e-9)
     x_hat = scaled.estimate(None, data.y_test)
     assert x_hat.shape == data.x_test.shape
-    from methods.relu_net import numpy_forward
+    from bench.training.relu_net import numpy_forward
 
     physical = np.mean(np.sum((numpy_forward(data.z_train, scaled.weights) - data.x_train) ** 2, -1))
     assert report.train_mse == pytest.approx(physical, rel=1e-12)
@@ -147,7 +150,7 @@ def test_scale_states_trains_on_standardized_states_and_saves_physical_units(tmp
 def test_sigma_max_is_the_spectral_norm_with_its_gradient() -> None:
     import torch
 
-    from methods.relu_net import sigma_max
+    from bench.training.relu_net import sigma_max
 
     gen = torch.Generator().manual_seed(0)
     for shape in ((5, 8, 4), (5, 3, 8), (5, 8, 8)):
@@ -166,7 +169,7 @@ def test_the_training_steps_gradients_equal_autograd_through_everything(stack_of
     gradients of autograd through the whole objective, and the same loss and objective."""
     import torch
 
-    from bench.train import per_network_mse
+    from bench.training.train import per_network_mse
     from methods.lbdn import WangManchesterStack
     from methods.mlp_stack import MLPStack
     from methods.normalized_stack import NormalizedStack

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from bench.results import load
+from bench.store.results import load
 from tests.conftest import ROOT
 
 SMOKE = ["+experiment=smoke", "train.epochs=2", "lipschitz.exact=false", "seed=0", "results_dir=res"]
@@ -42,7 +42,7 @@ def test_a_wheel_outside_the_checkout_runs_and_hashes_its_own_code(tmp_path: Pat
         wheel = _build_wheel(src, tmp_path / dist)
         subprocess.run([python, "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", str(wheel)],
                        check=True, capture_output=True, timeout=300, env=env)
-        where = subprocess.run([python, "-c", "import bench, conf, bench.registry as r; print(bench.__file__, r.CONF_DIR)"],
+        where = subprocess.run([python, "-c", "import bench, conf, bench.config.registry as r; print(bench.__file__, r.CONF_DIR)"],
                                cwd=work, capture_output=True, text=True, env=env, check=True).stdout.split()
         assert all(str(venv) in p for p in where), where  # the wheel's code and configs, not the checkout's
         out = subprocess.run([str(venv / "bin" / "kkl-bench"), "run", *SMOKE], cwd=work, capture_output=True,

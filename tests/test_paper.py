@@ -10,15 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from bench.plot import FIGURES, PROTOCOLS, plot_all
-from bench.report import claims
-from bench.results import load
+from bench.store.results import load
+from bench.studies.plot import FIGURES, PROTOCOLS, plot_all
+from bench.studies.report import claims
 from tests.conftest import ROOT
 
 SHIPPED = ROOT / "results" / "paper"
 TABLES = ["runs.csv", "sample.csv", "trajectories.csv"]
 
 
+@pytest.mark.slow
 def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
     for name in TABLES:
         shutil.copy(SHIPPED / name, tmp_path / name)
@@ -34,6 +35,7 @@ def test_figures_regenerate_from_the_shipped_csvs(tmp_path: Path) -> None:
         assert p.read_bytes() == (SHIPPED / p.name).read_bytes(), f"{p.name} differs"
 
 
+@pytest.mark.slow
 def test_a_part_of_the_reproduction_draws_its_own_figures(tmp_path: Path) -> None:
     """``--only`` a part (here Figs. 1 and 2 under Adam): the figures of its rows, and no
     Fig. 7, whose exact constants are the Fig. 2 networks' (fig1 has one, fig2 none)."""
@@ -46,8 +48,10 @@ def test_a_part_of_the_reproduction_draws_its_own_figures(tmp_path: Path) -> Non
     assert not any(n.startswith("fig_7") for n in names)
 
 
+@pytest.mark.slow
 def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
-    from bench.report import read_timings, write_report
+    from bench.studies.report import write_report
+    from bench.studies.study import read_timings
 
     for name in ("runs.csv", "timings.csv", "sample.csv"):  # sample.csv: lip_T's growth with m
         shutil.copy(SHIPPED / name, tmp_path / name)
@@ -55,6 +59,7 @@ def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: 
     assert path.read_bytes() == (SHIPPED / "REPORT.md").read_bytes()
 
 
+@pytest.mark.slow
 def test_shipped_table_and_report_agree() -> None:
     df = load(SHIPPED / "runs.csv")
     assert {"train.lr", "data.m", "kkl.A", "system.params.rho", "method.q", "rmse_x1"} <= set(df.columns)
@@ -69,6 +74,7 @@ def test_shipped_table_and_report_agree() -> None:
         assert f"| {claim} | " in report and f"| {measured} | {verdict} |" in report
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["submitit_local", "local_parallel"])
 def test_cluster_launcher_runs_a_sweep(tmp_path: Path, launcher: str) -> None:
     res = tmp_path / "res"
@@ -80,10 +86,11 @@ def test_cluster_launcher_runs_a_sweep(tmp_path: Path, launcher: str) -> None:
     assert len(df) == 4 and set(df.status) == {"ok"} and df.run_id.is_unique
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [["gamma=-1", "--only", "fig1"], ["--only", "fig9"]])
 def test_paper_stops_at_a_bad_input(tmp_path: Path, args: list[str]) -> None:
     """A bad override or experiment: a one-line error, exit code 2, no row and no report."""
-    out = subprocess.run([sys.executable, "-m", "bench.paper", "--work-dir", str(tmp_path / "work"),
+    out = subprocess.run([sys.executable, "-m", "bench.studies.paper", "--work-dir", str(tmp_path / "work"),
                           "--results-dir", str(tmp_path / "res"), *args], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
@@ -106,7 +113,7 @@ def test_shipped_filters_beat_the_constant_predictor_or_are_reported_diverged() 
 def test_the_best_gamma_rule_says_reproduced_undecided_or_not() -> None:
     import pandas as pd
 
-    from bench.report import best_gamma_verdict
+    from bench.studies.report import best_gamma_verdict
 
     rows = []
     for seed in range(5):
@@ -143,8 +150,8 @@ def test_a_rerun_that_changes_only_bookkeeping_keeps_the_table(tmp_path: Path) -
     creation time and commit: the study's table (and so its timings) stays as it was."""
     import pandas as pd
 
-    from bench.paper import write_table
-    from bench.results import header_for
+    from bench.store.results import header_for
+    from bench.studies.study import write_table
 
     df = pd.DataFrame({"run_id": ["a", "b"], "status": ["ok", "failed:fit"], "test_rmse": [0.5, None],
                        "created": ["2026-01-01", "2026-01-01"], "code_version": ["0.1.0+g1", "0.1.0+g1"]})

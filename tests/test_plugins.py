@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from bench.registry import options
-from bench.results import ResultsFormatError, append_row, load
+from bench.config.registry import options
+from bench.store.results import ResultsFormatError, append_row, load
 from tests.conftest import FAST, ROOT
 
 EXAMPLES = ROOT / "examples"
@@ -41,7 +41,7 @@ def test_the_example_plugins_are_short_and_checked(user_folder: Path) -> None:
     try:
         from pendulum import Pendulum
 
-        from bench.checks import assert_f_batches, assert_jacobian_matches
+        from systems.checks import assert_f_batches, assert_jacobian_matches
 
         assert_f_batches(Pendulum())
         assert_jacobian_matches(Pendulum())
@@ -51,6 +51,7 @@ def test_the_example_plugins_are_short_and_checked(user_folder: Path) -> None:
         assert len((user_folder / name).read_text().splitlines()) < 40, name
 
 
+@pytest.mark.slow
 def test_every_builtin_method_runs_on_the_users_system(user_folder: Path, tmp_path: Path) -> None:
     res = tmp_path / "res"
     out = _cli(user_folder, tmp_path, "-m", "hydra/launcher=batched", "system=pendulum",
@@ -62,6 +63,7 @@ def test_every_builtin_method_runs_on_the_users_system(user_folder: Path, tmp_pa
     assert (df.test_rmse < df.trivial_rmse).all(), df[["method", "test_rmse", "trivial_rmse"]]
 
 
+@pytest.mark.slow
 def test_the_users_observer_runs_on_a_builtin_system(user_folder: Path, tmp_path: Path) -> None:
     res = tmp_path / "res"
     out = _cli(user_folder, tmp_path, "system=vanderpol", "method=linear_kkl", "method.ridge=1e-4",
@@ -73,6 +75,7 @@ def test_the_users_observer_runs_on_a_builtin_system(user_folder: Path, tmp_path
     assert row.lip_sdp == pytest.approx(row.lip_pon) and row.lip_lower <= row.lip_sdp * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_unknown_choices_name_the_users_options_too(user_folder: Path, tmp_path: Path) -> None:
     out = _cli(user_folder, tmp_path, "system=nosuch")
     assert out.returncode == 2
@@ -82,6 +85,7 @@ def test_unknown_choices_name_the_users_options_too(user_folder: Path, tmp_path:
     assert out.returncode == 2 and "linear_kkl" in out.stderr and "wm" in out.stderr
 
 
+@pytest.mark.slow
 def test_ekf_on_a_system_without_jacobian_says_so(user_folder: Path, tmp_path: Path) -> None:
     source = (user_folder / "pendulum.py").read_text()
     start, end = source.index("    def jacobian"), source.index("    def h(")
@@ -96,6 +100,7 @@ def test_ekf_on_a_system_without_jacobian_says_so(user_folder: Path, tmp_path: P
     assert out.returncode == 0, out.stderr
 
 
+@pytest.mark.slow
 def test_a_module_that_is_not_importable_is_one_line(tmp_path: Path) -> None:
     conf = tmp_path / "conf" / "system"
     conf.mkdir(parents=True)
@@ -105,6 +110,7 @@ def test_a_module_that_is_not_importable_is_one_line(tmp_path: Path) -> None:
     assert out.stderr.strip().startswith("error: system._target_: cannot import 'ghostmodule'")
 
 
+@pytest.mark.slow
 def test_the_nz_warning_is_silenced_the_standard_way(tmp_path: Path) -> None:
     base = [sys.executable, "-m", "bench.run", *FAST, "method=mlp", "train.epochs=1",
             f"results_dir={tmp_path / 'r'}", f"hydra.run.dir={tmp_path / 'run'}"]
@@ -148,6 +154,7 @@ class _Payload:
 MARKER = Path("/tmp") / f"kkl-bench-pickle-ran-{os.getpid()}"
 
 
+@pytest.mark.slow
 def test_a_pickled_cache_entry_is_refused_and_recomputed(run_cli, fast_overrides, tmp_path) -> None:
     import json
 
@@ -166,6 +173,7 @@ def test_a_pickled_cache_entry_is_refused_and_recomputed(run_cli, fast_overrides
     torch.load(Path(row.run_dir) / "model.pt", weights_only=True)
 
 
+@pytest.mark.slow
 def test_the_tutorial_runs(tmp_path: Path) -> None:
     import jupytext
 

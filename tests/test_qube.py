@@ -1,5 +1,5 @@
 """The recorded QUBE-Servo 2: its shipped recordings, its model, the filter on recorded time
-stamps, every method on it, and ``bench.estimate`` on a test recording."""
+stamps, every method on it, and ``bench.pipeline.estimate`` on a test recording."""
 
 from __future__ import annotations
 
@@ -14,13 +14,13 @@ import pytest
 from hydra import compose, initialize_config_dir
 from scipy.integrate import odeint
 
-from bench.checks import jacobian_error
-from bench.config import resolve
-from bench.data import dataset_for
-from bench.estimate import main as estimate_main
-from bench.kkl import KKLFilter
-from bench.registry import CONF_DIR
-from bench.results import load
+from bench.config.registry import CONF_DIR
+from bench.config.spec import resolve
+from bench.data.kkl import KKLFilter
+from bench.pipeline.data import dataset_for
+from bench.pipeline.estimate import main as estimate_main
+from bench.store.results import load
+from systems.checks import jacobian_error
 from systems.qube import COLUMNS, RECORDINGS, Qube
 from tests.conftest import ROOT
 
@@ -86,6 +86,7 @@ def _run(tmp_path, *args: str) -> subprocess.CompletedProcess:
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_every_method_runs_on_the_recordings(tmp_path) -> None:
     res = _run(tmp_path, "-m", "hydra/launcher=batched", "method=wm,mlp,pon,sn,orth,aol,ekf,ukf")
     assert res.returncode == 0, res.stderr[-2000:]
@@ -108,6 +109,7 @@ def test_every_method_runs_on_the_recordings(tmp_path) -> None:
     assert len(bounded) == 4 and (bounded.lip_sdp <= c * bounded.gamma * (1 + 1e-6)).all()
 
 
+@pytest.mark.slow
 def test_other_outputs_and_training_on_the_model(tmp_path) -> None:
     res = _run(tmp_path, "-m", "method=mlp,ekf", "system.output=both,alpha")
     assert res.returncode == 0, res.stderr[-2000:]
@@ -130,6 +132,7 @@ def test_other_outputs_and_training_on_the_model(tmp_path) -> None:
     (["system.output=beta"], "system.output"),
     (["system=lorenz", "data.train_files=[1]"], "data.train_files: only for recorded systems"),
 ])
+@pytest.mark.slow
 def test_bad_recording_keys_are_one_line(tmp_path, args, message) -> None:
     res = _run(tmp_path, *args)
     lines = res.stderr.strip().splitlines()
@@ -137,6 +140,7 @@ def test_bad_recording_keys_are_one_line(tmp_path, args, message) -> None:
     assert not (tmp_path / "runs.csv").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["mlp", "ekf"])
 def test_estimate_reproduces_the_test_rmse_on_a_recording(tmp_path, method, capsys) -> None:
     assert _run(tmp_path, f"method={method}").returncode == 0
@@ -158,7 +162,7 @@ def test_the_shipped_study_reaches_its_alpha_target() -> None:
     """results/qube/runs.csv (as `python -m bench.qube` wrote it): wm at its gamma of lowest
     validation loss and the mlp, both trained on the recordings, estimate alpha on the test
     recordings below 0.5 x the constant predictor's RMSE."""
-    from bench.qube import TARGET, summary
+    from bench.studies.qube import TARGET, summary
 
     df = load(ROOT / "results" / "qube" / "runs.csv")
     ok = df[df.status == "ok"]

@@ -14,11 +14,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import bench.pipeline
-from bench.results import COLUMNS, ResultsFormatError, append_row, load
+import bench.pipeline.execute
+from bench.store.results import COLUMNS, ResultsFormatError, append_row, load
 from tests.conftest import FAST, ROOT
 
 
+@pytest.mark.slow
 def test_simulation_blow_up_is_a_failed_row(run_cli, fast_overrides, tmp_path) -> None:
     assert run_cli(*fast_overrides, "system.params.beta=-5.0") == 1
     df = load(tmp_path / "res")
@@ -31,6 +32,7 @@ def test_nan_loss_is_a_failed_row(run_cli, fast_overrides, tmp_path) -> None:
     assert df.status[0] == "failed:fit"
 
 
+@pytest.mark.slow
 def test_a_batched_stack_whose_every_network_diverges_gives_failed_rows(run_cli, fast_overrides, tmp_path) -> None:
     assert run_cli("-m", "hydra/launcher=batched", *fast_overrides, "method=mlp", "train=paper",
                    "train.lr=1e8", "train.epochs=3", "seed=0") == 1
@@ -42,12 +44,13 @@ def test_certificate_failure_is_a_failed_row(run_cli, fast_overrides, tmp_path, 
     def broken(*args, **kwargs):
         raise RuntimeError("no certificate")
 
-    monkeypatch.setattr(bench.pipeline, "certify_many", broken)
+    monkeypatch.setattr(bench.pipeline.execute, "certify_many", broken)
     assert run_cli(*fast_overrides) == 1
     df = load(tmp_path / "res")
     assert df.status[0] == "failed:certificate" and df.train_mse[0] > 0
 
 
+@pytest.mark.slow
 def test_sweep_goes_on_after_a_failure_and_reports_it(run_cli, fast_overrides, tmp_path, capsys) -> None:
     code = run_cli("-m", *fast_overrides, "system.params.beta=-5.0,2.6666666666666665")
     assert code == 1
@@ -78,7 +81,7 @@ def test_parallel_appends_keep_every_row(tmp_path: Path) -> None:
 
 
 def test_a_rerun_replaces_its_row_when_read_and_compact_rewrites_the_file(tmp_path: Path) -> None:
-    from bench.results import compact
+    from bench.store.results import compact
 
     table = tmp_path / "runs.csv"
     for status in ("failed:fit", "ok"):
@@ -95,8 +98,8 @@ def test_ok_run_ids_reads_only_new_rows_and_agrees_with_a_full_read(tmp_path: Pa
     """The jobs' "already done?" check keeps its reading and takes only the rows appended since,
     with the same answer as reading the table whole, through replaced runs, a torn tail, a new
     column and a compaction."""
-    import bench.results as results
-    from bench.results import compact, ok_run_ids
+    import bench.store.results as results
+    from bench.store.results import compact, ok_run_ids
 
     table = tmp_path / "runs.csv"
 
@@ -143,6 +146,7 @@ def test_load_types_columns_and_refuses_foreign_tables(tmp_path: Path) -> None:
         load(tmp_path / "other.csv")
 
 
+@pytest.mark.slow
 def test_killed_multirun_reruns_to_each_run_exactly_once(tmp_path: Path) -> None:
     res = tmp_path / "res"
     cmd = [sys.executable, "-m", "bench.run", "-m", "seed=0,1,2,3,4,5", *FAST, f"results_dir={res}",

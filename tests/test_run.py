@@ -13,13 +13,13 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
-from bench.config import ConfigError, resolve
-from bench.identity import run_id
-from bench.pipeline import base_row, execute
-from bench.registry import CONF_DIR
-from bench.results import COLUMNS, CONTRACT_COLUMNS, load
+from bench.config.identity import run_id
+from bench.config.registry import CONF_DIR
+from bench.config.spec import ConfigError, resolve
+from bench.pipeline.execute import base_row, execute
+from bench.store.results import COLUMNS, CONTRACT_COLUMNS, load
+from bench.training.relu_net import load_weights, numpy_forward, relu_forward
 from methods.lbdn import WangManchesterStack
-from methods.relu_net import load_weights, numpy_forward, relu_forward
 from tests.conftest import FAST, ROOT
 
 
@@ -55,6 +55,7 @@ def test_same_config_and_seed_give_the_same_row(tmp_path: Path) -> None:
     assert run_id(other) != run_id(spec)
 
 
+@pytest.mark.slow
 def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:
     assert run_cli(*fast_overrides, "method=wm", "gamma=10") == 0
     df = load(tmp_path / "res" / "runs.csv")
@@ -91,6 +92,7 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
     assert mlp.lip_lower <= mlp.lip_sdp <= mlp.lip_pon
 
 
+@pytest.mark.slow
 def test_rerun_skips_ok_runs_and_force_redoes(run_cli, fast_overrides: list[str], tmp_path: Path) -> None:
     assert run_cli(*fast_overrides) == 0
     first = load(tmp_path / "res")
@@ -152,6 +154,7 @@ def test_resolve_raises_config_error() -> None:
         resolve(composed("gamma=-3"))
 
 
+@pytest.mark.slow
 def test_real_subprocess_and_multirun(tmp_path: Path) -> None:
     res = tmp_path / "res"
     cmd = [sys.executable, "-m", "bench.run", "-m", "method=wm,mlp", *FAST, f"results_dir={res}"]

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bench import simulate
-from bench.registry import get_system
+from bench.config.registry import get_system
+from bench.data import simulate
 
 
 def dop853(system, x0: np.ndarray, t: np.ndarray, tol: float) -> np.ndarray:
@@ -31,6 +31,7 @@ def test_short_horizon_error_is_at_most_the_old_solvers(name: str) -> None:
         assert new <= max(old, 1e-9), (new, old)
 
 
+@pytest.mark.slow
 def test_attractor_statistics_agree_with_the_old_solver() -> None:
     """Over the paper's horizon the trajectories of two solvers part (chaos), but they sample the
     same attractor: per-component means and standard deviations after the burn-in agree."""
@@ -53,14 +54,15 @@ def test_a_trajectory_does_not_depend_on_its_batch() -> None:
         assert np.array_equal(simulate._integrate(system, x0[i:i + 1], t)[0], together[i])
 
 
+@pytest.mark.slow
 def test_a_stacked_simulation_agrees_with_the_suites_to_the_lyapunov_time() -> None:
-    """bench.perf's batching measurement, a sweep's trajectories as one stacked ODE (slower there,
-    so not what the suite does), against one solve per trajectory (bench.simulate): the same
+    """benchmarks.perf's batching measurement, a sweep's trajectories as one stacked ODE (slower there,
+    so not what the suite does), against one solve per trajectory (bench.data.simulate): the same
     trajectories within the first time unit (before chaotic divergence), the same attractor's
     statistics after the burn-in (each state's mean and standard deviation)."""
-    from bench.data import STREAM_TRAIN_X0, stream
-    from bench.perf import attractor_difference, short_horizon_error, stacked_simulation
-    from bench.simulate import _integrate
+    from bench.data.datasets import STREAM_TRAIN_X0, stream
+    from bench.data.simulate import _integrate
+    from benchmarks.perf import attractor_difference, short_horizon_error, stacked_simulation
     from systems.lorenz import Lorenz
 
     system = Lorenz()

@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-from bench.data import DataConfig, make_dataset
-from bench.kkl import KKLFilter
-from bench.registry import get_system
-from bench.results import load
-from bench.train import TrainConfig
+from bench.config.registry import get_system
+from bench.data.datasets import DataConfig, make_dataset
+from bench.data.kkl import KKLFilter
+from bench.store.results import load
+from bench.training.train import TrainConfig
 from methods.base import fit_together
 from methods.mlp import MLPObserver
 from methods.pon import PONObserver
@@ -70,6 +70,7 @@ def test_a_diverging_member_fails_alone(make) -> None:
         make(system, kkl, 1).fit(blown)  # alone, the failure is the fit's
 
 
+@pytest.mark.slow
 def test_batched_launcher_rows_match_single_runs(tmp_path) -> None:
     res = tmp_path / "res"
     sweep = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "gamma=1,10",
@@ -88,6 +89,7 @@ def test_batched_launcher_rows_match_single_runs(tmp_path) -> None:
     assert batched.loc[(10.0, 1)].train_mse == pytest.approx(single.train_mse, rel=1e-7)
 
 
+@pytest.mark.slow
 def test_filters_of_a_sweep_in_lockstep_match_single_runs(tmp_path) -> None:
     """The batched launcher estimates the EKF and UKF jobs of a sweep in lockstep: each row is
     the single run's (the timing apart), and its estimate's cost is the lockstep's share."""
@@ -119,30 +121,30 @@ QUBE_MODEL = ["system=qube", "data.train_on=model", "data.m=600", "train.epochs=
 
 @pytest.mark.parametrize("overrides", [[*FAST, "method=wm", "gamma=3"], [*FAST, "method=ekf"], QUBE_MODEL])
 def test_the_prefits_simulations_are_the_data_sets_own(tmp_path, monkeypatch, overrides) -> None:
-    """bench.sweep.simulate_part puts a run's trajectories in the cache under the keys bench.data
+    """bench.sweep.batched.simulate_part puts a run's trajectories in the cache under the keys bench.data.datasets
     asks for: the run's data set (and a filter's validation trajectory) then simulates nothing."""
     from hydra import compose, initialize_config_dir
 
-    import bench.data
-    import bench.simulate
-    from bench.config import resolve
-    from bench.data import dataset_for, validation_trajectory
-    from bench.registry import CONF_DIR
-    from bench.sweep import simulate_part
+    import bench.data.datasets
+    import bench.data.simulate
+    from bench.config.registry import CONF_DIR
+    from bench.config.spec import resolve
+    from bench.pipeline.data import dataset_for, validation_trajectory
+    from bench.sweep.batched import simulate_part
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         spec = resolve(compose(config_name="config", overrides=[*overrides, f"results_dir={tmp_path}"]))
-    bench.simulate._MEMORY.clear()  # what earlier tests simulated in this process
+    bench.data.simulate._MEMORY.clear()  # what earlier tests simulated in this process
     for part in ("train", "test", "val"):
         simulate_part(spec, part)
-    bench.simulate._MEMORY.clear()
-    bench.data._DATASETS.clear()
-    bench.data._TRAINING_PARTS.clear()
+    bench.data.simulate._MEMORY.clear()
+    bench.data.datasets._DATASETS.clear()
+    bench.data.datasets._TRAINING_PARTS.clear()
 
     def refuse(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
         raise AssertionError("simulated again: the prefit's cache key differs from the data set's")
 
-    monkeypatch.setattr(bench.simulate, "_integrate", refuse)
+    monkeypatch.setattr(bench.data.simulate, "_integrate", refuse)
     data = dataset_for(spec)
     validation_trajectory(spec)
     assert data.x_train.shape[0] > 0
@@ -151,7 +153,7 @@ def test_the_prefits_simulations_are_the_data_sets_own(tmp_path, monkeypatch, ov
 def test_stacks_are_split_to_share_the_processes() -> None:
     """A group of networks is split (up to one stack per process) while one stack of it would
     take more than a process's share; small groups and the stack-size limit as documented."""
-    from bench.sweep import stack_chunks
+    from bench.sweep.batched import stack_chunks
 
     def sizes(groups, n_jobs=2, max_stack=128):
         chunks = stack_chunks({name: ([f"{name}{i}" for i in range(n)], cost) for name, (n, cost) in groups.items()},
@@ -175,6 +177,7 @@ def _sweep(tmp_path, *args: str, env: dict | None = None, timeout: int = 600) ->
                           env={**os.environ, **(env or {})})
 
 
+@pytest.mark.slow
 def test_every_fork_of_a_sweep_is_from_a_single_threaded_process(tmp_path) -> None:
     """The workers are forked by a server process with one thread (BLAS pools limited): every fork
     of a sweep is logged with its thread count, and each is 1."""
@@ -186,6 +189,7 @@ def test_every_fork_of_a_sweep_is_from_a_single_threaded_process(tmp_path) -> No
     assert len(load(tmp_path / "res")) == 6
 
 
+@pytest.mark.slow
 def test_a_bad_value_anywhere_in_a_batched_sweep_stops_it_before_any_row(tmp_path) -> None:
     """Every job is composed by Hydra and checked before anything runs: one line, exit 2, no table."""
     out = _sweep(tmp_path, "gamma=1,10,-3", "seed=0,1")
@@ -195,13 +199,14 @@ def test_a_bad_value_anywhere_in_a_batched_sweep_stops_it_before_any_row(tmp_pat
     assert not (tmp_path / "res" / "runs.csv").exists()
 
 
+@pytest.mark.slow
 def test_a_batched_jobs_hydra_files_are_hydras_composition(tmp_path) -> None:
     """A batched job's .hydra/config.yaml is the config Hydra composes for that job's overrides."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    import bench.schema  # noqa: F401 - registers the structured-config schema
-    from bench.registry import CONF_DIR
+    import bench.config.schema  # noqa: F401 - registers the structured-config schema
+    from bench.config.registry import CONF_DIR
 
     out = _sweep(tmp_path, "gamma=3,30", "seed=1")
     assert out.returncode == 0, out.stderr
@@ -216,6 +221,7 @@ def test_a_batched_jobs_hydra_files_are_hydras_composition(tmp_path) -> None:
     assert hydra_cfg.job.num == 1 and "gamma=30" in hydra_cfg.job.override_dirname.split(",")
 
 
+@pytest.mark.slow
 def test_killing_the_launcher_alone_leaves_no_worker_and_no_later_row(tmp_path) -> None:
     """kill -9 of the launcher mid-sweep (its workers untouched): every worker is gone within
     seconds and the table gets no row after the launcher's death."""
@@ -224,7 +230,7 @@ def test_killing_the_launcher_alone_leaves_no_worker_and_no_later_row(tmp_path) 
     import time
 
     cmd = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "gamma=1,3,10,30",
-           "seed=0,1,2", *FAST, "train.epochs=60", f"results_dir={tmp_path / 'res'}",
+           "seed=0,1,2", *FAST, "train.epochs=1000", f"results_dir={tmp_path / 'res'}",
            f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
@@ -274,3 +280,21 @@ def _alive(pid: int) -> bool:
             return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
+
+
+@pytest.mark.slow
+def test_a_batched_sweep_through_submitits_local_executor_gives_the_local_workers_rows(tmp_path) -> None:
+    """executor=submitit (every task a submitit job; cluster=local is submitit's local executor, the
+    code path of SLURM) writes the rows the local workers write, the timings apart."""
+    args = ["gamma=1,10", "seed=0,1"]
+    local = _sweep(tmp_path / "local", *args)
+    assert local.returncode == 0, local.stderr
+    cluster = _sweep(tmp_path / "submitit", *args, "hydra.launcher.executor=submitit",
+                     "hydra.launcher.submitit.cluster=local", timeout=900)
+    assert cluster.returncode == 0, cluster.stderr
+    assert list((tmp_path / "submitit" / "sweep" / ".submitit").iterdir())  # it did go through submitit
+    a = load(tmp_path / "local" / "res").set_index(["gamma", "seed"]).sort_index()
+    b = load(tmp_path / "submitit" / "res").set_index(["gamma", "seed"]).sort_index()
+    assert len(a) == 4 and list(a.run_id) == list(b.run_id)
+    for col in ("train_mse", "val_mse", "test_rmse", "lip_sdp", "lip_exact", "bound"):
+        np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy(), err_msg=col)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import torch
 
-from bench.train import StackModel, TrainConfig, train_stack
+from bench.training.relu_net import load_weights, mse_and_grads, numpy_forward, relu_forward, save_weights
+from bench.training.train import StackModel, TrainConfig, train_stack
 from methods.lbdn import WangManchesterStack, cayley, direct_to_explicit
-from methods.relu_net import load_weights, mse_and_grads, numpy_forward, relu_forward, save_weights
 
 
 def random_stack(gammas: list[float], seed: int, hidden=(8, 8), n_in=4, n_out=3, scale=1.0):
@@ -158,10 +158,10 @@ def test_training_by_the_written_out_step_equals_training_by_autograd(optimizer:
 @pytest.mark.parametrize("hidden", [(8, 8), (5,), (16, 4, 9)])
 def test_structural_multipliers_prove_the_prior_bound(gamma: float, hidden: tuple[int, ...]) -> None:
     """T_l = gamma Psi_l^2 makes the LipSDP-Neuron LMI hold at rho = gamma^2 (to round-off: the
-    smallest rho for these multipliers is at most gamma^2), and bench.lipschitz verifies them, so
+    smallest rho for these multipliers is at most gamma^2), and bench.certificates.lipsdp verifies them, so
     a wm certificate never exceeds gamma beyond the verification margin, whatever the SDP solver
     returns."""
-    from bench.lipschitz import exact_rho, lipsdp_upper_bound, verified_sqrt_rho
+    from bench.certificates.lipsdp import exact_rho, lipsdp_upper_bound, verified_sqrt_rho
     from methods.lbdn import structural_log_multipliers
 
     net = random_stack([gamma] * 3, seed=len(hidden), hidden=hidden, scale=1.0)
@@ -186,7 +186,7 @@ def test_a_network_with_psi_of_e_to_the_500_is_still_certified_within_gamma() ->
     """A WM layer with s of several hundred (as batch-1 SGD at gamma = 1000 trains: s = -517) has
     incoming rows near 1e224 and outgoing columns near 1e-224; the certificate rebalances in
     logarithms and stays within gamma, and the exact constant lies inside the bracket."""
-    from bench.lipschitz import certify
+    from bench.certificates.lipsdp import certify
     from methods.lbdn import structural_log_multipliers
 
     gamma = 1000.0

@@ -1,6 +1,6 @@
 # @package _global_
 # Fig. 1: the noiseless sample (x on the attractor, z coloured by z1); one run whose data set
-# bench.paper exports as sample.csv.
+# bench.studies.paper exports as sample.csv.
 defaults:
   - paper_data
   - override /method: wm

@@ -12,7 +12,7 @@ kkl:
       [0, 0, 0, 0, 0, 0, -8.0]]
   B: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 lipschitz:
-  exact: false  # lip_exact off here: it would not fit bench.paper's time budget
+  exact: false  # lip_exact off here: it would not fit bench.studies.paper's time budget
 hydra:
   sweeper:
     params:

@@ -4,7 +4,7 @@ defaults:
   - paper_data
 experiment: fig2_ref
 lipschitz:
-  exact: false  # lip_exact on the Fig. 2 networks only: bench.paper's time budget
+  exact: false  # lip_exact on the Fig. 2 networks only: bench.studies.paper's time budget
 hydra:
   sweeper:
     params:

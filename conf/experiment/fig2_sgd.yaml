@@ -1,6 +1,6 @@
 # @package _global_
 # Fig. 2 under the paper's own training protocol (train=paper: SGD at lr 1e-3, no schedule,
-# 300 epochs) at batch 64 (the paper gives no batch size). bench.paper runs it beside fig2 (Adam).
+# 300 epochs) at batch 64 (the paper gives no batch size). bench.studies.paper runs it beside fig2 (Adam).
 defaults:
   - paper_data
   - override /method: wm

@@ -1,6 +1,6 @@
 # @package _global_
 # Fig. 2 under the paper's protocol with plain SGD, one sample per step (batch 1: 1600 x 300 =
-# 480 000 steps per network). Not in bench.paper's default run (about a quarter of an hour on
+# 480 000 steps per network). Not in bench.studies.paper's default run (about a quarter of an hour on
 # two cores): python -m bench.paper --only fig2_sgd1 runs it once; its rows are shipped.
 defaults:
   - paper_data

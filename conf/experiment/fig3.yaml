@@ -7,7 +7,7 @@ defaults:
 experiment: fig3
 noise: 0.0
 lipschitz:
-  exact: false  # lip_exact on the Fig. 2 networks only: bench.paper's time budget
+  exact: false  # lip_exact on the Fig. 2 networks only: bench.studies.paper's time budget
 hydra:
   sweeper:
     params:

@@ -1,6 +1,6 @@
 # @package _global_
 # Fig. 3 under the paper's own training protocol (train=paper: SGD at lr 1e-3, 300 epochs) at
-# batch 64: trained without noise, tested in noisy environments. bench.paper runs it beside fig3.
+# batch 64: trained without noise, tested in noisy environments. bench.studies.paper runs it beside fig3.
 defaults:
   - paper_data
   - override /method: wm
@@ -8,7 +8,7 @@ defaults:
 experiment: fig3_sgd
 noise: 0.0
 lipschitz:
-  exact: false  # lip_exact on the Fig. 2 networks only: bench.paper's time budget
+  exact: false  # lip_exact on the Fig. 2 networks only: bench.studies.paper's time budget
 hydra:
   sweeper:
     params:

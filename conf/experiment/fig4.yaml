@@ -1,6 +1,6 @@
 # @package _global_
 # Fig. 4: true versus estimated states of the gamma = 10 noiselessly trained observer at
-# sigma = 0.1, 0.3, 1, 3 (estimates saved for bench.plot; the training is fig3's, cached).
+# sigma = 0.1, 0.3, 1, 3 (estimates saved for bench.studies.plot; the training is fig3's, cached).
 defaults:
   - paper_data
   - override /method: wm

@@ -1,7 +1,7 @@
 """``hydra/launcher=batched``: a sweep's networks trained as stacks, then its jobs run.
 
 Written as Hydra's own joblib launcher is: ``setup`` keeps the context, ``launch`` hands the
-jobs to :func:`bench.sweep.run_batched`, which composes each job with Hydra's
+jobs to :func:`bench.sweep.batched.run_batched`, which composes each job with Hydra's
 ``load_sweep_config``, checks them all, trains the networks the jobs need in stacks, and runs
 each job with Hydra's ``run_job`` in a worker process.
 """
@@ -56,8 +56,8 @@ class BatchedLauncher(Launcher):
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
-        from bench.config import ConfigError
-        from bench.sweep import SweepContext, run_batched
+        from bench.config.spec import ConfigError
+        from bench.sweep.batched import SweepContext, run_batched
 
         setup_globals()
         assert self.config is not None and self.hydra_context is not None
@@ -65,7 +65,7 @@ class BatchedLauncher(Launcher):
         ctx = SweepContext.of(self.hydra_context, self.config, self.task_function)
         workers = None
         if self.executor == "submitit":
-            from bench.pool import SubmititWorkers
+            from bench.sweep.pool import SubmititWorkers
 
             options = {"folder": str(Path(str(self.config.hydra.sweep.dir)) / ".submitit"), "cluster": "slurm",
                        **{k: v for k, v in self.submitit.items() if v is not None}}

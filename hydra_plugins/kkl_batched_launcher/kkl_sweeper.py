@@ -2,7 +2,7 @@
 and the experiment file's ``hydra.sweeper.params``) composed by Hydra and checked before the
 first one is launched, whatever the launcher. A bad value anywhere stops the sweep with one line
 and exit code 2, before any row. The jobs are the combinations Hydra's basic sweeper makes
-(:func:`bench.sweep.expand`); a launcher that checks every job itself (``checks_every_job``, the
+(:func:`bench.sweep.batched.expand`); a launcher that checks every job itself (``checks_every_job``, the
 batched one) is handed them unchecked."""
 
 
@@ -43,8 +43,8 @@ class KKLSweeper(Sweeper):
     def sweep(self, arguments: list[str]) -> Any:
         from hydra.errors import HydraException
 
-        from bench.config import ConfigError
-        from bench.sweep import expand
+        from bench.config.spec import ConfigError
+        from bench.sweep.batched import expand
 
         assert self.config is not None
         try:
@@ -71,9 +71,8 @@ class KKLSweeper(Sweeper):
         from hydra.errors import HydraException
         from omegaconf.errors import OmegaConfBaseException
 
-        from bench.config import ConfigError
-        from bench.run import hydra_error_line
-        from bench.sweep import SweepContext, compose_job, job_label, spec_of
+        from bench.config.spec import ConfigError, hydra_error_line
+        from bench.sweep.batched import SweepContext, compose_job, job_label, spec_of
 
         ctx = SweepContext(self.hydra_context, self.config, "", "", None)
         for idx, job in enumerate(jobs):

@@ -1,0 +1,257 @@
+"""A composed run configuration, checked at the boundary and turned into records.
+
+:func:`resolve` builds one record per config group (:mod:`bench.records`): the top-level keys
+(:class:`RunConfig`), the system (the ``System`` subclass that ``system._target_`` names, its
+``params`` its fields), the method (the ``MethodConfig`` that ``method._target_`` names), and the
+fixed groups ``train`` (:class:`bench.training.train.TrainConfig`), ``data``
+(:class:`bench.data.datasets.DataConfig`), ``kkl`` (:class:`bench.data.kkl.KKLConfig`) and ``lipschitz``
+(:class:`bench.certificates.lipsdp.LipschitzConfig`). Each key has its
+default in exactly one record; an unknown key, a wrong type or a value out of range raises
+:class:`ConfigError` with one line naming the key. Nothing is simulated or written before this
+passes.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import ConfigAttributeError
+
+from bench.certificates.config import LipschitzConfig
+from bench.config.registry import load_target
+from bench.data.datasets import DataConfig
+from bench.data.kkl import KKLConfig, KKLFilter
+from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
+from bench.training.config import TrainConfig
+from methods.base import BuildContext, MethodConfig, NeuralMethodConfig, Observer
+from systems.base import System
+
+__all__ = ["ConfigError", "RunConfig", "RunSpec", "resolve"]
+
+
+@dataclass(frozen=True)
+class RunConfig(Record):
+    """The top-level keys (``python -m bench.run KEY=VALUE``)."""
+
+    gamma: float = positive(10.0, "prior Lipschitz bound (methods whose YAML reads ${gamma})")
+    noise: float = nonneg(0.0, "sigma of the training data's measurement noise, per sample at dt")
+    test_noise: float | None = nonneg(None, "sigma of the test environment (null: = noise)")
+    seed: int = at_least(0, 0, "every random draw")
+    results_dir: str = setting("outputs", doc="runs.csv, run directories and caches")
+    experiment: str = setting("", doc="a tag written into the row")
+    save_estimates: bool = setting(False, doc="keep the first test trajectory and its estimate")
+    save_sample: bool = setting(False, doc="keep the training sample (z_i, x_i)")
+    force: bool = setting(False, doc="redo a run that has an ok row")
+    cache: bool = setting(True, doc="reuse trajectories, fits and certificates")
+    alpha: float = setting(0.05, gt=0, lt=1, doc="confidence level of Theorem 1's bound")
+    threads: int = at_least(1, 1, "torch threads per run")
+
+
+# Top-level keys that say how a run is done, not what it computes: not part of its identity.
+BOOKKEEPING = ("results_dir", "force", "cache", "threads", "save_estimates", "save_sample")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs, checked: the records of its groups and its filter."""
+
+    run: RunConfig
+    system: System
+    method: MethodConfig
+    train: TrainConfig
+    data: DataConfig  # with the system's defaults filled in
+    kkl: KKLFilter
+    system_target: str
+    method_target: str
+    lipschitz: LipschitzConfig = LipschitzConfig()
+
+    # The top-level keys, by name.
+    @property
+    def noise(self) -> float:
+        return self.run.noise
+
+    @property
+    def test_noise(self) -> float:
+        return self.run.noise if self.run.test_noise is None else self.run.test_noise
+
+    @property
+    def seed(self) -> int:
+        return self.run.seed
+
+    @property
+    def alpha(self) -> float:
+        return self.run.alpha
+
+    @property
+    def experiment(self) -> str:
+        return self.run.experiment
+
+    @property
+    def force(self) -> bool:
+        return self.run.force
+
+    @property
+    def cache(self) -> bool:
+        return self.run.cache
+
+    @property
+    def results_dir(self) -> Path:
+        return Path(self.run.results_dir)
+
+    @property
+    def cache_dir(self) -> Path | None:
+        """Where trajectories, fits and certificates are cached (``cache=false``: nowhere)."""
+        return self.results_dir / ".cache" if self.cache else None
+
+    # The method's record.
+    @property
+    def method_name(self) -> str:
+        return self.method.name
+
+    @property
+    def trains(self) -> bool:
+        return self.method.trains
+
+    @property
+    def gamma(self) -> float | None:
+        return getattr(self.method, "gamma", None)
+
+    @property
+    def weight(self) -> float | None:
+        return getattr(self.method, "weight", None)
+
+    def resolved(self) -> dict[str, Any]:
+        """The run's whole resolved config, every record with its defaults (``run.yaml``); the
+        row's setting columns and the run's identity are views of it."""
+        return {**self.run.values(), "test_noise": self.test_noise,
+                "system": {"_target_": self.system_target, **self.system.option_values(),
+                           "params": self.system.params()},
+                "method": {"_target_": self.method_target, **self.method.values()},
+                "train": self.train.values(), "data": self.data.values(),
+                "kkl": {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist()},
+                "lipschitz": self.lipschitz.values()}
+
+    def build_observer(self) -> Observer:
+        """The (unfitted) observer: the method record's factory."""
+        observer = self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,
+                                                  self.test_noise))
+        if isinstance(self.method, NeuralMethodConfig):
+            observer.scale_states = self.method.scale_states  # type: ignore[attr-defined]
+        return observer
+
+
+def plain(cfg: Any) -> Any:
+    """The run's keys as plain Python values; Hydra's own ``hydra`` node (when the config has
+    one, as a sweep job's does) is not part of a run and is left out, unresolved."""
+    if isinstance(cfg, DictConfig):
+        out = {}
+        for key in cfg:
+            if key == "hydra":
+                continue
+            value = cfg[key]
+            out[key] = (OmegaConf.to_container(value, resolve=True)
+                        if isinstance(value, (DictConfig, ListConfig)) else value)
+        return out
+    if isinstance(cfg, ListConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
+    return cfg
+
+
+GROUPS = ("system", "method", "train", "data", "kkl", "lipschitz")
+
+
+def _group(c: dict[str, Any], key: str) -> dict[str, Any]:
+    node = c.get(key)
+    if node is None:
+        return {}
+    if not isinstance(node, dict):
+        raise ConfigError(f"{key}: must be a config group (a mapping), got {node!r}")
+    return dict(node)
+
+
+def build_system(node: dict[str, Any]) -> tuple[System, str]:
+    """The system record: the class ``_target_`` names, its ``params`` checked against its
+    model-parameter fields."""
+    target = node.pop("_target_", None)
+    cls = load_target(target, "system")
+    if not (isinstance(cls, type) and issubclass(cls, System)):
+        raise ConfigError(f"system._target_: {target!r} is not a System subclass (systems/base.py)")
+    params = node.pop("params", None) or {}
+    if not isinstance(params, dict):
+        raise ConfigError(f"system.params: must be a mapping of model parameters, got {params!r}")
+    hints = typing.get_type_hints(cls)
+    options = {}
+    for k in list(node):
+        if k in cls.options:
+            options[k] = check_value(f"system.{k}", node.pop(k), hints[k])
+    if node:
+        raise ConfigError(f"system.{next(iter(node))}: unknown key; system allows "
+                          f"{', '.join(('_target_', *cls.options, 'params'))}")
+    allowed = cls.param_names()
+    checked = {}
+    for k, v in params.items():
+        if k not in allowed:
+            raise ConfigError(f"system.params.{k}: not a parameter of {cls.name}; "
+                              f"allowed: {', '.join(allowed) or 'none'}")
+        checked[k] = check_value(f"system.params.{k}", v, float)
+    return cls(**checked, **options), str(target)
+
+
+def build_method(node: dict[str, Any], system: System) -> tuple[MethodConfig, str]:
+    target = node.pop("_target_", None)
+    cls = load_target(target, "method")
+    if not (isinstance(cls, type) and issubclass(cls, MethodConfig)):
+        raise ConfigError(f"method._target_: {target!r} is not a MethodConfig subclass (methods/base.py)")
+    # The system's own defaults of this method's keys (e.g. wider networks for the recorded
+    # pendulum); a key the run sets wins.
+    node = {**system.method_defaults.get(cls.name, {}), **node}
+    method = build(cls, "method", node, owner=cls.name or target)
+    method.check_system(system, "method")
+    return method, str(target)
+
+
+def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
+    """Check every key of the composed config and return the run's :class:`RunSpec`."""
+    c = plain(cfg) if not isinstance(cfg, dict) else dict(cfg)
+    groups = {k: _group(c, k) for k in GROUPS}
+    top = {k: v for k, v in c.items() if k not in GROUPS}
+    run = build(RunConfig, "", top)
+    system, system_target = build_system(groups["system"])
+    method, method_target = build_method(groups["method"], system)
+    method = method.for_run(system, run.noise if run.test_noise is None else run.test_noise)
+    train = build(TrainConfig, "train", groups["train"])
+    data = build(DataConfig, "data", groups["data"]).for_system(system)
+    kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
+    lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
+
+    results_dir = Path(run.results_dir)
+    try:
+        results_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=results_dir, prefix=".write-probe-"):
+            pass  # a unique name: parallel jobs must not remove each other's probe
+    except OSError as exc:
+        raise ConfigError(f"results_dir: must be a writable directory, got {str(results_dir)!r} "
+                          f"({exc.strerror})") from None
+    return RunSpec(run=run, system=system, method=method, train=train, data=data, kkl=kkl,
+                   system_target=system_target, method_target=method_target, lipschitz=lipschitz)
+
+
+def hydra_error_line(exc: BaseException) -> str:
+    """One line from a Hydra/OmegaConf composition error, naming the key."""
+    cause = exc.__cause__ or exc
+    key = getattr(cause, "full_key", None)
+    first = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+    if key:
+        if isinstance(cause, ConfigAttributeError):
+            return f"{key}: unknown key"
+        return f"{key}: {first}"
+    text = " ".join(str(exc).split())
+    if text.startswith("Could not override '"):
+        key = text[len("Could not override '"):].split("'", 1)[0]
+        return f"{key}: unknown key"
+    return text

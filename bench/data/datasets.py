@@ -1,0 +1,306 @@
+"""Data sets by the paper's protocol (Sec. IV).
+
+One training trajectory (``data.n_train`` of them; the paper has one) from x0 ~ the system's
+initial distribution, simulated on [0, t_end]; the filter starts from z(0) = 0; m instants drawn
+uniformly without replacement from the grid points in [burn_in, t_end] of all of them; a random
+split into training (1 - val_fraction) and validation. Test data are
+n_test fresh trajectories on [0, t_test], the observer again started at z(0) = 0, scored after the
+burn-in. Every random draw comes from its own stream of ``seed`` so that, e.g., changing the test
+noise leaves the training data unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from bench.data.kkl import KKLFilter
+from bench.data.simulate import measure, simulate, time_grid
+from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
+from bench.stages import stage
+from systems.base import RecordedSystem, System
+
+# Independent random streams of one seed (np.random.default_rng([seed, stream])).
+STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_NOISE = range(5)
+STREAM_VAL_X0, STREAM_VAL_NOISE = 5, 6
+STREAM_INIT, STREAM_BATCHES = 10, 11
+
+
+def stream(seed: int, which: int) -> np.random.Generator:
+    """The generator of one named random stream of ``seed``."""
+    return np.random.default_rng([int(seed), int(which)])
+
+
+@dataclass(frozen=True)
+class DataConfig(Record):
+    """The ``data.*`` keys. ``t_end`` and ``burn_in`` left null take the system's defaults
+    (:meth:`for_system`); ``t_test`` is the length of each test trajectory (burn-in included)."""
+
+    t_end: float | None = positive(None, "training horizon (null: the system's)")
+    dt: float | None = positive(None, "the sampling step of simulation, output and filter (null: the system's)")
+    m: int | None = at_least(2, None, "instants sampled from the training trajectories (null: the system's)")
+    n_train: int | None = at_least(1, None, "training trajectories, each from its own initial state (null: the system's)")
+    burn_in: float | None = nonneg(None, "time dropped before sampling and scoring (null: the system's)")
+    val_fraction: float = setting(0.2, gt=0, lt=1, doc="share of the m samples held out for validation")
+    n_test: int | None = at_least(1, None, "fresh test trajectories (null: the system's)")
+    t_test: float | None = positive(None, "length of each test trajectory (null: the system's)")
+    train_files: list[int] | None = setting(None, ge=1, doc="recorded systems: training recordings (null: the system's)")
+    test_files: list[int] | None = setting(None, ge=1, doc="recorded systems: test recordings (null: the system's)")
+    train_on: Literal["recordings", "model"] | None = setting(
+        None, doc="recorded systems: train on the recordings or on the identified model (null: recordings)")
+
+    def for_system(self, system: System, key: str = "data") -> DataConfig:
+        """The record with the system's defaults filled in and every cross-key rule checked."""
+        if system.recorded:
+            return self._for_recorded(system, key)
+        for name in ("train_files", "test_files", "train_on"):
+            if getattr(self, name) is not None:
+                raise ConfigError(f"{key}.{name}: only for recorded systems (e.g. system=qube); "
+                                  f"{system.name} is simulated")
+        cfg = self._defaults(system, ("t_end", "n_train", "burn_in", "dt", "m", "n_test", "t_test"))
+        cfg._check_grid(key, cfg.n_train * (int(round(cfg.t_end / cfg.dt)) - int(round(cfg.burn_in / cfg.dt)) + 1),
+                        f"grid points lie in [burn_in, t_end] ({cfg.n_train} trajectories)")
+        if cfg.t_test <= cfg.burn_in:
+            raise ConfigError(f"{key}.t_test: must exceed {key}.burn_in = {cfg.burn_in}, got {cfg.t_test}")
+        return cfg
+
+    def _defaults(self, system: System, names: tuple[str, ...]) -> DataConfig:
+        values = {name: getattr(system, name) if getattr(self, name) is None else getattr(self, name)
+                  for name in names}
+        for name in ("t_end", "burn_in", "dt", "t_test"):
+            if name in values:
+                values[name] = float(values[name])
+        return replace(self, **values)
+
+    def _check_grid(self, key: str, n_grid: int, where: str) -> None:
+        if self.burn_in >= (self.t_end if self.t_end is not None else math.inf):
+            raise ConfigError(f"{key}.burn_in: must be below {key}.t_end = {self.t_end}, got {self.burn_in}")
+        if self.m > n_grid:
+            raise ConfigError(f"{key}.m: at most {n_grid} {where}, got {self.m}")
+        n_val = int(round(self.val_fraction * self.m))
+        if n_val < 1 or self.m - n_val < 1:
+            raise ConfigError(f"{key}.val_fraction: must leave both splits non-empty (with {key}.m = "
+                              f"{self.m}), got {self.val_fraction}")
+
+    def _for_recorded(self, system: RecordedSystem, key: str) -> DataConfig:
+        """Recorded systems: the recordings set the test horizon (``n_test``, ``t_test`` stay
+        null); ``t_end`` and ``n_train`` apply only to ``train_on=model``."""
+        for name in ("n_test", "t_test"):
+            if getattr(self, name) is not None:
+                raise ConfigError(f"{key}.{name}: {system.name} is recorded: its test recordings "
+                                  f"({key}.test_files) set the test trajectories")
+        train_on = self.train_on or "recordings"
+        if train_on == "recordings":
+            for name in ("t_end", "n_train"):
+                if getattr(self, name) is not None:
+                    raise ConfigError(f"{key}.{name}: applies to {key}.train_on=model only "
+                                      f"({system.name} trains on its recordings, {key}.train_files)")
+        names = ("burn_in", "dt", "m") + (("t_end", "n_train") if train_on == "model" else ())
+        cfg = replace(self._defaults(system, names), train_on=train_on)
+        files = {}
+        for name, default in (("train_files", system.default_train_files),
+                              ("test_files", system.default_test_files)):
+            chosen = [int(v) for v in (default if getattr(self, name) is None else getattr(self, name))]
+            known = system.recording_numbers()
+            if not chosen:
+                raise ConfigError(f"{key}.{name}: must name at least one recording of {system.name}")
+            for v in chosen:
+                if v not in known:
+                    raise ConfigError(f"{key}.{name}: no recording {v} of {system.name}; allowed: "
+                                      f"{known[0]}..{known[-1]}")
+            if len(set(chosen)) < len(chosen):
+                raise ConfigError(f"{key}.{name}: names a recording twice, got {chosen}")
+            files[name] = chosen
+        both = sorted(set(files["train_files"]) & set(files["test_files"]))
+        if both and train_on == "recordings":
+            raise ConfigError(f"{key}.test_files: recordings {both} are also training recordings")
+        cfg = replace(cfg, **files)
+        k_burn = int(round(cfg.burn_in / cfg.dt))
+        if train_on == "model":
+            n_grid = cfg.n_train * (int(round(cfg.t_end / cfg.dt)) - k_burn + 1)
+            where = f"grid points lie in [burn_in, t_end] ({cfg.n_train} model trajectories)"
+        else:
+            n_grid = sum(max(len(system.load_recording(i)[0]) - k_burn, 0) for i in files["train_files"])
+            where = "samples of the training recordings lie after the burn-in"
+        cfg._check_grid(key, n_grid, where)
+        shortest = min(len(system.load_recording(i)[0]) for i in files["test_files"])
+        if shortest <= k_burn:
+            raise ConfigError(f"{key}.burn_in: must be shorter than the test recordings, got {cfg.burn_in}")
+        return cfg
+
+
+@dataclass
+class Dataset:
+    """Training / validation samples (z_i, x_i) and test trajectories.
+
+    Shapes: ``z_train (m_train, n_z)``, ``x_train (m_train, n)`` and likewise for val;
+    ``z_train_clean`` is z at the same instants from the noiseless output (for lip_T);
+    ``t_test (T,)`` (recorded systems: ``(n_test, T)``, each recording's own time stamps, cut to
+    the shortest test recording), ``x_test (n_test, T, n)``, ``y_test (n_test, T)`` (``(n_test,
+    T, p)`` for p outputs; at ``test_noise``) and
+    ``y_test_clean`` (noiseless); ``k_burn`` is the grid index where scoring starts. ``eps`` is the
+    size of z - T(x) left after the burn-in (Assumption 3), measured as the largest distance, over
+    the sampled instants, between two noiseless filters started apart (z(0) = 0 and z(0) = the
+    filter's final value, a point of T(attractor)).
+    """
+
+    z_train: np.ndarray
+    x_train: np.ndarray
+    z_val: np.ndarray
+    x_val: np.ndarray
+    z_train_clean: np.ndarray
+    t_test: np.ndarray
+    x_test: np.ndarray
+    y_test: np.ndarray
+    y_test_clean: np.ndarray
+    k_burn: int
+    eps: float
+    x_mean: np.ndarray
+    noise: float
+    test_noise: float
+    state_names: tuple[str, ...] = ()
+    angle_states: tuple[int, ...] = ()
+
+
+_DATASETS: dict[str, Dataset] = {}
+
+
+def make_dataset(
+    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
+) -> Dataset:
+    """Simulate, measure, filter and sample by the paper's protocol (memoized per process: the
+    runs of a sweep that share system, filter, data settings, noise levels and seed share it).
+    Keys left null in ``cfg`` take the system's defaults."""
+    if None in (cfg.t_end, cfg.burn_in, cfg.n_train):
+        cfg = cfg.for_system(system)
+    key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), float(test_noise),
+                int(seed)))
+    if key not in _DATASETS:
+        if len(_DATASETS) >= 64:
+            _DATASETS.clear()
+        with stage("data"):
+            _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed)
+    return _DATASETS[key]
+
+
+SIMULATED_PARTS = ("train", "test", "val")
+
+
+def simulated_part(system: System, cfg: DataConfig, seed: int, part: str) -> np.ndarray:
+    """The states of one part (:data:`SIMULATED_PARTS`) of a data set's simulated trajectories
+    (cached by :func:`bench.data.simulate.simulate`): ``train``, ``data.n_train`` trajectories over
+    ``t_end``; ``test``, ``n_test`` over ``t_test``; ``val``, the filters' one validation
+    trajectory over the test grid; each part from its own stream of initial states."""
+    x0_stream, count, horizon = {"train": (STREAM_TRAIN_X0, cfg.n_train, cfg.t_end),
+                                 "test": (STREAM_TEST_X0, cfg.n_test, cfg.t_test),
+                                 "val": (STREAM_VAL_X0, 1, cfg.t_test)}[part]
+    return simulate(system, system.sample_x0(stream(seed, x0_stream), count), time_grid(horizon, cfg.dt))
+
+
+def validation_trajectory(system: System, cfg: DataConfig, noise: float, seed: int,
+                          ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """For methods without validation samples (the model-based filters): one fresh trajectory of
+    ``data.t_test`` (the test grid) from the seed's own validation stream, measured at the
+    training noise level (the environment a model is selected in); its loss after the burn-in
+    is their ``val_mse``, so that every method has one to tune on (e.g. by Optuna). On a
+    recorded system the training recordings are the validation trajectories (cut to their
+    common length). Returns ``(y (b, T), x (b, T, n), k_burn, t)``, what
+    :func:`bench.pipeline.metrics.evaluate` takes."""
+    k_burn = int(round(cfg.burn_in / cfg.dt))
+    if system.recorded:
+        t, x = _recordings(system, cfg.train_files)
+        return measure(system, x, noise, stream(seed, STREAM_VAL_NOISE)), x, k_burn, t
+    x = simulated_part(system, cfg, seed, "val")
+    y = measure(system, x, noise, stream(seed, STREAM_VAL_NOISE))
+    return y, x, k_burn, time_grid(cfg.t_test, cfg.dt)
+
+
+def _recordings(system: RecordedSystem, numbers: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """Recordings cut to the shortest one's length: ``t (b, T)`` (each from 0) and ``x (b, T, n)``."""
+    loaded = [system.load_recording(i) for i in numbers]
+    T = min(len(t) for t, _ in loaded)
+    return np.stack([t[:T] for t, _ in loaded]), np.stack([x[:T] for _, x in loaded])
+
+
+# The training part of a data set (what the test noise does not change), memoized per process:
+# the runs of a sweep over test_noise build only their test part.
+_TRAINING_PARTS: dict[str, dict[str, Any]] = {}
+
+
+def _make_dataset(
+    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
+) -> Dataset:
+    key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), int(seed)))
+    if key not in _TRAINING_PARTS:
+        if len(_TRAINING_PARTS) >= 32:
+            _TRAINING_PARTS.clear()
+        _TRAINING_PARTS[key] = _training_part(system, kkl, cfg, noise, seed)
+    train = _TRAINING_PARTS[key]
+    if system.recorded:
+        t_test, x_test = _recordings(system, cfg.test_files)
+    else:
+        t_test = time_grid(cfg.t_test, cfg.dt)
+        x_test = simulated_part(system, cfg, seed, "test")
+    y_test_clean = system.h(x_test)
+    y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
+    return Dataset(
+        **train,
+        t_test=t_test,
+        x_test=x_test,
+        y_test=y_test,
+        y_test_clean=y_test_clean,
+        k_burn=int(round(cfg.burn_in / cfg.dt)),
+        noise=float(noise),
+        test_noise=float(test_noise),
+        state_names=system.names(),
+        angle_states=tuple(system.angle_states),
+    )
+
+
+def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, seed: int) -> dict[str, Any]:
+    """The training and validation samples of a data set, with z_train_clean, eps and x_mean."""
+    k_burn = int(round(cfg.burn_in / cfg.dt))
+    if system.recorded and cfg.train_on == "recordings":
+        # Each recording filtered on its own time stamps, then the post-burn-in samples of all
+        # of them concatenated: a draw of m among them is the simulated protocol's draw.
+        trajs = [system.load_recording(i) for i in cfg.train_files]
+        rng_noise = stream(seed, STREAM_TRAIN_NOISE)
+        parts = []
+        for t_i, x_i in trajs:
+            y_clean_i = system.h(x_i)
+            y_i = measure(system, x_i, noise, rng_noise)
+            z_i = kkl.filter(y_i, t=t_i)
+            zc_i = kkl.filter(y_clean_i, t=t_i) if noise > 0 else z_i
+            za_i = kkl.filter(y_clean_i, z0=zc_i[-1], t=t_i)
+            parts.append((x_i[k_burn:], z_i[k_burn:], zc_i[k_burn:], za_i[k_burn:]))
+        x_s, z_s, zc_s, za_s = (np.concatenate([p[j] for p in parts]) for j in range(4))
+    else:
+        x = simulated_part(system, cfg, seed, "train")  # (k, T, n)
+        y_clean = system.h(x)
+        y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
+        z = kkl.filter(y)
+        z_clean = kkl.filter(y_clean) if noise > 0 else z
+        z_apart = kkl.filter(y_clean, z0=z_clean[:, -1])
+        # The (trajectory, grid point) pairs after the burn-in, trajectory-major: with one
+        # trajectory a draw among them is the paper's protocol, draw for draw.
+        x_s, z_s, zc_s, za_s = (a[:, k_burn:].reshape(-1, a.shape[-1]) for a in (x, z, z_clean, z_apart))
+
+    if cfg.m > len(x_s):
+        raise ValueError(f"data.m: {cfg.m} exceeds the {len(x_s)} samples after burn-in")
+    rng = stream(seed, STREAM_SAMPLE)
+    flat = rng.choice(len(x_s), size=cfg.m, replace=False)
+    perm = rng.permutation(cfg.m)
+    n_val = int(round(cfg.val_fraction * cfg.m))
+    train, val = flat[perm[n_val:]], flat[perm[:n_val]]
+    return dict(
+        z_train=z_s[train],
+        x_train=x_s[train],
+        z_val=z_s[val],
+        x_val=x_s[val],
+        z_train_clean=zc_s[train],
+        eps=float(np.linalg.norm(za_s[flat] - zc_s[flat], axis=1).max()),
+        x_mean=x_s.mean(axis=0),
+    )

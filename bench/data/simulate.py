@@ -1,0 +1,116 @@
+"""Simulation of a System on the dt grid and the noisy measurement model.
+
+Each trajectory is integrated on its own by scipy's ``odeint`` (ODEPACK's LSODA: Adams
+methods up to order 12, switching to BDF where the problem is stiff), rtol = atol = 1e-12, and
+sampled on ``t_k = k * dt``. Against the DOP853 (``solve_ivp``, rtol = atol = 1e-10) this suite
+used before, it is about ten times faster (its steps are taken in Fortran, with one Python call
+of ``f`` per stage) and closer to a tighter reference (``tests/test_simulate.py``). Trajectories
+are not stacked into one ODE: an adaptive solver shares one step size over a stack, so a
+trajectory's numbers would depend on which others share its batch; one solve per trajectory
+keeps every trajectory a function of its own initial condition. The trajectories of a sweep are
+spread over processes instead (``bench.sweep.batched``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import ODEintWarning, odeint
+
+from bench.stages import stage
+from bench.store.identity import system_source
+from systems.base import System
+
+RTOL = 1e-12
+ATOL = 1e-12
+MAX_STEPS = 5_000  # LSODA steps allowed between two grid points (~3 suffice here; a blow-up exhausts them)
+BLOW_UP = 1e6  # |x| beyond this ends the integration as a blow-up
+
+
+class SimulationError(RuntimeError):
+    """The integration failed or left the finite numbers (a blow-up)."""
+
+
+def time_grid(t_end: float, dt: float) -> np.ndarray:
+    """``[0, dt, 2 dt, ..., t_end]`` (t_end rounded to the grid)."""
+    steps = int(round(t_end / dt))
+    return np.arange(steps + 1) * dt
+
+
+# Trajectories are cached, in memory and (when set) on disk, keyed by everything that defines
+# them: the system, its parameters and its source code (with this module's), the initial
+# conditions, the grid and the tolerances. A sweep then simulates each trajectory once, whatever
+# the noise, gamma or method of its runs, and an edit of the system's f simulates anew.
+CACHE_DIR: Path | None = None
+_MEMORY: dict[str, np.ndarray] = {}
+
+
+def _cache_key(system: System, x0: np.ndarray, t: np.ndarray) -> str:
+    blob = repr((system, system_source(system), x0.tobytes(), x0.shape, float(t[0]), float(t[-1]), len(t),
+                 RTOL, ATOL))
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """States on the grid ``t`` from initial conditions ``x0`` of shape ``(batch, n)`` (cached).
+
+    Returns an array of shape ``(batch, len(t), n)``.
+    """
+    x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    key = _cache_key(system, x0, t)
+    if key in _MEMORY:
+        return _MEMORY[key]
+    path = CACHE_DIR / f"traj-{key}.npy" if CACHE_DIR is not None else None
+    if path is not None and path.exists():
+        try:
+            _MEMORY[key] = np.load(path, allow_pickle=False)
+            return _MEMORY[key]
+        except (OSError, ValueError):
+            pass  # a torn file from a killed job: simulate again
+    with stage("simulation"):
+        x = _integrate(system, x0, t)
+    _MEMORY[key] = x
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with open(tmp, "wb") as fh:
+            np.save(fh, x)
+        os.replace(tmp, path)
+    return x
+
+
+def _integrate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    batch, n = x0.shape
+    out = np.empty((batch, len(t), n))
+
+    def rhs(x: np.ndarray, _t: float) -> np.ndarray:  # one trajectory: f's float path
+        return system.f(x)
+
+    for i in range(batch):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)  # reported below as a SimulationError
+            x, info = odeint(rhs, x0[i], t, rtol=RTOL, atol=ATOL, mxstep=MAX_STEPS, full_output=True)
+        finite = np.all(np.isfinite(x), axis=1) & (np.max(np.abs(x), axis=1) <= BLOW_UP)
+        if not finite.all():
+            k = int(np.argmin(finite))
+            raise SimulationError(f"simulation of {system.name} blew up (|x| > {BLOW_UP:g}) at t = {t[k]:.4g}")
+        if info["message"] != "Integration successful.":
+            raise SimulationError(f"simulation of {system.name} failed: {info['message']}")
+        out[i] = x
+    return out
+
+
+def measure(system: System, x: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Noisy output ``y_k = h(x_k) + sigma * eps_k``, eps_k iid N(0, 1) per sample.
+
+    ``sigma`` is the standard deviation per sample at the simulation step dt; as a white noise of
+    the paper's analysis (Assumption 2) this is the continuous intensity ``sigma**2 * dt``.
+    """
+    y = system.h(x)
+    if sigma > 0:
+        y = y + sigma * rng.standard_normal(y.shape)
+    return y

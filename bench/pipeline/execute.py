@@ -1,0 +1,252 @@
+"""One run of a checked :class:`bench.config.spec.RunSpec`: data -> fit -> evaluate -> certificates,
+and the row it writes (every setting of the run has a column, see :func:`setting_columns`)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import sys
+import traceback
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from bench.certificates.bound import generalization_bound, generalization_bound_corrected, immersion_lipschitz
+from bench.certificates.config import LipschitzConfig
+from bench.certificates.lipsdp import Certificate, certify_many
+from bench.config.identity import run_source, training_id
+from bench.data.datasets import Dataset
+from bench.data.kkl import h2_norm
+from bench.pipeline.data import dataset_for, validation_trajectory
+from bench.pipeline.fitcache import (
+    load_certificate,
+    load_fit,
+    load_immersion,
+    save_certificate,
+    save_fit,
+    save_immersion,
+)
+from bench.pipeline.metrics import estimate_calls, evaluate
+from bench.records import flatten
+from bench.stages import stage
+from bench.store.identity import certificate_key
+from bench.store.version import code_version
+from methods.base import NeuralKKLObserver
+
+if TYPE_CHECKING:
+    from bench.config.spec import RunSpec
+
+# Settings whose column predates the dotted names (DESIGN.md's contract and the first wave's
+# extras): the method's gamma and weight, its widths, the optimizer and the epochs.
+LEGACY_COLUMNS = {"method.gamma": "gamma", "method.weight": "weight", "method.hidden": "hidden",
+                  "train.optimizer": "optimizer", "train.epochs": "epochs"}
+
+
+def setting_columns(spec: RunSpec) -> dict[str, Any]:
+    """Every setting of the run, one column each: the top-level keys by name (``alpha``,
+    ``threads``, ...), the groups' keys by their dotted config key (``system.params.rho``,
+    ``method.q``, ``method.model.rho``, ``train.lr``, ``data.m``, ``kkl.A``), the few in
+    :data:`LEGACY_COLUMNS` under their older names. ``train.*`` is empty for methods that do
+    not train."""
+    config = spec.resolved()
+    for key in ("gamma", "results_dir"):  # gamma: the method's, if it has one; the path: run_dir
+        del config[key]
+    for group in ("system", "method"):
+        del config[group]["_target_"]
+    if not spec.trains:  # no network: no training and no certificate settings
+        del config["train"]
+        del config["lipschitz"]
+    cols = flatten("", config)
+    if "hidden" in config["method"]:
+        cols["method.hidden"] = "-".join(map(str, config["method"]["hidden"]))
+    return {LEGACY_COLUMNS.get(k, k): v for k, v in cols.items()}
+
+
+def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str | None = None) -> dict[str, Any]:
+    """The row's identity and settings before anything runs (status ``ok`` until a stage fails)."""
+    row = {
+        "run_id": rid, "status": "ok", "system": spec.system.name, "method": spec.method_name,
+        "gamma": spec.gamma, "weight": spec.weight, "noise": spec.noise,
+        "test_noise": spec.test_noise, "seed": spec.seed, "run_dir": str(run_dir),
+        "hidden": None, "optimizer": None, "epochs": None,
+        "n_z": spec.kkl.n_z, "code_version": code_version(), "source_hash": run_source(spec),
+        "torch_version": torch.__version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    row.update(setting_columns(spec))
+    if experiment is not None:
+        row["experiment"] = experiment
+    return row
+
+
+_LIP_T: dict[str, float] = {}
+
+
+def immersion_constant(spec: RunSpec, data: Dataset) -> float:
+    """lip_T of the run's training set (``immersion_lipschitz``: it depends on the noiseless
+    sample only), once per training set: kept in memory and, with the cache on, on disk (a
+    batched sweep computes it while it prepares the data, and its jobs read it back)."""
+    digest = hashlib.sha256()
+    for a in (data.x_train, data.z_train_clean):
+        digest.update(repr(a.shape).encode())
+        digest.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    key = digest.hexdigest()[:24]
+    if key not in _LIP_T:
+        value = load_immersion(spec.cache_dir, key) if spec.cache_dir is not None else None
+        if value is None:
+            value = immersion_lipschitz(data.z_train_clean, data.x_train)
+            if spec.cache_dir is not None:
+                save_immersion(spec.cache_dir, key, value)
+        if len(_LIP_T) > 64:
+            _LIP_T.clear()
+        _LIP_T[key] = value
+    return _LIP_T[key]
+
+
+def network_certificate(spec: RunSpec, weights: list, data: Dataset,
+                        log_multipliers: list[np.ndarray] | None = None) -> Certificate:
+    """The trained network's Lipschitz constants (``certify``: LipSDP verified in float64, with
+    the logarithms of the network's own structural multipliers as one more candidate), computed once per network:
+    with the cache on, a run whose network has the same bytes (another test noise, or the batched
+    sweep's prefit) reads them back."""
+    return network_certificates([spec], [weights], [data], [log_multipliers])[0]
+
+
+def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[Dataset],
+                         log_multipliers: list[list[np.ndarray] | None]) -> list[Certificate]:
+    """:func:`network_certificate` of several networks (a trained stack): the ones the cache
+    lacks are certified together (``certify_many``: their lower bounds as one stack)."""
+    keys = [certificate_key(w, d.z_train, s.seed, m, s.lipschitz.values())
+            for s, w, d, m in zip(specs, weights, datas, log_multipliers)]
+    certs = [load_certificate(s.cache_dir, k) if s.cache_dir is not None else None for s, k in zip(specs, keys)]
+    todo = [i for i, c in enumerate(certs) if c is None]
+    by_config: dict[LipschitzConfig, list[int]] = {}
+    for i in todo:
+        by_config.setdefault(specs[i].lipschitz, []).append(i)
+    for config, idx in by_config.items():
+        with stage("certificates"):
+            new = certify_many([weights[i] for i in idx], [datas[i].z_train for i in idx],
+                               [specs[i].seed for i in idx], log_multipliers=[log_multipliers[i] for i in idx],
+                               config=config)
+        for i, cert in zip(idx, new):
+            certs[i] = cert
+            if specs[i].cache_dir is not None:
+                save_certificate(specs[i].cache_dir, keys[i], cert)
+    return certs  # type: ignore[return-value]
+
+
+def estimate_ahead(specs: list[RunSpec]) -> None:
+    """Estimate the test and validation trajectories of the model-based filters among ``specs``
+    in lockstep (``methods.kalman_base.estimate_together``: one batch per method, model and
+    grid, every trajectory of every run one filter of it), so that each run's own estimate is
+    then served from memory, at the lockstep's cost per step. A run whose data or filter fails
+    here is left to its job, which fails the same way and records it."""
+    from methods.kalman_base import KalmanObserver, estimate_together
+
+    groups: dict[tuple, list[tuple[Any, Any, Any]]] = {}
+    for spec in specs:
+        try:
+            observer = spec.build_observer()
+            if not isinstance(observer, KalmanObserver):
+                continue
+            data = dataset_for(spec)
+            observer.fit(data)
+            calls = estimate_calls(data, validation_trajectory(spec))
+        except Exception:  # noqa: BLE001 - its job records the failure
+            continue
+        for t, y in calls:
+            key = (observer.lockstep_key(), np.shape(y)[1:], np.ndim(t) == 1)
+            groups.setdefault(key, []).append((observer, t, y))
+    for calls in groups.values():
+        if len(calls) > 1:
+            try:
+                with stage("evaluation"):
+                    estimate_together(calls)
+            except Exception:  # noqa: BLE001 - each run estimates alone, and records what fails
+                continue
+
+
+def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
+                 log_multipliers: list[np.ndarray] | None = None) -> dict[str, Any]:
+    """The Lipschitz columns and Theorem 1's bound of a trained network."""
+    with stage("certificates"):
+        return _certificates(spec, weights, data, train_mse, log_multipliers)
+
+
+def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
+                  log_multipliers: list[np.ndarray] | None) -> dict[str, Any]:
+    cert = network_certificate(spec, weights, data, log_multipliers)
+    h2 = h2_norm(spec.kkl.A, spec.kkl.B)
+    lip_T = immersion_constant(spec, data)
+    D = float(np.linalg.norm(data.x_train, axis=1).max())
+    args = (train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2, spec.noise, spec.data.dt,
+            spec.alpha, data.eps)
+    bound, bound_corrected = generalization_bound(*args), generalization_bound_corrected(*args)
+    return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
+            "lip_exact": cert.lip_exact, "lip_exact_seconds": cert.exact_seconds,
+            "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
+            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound,
+            "bound_corrected": bound_corrected}
+
+
+def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
+    """Data -> fit -> evaluate; a failure at any stage ends in a row whose status names it."""
+    info: dict[str, Any] = {}
+    stage = "data"
+    cache_dir = spec.cache_dir
+    try:
+        data = dataset_for(spec)
+        stage = "fit"
+        observer = spec.build_observer()
+        cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
+        key = training_id(spec)
+        report = load_fit(cache_dir, key, observer) if cacheable else None
+        info["fit_cached"] = report is not None
+        if report is None:
+            report = observer.fit(data)
+            if cacheable:
+                save_fit(cache_dir, key, observer, report)
+        if report.error is not None:  # trained in a stack of a sweep, and failed there
+            raise FloatingPointError(report.error)
+        row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,
+                   fit_seconds=report.fit_seconds)
+        info["history"] = report.history
+        stage = "evaluate"
+        network = getattr(observer, "weights", None) is not None  # a ReLU network: certificates
+        # No validation samples (the filters): a validation trajectory, estimated with the test's.
+        validation = validation_trajectory(spec) if row.get("val_mse") is None else None
+        scores = evaluate(observer, data, generalized=network, validation=validation)
+        reason = scores.pop("divergence", "")
+        if reason:  # a result, not a failure: the row says diverged, the reason goes here
+            info["divergence"] = reason
+            print(f"warning: {observer.name} diverged: {reason}", file=sys.stderr)
+        row.update(scores)
+        if network:
+            stage = "certificate"
+            row.update(certificates(spec, observer.weights, data, row["train_mse"],
+                                    observer.lipsdp_log_multipliers()))
+        stage = "save"
+        observer.save(run_dir)
+        if spec.run.save_estimates:
+            t0 = data.t_test if data.t_test.ndim == 1 else data.t_test[:1]
+            np.savez(run_dir / "estimates.npz", t=t0.reshape(-1), x=data.x_test[0], y=data.y_test[0],
+                     x_hat=observer.estimate(t0, data.y_test[:1])[0], k_burn=data.k_burn)
+        if spec.run.save_sample:
+            np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
+                     x=np.concatenate([data.x_train, data.x_val]))
+    except Exception as exc:  # a failure midway is recorded, never lost
+        row["status"] = f"failed:{stage}"
+        info["error"] = f"{type(exc).__name__}: {exc}"
+        info["traceback"] = traceback.format_exc()
+        print(f"[{row['status']}] {info['error']}", file=sys.stderr)
+    for key in ("train_mse", "val_mse", "test_rmse"):
+        v = row.get(key)
+        if v is not None and not math.isfinite(v):
+            row["status"] = f"failed:{stage}"
+    metrics = {**row, "config": spec.resolved(), **info}
+    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
+    return row

@@ -1,0 +1,95 @@
+"""Metrics of one run: the paper's losses and the test error on fresh trajectories."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from bench.data.datasets import Dataset
+from bench.stages import stage
+from methods.base import Observer
+from systems.base import state_error
+
+
+def state_mse(x_hat: np.ndarray, x: np.ndarray, angle_states: tuple[int, ...] = ()) -> float:
+    """Mean over samples of ||x_hat - x||^2 (summed over the state components, eq. 10), the
+    angles' differences wrapped."""
+    return _mse(state_error(x_hat, x, angle_states))
+
+
+def _mse(err: np.ndarray) -> float:
+    """Mean over samples of the squared norm of the errors ``err (..., n)``."""
+    return float(np.mean(np.sum(err ** 2, axis=-1)))
+
+
+Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray]  # y (b, T), x (b, T, n), k_burn, t
+
+
+def estimate_calls(data: Dataset, validation: Validation | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The ``(t, y)`` of the estimates :func:`evaluate` asks for: the test trajectories, with the
+    validation trajectories in the same call where they share the test's grid (the simulated
+    systems), else in a call of their own (a recorded system's)."""
+    t, y = data.t_test, data.y_test
+    if validation is None:
+        return [(t, y)]
+    if np.array_equal(validation[3], t):
+        return [(t, np.concatenate([data.y_test, validation[0]]))]
+    return [(t, y), (validation[3], validation[0])]
+
+
+def evaluate(observer: Observer, data: Dataset, generalized: bool = True,
+             validation: Validation | None = None) -> dict[str, float | None]:
+    with stage("evaluation"):
+        return _evaluate(observer, data, generalized, validation)
+
+
+def _evaluate(observer: Observer, data: Dataset, generalized: bool,
+              validation: Validation | None) -> dict[str, float | None]:
+    """Run the observer on the test trajectories (started at z = 0 / its initial guess) and
+    score after the burn-in: ``test_mse``, ``test_rmse = sqrt(test_mse)`` and, for scale, the
+    RMSE of the trivial predictor x_hat = the training trajectory's mean (``trivial_rmse``), and
+    ``estimate_seconds_per_step``, the estimate's wall time per time step of one trajectory
+    (the whole observer online: filter plus network, or predict plus update), and ``gen_mse``,
+    the same loss from noiseless outputs: the generalized loss R_S of Theorem 1
+    (``generalized=False`` skips it: the model-based filters are not what the theorem bounds).
+    ``validation`` (trajectories of the test's length) is estimated in the same call, for the
+    methods without validation samples: its loss is ``val_mse``. Angle states (a recorded
+    pendulum's) are scored by wrapped differences."""
+    angles = data.angle_states
+    (t, y), *rest = estimate_calls(data, validation)
+    same_grid = validation is not None and not rest
+    start = time.perf_counter()
+    x_all = observer.estimate(t, y)
+    per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
+    if observer.ahead_seconds_per_step is not None:  # computed in lockstep with other runs'
+        per_step = observer.ahead_seconds_per_step
+    x_hat = x_all[:len(data.y_test)]
+    k = data.k_burn
+    diverged = observer.divergence(x_all)  # the Kalman filters': "" or why; None: not checked
+    if not np.all(np.isfinite(x_all[:, k:])):  # a failed row (that says why), never a number
+        raise FloatingPointError("estimate: non-finite state estimates" + (f" ({diverged})" if diverged else ""))
+    x_test = data.x_test[:, k:]
+    err = state_error(x_hat[:, k:], x_test, angles)
+    err_trivial = state_error(np.broadcast_to(data.x_mean, x_test.shape), x_test, angles)
+    test_mse, trivial = _mse(err), _mse(err_trivial)
+    if diverged == "" and test_mse > trivial:  # a filter that does worse than a constant has lost the state
+        diverged = f"lost track: test loss {test_mse:.3g} above the constant predictor's {trivial:.3g}"
+    gen_mse = None
+    if generalized:
+        x_clean = observer.estimate(t, data.y_test_clean) if data.test_noise > 0 else x_hat
+        gen_mse = state_mse(x_clean[:, k:], x_test, angles)
+    per_state = np.sqrt(np.mean(err ** 2, axis=(0, 1)))
+    trivial_state = np.sqrt(np.mean(err_trivial ** 2, axis=(0, 1)))
+    out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
+           **{f"rmse_{name}": float(v) for name, v in zip(data.state_names, per_state)},
+           "trivial_rmse": float(np.sqrt(trivial)),
+           **{f"trivial_rmse_{name}": float(v) for name, v in zip(data.state_names, trivial_state)},
+           "gen_mse": gen_mse}
+    if diverged is not None:  # the row says whether; metrics.json says why
+        out["diverged"], out["divergence"] = bool(diverged), diverged
+    if validation is not None:
+        y_val, x_val, kv, t_val = validation
+        x_v = x_all[len(data.y_test):] if same_grid else observer.estimate(t_val, y_val)
+        out["val_mse"] = state_mse(x_v[:, kv:], x_val[:, kv:], angles)
+    return out

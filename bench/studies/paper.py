@@ -1,0 +1,117 @@
+"""``python -m bench.paper``: reproduce the paper's case study from scratch.
+
+Runs the sweeps of ``conf/experiment/fig*.yaml`` through the batched launcher (networks trained
+as stacks, both cores), one after another in one process, then collects the tables under ``results/paper/`` (``runs.csv`` in the
+runs.csv schema, the ``experiment`` column telling the figures apart; ``sample.csv`` and
+``trajectories.csv`` for Figs. 1 and 4), draws the figures (``bench.studies.plot``) and writes
+``REPORT.md`` (``bench.studies.report``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bench.store.results import load
+from bench.studies.study import run_sweeps, write_table
+
+# The sweeps' networks are trained together before any sweep's jobs run (fig1 and fig4 evaluate
+# fig3's gamma = 10, seed 0 network), and the jobs of all of them run together.
+# The default run: the figures' wm sweeps under the suite's Adam default and under the paper's
+# SGD (batch 64), the references and the filter-dimension study.
+EXPERIMENTS = ["fig3", "fig3_sgd", "fig1", "fig4", "fig2", "fig2_sgd", "fig2_ref", "fig3_ref", "fig2_nz7"]
+# Run once on request (--only fig2_sgd1: plain SGD, batch 1, about a quarter of an hour); its
+# rows are collected with the others.
+EXTRA_EXPERIMENTS = ["fig2_sgd1"]
+ALL_EXPERIMENTS = EXPERIMENTS + EXTRA_EXPERIMENTS
+
+
+def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> tuple[pd.DataFrame, bool]:
+    """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4; and
+    whether ``runs.csv`` was written (False: the same rows as before)."""
+    df = load(work_dir)
+    df = df[df.experiment.isin(experiments)].copy()
+    df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = write_table(df, out_dir / "runs.csv")
+    df = load(out_dir / "runs.csv")  # the table as shipped: the report and figures read only it
+    fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
+    if len(fig1):
+        s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz", allow_pickle=False)
+        cols = {f"x{i + 1}": s["x"][:, i] for i in range(s["x"].shape[1])}
+        cols |= {f"z{i + 1}": s["z"][:, i] for i in range(s["z"].shape[1])}
+        pd.DataFrame(cols).to_csv(out_dir / "sample.csv", index=False)
+    frames = []
+    for _, row in df[(df.experiment == "fig4") & (df.status == "ok")].iterrows():
+        e = np.load(Path(row.run_dir) / "estimates.npz", allow_pickle=False)
+        k0 = int(e["k_burn"])
+        k1 = k0 + int(round(10.0 / (e["t"][1] - e["t"][0])))  # 10 time units, as the paper shows
+        part = {"test_noise": row.test_noise, "t": e["t"][k0:k1]}
+        for i in range(e["x"].shape[1]):
+            part[f"x{i + 1}"] = e["x"][k0:k1, i]
+            part[f"x{i + 1}_hat"] = e["x_hat"][k0:k1, i]
+        frames.append(pd.DataFrame(part))
+    if frames:
+        pd.concat(frames).to_csv(out_dir / "trajectories.csv", index=False)
+    return df, written
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
+    parser.add_argument("--results-dir", default=str(Path("results") / "paper"),
+                        help="where the tables, figures and REPORT.md go (default results/paper)")
+    parser.add_argument("--work-dir", default=str(Path("outputs") / "paper"),
+                        help="the sweeps' results_dir: run directories and caches (default outputs/paper)")
+    parser.add_argument("--only", nargs="*", default=EXPERIMENTS, choices=ALL_EXPERIMENTS, metavar="EXPERIMENT",
+                        help=f"experiments to run (default {', '.join(EXPERIMENTS)}; also "
+                             f"{', '.join(EXTRA_EXPERIMENTS)})")
+    parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
+    parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
+    args = parser.parse_args(argv)
+    overrides = []
+    for o in args.overrides:  # results_dir=PATH (Hydra style) redirects the outputs, too
+        if o.startswith("results_dir="):
+            args.results_dir = o.split("=", 1)[1]
+        else:
+            overrides.append(o)
+    out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    start = time.perf_counter()
+    seconds, code = ({}, 0) if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
+    if code == 2:
+        return 2  # a bad input: nothing ran, nothing to collect
+    df, written = collect(work_dir, out_dir, ALL_EXPERIMENTS)
+    unchanged = not written  # every run was skipped (or repeated a cached failure)
+    from bench.studies.plot import figure_tasks
+    from bench.studies.report import report_body, write_report
+    from bench.studies.study import read_timings, write_timings
+    from bench.sweep.pool import Workers
+
+    with Workers(2) as workers:  # the figures in two processes, the report's claims meanwhile here
+        drawn = [workers.submit(task[0], *task[1:]) for task in figure_tasks(out_dir)]
+        body = report_body(out_dir, df)
+        figures = [p for f in drawn for p in f.result()]
+    wall = time.perf_counter() - start
+    if args.skip_runs or (unchanged and read_timings(out_dir)):
+        timings = read_timings(out_dir)  # the same table as before: its timings are the old ones
+    elif set(args.only) != set(EXPERIMENTS):  # a part: its sweeps' times join the earlier ones
+        old = read_timings(out_dir)
+        write_timings(out_dir, {**{k: v for k, v in old.items() if k != "total"}, **seconds,
+                                **({"total": old["total"]} if "total" in old else {})})
+        timings = read_timings(out_dir)
+    else:  # the default run: its total; the times of the experiments run apart are kept
+        old = read_timings(out_dir)
+        write_timings(out_dir, {**seconds, "total": wall,
+                                **{k: old[k] for k in EXTRA_EXPERIMENTS if k in old and k not in seconds}})
+        timings = read_timings(out_dir)  # as written (rounded): the report regenerates from it
+    write_report(out_dir, df, timings, body)
+    print(f"[paper] {len(df)} rows, {len(figures)} figures, REPORT.md in {out_dir} ({wall:.0f} s)")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,570 @@
+"""The batched sweep, a Python API on Hydra's public interfaces: compose every job, check them
+all, train the sweep's networks in stacks, certify them, then run the jobs.
+
+A sweep's jobs are composed by Hydra (``ConfigLoader.load_sweep_config``, as Hydra's own joblib
+launcher does) and each job's config is the one it runs and the one its ``.hydra/config.yaml``
+records; all of them are checked (``bench.config.spec.resolve``) before anything runs, so a bad
+value anywhere stops the sweep with one line and exit code 2. Every network the sweep needs and
+the fit cache lacks is then trained in stacks of one architecture (``methods.base.fit_together``),
+each member with its own data, initialization and minibatch order, and written to the fit
+cache; the jobs then only evaluate, each run by Hydra's ``run_job`` in a worker process
+(:mod:`bench.sweep.pool`). The launcher plugin ``hydra/launcher=batched`` is a thin adapter over
+:func:`run_batched`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+import warnings
+from collections import defaultdict
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from bench.config.spec import ConfigError, RunSpec, resolve
+from bench.data.datasets import SIMULATED_PARTS, simulated_part
+from bench.pipeline.data import dataset_for
+from bench.pipeline.fitcache import fit_path, save_fit
+from bench.store.results import TABLE_NAME, ok_run_ids
+from bench.sweep.pool import Workers
+from methods.base import NeuralMethodConfig
+from methods.kalman_base import KalmanConfig
+
+
+def spec_of(job_config: DictConfig) -> RunSpec:
+    """The checked spec of one job's composed config (``resolve`` sets its ``hydra`` node aside)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return resolve(job_config)
+
+
+def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> list[int]:
+    """Train one stack and write each member's fit to the cache; the positions of the members
+    that trained (a failed member's fit records its failure, and its job says so)."""
+    import torch
+
+    from methods.base import fit_together
+
+    torch.set_num_threads(1)
+    kept = []
+    for i, spec in enumerate(specs):
+        try:
+            kept.append((i, spec, dataset_for(spec)))
+        except Exception:  # noqa: BLE001 - the job records it as its own failed row
+            continue
+    if not kept:
+        return []
+    index, specs, datasets = (list(t) for t in zip(*kept))
+    observers = [s.build_observer() for s in specs]
+    try:
+        reports = fit_together(observers, datasets, progress=True, desc=desc)  # type: ignore[arg-type]
+    except Exception:  # noqa: BLE001 - every member failed (or the stack did): each job trains
+        return []      # alone and records its own failure as a row, and the sweep goes on
+    for spec, i, obs, rep in zip(specs, index, observers, reports):
+        save_fit(spec.cache_dir, keys[i], obs, rep)  # type: ignore[arg-type]
+    return [i for i, rep in zip(index, reports) if rep.error is None]
+
+
+def _certify(specs: list[RunSpec], keys: list[str]) -> None:
+    """Certify trained networks from the fit cache into the certificate cache (once per
+    network, not once per run that shares it), and their training sets' lip_T; a failure is
+    left to the jobs, which certify again and record it."""
+    from threadpoolctl import threadpool_limits
+
+    from bench.pipeline.execute import immersion_constant, network_certificates
+    from bench.pipeline.fitcache import load_fit
+
+    try:
+        observers, datasets = [], []
+        for spec, key in zip(specs, keys):
+            obs = spec.build_observer()
+            if load_fit(spec.cache_dir, key, obs) is None:  # type: ignore[arg-type]
+                return
+            observers.append(obs)
+            datasets.append(dataset_for(spec))
+        with threadpool_limits(1):
+            network_certificates(specs, [o.weights for o in observers], datasets,
+                                 [o.lipsdp_log_multipliers() for o in observers])
+            for spec, data in zip(specs, datasets):
+                immersion_constant(spec, data)
+    except Exception:  # noqa: BLE001
+        pass
+
+
+def simulate_part(spec: RunSpec, part: str) -> None:
+    """One part of a run's trajectories (``bench.data.datasets.simulated_part``: ``train``, ``test`` or
+    ``val``) into the trajectory cache, a task of its own (a seed's training trajectory and its
+    test trajectories take about as long). Recordings are not simulated. A simulation that
+    fails (a blow-up) is left to the job, which records it as a failed row."""
+    import bench.data.simulate as simulate_module
+
+    if spec.system.recorded and not (part == "train" and spec.data.train_on == "model"):
+        return
+    simulate_module.CACHE_DIR = spec.cache_dir
+    try:
+        simulated_part(spec.system, spec.data, spec.seed, part)
+    except Exception:  # noqa: BLE001
+        pass
+
+
+def data_key(spec: RunSpec) -> str:
+    """What a run's trajectories depend on (not its noise levels, nor its filter)."""
+    return repr((spec.system, spec.data, spec.seed, str(spec.results_dir), spec.cache))
+
+
+# Networks per certificate task: small enough for the two processes to share the certificates
+# evenly (lip_exact's time varies tenfold between networks), large enough to keep the lower
+# bounds' ascents stacked.
+CERTIFY_GROUP = 3
+
+
+# A stack's step costs a fixed part (the kernels' per-call overhead, whatever the stack's size)
+# plus a part per network (``python -m bench.perf --only steps``, wm at batch 64 on this project's
+# machine: 0.75-0.88 ms a step at 18 networks, 1.67-1.73 ms at 70, a fixed part worth 24-36
+# networks in those two runs). The model takes it as worth this many (set from an earlier run; it
+# decides only how a group is split and which stack starts first).
+STACK_OVERHEAD = 22.0
+
+
+def _train_cost(spec: RunSpec) -> float:
+    """The method's ``train_cost`` hint (time per network and step, wm = 1) times the epochs
+    and steps per epoch: what one network of the stack costs, in wm steps."""
+    m = spec.data.m  # filled in from the system's default when the run's config is resolved
+    samples = m - int(round(spec.data.val_fraction * m))  # as bench.data.datasets._training_part splits
+    steps = spec.train.epochs * -(-samples // spec.train.batch_size)
+    return getattr(type(spec.method), "train_cost", 1.0) * steps
+
+
+def stack_seconds(size: int, cost: float) -> float:
+    """A stack's relative time: ``cost`` (:func:`_train_cost`) times its size plus the fixed part."""
+    return cost * (size + STACK_OVERHEAD)
+
+
+def stack_chunks(groups: dict[Any, tuple[list[str], float]], n_jobs: int, max_stack: int) -> list[list[str]]:
+    """The stacks to train: each group (one architecture's networks, ``(keys, cost)``) in stacks of
+    at most ``max_stack`` networks, and split further, up to one stack per process, while it
+    would take more than a process's share of the whole (:func:`stack_seconds`); groups of fewer
+    than 16 networks are not split for that (the fixed part of a step dominates)."""
+    share = sum(stack_seconds(len(keys), cost) for keys, cost in groups.values()) / max(n_jobs, 1)
+    chunks: list[list[str]] = []
+    for keys, cost in groups.values():
+        n_chunks = -(-len(keys) // max_stack)
+        while (n_chunks < min(n_jobs, len(keys) // 8)
+               and stack_seconds(-(-len(keys) // n_chunks), cost) > share * (1 + 1e-9)):
+            n_chunks += 1
+        size = -(-len(keys) // n_chunks)
+        chunks += [keys[i:i + size] for i in range(0, len(keys), size)]
+    return chunks
+
+
+def pending(specs: Iterable[RunSpec]) -> Iterator[RunSpec]:
+    """The specs still to run: forced, or without an ok row in their table (each table read
+    once), in order, as they are found."""
+    done: dict[Path, dict[str, float]] = {}
+    for spec in specs:
+        if _is_pending(spec, done):
+            yield spec
+
+
+def prefit(specs: list[RunSpec], n_jobs: int = 2, max_stack: int = 128,
+           workers: Workers | None = None, prepared: dict[tuple[str, str], Any] | None = None) -> dict[str, Any]:
+    """Prepare the data of ``specs`` (each distinct data set once) and train, in stacks, the
+    networks that have neither an ok row nor a cached fit, then certify them; in ``workers``
+    (made here if None). The stacks start longest first; a finished stack's certificates are
+    tasks that whichever process is free takes. ``prepared`` holds the simulations submitted
+    already (:func:`simulate_parts`)."""
+    own = workers is None
+    workers = workers if workers is not None else Workers(n_jobs)
+    try:
+        return _prefit(specs, max_stack, workers, {} if prepared is None else prepared)
+    finally:
+        if own:
+            workers.close()
+
+
+def _parts(spec: RunSpec) -> list[tuple[str, str]]:
+    """The simulated parts a run needs, by data set (the validation trajectory is the
+    model-based filters' only)."""
+    data = data_key(spec)
+    return [(data, part) for part in SIMULATED_PARTS if part != "val" or isinstance(spec.method, KalmanConfig)]
+
+
+def simulate_parts(spec: RunSpec, workers: Workers, prepared: dict[tuple[str, str], Any]) -> None:
+    """Submit the simulations of a run's data set (:func:`simulate_part`) not in ``prepared``
+    yet, and note them there (each distinct data set's parts once)."""
+    for data, part in _parts(spec):
+        if (data, part) not in prepared:
+            prepared[data, part] = workers.submit(simulate_part, spec, part)
+
+
+def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
+            prepared: dict[tuple[str, str], Any]) -> dict[str, Any]:
+    from bench.config.identity import training_id
+
+    start = time.perf_counter()
+    # The runs still to do: the trajectories of each new data set among them are submitted as
+    # soon as it is found, so that the workers simulate while this process works out what to
+    # train.
+    todo: dict[str, RunSpec] = {}
+    for spec in pending(s for s in specs if s.cache):
+        simulate_parts(spec, workers, prepared)
+        if not isinstance(spec.method, NeuralMethodConfig):
+            continue
+        key = training_id(spec)
+        if not fit_path(spec.cache_dir, key).exists():
+            todo.setdefault(key, spec)
+    groups: dict[Any, list[str]] = defaultdict(list)
+    for key, spec in todo.items():
+        method = {k: v for k, v in spec.method.values().items() if k not in ("gamma", "weight")}
+        arch = (type(spec.method), repr(method), tuple(sorted(asdict(spec.train).items())),
+                spec.data.m, spec.data.val_fraction, spec.kkl.n_z, spec.system.n, str(spec.results_dir))
+        groups[arch].append(key)
+    chunks = stack_chunks({a: (keys, _train_cost(todo[keys[0]])) for a, keys in groups.items()},
+                          workers.n_jobs, max_stack)
+    for f in prepared.values():
+        f.result()
+    if not chunks:
+        return {"trained": 0, "stacks": 0, "seconds": time.perf_counter() - start}
+    print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
+          f"{min(workers.n_jobs, len(chunks))} processes", file=sys.stderr)
+    # Longest first (:func:`stack_seconds`): the processes take the stacks in turn, and a long one
+    # last would keep one process busy while the other idles.
+    chunks.sort(key=lambda c: -stack_seconds(len(c), _train_cost(todo[c[0]])))
+    trains = {workers.submit(_train_chunk, [todo[k] for k in chunk], chunk,
+                             f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)"): chunk
+              for i, chunk in enumerate(chunks)}
+    certs = []
+    for f in as_completed(trains):
+        chunk = trains[f]
+        trained = [chunk[i] for i in f.result()]
+        for i in range(0, len(trained), CERTIFY_GROUP):
+            part = trained[i:i + CERTIFY_GROUP]
+            certs.append(workers.submit(_certify, [todo[k] for k in part], part))
+    for f in certs:
+        f.result()
+    seconds = time.perf_counter() - start
+    print(f"[prefit] done in {seconds:.1f} s", file=sys.stderr)
+    return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}
+
+
+def expand(overrides: Sequence[str]) -> list[list[str]]:
+    """The jobs of a sweep: every combination of its sweeping overrides (``gamma=1,10``), in
+    Hydra's basic sweeper's order (a later override of a key replaces an earlier one; the
+    experiment's ``hydra.sweeper.params`` come first). Parsed by Hydra's public override parser."""
+    import itertools
+
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    lists: dict[str, list[str]] = {}
+    for o in OverridesParser.create().parse_overrides(list(overrides)):
+        key = o.get_key_element()
+        if o.is_sweep_override():
+            if not o.is_discrete_sweep():
+                raise ConfigError(f"{key}: only lists of values sweep here (a range or interval "
+                                  f"needs hydra/sweeper=optuna); got {o.input_line.split('=', 1)[1]}")
+            lists[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
+        else:
+            lists[key] = [f"{key}={o.get_value_element_as_str()}"]
+    return [list(job) for job in itertools.product(*lists.values())]
+
+
+@dataclass
+class SweepContext:
+    """What a worker needs to compose and run a sweep's jobs: Hydra's context and global state
+    (handed to the workers as Hydra's joblib launcher hands them, by cloudpickle: Hydra's plugin
+    scan defines its classes anew, which plain pickle refuses), the sweep's config and the task,
+    named by module and name."""
+
+    hydra_context: Any
+    master: DictConfig
+    task_module: str
+    task_name: str
+    singleton_state: Any
+
+    @classmethod
+    def of(cls, hydra_context: Any, master: DictConfig, task_function: Any) -> SweepContext:
+        from hydra.core.singleton import Singleton
+
+        module = task_function.__module__
+        if module == "__main__":  # ``python -m bench.run``: the module it was started as
+            spec = getattr(sys.modules["__main__"], "__spec__", None)
+            module = spec.name if spec is not None else module
+        return cls(hydra_context, master, module, task_function.__qualname__, Singleton.get_state())
+
+    def packed(self) -> bytes:
+        """This context as bytes for the workers (made once per sweep, unpacked once per worker)."""
+        import cloudpickle
+
+        return cloudpickle.dumps(self)
+
+    def enter(self) -> Any:
+        """Set Hydra's global state in this process; the task function."""
+        from hydra.core.singleton import Singleton
+        from hydra.core.utils import setup_globals
+
+        setup_globals()
+        Singleton.set_state(self.singleton_state)
+        return getattr(importlib.import_module(self.task_module), self.task_name)
+
+
+_UNPACKED: dict[bytes, SweepContext] = {}
+
+
+def unpacked(ctx: SweepContext | bytes) -> SweepContext:
+    """A context handed to a worker (:meth:`SweepContext.packed`), unpacked once per process."""
+    import pickle
+
+    if isinstance(ctx, SweepContext):
+        return ctx
+    if ctx not in _UNPACKED:
+        _UNPACKED.clear()
+        _UNPACKED[ctx] = pickle.loads(ctx)
+    return _UNPACKED[ctx]
+
+
+def compose_job(ctx: SweepContext, overrides: Sequence[str], idx: int) -> DictConfig:
+    """One job's config, composed by Hydra, with its id and number set as Hydra's launchers set
+    them."""
+    from omegaconf import open_dict
+
+    cfg = ctx.hydra_context.config_loader.load_sweep_config(ctx.master, list(overrides))
+    with open_dict(cfg):
+        cfg.hydra.job.id = f"{cfg.hydra.job.name}_{idx}"
+        cfg.hydra.job.num = idx
+    return cfg
+
+
+def _compose_chunk(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> bytes:
+    """Compose and check some jobs: (index, config, spec or the error's message) of each, packed."""
+    import cloudpickle
+
+    return cloudpickle.dumps(_composed(ctx, jobs))
+
+
+def _composed(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> list[tuple[int, Any, Any]]:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from bench.config.spec import hydra_error_line
+
+    ctx = unpacked(ctx)
+    ctx.enter()
+    out: list[tuple[int, Any, Any]] = []
+    for idx, overrides in jobs:
+        try:
+            cfg = compose_job(ctx, overrides, idx)
+        except (HydraException, OmegaConfBaseException) as exc:
+            out.append((idx, None, hydra_error_line(exc)))
+            continue
+        try:
+            out.append((idx, cfg, spec_of(cfg)))
+        except ConfigError as exc:
+            out.append((idx, cfg, str(exc)))
+    return out
+
+
+# Jobs per composition task and per job task.
+COMPOSE_CHUNK = 4
+JOBS_PER_TASK = 4
+
+
+def compose_all(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
+                workers: Workers, prepared: dict[tuple[str, str], Any] | None = None,
+                ) -> tuple[list[DictConfig], list[RunSpec]]:
+    """Every job's config and checked spec. Hydra's composition is the slow part of a large
+    sweep, so this process composes chunks of jobs from the start while the workers, whenever
+    one is free, take chunks from the end, and simulate: each checked job's trajectories are
+    submitted as soon as it is known (into ``prepared``, as :func:`simulate_parts` does), ahead of
+    any chunk still to compose. A bad input raises :class:`ConfigError` naming the job (only
+    trajectory cache entries exist by then: no row)."""
+    import pickle
+    from collections import deque
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    jobs = [(initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+    chunks = [jobs[a:a + COMPOSE_CHUNK] for a in range(0, len(jobs), COMPOSE_CHUNK)]
+    parallel = workers.n_jobs > 1
+    packed = ctx.packed() if parallel and len(chunks) > 1 and not getattr(workers, "composes_locally", False) else b""
+    prepared = {} if prepared is None else prepared
+    results: list[tuple[int, Any, Any]] = []
+    sims: deque[tuple[RunSpec, str, tuple[str, str]]] = deque()
+    done_ids: dict[Path, dict[str, float]] = {}
+    front, back = 0, len(chunks) - 1
+    running: dict[Any, str] = {}  # future -> "sim" or "compose"
+
+    def found(part: list[tuple[int, Any, Any]]) -> None:
+        results.extend(part)
+        for _idx, _cfg, spec in part:
+            if isinstance(spec, str) or not spec.cache or not parallel or not _is_pending(spec, done_ids):
+                continue
+            for key in _parts(spec):
+                if key not in prepared:
+                    prepared[key] = None  # (queued)
+                    sims.append((spec, key[1], key))
+
+    def fill() -> None:
+        nonlocal back
+        while len(running) < workers.n_jobs:
+            if sims:
+                spec, part, key = sims.popleft()
+                prepared[key] = f = workers.submit(simulate_part, spec, part)
+                running[f] = "sim"
+            elif packed and back > front:
+                f = workers.submit(_compose_chunk, packed, chunks[back])
+                running[f] = "compose"
+                back -= 1
+            else:
+                return
+
+    while front <= back or running or sims:
+        if parallel and workers.ready():
+            fill()
+        if front <= back:
+            found(_composed(ctx, chunks[front]))
+            front += 1
+        elif sims and not workers.ready():  # the workers are still starting: simulate here
+            spec, part, key = sims.popleft()
+            simulate_part(spec, part)
+            prepared[key] = _done()
+        elif running:
+            wait(list(running), return_when=FIRST_COMPLETED)
+        elif sims:
+            fill()
+        for f in [f for f in running if f.done()]:
+            if running.pop(f) == "compose":
+                found(pickle.loads(f.result()))
+    results.sort(key=lambda r: r[0])
+    for idx, _cfg, spec in results:
+        if isinstance(spec, str):
+            raise ConfigError(f"{spec} ({job_label(idx, job_overrides, initial_job_idx)})")
+    return [r[1] for r in results], [r[2] for r in results]
+
+
+def job_label(idx: int, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0) -> str:
+    """``job N: KEY=VALUE ...``, the overrides that tell job ``idx`` from the sweep's others."""
+    counts: dict[str, set[str]] = defaultdict(set)
+    for job in job_overrides:
+        for o in job:
+            counts[o.split("=", 1)[0]].add(o)
+    own = [o for o in job_overrides[idx - initial_job_idx] if len(counts[o.split("=", 1)[0]]) > 1]
+    return f"job {idx}: {' '.join(own)}" if own else f"job {idx}"
+
+
+def _done() -> Any:
+    """A future that is done (a simulation this process ran itself)."""
+    from concurrent.futures import Future
+
+    f: Future = Future()
+    f.set_result(None)
+    return f
+
+
+def _is_pending(spec: RunSpec, done: dict[Path, dict[str, float]]) -> bool:
+    """Whether a run is still to do (forced, or no ok row in its table; each table read once)."""
+    from bench.config.identity import run_id
+
+    table = spec.results_dir / TABLE_NAME
+    if table not in done:
+        done[table] = ok_run_ids(table)
+    return spec.force or run_id(spec) not in done[table]
+
+
+class JobFailed(RuntimeError):
+    """A job's exception, carried back from a worker process with its own type and message."""
+
+
+def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, DictConfig, RunSpec]] | bytes,
+              ) -> list[tuple[int, bool, Any]]:
+    """Run some jobs as Hydra's launchers run a job (``hydra.core.utils.run_job``), the
+    model-based filters among them estimated first in one lockstep; (index, completed, the
+    task's return value or the job's exception) for each."""
+    import pickle
+
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import run_job
+
+    from bench.pipeline.execute import estimate_ahead
+    from bench.stages import stage
+    from methods.kalman_base import forget_ahead
+
+    ctx = unpacked(ctx)
+    task = ctx.enter()
+    if isinstance(jobs, bytes):
+        jobs = pickle.loads(jobs)
+    todo = list(pending(s for _, _, s in jobs if isinstance(s.method, KalmanConfig)))
+    if len(todo) > 1:
+        estimate_ahead(todo)
+    out = []
+    for idx, cfg, _spec in jobs:
+        with stage("hydra"):
+            HydraConfig.instance().set_config(cfg)
+            ret = run_job(hydra_context=ctx.hydra_context, task_function=task, config=cfg,
+                          job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+        try:
+            out.append((idx, True, ret.return_value))
+        except Exception as exc:  # noqa: BLE001 - a failed job's value is its exception
+            out.append((idx, False, JobFailed(f"{type(exc).__name__}: {exc}")))
+    forget_ahead()
+    return out
+
+
+def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[list[int]]:
+    """The job phase's tasks (lists of job positions): the model-based filters' jobs of one method
+    and system in ``n_jobs`` shares (each share estimated in one lockstep), longest first; every
+    other job in tasks of :data:`JOBS_PER_TASK`."""
+    lockstep: dict[tuple, list[int]] = {}
+    others: list[int] = []
+    for i, spec in enumerate(specs):
+        if isinstance(spec.method, KalmanConfig):
+            lockstep.setdefault((type(spec.method), spec.system.name), []).append(i)
+        else:
+            others.append(i)
+    tasks = []
+    for idx in lockstep.values():
+        size = max(-(-len(idx) // n_jobs), 1)
+        tasks += [idx[a:a + size] for a in range(0, len(idx), size)]
+    tasks.sort(key=len, reverse=True)
+    return tasks + [others[a:a + JOBS_PER_TASK] for a in range(0, len(others), JOBS_PER_TASK)]
+
+
+def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0,
+                n_jobs: int = 2, max_stack: int = 128, workers: Any = None,
+                ) -> list[tuple[int, bool, Any, DictConfig]]:
+    """A sweep, batched: compose and check every job (:func:`compose_all`), simulate, train and
+    certify what is missing (:func:`prefit`), then run the jobs, in ``workers`` (local worker
+    processes, :class:`bench.sweep.pool.Workers`, unless another executor with its interface is given:
+    :class:`bench.sweep.pool.SubmititWorkers`). (index, completed, value, config) of each job, in
+    order. A bad input raises :class:`ConfigError` before anything runs."""
+    from tqdm.auto import tqdm
+
+    from bench.stages import stage
+
+    with workers if workers is not None else Workers(n_jobs) as workers:
+        workers.start_soon()  # the workers' server imports torch while this process composes
+        prepared: dict[tuple[str, str], Any] = {}
+        with stage("compose"):
+            configs, specs = compose_all(ctx, job_overrides, initial_job_idx, workers, prepared)
+        prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
+        tasks = job_tasks(specs, workers.n_jobs)
+        import cloudpickle
+
+        packed = ctx.packed() if workers.n_jobs > 1 else ctx
+        pack = cloudpickle.dumps if workers.n_jobs > 1 else (lambda jobs: jobs)
+        bar = tqdm(total=len(specs), desc="jobs", unit="run", disable=None, leave=False, mininterval=0.5)
+        futures = [workers.submit(_run_jobs, packed, pack([(initial_job_idx + i, configs[i], specs[i])
+                                                           for i in task]))
+                   for task in tasks]
+        results = []
+        for f in as_completed(futures):
+            part = f.result()
+            bar.update(len(part))
+            results += part
+        bar.close()
+    results.sort(key=lambda r: r[0])
+    return [(idx, ok, value, configs[idx - initial_job_idx]) for idx, ok, value in results]

@@ -1,0 +1,210 @@
+"""Worker processes for a batched sweep: safe to start from any process, and never outliving it.
+
+The workers are forked by multiprocessing's *forkserver*: a fresh single-threaded server process,
+started once, that imports the modules a sweep's tasks use (:data:`PRELOAD`) and forks each
+worker from itself. The launcher's own process may have threads (BLAS pools, a progress bar's
+monitor, a user's plugin); the server has none, because it starts with every BLAS and OpenMP
+pool limited to one thread (the workers are the parallelism), so no fork ever copies a process
+with other threads alive. With ``KKL_FORK_LOG=PATH`` set, every fork in the server appends its
+thread count to PATH (what the tests check).
+
+Each worker watches its parent (``multiprocessing.parent_process()``): when the launcher dies,
+even by ``kill -9``, the worker kills itself at once, so no worker appends a row after its
+launcher is gone. Tasks and their arguments are pickled; where forkserver is not available
+(not POSIX) the tasks run one after another in this process, with the same results.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any
+
+# What the server imports before it forks a worker: the workers start with them imported.
+PRELOAD = ["bench.sweep.preload"]
+
+# One thread per BLAS / OpenMP pool in the server and the workers (set for the server at its start).
+_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")}
+
+
+def can_fork() -> bool:
+    """Whether worker processes can be made (a forkserver: POSIX)."""
+    return "forkserver" in mp.get_all_start_methods()
+
+
+def thread_count() -> int:
+    """The number of OS threads of this process (native ones too: BLAS pools, OpenMP)."""
+    try:
+        return len(os.listdir("/proc/self/task"))
+    except OSError:
+        return threading.active_count()
+
+
+def log_fork() -> None:
+    """Before a fork: append this process's thread count to ``$KKL_FORK_LOG`` (if set)."""
+    path = os.environ.get("KKL_FORK_LOG")
+    if path:
+        with open(path, "a") as fh:
+            fh.write(f"{os.getpid()} {thread_count()}\n")
+
+
+def _context() -> Any:
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD)
+    return ctx
+
+
+def _die_with_parent() -> None:
+    """In a worker: wait for the parent's end, then end this process (SIGKILL: nothing runs after)."""
+    from multiprocessing.connection import wait
+
+    parent = mp.parent_process()
+    if parent is None:
+        return
+    wait([parent.sentinel])
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def _init_worker() -> None:
+    """A worker's start: one BLAS and torch thread, and a watchdog on the launcher."""
+    import sys
+
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+    threading.Thread(target=_die_with_parent, name="parent-watchdog", daemon=True).start()
+
+
+class Workers:
+    """``n_jobs`` worker processes, started at the first :meth:`submit` and reused until
+    :meth:`close`. With ``n_jobs = 1`` (or no forkserver) tasks run at submit time in this
+    process."""
+
+    def __init__(self, n_jobs: int) -> None:
+        self.n_jobs = max(1, int(n_jobs)) if can_fork() else 1
+        self._executor: ProcessPoolExecutor | None = None
+        self._starting: threading.Thread | None = None
+
+    def __enter__(self) -> Workers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def start(self) -> None:
+        """Start the workers now (the server imports :data:`PRELOAD` meanwhile, on another core)."""
+        if self.n_jobs > 1 and self._executor is None:
+            saved = {k: os.environ.get(k) for k in _ONE_THREAD}
+            os.environ.update(_ONE_THREAD)  # the server's environment, taken at its start
+            try:
+                self._executor = ProcessPoolExecutor(self.n_jobs, mp_context=_context(),
+                                                     initializer=_init_worker)
+                self._executor.submit(int).result()  # the server and the workers exist from here
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
+
+    def start_soon(self) -> None:
+        """:meth:`start` in a thread: this process goes on while the server imports (the
+        launcher itself never forks: its threads are safe)."""
+        if self.n_jobs > 1 and self._executor is None and self._starting is None:
+            self._starting = threading.Thread(target=self.start, name="workers-start", daemon=True)
+            self._starting.start()
+
+    def ready(self) -> bool:
+        """Whether a :meth:`submit` now would not wait for the workers to start."""
+        return self.n_jobs == 1 or (self._executor is not None
+                                    and (self._starting is None or not self._starting.is_alive()))
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
+        if self._starting is not None:
+            self._starting.join()
+            self._starting = None
+        if self.n_jobs == 1:
+            done: Future = Future()
+            try:
+                done.set_result(fn(*args))
+            except BaseException as exc:  # noqa: BLE001 - delivered by result(), as a worker's would be
+                done.set_exception(exc)
+            return done
+        self.start()
+        assert self._executor is not None
+        return self._executor.submit(fn, *args)
+
+    def map(self, fn: Callable[..., Any], calls: Sequence[tuple]) -> list[Any]:
+        """``[fn(*args) for args in calls]``, in the workers; results in the calls' order."""
+        futures = [self.submit(fn, *args) for args in calls]
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        if self._starting is not None:
+            self._starting.join()
+            self._starting = None
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+
+
+class SubmititWorkers:
+    """The same interface as :class:`Workers` on a submitit executor: every task a submitit job
+    (SLURM with ``cluster="slurm"``, or submitit's local executor, the same code path, with
+    ``cluster="local"``). ``params`` go to ``update_parameters`` (e.g. ``timeout_min``,
+    ``slurm_partition``). Each job's result is delivered through a :class:`Future`."""
+
+    # a cluster job starts a fresh interpreter: a sweep's configs are composed in the launcher
+    composes_locally = True
+
+    def __init__(self, folder: str, cluster: str = "local", n_jobs: int = 2, params: dict | None = None) -> None:
+        import submitit
+
+        self.n_jobs = max(1, int(n_jobs))
+        self._executor = submitit.AutoExecutor(folder=folder, cluster=cluster)
+        self._executor.update_parameters(**(params or {}))
+        self._waiters: list[threading.Thread] = []
+
+    def __enter__(self) -> SubmititWorkers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def start_soon(self) -> None:
+        """Nothing to start: each task is its own job."""
+
+    def ready(self) -> bool:
+        return True
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
+        job = self._executor.submit(fn, *args)
+        done: Future = Future()
+
+        def wait_for_job() -> None:
+            try:
+                done.set_result(job.result())
+            except BaseException as exc:  # noqa: BLE001 - delivered by result()
+                done.set_exception(exc)
+
+        waiter = threading.Thread(target=wait_for_job, name="submitit-job", daemon=True)
+        waiter.start()
+        self._waiters.append(waiter)
+        return done
+
+    def map(self, fn: Callable[..., Any], calls: Sequence[tuple]) -> list[Any]:
+        futures = [self.submit(fn, *args) for args in calls]
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        for waiter in self._waiters:
+            waiter.join()
+        self._waiters.clear()

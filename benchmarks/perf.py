@@ -1,0 +1,632 @@
+"""``python benchmarks/perf.py``: side-by-side timings in one process, printed as ratios and
+written to ``results/perf.csv`` (machines are shared and noisy: read the ratios, not the seconds).
+With ``--reference DIR`` (a checkout of another version) the 35-run sweep of both is timed
+alternately.
+
+1. Training a 35-network sweep (7 gammas x 5 seeds): one stack versus one network at a time
+   (this suite's loop with K = 1), and versus a per-network model in the style of the authors'
+   PyTorch layers (a module per sandwich layer, ``torch.inverse`` in the Cayley transform).
+2. LipSDP: this suite's path (the LMI from blocks, compiled once, CVXOPT, verified) versus a
+   plain element-wise cvxpy formulation compiled for every network; 2 x 64 by CVXOPT and by the
+   structured barrier method; 2 x 256.
+3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory;
+6. the 35-run sweep end to end with its stage profile (and again without lip_exact), against the
+   authors'-style training alone;
+7. ``bench.studies.paper`` at the content of its 45 s target, from an empty work directory;
+8. appending a row to a table of 10 000 rows against one of 100;
+9. (``--only steps``, not in the CSV) one training step per method and stack size;
+10. batching the simulation and the networks' estimates, measured against the suite's way;
+11. a run's source hash without and with the digest cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+
+if TYPE_CHECKING:
+    from systems.base import System
+
+ROOT = Path(__file__).resolve().parent.parent
+ROWS: list[dict] = []
+
+
+def record(bench: str, variant: str, seconds: float, ratio: float | None = None, note: str = "") -> None:
+    ROWS.append({"benchmark": bench, "variant": variant, "seconds": round(seconds, 5),
+                 "ratio": None if ratio is None else round(ratio, 3), "note": note})
+    r = f"  ratio {ratio:.2f}x" if ratio is not None else ""
+    print(f"{bench:>10} | {variant:<44} {seconds:9.4f} s{r}  {note}")
+
+
+class AuthorStyleSandwich(torch.nn.Module):
+    """A sandwich layer as the authors' PyTorch code writes it (one module per layer, one network
+    per model, the Cayley transform with torch.inverse)."""
+
+    def __init__(self, cin: int, cout: int, output: bool = False) -> None:
+        super().__init__()
+        self.W = torch.nn.Parameter(torch.randn(cin + cout, cout, dtype=torch.float64) * 0.3)
+        self.b = torch.nn.Parameter(torch.zeros(cout, dtype=torch.float64))
+        self.psi = torch.nn.Parameter(torch.zeros(cout, dtype=torch.float64))
+        self.cout, self.output = cout, output
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        X, Y = self.W[: self.cout], self.W[self.cout:]
+        Z = X - X.T + Y.T @ Y
+        iIpZ = torch.inverse(torch.eye(self.cout, dtype=torch.float64) + Z)
+        A = iIpZ @ (torch.eye(self.cout, dtype=torch.float64) - Z)
+        B = -2 * Y @ iIpZ
+        if self.output:
+            return h @ B + self.b
+        psi = torch.exp(self.psi)
+        u = math.sqrt(2) * (h @ B) / psi + self.b
+        return math.sqrt(2) * (torch.relu(u) * psi) @ A.T
+
+
+def _author_train(z: torch.Tensor, x: torch.Tensor, epochs: int, batch: int, gamma: float) -> None:
+    net = torch.nn.Sequential(AuthorStyleSandwich(4, 8), AuthorStyleSandwich(8, 8),
+                              AuthorStyleSandwich(8, 3, output=True))
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    g = math.sqrt(gamma)
+    for _ in range(epochs):
+        perm = torch.randperm(len(z))
+        for i in range(0, len(z), batch):
+            idx = perm[i:i + batch]
+            loss = ((g * net(g * z[idx]) - x[idx]) ** 2).sum(-1).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+
+def bench_training(epochs: int) -> None:
+    from bench.config.registry import get_system
+    from bench.data.datasets import DataConfig, make_dataset
+    from bench.data.kkl import KKLFilter
+    from bench.training.train import TrainConfig
+    from methods.base import fit_together
+    from methods.wm import WMObserver
+
+    torch.set_num_threads(1)
+    system = get_system("lorenz")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
+    cfg = DataConfig(t_end=100, burn_in=20, n_test=1, t_test=30).for_system(system)
+    data = [make_dataset(system, kkl, cfg, 0.0, 0.0, seed) for seed in range(5)]
+    gammas = [1, 3, 10, 30, 100, 300, 1000]
+    train = TrainConfig(epochs=epochs)
+    members = [(g, s) for g in gammas for s in range(5)]
+
+    def observers():
+        return [WMObserver(system, kkl, s, [8, 8], train, gamma=g) for g, s in members]
+
+    warm = TrainConfig(epochs=1)  # warm both paths up (allocator, first-call costs) before timing
+    fit_together([WMObserver(system, kkl, s, [8, 8], warm, gamma=g) for g, s in members],
+                 [data[s] for _, s in members], progress=False)
+    fit_together([WMObserver(system, kkl, 0, [8, 8], warm, gamma=10.0)], [data[0]], progress=False)
+    z = torch.as_tensor(data[0].z_train)
+    x = torch.as_tensor(data[0].x_train)
+    n_author = 3
+    stacked = alone = author = math.inf
+    for _ in range(2):  # interleaved repeats, the fastest of each kept (a shared, noisy machine)
+        t0 = time.perf_counter()
+        fit_together(observers(), [data[s] for _, s in members], progress=False)
+        stacked = min(stacked, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for obs, (_, s) in zip(observers(), members):
+            fit_together([obs], [data[s]], progress=False)
+        alone = min(alone, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for g, _ in members[:n_author]:
+            _author_train(z, x, epochs, train.batch_size, g)
+        author = min(author, (time.perf_counter() - t0) / n_author * len(members))
+    steps = epochs * math.ceil(len(z) / train.batch_size)
+    note = f"{len(members)} wm networks, {epochs} epochs of {len(z)} samples, batch {train.batch_size}"
+    record("train", "one stack of 35 (per network)", stacked / len(members), None,
+           f"{note}; {1e3 * stacked / steps:.2f} ms per step of the stack")
+    record("train", "one at a time, authors' style layers (per net)", author / len(members),
+           author / stacked, f"ratio = one-at-a-time / stacked; {1e3 * author / len(members) / steps:.2f} "
+           f"ms per step; extrapolated from {n_author} networks")
+    record("train", "one at a time, this suite's loop (per network)", alone / len(members),
+           alone / stacked, f"{1e3 * alone / len(members) / steps:.2f} ms per step (K = 1: the same "
+           "hand-written step, fused Adam)")
+
+
+def bench_steps(sizes: tuple[int, ...] = (18, 70), steps: int = 400) -> None:
+    """One training step of a stack (batch 64, the paper's 4 -> 8 -> 8 -> 3 widths), per method
+    and stack size: wm, mlp, pon with its gradient written out and pon by autograd through the
+    SVD; and the loss of a stack of 70 as one sum against the sum over the inner axis first."""
+    from bench.training.relu_net import mean_square
+    from methods.lbdn import WangManchesterStack
+    from methods.mlp_stack import MLPStack
+    from methods.pon import ProductOfNorms
+
+    torch.set_num_threads(1)
+    f64 = torch.float64
+
+    def step_ms(net, regularizer, K: int) -> float:  # noqa: ANN001
+        gen = torch.Generator().manual_seed(0)
+        for k in range(K):
+            net.init_member(k, gen, torch.zeros(3, dtype=f64))
+        step = torch.optim.Adam(net.parameters(), lr=1e-3, fused=True).step
+        z, x = torch.randn(K, 64, 4, generator=gen, dtype=f64), torch.randn(K, 64, 3, generator=gen, dtype=f64)
+        for _ in range(20):
+            net.loss_and_grads(z, x, regularizer)
+            step()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            net.loss_and_grads(z, x, regularizer)
+            step()
+        return (time.perf_counter() - t0) / steps
+
+    for K in sizes:
+        lam = torch.full((K,), 1e-3, dtype=f64)
+        wm = step_ms(WangManchesterStack(4, [8, 8], 3, torch.ones(K, dtype=f64)), None, K)
+        record("step", f"wm, a stack of {K}", wm, None, f"{1e3 * wm:.2f} ms a step, {1e6 * wm / K:.1f} us per network")
+        for name, reg in (("mlp", None), ("pon, gradient written out", ProductOfNorms(lam)),
+                          ("pon, by autograd (SVD)", ProductOfNorms(lam).__call__)):
+            t = step_ms(MLPStack([4, 8, 8, 3], K), reg, K)
+            record("step", f"{name}, a stack of {K}", t, t / wm, f"{1e3 * t:.2f} ms a step; ratio = this / wm's step")
+    r = torch.randn(70, 64, 3, dtype=f64)
+    times = {}
+    for name, fn in (("inner axis first", lambda: r.pow(2).sum(-1).mean(-1)), ("one sum", lambda: mean_square(r))):
+        for _ in range(50):
+            fn()
+        t0 = time.perf_counter()
+        for _ in range(2000):
+            fn()
+        times[name] = (time.perf_counter() - t0) / 2000
+    record("step", "the loss of a stack of 70, one sum", times["one sum"], times["inner axis first"] / times["one sum"],
+           f"{1e6 * times['one sum']:.0f} us; ratio = the sum over the inner axis first "
+           f"({1e6 * times['inner axis first']:.0f} us) / one sum")
+
+
+def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
+    """LipSDP-Neuron written entry by entry (the plain formulation), compiled for every net."""
+    import cvxpy as cp
+
+    W0, W1, W2 = (W for W, _ in weights)
+    n0, n1, n2 = W0.shape[1], W0.shape[0], W1.shape[0]
+    n = n0 + n1 + n2
+    lam1, lam2, rho = cp.Variable(n1), cp.Variable(n2), cp.Variable()
+    G = W2.T @ W2
+    entries = [[0 for _ in range(n)] for _ in range(n)]
+    for i in range(n0):
+        entries[i][i] = -rho
+    for a in range(n1):
+        for j in range(n0):
+            entries[n0 + a][j] = lam1[a] * W0[a, j]
+            entries[j][n0 + a] = lam1[a] * W0[a, j]
+        entries[n0 + a][n0 + a] = -2 * lam1[a]
+    for a in range(n2):
+        for j in range(n1):
+            entries[n0 + n1 + a][n0 + j] = lam2[a] * W1[a, j]
+            entries[n0 + j][n0 + n1 + a] = lam2[a] * W1[a, j]
+        for c in range(n2):
+            entries[n0 + n1 + a][n0 + n1 + c] = entries[n0 + n1 + a][n0 + n1 + c] + G[a, c]
+        entries[n0 + n1 + a][n0 + n1 + a] = entries[n0 + n1 + a][n0 + n1 + a] - 2 * lam2[a]
+    M = cp.bmat([[cp.reshape(e, (1, 1), order="F") if not isinstance(e, (int, float)) else
+                  np.array([[float(e)]]) for e in row] for row in entries])
+    prob = cp.Problem(cp.Minimize(rho), [lam1 >= 0, lam2 >= 0, -(M + M.T) / 2 >> 0])
+    prob.solve(solver="CVXOPT")
+    return float(np.sqrt(prob.value))
+
+
+def bench_lipsdp() -> None:
+    from threadpoolctl import threadpool_limits
+
+    from bench.certificates.lipsdp import _normalized, lipsdp_upper_bound, solve_lipsdp, verified_sqrt_rho
+
+    rng = np.random.default_rng(0)
+
+    def net(w: int, depth: int = 2):
+        ws = [4] + [w] * depth + [3]
+        return [(rng.standard_normal((o, i)) / np.sqrt(i), rng.standard_normal(o)) for i, o in zip(ws[:-1], ws[1:])]
+
+    with threadpool_limits(1):
+        nets = [net(8) for _ in range(6)]
+        lipsdp_upper_bound(nets[0])  # compile once
+        t0 = time.perf_counter()
+        ours = [lipsdp_upper_bound(n)[0] for n in nets[1:]]
+        fast = (time.perf_counter() - t0) / 5
+        t0 = time.perf_counter()
+        plain = [_elementwise_lipsdp(n) for n in nets[1:3]]
+        slow = (time.perf_counter() - t0) / 2
+        agree = max(abs(a - b) / b for a, b in zip(ours[:2], plain))
+        record("lipsdp", "2x8, this suite (compiled once, verified)", fast, None, "per network")
+        record("lipsdp", "2x8, element-wise cvxpy, compiled per network", slow, slow / fast,
+               f"values agree to {agree:.1e} (relative)")
+        n64 = net(64)
+        Ws, scale = _normalized(n64)
+        t0 = time.perf_counter()
+        lams, _ = solve_lipsdp(Ws)
+        ref = verified_sqrt_rho(Ws, lams) * scale
+        t_cvx = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        val, how, _ = lipsdp_upper_bound(n64)
+        t_bar = time.perf_counter() - t0
+        record("lipsdp", "2x64, cvxpy/CVXOPT", t_cvx, None, f"value {ref:.6g}")
+        record("lipsdp", f"2x64, this suite ({how})", t_bar, t_cvx / t_bar,
+               f"value {val:.6g}, {100 * (val - ref) / ref:+.2e} % from the CVXOPT optimum")
+        n256 = net(256)
+        t0 = time.perf_counter()
+        val, how, _ = lipsdp_upper_bound(n256)
+        record("lipsdp", f"2x256, this suite ({how})", time.perf_counter() - t0, None,
+               f"value {val:.6g}, peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+def bench_data() -> None:
+    from bench.config.registry import get_system
+    from bench.data import simulate
+    from bench.data.datasets import DataConfig, make_dataset
+    from bench.data.kkl import KKLFilter
+
+    system = get_system("lorenz")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
+    simulate._MEMORY.clear()
+    simulate.CACHE_DIR = None
+    t0 = time.perf_counter()
+    make_dataset(system, kkl, DataConfig().for_system(system), 1.0, 1.0, 123)
+    cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    make_dataset(system, kkl, DataConfig().for_system(system), 5.0, 0.3, 123)
+    warm = time.perf_counter() - t0
+    record("data", "paper data set, cold (t in [0, 500] + 5 test runs)", cold)
+    record("data", "same seed, other noise (trajectories cached)", warm, cold / warm)
+
+
+# Starts ARGV from a small process and prints its peak RSS (kB): a child's peak counts the memory
+# of the process it was forked from, so measured from this one it would be at least this one's.
+_PEAK_OF = """import os, sys
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.executable, [sys.executable, *sys.argv[1:]])
+_, status, usage = os.wait4(pid, 0)
+print(usage.ru_maxrss)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
+def bench_run() -> None:
+    """One ``python -m bench.run``: its wall time and its own peak memory."""
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", _PEAK_OF, "-m", "bench.run", f"results_dir={tmp}",
+                              f"hydra.run.dir={tmp}/run"], cwd=ROOT, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    peak = int(out.stdout.split()[-1]) / 1024 if out.stdout.split() else math.nan
+    status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    record("run", "python -m bench.run (paper default, wm gamma=10)", wall, None,
+           f"{status}; peak RSS of the run {peak:.0f} MiB")
+
+
+SWEEP = ["gamma=1,3,10,30,100,300,1000", "seed=0,1,2,3,4"]
+
+
+def bench_sweep(author_epochs: int = 300) -> None:
+    """The 35-run sweep (the paper's data and epochs) end to end from an empty results folder,
+    with a stage profile (``bench.stages``: seconds summed over the sweep's processes), against
+    the training alone of the same 35 networks one at a time in the authors'-style loop."""
+    import os
+
+    from bench.stages import read
+
+    with tempfile.TemporaryDirectory() as tmp:
+        profile = Path(tmp) / "stages.jsonl"
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *SWEEP,
+                              f"results_dir={tmp}/res", f"hydra.sweep.dir={tmp}/sweep"], cwd=ROOT,
+                             capture_output=True, text=True, env={**os.environ, "KKL_PROFILE": str(profile)})
+        wall = time.perf_counter() - t0
+        stages = read(str(profile)) if profile.exists() else {}
+        exact = _exact_times(Path(tmp) / "res" / "runs.csv")
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import bench.run, bench.pipeline.execute, bench.sweep.batched, methods.wm"],
+                       cwd=ROOT, check=True)
+        start = time.perf_counter() - t0
+    status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    with tempfile.TemporaryDirectory() as tmp:  # the same sweep without lip_exact (off by choice)
+        t0 = time.perf_counter()
+        plain = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *SWEEP,
+                                "lipschitz.exact=false", f"results_dir={tmp}/res", f"hydra.sweep.dir={tmp}/sweep"],
+                               cwd=ROOT, capture_output=True, text=True)
+        wall_plain = time.perf_counter() - t0
+    # The reference: the authors'-style training of the same 35 networks, one at a time (timed
+    # on 2 of them at the paper's epochs and extrapolated), on the paper's data of seed 0.
+    from hydra import compose, initialize_config_dir
+
+    from bench.config.spec import resolve
+    from bench.pipeline.data import dataset_for
+    from bench.run import CONF_DIR
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"), tempfile.TemporaryDirectory() as tmp:
+        spec = resolve(compose(config_name="config", overrides=[f"results_dir={tmp}"]))
+        data = dataset_for(spec)
+    z, x = torch.as_tensor(data.z_train), torch.as_tensor(data.x_train)
+    n_author = 2
+    t0 = time.perf_counter()
+    for g in (1.0, 1000.0)[:n_author]:
+        _author_train(z, x, author_epochs, 64, g)
+    author = (time.perf_counter() - t0) / n_author * 35
+    record("sweep", "35-run sweep end to end (batched launcher)", wall, author / wall,
+           f"{status}; ratio = the authors'-style training alone of the 35 networks one at a time "
+           f"({author:.0f} s, extrapolated from {n_author}) / this sweep's wall time")
+    record("sweep", "the same, lipschitz.exact=false", wall_plain, author / wall_plain,
+           f"{'ok' if plain.returncode == 0 else f'exit {plain.returncode}'}; the certificates of the "
+           "sweep as they were before lip_exact")
+    record("sweep", "process start (imports)", start, None, "one python -c 'import bench.run, ...'")
+    if exact is not None:
+        record("lip_exact", "2x8 networks of the sweep, median per network", float(exact.median()), None,
+               f"max {exact.max():.2f} s over {len(exact)} networks (wm, the paper's data and epochs, "
+               "gamma 1-1000, 5 seeds); the exact constant by linear regions")
+    total = sum(stages.values())
+    for name, seconds in sorted(stages.items(), key=lambda kv: -kv[1]):
+        record("stage", name, seconds, None, f"{100 * seconds / total:.0f} % of {total:.1f} s summed over "
+               "the sweep's processes (exclusive times)")
+
+
+def stacked_simulation(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The trajectories from ``x0 (batch, n)`` on ``t`` as one stacked ODE (``f`` vectorized over
+    the stack; bench.data.simulate's LSODA at its tolerances): ``(batch, len(t), n)``. One step size
+    serves the whole stack, so a trajectory depends on its batch (what the suite avoids)."""
+    from scipy.integrate import odeint
+
+    import bench.data.simulate as sim
+
+    shape = x0.shape
+
+    def rhs(x: np.ndarray, _t: float) -> np.ndarray:
+        return system.f(x.reshape(shape)).ravel()
+
+    x = odeint(rhs, x0.ravel(), t, rtol=sim.RTOL, atol=sim.ATOL, mxstep=sim.MAX_STEPS)
+    return x.reshape(len(t), *shape).transpose(1, 0, 2)
+
+
+def short_horizon_error(a: np.ndarray, b: np.ndarray, dt: float, horizon: float = 1.0) -> float:
+    """max |a - b| over the first ``horizon`` time units (about one Lyapunov time of the scaled
+    Lorenz system, before chaotic divergence) of trajectories ``(batch, T, n)``."""
+    k = int(round(horizon / dt)) + 1
+    return float(np.max(np.abs(a[:, :k] - b[:, :k])))
+
+
+def attractor_difference(a: np.ndarray, b: np.ndarray, after: np.ndarray) -> float:
+    """How far the attractor's statistics of ``a`` are from ``b``'s (the reference), per trajectory
+    and state over the samples ``after`` (the burn-in left out): the largest of |mean_a - mean_b|
+    / std_b and |std_a / std_b - 1|."""
+    x, ref = a[:, after], b[:, after]
+    return float(max(np.max(np.abs(x.mean(1) - ref.mean(1)) / ref.std(1)), np.max(np.abs(x.std(1) / ref.std(1) - 1))))
+
+
+def bench_batching() -> None:
+    """Two ways to batch a sweep's work, measured against what the suite does:
+
+    - **simulation**: the 35-run sweep's trajectories (5 seeds: 5 training trajectories over
+      [0, 500] and 25 test trajectories over [0, 120]) integrated as two stacked ODEs (one LSODA
+      solve per horizon, ``f`` vectorized over the stack, the same tolerances) against one solve
+      per trajectory (``bench.data.simulate``), with the stacked trajectories' error against the
+      suite's: the largest over the first time unit (about one Lyapunov time of the scaled
+      Lorenz system) and the attractor's statistics (each state's mean and standard deviation
+      after the burn-in);
+    - **evaluation**: the estimates of the 7 networks of one seed's data set (one per gamma) on
+      its 5 test trajectories, as 7 products per layer against one stacked product per layer."""
+    import bench.data.simulate as sim
+    from bench.data.datasets import STREAM_TEST_X0, STREAM_TRAIN_X0, stream
+    from bench.training.relu_net import numpy_forward
+    from systems.lorenz import Lorenz
+
+    system = Lorenz()
+    seeds = range(5)
+    parts = {"train": (np.vstack([system.sample_x0(stream(s, STREAM_TRAIN_X0), 1) for s in seeds]),
+                       sim.time_grid(system.t_end, system.dt)),
+             "test": (np.vstack([system.sample_x0(stream(s, STREAM_TEST_X0), system.n_test) for s in seeds]),
+                      sim.time_grid(system.t_test, system.dt))}
+    alone, stacked, t_alone, t_stacked = {}, {}, 0.0, 0.0
+    for name, (x0, t) in parts.items():
+        start = time.perf_counter()
+        alone[name] = np.stack([sim._integrate(system, x0[i:i + 1], t)[0] for i in range(len(x0))])
+        t_alone += time.perf_counter() - start
+        start = time.perf_counter()
+        stacked[name] = stacked_simulation(system, x0, t)
+        t_stacked += time.perf_counter() - start
+    short = sum(short_horizon_error(stacked[k], alone[k], system.dt) for k in parts) / 2
+    stat = attractor_difference(stacked["train"], alone["train"], parts["train"][1] >= system.burn_in)
+    record("batching", "simulation: the sweep's 30 trajectories, one LSODA solve each (the suite)", t_alone)
+    record("batching", "simulation: the same as two stacked solves (one per horizon)", t_stacked, t_alone / t_stacked,
+           f"ratio = one at a time / stacked; stacked against one at a time: max |dx| {short:.1e} over "
+           f"t <= 1, attractor mean and std within {stat:.3f} (in std units) after the burn-in; not adopted")
+    rng = np.random.default_rng(0)
+    nets = [[(rng.standard_normal((8, 4)), rng.standard_normal(8)), (rng.standard_normal((8, 8)), rng.standard_normal(8)),
+             (rng.standard_normal((3, 8)), rng.standard_normal(3))] for _ in range(7)]
+    z = rng.standard_normal((system.n_test, len(parts["test"][1]), 4))
+    reps = 20
+    start = time.perf_counter()
+    for _ in range(reps):
+        one = [numpy_forward(z, w) for w in nets]
+    t_one = (time.perf_counter() - start) / reps
+    Ws = [np.stack([w[layer][0] for w in nets]) for layer in range(3)]
+    bs = [np.stack([w[layer][1] for w in nets])[:, None, :] for layer in range(3)]
+    start = time.perf_counter()
+    for _ in range(reps):
+        h = z.reshape(1, -1, 4)
+        for layer in range(3):
+            h = h @ Ws[layer].transpose(0, 2, 1) + bs[layer]
+            if layer < 2:
+                h = np.maximum(h, 0.0)
+    t_all = (time.perf_counter() - start) / reps
+    diff = max(float(np.max(np.abs(h[k].reshape(one[k].shape) - one[k]))) for k in range(7))
+    record("batching", "evaluation: 7 networks on 5 test trajectories, one at a time (the suite)", t_one)
+    record("batching", "evaluation: the same, one stacked product per layer", t_all, t_one / t_all,
+           f"ratio = one at a time / stacked; largest difference {diff:.1e}; not adopted")
+
+
+def bench_identity() -> None:
+    """The source hash of a run (its system's, its method's and the pipeline's files), computed
+    in a fresh process without the digest cache and again with it (``bench.store.identity``)."""
+    import os
+
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "XDG_CACHE_HOME": tmp}
+        for name in ("cold", "warm"):
+            code = ("import bench.run, methods.wm, systems.lorenz, bench.store.identity as identity, time; "
+                    "t = time.perf_counter(); "
+                    "identity.source_hash([*identity.class_modules(systems.lorenz.Lorenz), "
+                    "*identity.class_modules(methods.wm.WMConfig), *identity.RUN_MODULES]); "
+                    "print(time.perf_counter() - t)")
+            out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
+            times[name] = float(out.stdout.split()[-1]) if out.returncode == 0 and out.stdout.split() else math.nan
+    record("identity", "a run's source hash, no digest cache (a fresh process)", times["cold"])
+    record("identity", "the same with the digest cache", times["warm"], times["cold"] / times["warm"],
+           "ratio = without / with the cache (~/.cache/kkl-bench/source-digests.json)")
+
+
+# bench.studies.paper's content before its second training protocol and lip_exact were added: the
+# experiments its 45 s target was set on.
+PAPER_CONTENT = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
+
+
+def bench_paper() -> None:
+    """``python -m bench.paper --only`` :data:`PAPER_CONTENT` from an empty work directory, wall
+    time of the command (with its imports), and its own split (``timings.csv``)."""
+    import pandas as pd
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "bench.studies.paper", "--work-dir", f"{tmp}/work",
+                              "--results-dir", f"{tmp}/res", "--only", *PAPER_CONTENT], cwd=ROOT,
+                             capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        timings = pd.read_csv(f"{tmp}/res/timings.csv") if out.returncode == 0 else None
+        rows = len(pd.read_csv(f"{tmp}/res/runs.csv")) if out.returncode == 0 else 0
+    status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
+    split = ""
+    if timings is not None and len(timings):
+        split = f"; as it reports itself: {float(timings.seconds.iloc[0]):.1f} s training and jobs"
+    record("paper", f"bench.studies.paper --only {' '.join(PAPER_CONTENT)}", wall, None,
+           f"{status}; {rows} rows from an empty work directory, tables, figures and REPORT.md "
+           f"(the content of the 45 s target: Adam only, no lip_exact on Fig. 2){split}")
+
+
+def _exact_times(table: Path):  # noqa: ANN202 - a pandas Series or None
+    """lip_exact's seconds per network in a sweep's table (None if it has none)."""
+    import pandas as pd
+
+    if not table.exists():
+        return None
+    df = pd.read_csv(table)
+    t = df["lip_exact_seconds"].dropna() if "lip_exact_seconds" in df else None
+    return t if t is not None and len(t) else None
+
+
+def bench_table() -> None:
+    """Appending a row to a table of 100 rows against one of 10 000 (O(1): one line appended)."""
+    from bench.store.results import append_row
+
+    row = {"run_id": "x", "status": "ok", "system": "lorenz", "method": "wm", "gamma": 10.0, "seed": 0,
+           "test_rmse": 0.5, "train.lr": 0.01, "data.m": 2000}
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (100, 10_000):
+            table = Path(tmp) / f"runs{n}.csv"
+            append_row(table, {**row, "run_id": "r0"})
+            with open(table, "a") as fh:  # fill without timing
+                header = table.read_text().splitlines()[0].split(",")
+                line = table.read_text().splitlines()[1]
+                for i in range(1, n):
+                    fh.write(line.replace("r0", f"r{i}", 1) + "\n")
+            reps = 50
+            t0 = time.perf_counter()
+            for i in range(reps):
+                append_row(table, {**row, "run_id": f"new{i}"})
+            times[n] = (time.perf_counter() - t0) / reps
+            assert len(table.read_text().splitlines()) == n + reps + 1 and header
+    record("table", "append the 101st row", times[100], None)
+    record("table", "append the 10 001st row", times[10_000], times[10_000] / times[100],
+           "ratio = 10 001st / 101st (1 = O(1) in the table's size)")
+
+
+# Runs ``python -m bench.run ARGV`` from the checkout in ARGV[0] instead of the installed suite:
+# the installed package's import hooks are removed and the checkout put first on the path.
+_FROM_CHECKOUT = """import runpy, sys
+root = sys.argv[1]
+sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
+sys.path_hooks[:] = [h for h in sys.path_hooks if "editable" not in repr(h).lower()]
+sys.path[:] = [root] + [p for p in sys.path if "__editable__" not in p and p not in ("", root)]
+sys.path_importer_cache.clear()
+sys.argv = ["bench.run", *sys.argv[2:]]
+runpy.run_module("bench.run", run_name="__main__", alter_sys=True)
+"""
+
+
+def bench_reference(reference: Path, rounds: int = 3) -> None:
+    """The 35-run sweep by this code and by the checkout ``reference`` (another version of the
+    suite), alternated ``rounds`` times from empty results folders: each one's median wall time
+    and the ratio this / reference."""
+    import statistics
+
+    times: dict[str, list[float]] = {"this": [], "reference": []}
+    for _ in range(rounds):
+        for name in ("reference", "this"):
+            with tempfile.TemporaryDirectory() as tmp:
+                args = ["-m", "hydra/launcher=batched", *SWEEP, f"results_dir={tmp}/res", f"hydra.sweep.dir={tmp}/sweep"]
+                cmd = ([sys.executable, "-m", "bench.run", *args] if name == "this"
+                       else [sys.executable, "-c", _FROM_CHECKOUT, str(reference), *args])
+                t0 = time.perf_counter()
+                out = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+                times[name].append(time.perf_counter() - t0 if out.returncode == 0 else math.nan)
+    this, ref = statistics.median(times["this"]), statistics.median(times["reference"])
+    shown = lambda v: ", ".join(f"{t:.1f}" for t in v)  # noqa: E731
+    record("reference", f"35-run sweep, the reference checkout {reference.name}", ref, None,
+           f"median of {rounds} ({shown(times['reference'])} s)")
+    record("reference", "35-run sweep, this code, alternated with it", this, this / ref,
+           f"median of {rounds} ({shown(times['this'])} s); ratio = this / the reference")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python benchmarks/perf.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
+    parser.add_argument("--out", default=str(ROOT / "results" / "perf.csv"))
+    parser.add_argument("--skip-run", action="store_true", help="leave out the bench.run timing")
+    parser.add_argument("--reference", type=Path, default=None,
+                        help="a checkout of another version (git worktree add DIR COMMIT): its 35-run "
+                             "sweep timed alternately with this code's")
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity"],
+                        help="run one benchmark only (no CSV)")
+    args = parser.parse_args(argv)
+    if args.only:
+        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
+         "batching": bench_batching, "identity": bench_identity}[args.only]()
+        return 0
+    bench_sweep()
+    if args.reference is not None:
+        bench_reference(args.reference)
+    bench_paper()
+    bench_table()
+    bench_training(args.epochs)
+    bench_lipsdp()
+    bench_data()
+    bench_batching()
+    bench_identity()
+    if not args.skip_run:
+        bench_run()
+    record("memory", "peak RSS of this process", 0.0, None,
+           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["benchmark", "variant", "seconds", "ratio", "note"])
+        w.writeheader()
+        w.writerows(ROWS)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
