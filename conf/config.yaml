@@ -12,6 +12,7 @@ defaults:
   - method: wm
   - train: adam
   - override hydra/sweeper: kkl
+  - override hydra/help: kkl
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
 

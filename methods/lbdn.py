@@ -107,6 +107,10 @@ class WangManchesterStack(StackModel):
         Ws = _DirectToExplicit.apply(self.gamma.sqrt(), L, *self.X, *self.Y, *self.s)
         return list(zip(Ws, self.b, strict=True))
 
+    def explicit_autograd(self) -> Weights:
+        """The plain weights by plain torch operations (autograd, the reference)."""
+        return direct_to_explicit(self)
+
     def loss_and_grads(self, z: torch.Tensor, x: torch.Tensor,
                        regularizer: Callable[[Weights], torch.Tensor] | None = None
                        ) -> tuple[torch.Tensor, torch.Tensor]:

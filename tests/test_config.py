@@ -342,3 +342,19 @@ def test_a_runs_config_is_checked_without_importing_torch() -> None:
         out = subprocess.run([sys.executable, "-c", script, tmp], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_the_help_page_lists_every_option_and_examples() -> None:
+    """``bench.run --help`` is the suite's page: every built-in system, method and train option,
+    the common keys, examples and where the configuration reference is."""
+    from bench.config.registry import options
+
+    out = subprocess.run([sys.executable, "-m", "bench.run", "--help"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = {line.split("=", 1)[0].strip(): line for line in out.stdout.splitlines() if "=" in line}
+    for group in ("system", "method", "train"):
+        listed = lines[group]
+        assert all(option in listed for option in options(group)), (group, listed)
+    assert "docs/configuration.md" in out.stdout and "Examples:" in out.stdout
+    assert "tuning" not in out.stdout  # internal groups are not offered

@@ -212,3 +212,75 @@ def test_the_training_steps_gradients_equal_autograd_through_everything(stack_of
     torch.testing.assert_close(objective, ref_objective.detach(), rtol=1e-12, atol=0)
     for g, p in zip(written, stack.parameters()):
         torch.testing.assert_close(g, p.grad, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("stack_of", ["mlp", "pon", "sn", "wm"])
+def test_manual_and_autograd_backprop_train_the_same_networks(stack_of: str) -> None:
+    """``train.backprop=manual`` (the written-out passes) and ``autograd`` (the reference) give
+    the same weights after a few epochs of Adam, up to round-off."""
+    import torch
+
+    from bench.training.train import TrainConfig, train_stack
+    from methods.lbdn import WangManchesterStack
+    from methods.mlp_stack import MLPStack
+    from methods.normalized_stack import NormalizedStack
+    from methods.pon import ProductOfNorms
+    from methods.sn import spectral_normalize
+
+    f64, K = torch.float64, 3
+    gammas = torch.tensor([1.0, 10.0, 100.0], dtype=f64)
+
+    def build() -> tuple[object, object]:
+        gen = torch.Generator().manual_seed(3)
+        if stack_of == "wm":
+            stack = WangManchesterStack(4, [8, 8], 3, gammas)
+        elif stack_of == "sn":
+            stack = NormalizedStack([4, 8, 8, 3], gammas, spectral_normalize, "even")
+        else:
+            stack = MLPStack([4, 8, 8, 3], K)
+        for k in range(K):
+            stack.init_member(k, gen, torch.zeros(3, dtype=f64))
+        reg = ProductOfNorms(torch.tensor([1e-3, 1e-2, 1e-1], dtype=f64)) if stack_of == "pon" else None
+        return stack, reg
+
+    gen = torch.Generator().manual_seed(0)
+    z = torch.randn(K, 96, 4, generator=gen, dtype=f64)
+    x = torch.randn(K, 96, 3, generator=gen, dtype=f64)
+    trained = {}
+    for backprop in ("manual", "autograd"):
+        stack, reg = build()
+        cfg = TrainConfig(epochs=4, batch_size=16, lr=1e-2, backprop=backprop)
+        result = train_stack(stack, z, x, z[:, :16], x[:, :16], cfg, [0, 1, 2], reg, progress=False)
+        with torch.no_grad():
+            trained[backprop] = ([W.clone() for W, _ in stack.explicit()], result.train_mse)
+    for Wm, Wa in zip(trained["manual"][0], trained["autograd"][0], strict=True):
+        torch.testing.assert_close(Wm, Wa, rtol=1e-8, atol=1e-10)
+    torch.testing.assert_close(trained["manual"][1], trained["autograd"][1], rtol=1e-8, atol=0)
+
+
+def test_a_new_design_trains_with_autograd_alone() -> None:
+    """A stack that defines only ``explicit`` (no written-out pass, no adjoint) trains with
+    ``train.backprop=autograd``, and its loss goes down."""
+    import torch
+    from torch import nn
+
+    from bench.training.train import StackModel, TrainConfig, train_stack
+
+    class TanhScaled(StackModel):  # weights W = tanh(V) per layer: a made-up design
+        def __init__(self) -> None:
+            super().__init__()
+            gen = torch.Generator().manual_seed(0)
+            self.V = nn.ParameterList([nn.Parameter(torch.randn(2, o, i, generator=gen, dtype=torch.float64))
+                                       for i, o in ((4, 8), (8, 3))])
+            self.b = nn.ParameterList([nn.Parameter(torch.zeros(2, o, dtype=torch.float64)) for o in (8, 3)])
+
+        def explicit(self):  # noqa: ANN202
+            return [(torch.tanh(V), b) for V, b in zip(self.V, self.b, strict=True)]
+
+    gen = torch.Generator().manual_seed(1)
+    z = torch.randn(2, 128, 4, generator=gen, dtype=torch.float64)
+    x = z[..., :3].sin()
+    cfg = TrainConfig(epochs=30, batch_size=32, backprop="autograd")
+    result = train_stack(TanhScaled(), z, x, z, x, cfg, [0, 1], progress=False)
+    first = torch.tensor([h["train"][0] for h in result.history])
+    assert (result.train_mse < 0.5 * first).all()

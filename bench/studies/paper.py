@@ -20,6 +20,9 @@ import pandas as pd
 from bench.store.results import load
 from bench.studies.study import run_sweeps, write_table
 
+# What the figures' workers need (not torch: their server starts in a second)
+FIGURE_PRELOAD = ["matplotlib.pyplot", "pandas", "bench.studies.plot"]
+
 # The sweeps' networks are trained together before any sweep's jobs run (fig1 and fig4 evaluate
 # fig3's gamma = 10, seed 0 network), and the jobs of all of them run together.
 # The default run: the figures' wm sweeps under the suite's Adam default and under the paper's
@@ -91,14 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     from bench.studies.study import read_timings, write_timings
     from bench.sweep.pool import Workers
 
-    with Workers(2) as workers:  # the figures in two processes, the report's claims meanwhile here
+    with Workers(2, preload=FIGURE_PRELOAD) as workers:  # the figures in two processes, the report's claims meanwhile here
         drawn = [workers.submit(task[0], *task[1:]) for task in figure_tasks(out_dir)]
         body = report_body(out_dir, df)
         figures = [p for f in drawn for p in f.result()]
     wall = time.perf_counter() - start
     if args.skip_runs or (unchanged and read_timings(out_dir)):
         timings = read_timings(out_dir)  # the same table as before: its timings are the old ones
-    elif set(args.only) != set(EXPERIMENTS):  # a part: its sweeps' times join the earlier ones
+    elif set(args.only) != set(EXPERIMENTS):  # a part: its sweep's time joins the earlier ones
+        seconds = {", ".join(args.only): seconds["sweep"]}
         old = read_timings(out_dir)
         write_timings(out_dir, {**{k: v for k, v in old.items() if k != "total"}, **seconds,
                                 **({"total": old["total"]} if "total" in old else {})})

@@ -270,7 +270,7 @@ def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
     ``n_jobs`` forked processes (:mod:`bench.sweep.pool`). Each figure is drawn by the same code in any
     process: the same bytes."""
     tasks = figure_tasks(out_dir)
-    with Workers(min(n_jobs, len(tasks)) if len(tasks) > 1 else 1) as workers:
+    with Workers(min(n_jobs, len(tasks)) if len(tasks) > 1 else 1, preload=["matplotlib.pyplot", "pandas", __name__]) as workers:
         futures = [workers.submit(t[0], *t[1:]) for t in tasks]
         return [p for f in futures for p in f.result()]
 

@@ -362,14 +362,14 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float],
 
 
 def wall_time(timings: dict[str, float]) -> list[str]:
-    """The report's last section, from ``timings.csv``: the command's total and each sweep's
-    seconds (the default run's and those run apart, ``--only``)."""
+    """The report's last section, from ``timings.csv``: the default run's total and its batched
+    sweep's seconds, and the experiments run apart (``--only``)."""
     wall = timings.get("total", float("nan"))
-    sweeps = {k: v for k, v in timings.items() if k != "total"}
+    sweep = f"; its one batched sweep of every experiment {timings['sweep']:.0f} s" if "sweep" in timings else ""
+    apart = {k: v for k, v in timings.items() if k not in ("total", "sweep")}
     return ["", "## Wall time", "",
-            f"Total {wall:.0f} s for the default run (every experiment but fig2_sgd1). Per sweep: "
-            + (", ".join(f"{k} {v:.0f} s" for k, v in sweeps.items()) or "none") + "."]
-
+            f"Total {wall:.0f} s for the default run (every experiment but fig2_sgd1{sweep}). "
+            + "Run apart (`--only`): " + (", ".join(f"{k} {v:.0f} s" for k, v in apart.items()) or "none") + "."]
 
 def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
     """REPORT.md's lines up to its wall time: every claim, computed from ``df``."""

@@ -32,36 +32,53 @@ def write_timings(out_dir: Path, seconds: dict[str, float]) -> None:
         out_dir / TIMINGS, index=False)
 
 
+def experiment_jobs(name: str, extra: list[str]) -> list[list[str]]:
+    """The jobs of an experiment's sweep: ``+experiment=NAME`` with each combination of its file's
+    ``hydra.sweeper.params`` (read by Hydra's compose API), as the sweeper makes them."""
+    from hydra import compose, initialize_config_dir
+
+    import bench.config  # noqa: F401 - registers the structured-config schema
+    from bench.config.registry import CONF_DIR
+    from bench.sweep.batched import expand
+
+    overrides = [f"+experiment={name}", *(o for o in extra if o.startswith("hydra.searchpath"))]
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    params = cfg.hydra.sweeper.get("params") or {}
+    return [[f"+experiment={name}", *job] for job in expand([f"{k}={v}" for k, v in params.items()])]
+
+
 def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tuple[dict[str, float], int]:
-    """Run each experiment's sweep, one after another, as its command line:
-    ``python -m bench.run -m +experiment=NAME hydra/launcher=batched results_dir=WORK_DIR ...``
-    (a process of its own: the batched launcher composes and checks every job, trains the
-    sweep's networks in stacks, then runs the jobs). A later sweep finds the networks an earlier
-    one trained in the fit cache (Figs. 1 and 4 evaluate Fig. 3's). The one-line summary of every
-    run goes to ``work_dir/paper.log``; progress and errors to stderr. Returns each sweep's
-    seconds and the worst exit code: a bad input (2) stops before the sweep's first run and
-    skips the sweeps after it; failed runs (1) do not stop the others."""
+    """Run the experiments' sweeps as one batched sweep, its command line
+    ``python -m bench.run -m hydra/launcher=batched hydra.sweeper.jobs_file=JOBS results_dir=WORK_DIR
+    ... EXTRA`` (a process of its own): the jobs of every experiment (:func:`experiment_jobs`) are
+    composed and checked before any runs (a bad input anywhere: exit 2, no row), their networks
+    trained together in stacks (Figs. 1 and 4 evaluate Fig. 3's networks: trained once), then all
+    the jobs run. Each job's directory is ``WORK_DIR/multirun/EXPERIMENT/N``. The one-line summary
+    of every run goes to ``work_dir/sweeps.log``; progress and errors to stderr. Returns the
+    sweep's seconds and its exit code (1: some runs failed; their rows say why)."""
     import subprocess
 
-    seconds: dict[str, float] = {}
-    worst = 0
+    import yaml
+
     work_dir.mkdir(parents=True, exist_ok=True)
-    with open(work_dir / "paper.log", "a") as log:
-        for name in experiments:
-            argv = ["-m", f"+experiment={name}", "hydra/launcher=batched", f"results_dir={work_dir}",
-                    f"hydra.sweep.dir={work_dir}/multirun/{name}", *extra]
-            print(f"[sweep] {name}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
-            start = time.perf_counter()
-            code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log).returncode
-            seconds[name] = time.perf_counter() - start
-            if code == 2:
-                print(f"[sweep] {name}: stopped at a bad input (see the error above)", file=sys.stderr)
-                return seconds, 2
-            worst = max(worst, code)
-            if code != 0:
-                print(f"[sweep] {name}: some runs failed (exit {code}); their rows say why", file=sys.stderr)
-            print(f"[sweep] {name}: done after {seconds[name]:.1f} s", file=sys.stderr, flush=True)
-    return seconds, worst
+    jobs = [job for name in experiments for job in experiment_jobs(name, extra)]
+    jobs_file = work_dir / "jobs.yaml"
+    jobs_file.write_text(yaml.safe_dump(jobs, default_flow_style=None, width=200))
+    argv = ["-m", "hydra/launcher=batched", f"hydra.sweeper.jobs_file={jobs_file}", f"results_dir={work_dir}",
+            f"hydra.sweep.dir={work_dir}/multirun", "hydra.sweep.subdir=${experiment}/${hydra.job.num}", *extra]
+    print(f"[sweep] {len(jobs)} jobs of {', '.join(experiments)}: python -m bench.run {' '.join(argv)}",
+          file=sys.stderr, flush=True)
+    start = time.perf_counter()
+    with open(work_dir / "sweeps.log", "a") as log:
+        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log).returncode
+    seconds = {"sweep": time.perf_counter() - start}
+    if code == 2:
+        print("[sweep] stopped at a bad input (see the error above); nothing ran", file=sys.stderr)
+    elif code != 0:
+        print(f"[sweep] some runs failed (exit {code}); their rows say why", file=sys.stderr)
+    print(f"[sweep] done after {seconds['sweep']:.1f} s", file=sys.stderr, flush=True)
+    return seconds, code
 
 
 # Columns that say when and by which commit a row was written, not what it holds.

@@ -53,9 +53,11 @@ def log_fork() -> None:
             fh.write(f"{os.getpid()} {thread_count()}\n")
 
 
-def _context() -> Any:
+def _context(preload: list[str]) -> Any:
+    """The forkserver context; its server (one per process, started by the first pool) imports
+    ``preload`` before it forks a worker."""
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(PRELOAD)
+    ctx.set_forkserver_preload(preload)
     return ctx
 
 
@@ -86,10 +88,12 @@ def _init_worker() -> None:
 class Workers:
     """``n_jobs`` worker processes, started at the first :meth:`submit` and reused until
     :meth:`close`. With ``n_jobs = 1`` (or no forkserver) tasks run at submit time in this
-    process."""
+    process. ``preload``: the modules the server imports (default :data:`PRELOAD`, a sweep's;
+    a process's first pool decides, since its server is started once)."""
 
-    def __init__(self, n_jobs: int) -> None:
+    def __init__(self, n_jobs: int, preload: list[str] | None = None) -> None:
         self.n_jobs = max(1, int(n_jobs)) if can_fork() else 1
+        self.preload = PRELOAD if preload is None else preload
         self._executor: ProcessPoolExecutor | None = None
         self._starting: threading.Thread | None = None
 
@@ -105,7 +109,7 @@ class Workers:
             saved = {k: os.environ.get(k) for k in _ONE_THREAD}
             os.environ.update(_ONE_THREAD)  # the server's environment, taken at its start
             try:
-                self._executor = ProcessPoolExecutor(self.n_jobs, mp_context=_context(),
+                self._executor = ProcessPoolExecutor(self.n_jobs, mp_context=_context(self.preload),
                                                      initializer=_init_worker)
                 self._executor.submit(int).result()  # the server and the workers exist from here
             finally:

@@ -21,3 +21,5 @@ class TrainConfig(Record):
     batch_size: int = at_least(1, 64, "samples per step (the paper gives none)")
     schedule: Literal["none", "cosine"] = setting("cosine", doc="cosine: annealed from lr to lr * lr_final")
     lr_final: float = positive(0.01, "the cosine schedule's final factor")
+    backprop: Literal["manual", "autograd"] = setting(
+        "manual", doc="manual: the backward pass written out (fast); autograd: torch's, the reference")

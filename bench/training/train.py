@@ -79,6 +79,28 @@ class StackModel(nn.Module):
                 zero_failed(self.parameters(), finite)  # in its own slice: the others train on
         return loss, objective
 
+    def explicit_autograd(self) -> Weights:
+        """:meth:`explicit` by plain torch operations, for :meth:`autograd_loss_and_grads`; a
+        stack whose ``explicit`` has a hand-written adjoint overrides this with the plain map."""
+        return self.explicit()
+
+    def autograd_loss_and_grads(self, z: torch.Tensor, x: torch.Tensor,
+                                regularizer: Callable[[Weights], torch.Tensor] | None = None
+                                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`loss_and_grads` by autograd through everything (``train.backprop=autograd``):
+        the reference the written-out passes are tested against, and all a new design needs."""
+        for p in self.parameters():
+            p.grad = None
+        weights = self.explicit_autograd()
+        loss = per_network_mse(weights, z, x)
+        objective = loss if regularizer is None else loss + regularizer(weights)
+        finite = torch.isfinite(objective)
+        if finite.any():
+            objective.where(finite, 0.0).sum().backward()
+            if not finite.all():
+                zero_failed(self.parameters(), finite)
+        return loss.detach(), objective.detach()
+
 
 def zero_failed(params: Iterable[torch.Tensor], finite: torch.Tensor) -> None:
     """Zero the gradients of the networks (leading axis of every stacked parameter) whose loss is
@@ -151,6 +173,9 @@ def train_stack(
                          dtype=torch.float64).unsqueeze(1)  # samples per minibatch
     train_hist, val_hist = [], []
     failed: list[str | None] = [None] * K
+    if cfg.backprop not in ("manual", "autograd"):
+        raise ValueError(f"train.backprop: unknown value {cfg.backprop!r}; allowed: manual, autograd")
+    step = model.loss_and_grads if cfg.backprop == "manual" else model.autograd_loss_and_grads
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:
         perm = torch.stack([torch.randperm(m, generator=g) for g in gens])  # (K, m)
@@ -161,7 +186,7 @@ def train_stack(
         for start_i in range(0, m, cfg.batch_size):
             zb = z_perm[:, start_i : start_i + cfg.batch_size]
             xb = x_perm[:, start_i : start_i + cfg.batch_size]
-            loss_k, objective = model.loss_and_grads(zb, xb, regularizer)
+            loss_k, objective = step(zb, xb, regularizer)
             opt.step()  # (a non-finite objective is caught at the end of the epoch)
             losses.append(loss_k)
             objectives.append(objective)

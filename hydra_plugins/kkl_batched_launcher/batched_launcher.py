@@ -54,6 +54,12 @@ class BatchedLauncher(Launcher):
 
     def setup(self, *, hydra_context: Any, task_function: Any, config: DictConfig) -> None:
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
+        self.workers: Any = None
+        if self.executor == "local":  # the workers' server starts now, importing while the sweep is composed
+            from bench.sweep.pool import Workers
+
+            self.workers = Workers(self.n_jobs)
+            self.workers.start_soon()
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from bench.config.spec import ConfigError
@@ -63,7 +69,7 @@ class BatchedLauncher(Launcher):
         assert self.config is not None and self.hydra_context is not None
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         ctx = SweepContext.of(self.hydra_context, self.config, self.task_function)
-        workers = None
+        workers, self.workers = self.workers, None  # (closed by the sweep; a next launch makes its own)
         if self.executor == "submitit":
             from bench.sweep.pool import SubmititWorkers
 

@@ -22,15 +22,37 @@ class KKLSweeperConf:
     _target_: str = "hydra_plugins.kkl_batched_launcher.kkl_sweeper.KKLSweeper"
     max_batch_size: Any = None
     params: Any = field(default_factory=dict)
+    # a YAML file listing the sweep's jobs (each a list of overrides), instead of the combinations
+    # of params: what a study runs as one sweep (each job combined with the command line's)
+    jobs_file: Any = None
 
 
 ConfigStore.instance().store(group="hydra/sweeper", name="kkl", node=KKLSweeperConf, provider="kkl-bench")
 
 
+def read_jobs_file(path: str) -> list[list[str]]:
+    """The jobs a ``hydra.sweeper.jobs_file`` lists: a YAML list of lists of override strings."""
+    import yaml
+
+    from bench.config.spec import ConfigError
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            jobs = yaml.safe_load(fh)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError(f"hydra.sweeper.jobs_file: cannot read {path}: {' '.join(str(exc).split())}") from None
+    if not (isinstance(jobs, list) and jobs and all(isinstance(j, list) and all(isinstance(o, str) for o in j)
+                                                     for j in jobs)):
+        raise ConfigError(f"hydra.sweeper.jobs_file: {path} must be a non-empty YAML list of lists of overrides")
+    return jobs
+
+
 class KKLSweeper(Sweeper):
-    def __init__(self, max_batch_size: int | None = None, params: dict[str, str] | None = None) -> None:
+    def __init__(self, max_batch_size: int | None = None, params: dict[str, str] | None = None,
+                 jobs_file: str | None = None) -> None:
         self.max_batch_size = max_batch_size
         self.params = dict(params or {})
+        self.jobs_file = jobs_file
         self.config: DictConfig | None = None
         self.hydra_context: Any = None
         self.launcher: Any = None
@@ -48,7 +70,10 @@ class KKLSweeper(Sweeper):
 
         assert self.config is not None
         try:
-            jobs = expand([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
+            if self.jobs_file is not None:
+                jobs = [job for listed in read_jobs_file(str(self.jobs_file)) for job in expand([*listed, *arguments])]
+            else:
+                jobs = expand([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
         except (HydraException, ConfigError) as exc:
             print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
             sys.exit(2)
