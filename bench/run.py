@@ -117,8 +117,14 @@ def run_task(cfg: DictConfig) -> float:
     np.seterr(all="ignore")
     write_yaml(spec.resolved(), run_dir / "run.yaml")
     row = execute(spec, run_dir, base_row(spec, rid, run_dir))
-    append_row(table, row)
-    link = link_run_dir(spec, rid, run_dir)
+    try:
+        append_row(table, row)
+        link = link_run_dir(spec, rid, run_dir)
+    except OSError as exc:  # a full disk, a folder gone: the table is as it was; the run says why
+        record_unwritten(run_dir, row, f"failed:append: {exc}")
+        print(f"error: {table}: the row of run {rid} was not written ({exc}); its results stay in "
+              f"{run_dir}", file=sys.stderr)
+        sys.exit(1)
     swept = swept_keys(list(hc.overrides.task)) if not multirun else sweep_keys(hc)
     print(summary(row, swept, link))
     if row["status"] != "ok":
@@ -128,6 +134,20 @@ def run_task(cfg: DictConfig) -> float:
         else:
             sys.exit(1)
     return objective(row)
+
+
+def record_unwritten(run_dir: Path, row: dict[str, Any], why: str) -> None:
+    """A run whose row could not be appended: its ``metrics.json`` gets status ``why`` (its
+    numbers are kept there) and the row it would have written, so nothing is lost."""
+    import json
+
+    path = run_dir / "metrics.json"
+    try:
+        metrics = json.loads(path.read_text()) if path.is_file() else {}
+        metrics.update(status=why, unwritten_row=row)
+        path.write_text(json.dumps(metrics, indent=1, default=str))
+    except (OSError, ValueError):
+        pass  # the same disk is full: the error line above still says where the results are
 
 
 def write_yaml(config: dict[str, Any], path: Path) -> None:

@@ -163,3 +163,74 @@ def test_a_rerun_that_changes_only_bookkeeping_keeps_the_table(tmp_path: Path) -
     assert path.read_bytes() == first
     assert write_table(df.assign(test_rmse=[0.6, None]), path)  # a result changed: written
     assert path.read_bytes() != first
+
+
+def _shipped_copy(dest: Path) -> bytes:
+    dest.mkdir(parents=True)
+    for name in (*TABLES, "timings.csv", "REPORT.md"):
+        shutil.copy(SHIPPED / name, dest / name)
+    return (dest / "runs.csv").read_bytes()
+
+
+@pytest.mark.parametrize("args", [["train.epochs=1", "data.m=100", "--only", "fig3"],  # changed settings
+                                  ["--only", "fig3"]])  # a part of the default run
+def test_a_partial_run_does_not_touch_a_studys_table(tmp_path: Path, args: list[str]) -> None:
+    """Before any work: exit 2 with one line, nothing ran (no work folder) and the table, its
+    report and timings are as they were."""
+    from bench.studies.paper import main
+
+    out, work = tmp_path / "results", tmp_path / "work"
+    before = _shipped_copy(out)
+    report = (out / "REPORT.md").read_bytes()
+    assert main(["--results-dir", str(out), "--work-dir", str(work), *args]) == 2
+    assert not work.exists()
+    assert (out / "runs.csv").read_bytes() == before
+    assert (out / "REPORT.md").read_bytes() == report
+
+
+def test_collecting_fewer_rows_than_the_table_holds_is_refused(tmp_path: Path, capsys) -> None:
+    """``--skip-runs`` over a work folder with fewer rows than the table: not written (exit 2,
+    one line naming the experiments and counts); with ``--overwrite`` written; ``--skip-runs``
+    over an empty work folder: one line, exit 2."""
+    from bench.studies.paper import main
+
+    out, work = tmp_path / "results", tmp_path / "work"
+    before = _shipped_copy(out)
+    work.mkdir()
+    df = load(out / "runs.csv")
+    df[df.experiment == "fig3"].head(5).to_csv(work / "runs.csv", index=False)
+    assert main(["--results-dir", str(out), "--work-dir", str(work), "--skip-runs"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fig3:" in err[0] and "--overwrite" in err[0], err
+    assert (out / "runs.csv").read_bytes() == before
+    assert main(["--results-dir", str(out), "--work-dir", str(tmp_path / "empty"), "--skip-runs"]) == 2
+    assert "no results table" in capsys.readouterr().err
+    assert (out / "runs.csv").read_bytes() == before
+
+
+def test_an_added_experiment_keeps_the_others_rows(tmp_path: Path) -> None:
+    """Collecting one experiment (as ``--only fig2_sgd1`` does) replaces that experiment's rows
+    and keeps every other experiment's rows of the table."""
+    from bench.studies.study import merge_into
+
+    out = tmp_path / "results"
+    _shipped_copy(out)
+    old = load(out / "runs.csv")
+    new = old[old.experiment == "fig2"].assign(test_rmse=1.0)
+    merged = merge_into(out, new, ["fig2"], overwrite=False)
+    assert len(merged) == len(old)
+    assert (merged[merged.experiment == "fig2"].test_rmse == 1.0).all()
+    assert merged[merged.experiment != "fig2"].run_id.tolist() == old[old.experiment != "fig2"].run_id.tolist()
+
+
+def test_a_study_with_changed_settings_leaves_its_table(tmp_path: Path) -> None:
+    """The qube and designs studies: changed settings into a folder holding a table: exit 2
+    before any work, the table as it was."""
+    from bench.studies.qube import main
+
+    out, work = tmp_path / "results", tmp_path / "work"
+    out.mkdir()
+    shutil.copy(ROOT / "results" / "qube" / "runs.csv", out / "runs.csv")
+    before = (out / "runs.csv").read_bytes()
+    assert main(["--results-dir", str(out), "--work-dir", str(work), "train.epochs=1"]) == 2
+    assert not work.exists() and (out / "runs.csv").read_bytes() == before

@@ -27,6 +27,7 @@ from bench.config.registry import load_target
 from bench.data.datasets import DataConfig
 from bench.data.kkl import KKLConfig, KKLFilter
 from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
+from bench.store.results import TableNotWritable, check_writable
 from bench.training.config import TrainConfig
 from methods.base import BuildContext, MethodConfig, NeuralMethodConfig, Observer
 from systems.base import System
@@ -229,6 +230,8 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
 
+    if not str(run.results_dir).strip():
+        raise ConfigError("results_dir: must name a folder (e.g. outputs), got ''")
     results_dir = Path(run.results_dir)
     try:
         results_dir.mkdir(parents=True, exist_ok=True)
@@ -237,6 +240,10 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     except OSError as exc:
         raise ConfigError(f"results_dir: must be a writable directory, got {str(results_dir)!r} "
                           f"({exc.strerror})") from None
+    try:
+        check_writable(results_dir)
+    except TableNotWritable as exc:
+        raise ConfigError(f"results_dir: {exc}") from None
     return RunSpec(run=run, system=system, method=method, train=train, data=data, kkl=kkl,
                    system_target=system_target, method_target=method_target, lipschitz=lipschitz)
 

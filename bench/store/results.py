@@ -6,7 +6,10 @@ user's system or method brings its own). The header grows when a row brings a se
 table lacks.
 
 Appends cost O(1) in the table's size: under an exclusive lock (``filelock``) one line is appended
-and synced, so parallel jobs never interleave. A run that is run again (a failed attempt, a
+and synced, so parallel jobs never interleave; an append that fails midway (a full disk) is cut
+back, leaving the table as it was. Writes go to a symlinked table's target. A line that does
+not parse against the header is never deleted silently: a writer that leaves it out copies it,
+with its line number, to ``runs.csv.rejected`` and says so on stderr. A run that is run again (a failed attempt, a
 forced redo, a twin job) appends a new row; readers keep the last row of each ``run_id``, so
 every run stands in the table once. The file is rewritten (atomically: a temporary file renamed
 over it, keeping only each run's last row) only when the header grows, or by :func:`compact`.
@@ -17,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -56,6 +60,58 @@ TABLE_NAME = "runs.csv"
 
 class ResultsFormatError(ValueError):
     """A table whose columns or rows this suite does not know."""
+
+
+class TableNotWritable(ValueError):
+    """A results folder, table, lock file or ``by_id`` folder that a run could not write."""
+
+
+REJECTED_SUFFIX = ".rejected"
+
+
+def check_writable(results_dir: Path) -> None:
+    """At the boundary, before any work: ``results_dir`` is a writable folder, and its table,
+    the table's lock file and ``by_id`` (where they exist) are what a run writes to: a writable
+    regular file (through a symlink: its target), a regular file, a writable folder. Raises
+    :class:`TableNotWritable` with one line."""
+    table = (results_dir / TABLE_NAME).resolve()
+    lock = table.with_name(table.name + ".lock")
+    by_id = results_dir / "by_id"
+    for path, kind in ((table, "file"), (lock, "file"), (by_id, "folder")):
+        if not (path.exists() or path.is_symlink()):
+            continue
+        if kind == "file" and not path.is_file():
+            raise TableNotWritable(f"{path}: must be a regular file (it is a {_kind(path)})")
+        if kind == "folder" and not path.is_dir():
+            raise TableNotWritable(f"{path}: must be a folder (it is a {_kind(path)})")
+        if not os.access(path, os.W_OK | (os.X_OK if kind == "folder" else 0)):
+            raise TableNotWritable(f"{path}: not writable")
+        if kind == "file":
+            try:  # what an append does (root passes os.access; an immutable file still refuses)
+                open(path, "a").close()
+            except OSError as exc:
+                raise TableNotWritable(f"{path}: not writable ({exc.strerror})") from None
+    if not os.access(table.parent, os.W_OK | os.X_OK):
+        raise TableNotWritable(f"{table.parent}: not writable")
+
+
+def _kind(path: Path) -> str:
+    if path.is_symlink() and not path.exists():
+        return "broken symlink"
+    return "folder" if path.is_dir() else "special file" if path.exists() else "missing path"
+
+
+def set_aside(table: Path, lines: list[tuple[int, str, str]]) -> None:
+    """Copy lines left out of ``table`` (line number, why, raw text) to ``runs.csv.rejected``
+    and say so on stderr: never a silent deletion."""
+    if not lines:
+        return
+    side = table.with_name(table.name + REJECTED_SUFFIX)
+    with open(side, "a") as fh:
+        for n, why, text in lines:
+            fh.write(f"# line {n} of {table.name} ({why})\n{text.rstrip(chr(10))}\n")
+    print(f"warning: {table}: {len(lines)} line(s) that do not parse set aside in {side} "
+          f"(line {', '.join(str(n) for n, _, _ in lines)})", file=sys.stderr)
 
 
 def is_setting_column(name: str) -> bool:
@@ -107,6 +163,7 @@ def _read_header(table: Path) -> list[str] | None:
 
 
 def _write_table(table: Path, header: list[str], rows: list[dict[str, Any]]) -> None:
+    table = table.resolve()  # a symlinked table: its target is rewritten, the link stays
     tmp = table.with_name(f".{table.name}.{os.getpid()}.tmp")
     with open(tmp, "w") as fh:
         fh.write(",".join(header) + "\n")
@@ -117,8 +174,9 @@ def _write_table(table: Path, header: list[str], rows: list[dict[str, Any]]) -> 
     os.replace(tmp, table)
 
 
-def _drop_torn_tail(table: Path) -> None:
-    """A job killed inside its write can leave a last line without its newline: cut it."""
+def _mend_tail(table: Path, header: list[str]) -> None:
+    """A last line without its newline: a complete row (it parses against the header) gets its
+    newline; anything else (a job killed inside its write) is set aside, then cut."""
     with open(table, "rb+") as fh:
         size = fh.seek(0, os.SEEK_END)
         if size == 0:
@@ -127,7 +185,30 @@ def _drop_torn_tail(table: Path) -> None:
         if fh.read(1) == b"\n":
             return
         fh.seek(0)
-        fh.truncate(fh.read().rfind(b"\n") + 1)
+        data = fh.read()
+        start = data.rfind(b"\n") + 1
+        tail = data[start:].decode(errors="replace")
+        fields = next(csv.reader(io.StringIO(tail)), [])
+        problem = _row_problem(header, fields)
+        if problem is None:
+            fh.write(b"\n")
+            return
+        set_aside(table, [(data.count(b"\n") + 1, f"torn: {problem}", tail)])
+        fh.truncate(start)
+
+
+def _row_problem(header: list[str], fields: list[str]) -> str | None:
+    """Why ``fields`` is not a row of a table with ``header`` (None: it is one)."""
+    if len(fields) != len(header):
+        return f"{len(fields)} fields for {len(header)} columns"
+    status = fields[1]
+    if status != "ok" and not status.startswith("failed"):
+        return f"unknown status {status!r}"
+    for name, value in zip(header, fields, strict=True):
+        if value and (name in FLOAT_COLUMNS or name in INT_COLUMNS or name in BOOL_COLUMNS) \
+                and not _parses(value, name):
+            return f"column {name} does not parse ({value!r})"
+    return None
 
 
 def append_row(table: Path, row: dict[str, Any]) -> None:
@@ -137,55 +218,71 @@ def append_row(table: Path, row: dict[str, Any]) -> None:
     if unknown:
         raise ValueError(f"append_row: unknown columns {sorted(unknown)}")
     table.parent.mkdir(parents=True, exist_ok=True)
+    table = table.resolve()  # a symlinked table: rows go to its target
     with locked(table):
         header = _read_header(table)
         if header is None:
             _write_table(table, header_for(row), [row])
             return
         if set(row) <= set(header):
-            _drop_torn_tail(table)
-            with open(table, "a") as fh:
-                fh.write(_line(header, row))
-                fh.flush()
-                os.fsync(fh.fileno())
+            _mend_tail(table, header)
+            line = _line(header, row).encode()
+            fd = os.open(table, os.O_WRONLY | os.O_APPEND)
+            try:
+                size = os.fstat(fd).st_size
+                try:
+                    view = memoryview(line)
+                    while view:  # a write may take only part of the line
+                        view = view[os.write(fd, view):]
+                    os.fsync(fd)
+                except OSError:  # a full disk: cut back to the table as it was, then say why
+                    os.ftruncate(fd, size)
+                    raise
+            finally:
+                os.close(fd)
             return
-        rows = latest_rows(_raw_rows(table, strict=True)[0])
-        _write_table(table, header_for(set(header) | set(row)), [*rows, row])
+        raw, _ = _raw_rows(table, strict=False, set_aside_bad=True)
+        _write_table(table, header_for(set(header) | set(row)), [*latest_rows(raw), row])
 
 
-def _raw_rows(table: Path, strict: bool) -> tuple[list[dict[str, str]], int]:
-    """The table's rows as strings, in file order; rows that do not parse (a wrong number of
-    fields, an unknown status, a torn last line) raise, or are dropped and counted."""
-    text = table.read_text()
+def _raw_rows(table: Path, strict: bool, set_aside_bad: bool = False) -> tuple[list[dict[str, str]], int]:
+    """The table's rows as strings, in file order. A row that does not parse against the header
+    (a wrong number of fields, an unknown status, a number that is not one) raises, or with
+    ``strict=False`` is left out and counted (and with ``set_aside_bad`` copied to the sidecar
+    file: the caller is about to rewrite the table). A last line without its newline that
+    parses is a complete row; one that does not is an append being written, left out."""
+    text = table.read_text(errors="replace")
     lines = list(csv.reader(io.StringIO(text)))
     if not lines:
         return [], 0
-    return _parse_rows(table, lines[0], lines[1:], not text.endswith("\n"), strict, first=2)
+    rows, bad = _parse_rows(table, lines[0], lines[1:], not text.endswith("\n"), strict, first=2)
+    if set_aside_bad:
+        raw = text.split("\n")
+        set_aside(table, [(n, why, raw[n - 1] if n - 1 < len(raw) else "") for n, why in bad])
+    elif bad:
+        print(f"warning: {table}: left out {len(bad)} line(s) that do not parse (line "
+              f"{', '.join(str(n) for n, _ in bad)}); the file is unchanged", file=sys.stderr)
+    return rows, len(bad)
 
 
 def _parse_rows(table: Path, header: list[str], lines: list[list[str]], torn_tail: bool, strict: bool,
-                first: int) -> tuple[list[dict[str, str]], int]:
-    """:func:`_raw_rows` of the records ``lines`` (the first is line ``first`` of the file)."""
-    rows, bad = [], 0
+                first: int) -> tuple[list[dict[str, str]], list[tuple[int, str]]]:
+    """:func:`_raw_rows` of the records ``lines`` (the first is line ``first`` of the file):
+    the rows, and the line numbers (with why) of those left out."""
+    rows, bad = [], []
     last = first + len(lines) - 1
     for n, fields in enumerate(lines, start=first):
         if not fields:
             continue
-        if n == last and torn_tail:
-            bad += 1  # a line without its newline is an append still being written (or killed)
+        problem = _row_problem(header, fields)
+        if problem and n == last and torn_tail:
+            bad.append((n, f"torn: {problem}"))  # an append still being written (or killed)
             continue
-        problem = None
-        if len(fields) != len(header):
-            problem = f"{len(fields)} fields for {len(header)} columns"
-        else:
-            status = fields[1]
-            if status != "ok" and not status.startswith("failed"):
-                problem = f"unknown status {status!r}"
         if problem:
             if strict:
                 raise ResultsFormatError(f"{table}: row {n} does not parse ({problem}); "
-                                         "load(..., strict=False) drops such rows")
-            bad += 1
+                                         "load(..., strict=False) leaves such rows out")
+            bad.append((n, problem))
             continue
         rows.append(dict(zip(header, fields)))
     return rows, bad
@@ -202,13 +299,14 @@ def latest_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def compact(path: str | Path) -> int:
     """Rewrite a table with only the last row of each run (what :func:`load` reads anyway);
-    returns the number of rows dropped."""
-    table = _table_path(path)
+    returns the number of superseded rows removed. Lines that do not parse are set aside in
+    ``runs.csv.rejected`` (and said on stderr), not deleted."""
+    table = _table_path(path).resolve()
     with locked(table):
         header = _read_header(table)
         if header is None:
             return 0
-        raw, _ = _raw_rows(table, strict=True)
+        raw, _ = _raw_rows(table, strict=False, set_aside_bad=True)
         rows = latest_rows(raw)
         _write_table(table, header, rows)
         return len(raw) - len(rows)

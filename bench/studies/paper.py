@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from bench.store.results import load
-from bench.studies.study import run_sweeps, write_table
+from bench.studies.study import NotWritten, check_partial, merge_into, run_sweeps, write_table
 
 # What the figures' workers need (not torch: their server starts in a second)
 FIGURE_PRELOAD = ["matplotlib.pyplot", "pandas", "bench.studies.plot"]
@@ -34,23 +34,29 @@ EXTRA_EXPERIMENTS = ["fig2_sgd1"]
 ALL_EXPERIMENTS = EXPERIMENTS + EXTRA_EXPERIMENTS
 
 
-def collect(work_dir: Path, out_dir: Path, experiments: list[str]) -> tuple[pd.DataFrame, bool]:
+def collect(work_dir: Path, out_dir: Path, experiments: list[str], overwrite: bool = False
+            ) -> tuple[pd.DataFrame, bool]:
     """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4; and
-    whether ``runs.csv`` was written (False: the same rows as before)."""
+    whether ``runs.csv`` was written (False: the same rows as before). The rows of
+    ``experiments`` come from ``work_dir``, those of the others stay as ``out_dir`` holds them
+    (:func:`bench.studies.study.merge_into`: :class:`NotWritten` if rows would be lost)."""
     df = load(work_dir)
-    df = df[df.experiment.isin(experiments)].copy()
+    df = merge_into(out_dir, df[df.experiment.isin(experiments)], experiments, overwrite)
     df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
     out_dir.mkdir(parents=True, exist_ok=True)
     written = write_table(df, out_dir / "runs.csv")
     df = load(out_dir / "runs.csv")  # the table as shipped: the report and figures read only it
     fig1 = df[(df.experiment == "fig1") & (df.status == "ok")]
-    if len(fig1):
+    if len(fig1) and (Path(fig1.run_dir.iloc[0]) / "sample.npz").is_file():
         s = np.load(Path(fig1.run_dir.iloc[0]) / "sample.npz", allow_pickle=False)
         cols = {f"x{i + 1}": s["x"][:, i] for i in range(s["x"].shape[1])}
         cols |= {f"z{i + 1}": s["z"][:, i] for i in range(s["z"].shape[1])}
         pd.DataFrame(cols).to_csv(out_dir / "sample.csv", index=False)
     frames = []
     for _, row in df[(df.experiment == "fig4") & (df.status == "ok")].iterrows():
+        if not (Path(row.run_dir) / "estimates.npz").is_file():  # kept from the table: so is its csv
+            frames = []
+            break
         e = np.load(Path(row.run_dir) / "estimates.npz", allow_pickle=False)
         k0 = int(e["k_burn"])
         k1 = k0 + int(round(10.0 / (e["t"][1] - e["t"][0])))  # 10 time units, as the paper shows
@@ -74,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"experiments to run (default {', '.join(EXPERIMENTS)}; also "
                              f"{', '.join(EXTRA_EXPERIMENTS)})")
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the table in --results-dir even by a partial run or one with fewer rows")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
     overrides = []
@@ -83,11 +91,24 @@ def main(argv: list[str] | None = None) -> int:
         else:
             overrides.append(o)
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    partial = set(args.only) - set(EXTRA_EXPERIMENTS) not in (set(), set(EXPERIMENTS))
+    try:  # --only fig2_sgd1 adds its rows to the table; a part of the default run does not
+        check_partial(out_dir, "changed settings" if overrides else "--only" if partial else None, args.overwrite)
+    except NotWritten as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     start = time.perf_counter()
     seconds, code = ({}, 0) if args.skip_runs else run_sweeps(work_dir, args.only, overrides)
     if code == 2:
         return 2  # a bad input: nothing ran, nothing to collect
-    df, written = collect(work_dir, out_dir, ALL_EXPERIMENTS)
+    try:
+        df, written = collect(work_dir, out_dir, args.only, args.overwrite)
+    except FileNotFoundError:
+        print(f"error: {work_dir}: no results table to collect (run without --skip-runs)", file=sys.stderr)
+        return 2
+    except NotWritten as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     unchanged = not written  # every run was skipped (or repeated a cached failure)
     from bench.studies.plot import figure_tasks
     from bench.studies.report import report_body, write_report

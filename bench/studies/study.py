@@ -105,6 +105,41 @@ def write_table(df: pd.DataFrame, path: Path) -> bool:
     return True
 
 
+class NotWritten(Exception):
+    """A study's table (and so its figures and report) left as they were: the one-line reason."""
+
+
+def check_partial(out_dir: Path, partial: str | None, overwrite: bool) -> None:
+    """Before any work: a partial run (``partial`` says how: ``--only``, changed settings) writes
+    into a folder that already holds a study's table only with ``--overwrite``."""
+    if partial and not overwrite and (out_dir / "runs.csv").exists():
+        raise NotWritten(f"{out_dir} holds a study's table and this is a partial run ({partial}): "
+                         f"pass --results-dir DIR to write elsewhere, or --overwrite to replace it")
+
+
+def merge_into(out_dir: Path, new: pd.DataFrame, experiments: list[str], overwrite: bool) -> pd.DataFrame:
+    """The table to write: the rows of ``experiments`` from ``new`` with the rows of every other
+    experiment kept from the table in ``out_dir``. Raises :class:`NotWritten` (unless
+    ``overwrite``) if that would hold fewer rows of an experiment than the table there."""
+    path = out_dir / "runs.csv"
+    if not path.exists():
+        return new
+    try:
+        old = load(path)
+    except (OSError, ValueError) as e:  # a table we cannot read is not replaced unasked
+        if overwrite:
+            return new
+        raise NotWritten(f"{path}: unreadable ({e}); pass --overwrite to replace it") from None
+    new = new[new.experiment.isin(experiments)]
+    merged = pd.concat([old[~old.experiment.isin(experiments)], new], ignore_index=True)
+    before, after = old.experiment.value_counts(), merged.experiment.value_counts()
+    fewer = [f"{e}: {before[e]} -> {after.get(e, 0)}" for e in before.index if after.get(e, 0) < before[e]]
+    if fewer and not overwrite:
+        raise NotWritten(f"{path} not written: it would lose rows ({', '.join(sorted(fewer))}); "
+                         f"pass --overwrite to replace it")
+    return merged
+
+
 def run_study(name: str, description: str, experiments: list[str], tags: list[str], sort_by: list[str],
               draw: Callable[[pd.DataFrame, Path], object],
               report: Callable[[Path, pd.DataFrame, dict[str, float]], object],
@@ -118,11 +153,16 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
     parser.add_argument("--results-dir", default=str(Path("results") / name))
     parser.add_argument("--work-dir", default=str(Path("outputs") / name))
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace the table in --results-dir even by a partial run or one with fewer rows")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every sweep")
     args = parser.parse_args(argv)
-
-
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    try:
+        check_partial(out_dir, "changed settings" if args.overrides else None, args.overwrite)
+    except NotWritten as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     out_dir.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     seconds: dict[str, float] = {}
@@ -131,8 +171,16 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
         if code == 2:
             return 2
     table = out_dir / "runs.csv"
-    df = load(work_dir)
-    unchanged = not write_table(df[df.experiment.isin(tags)].sort_values(sort_by, kind="stable"), table)
+    try:
+        df = load(work_dir)
+        df = merge_into(out_dir, df[df.experiment.isin(tags)], tags, args.overwrite)
+    except FileNotFoundError:
+        print(f"error: {work_dir}: no results table to collect (run without --skip-runs)", file=sys.stderr)
+        return 2
+    except NotWritten as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    unchanged = not write_table(df.sort_values(sort_by, kind="stable"), table)
     df = load(table)
     ok = df[df.status == "ok"]
     draw(ok, out_dir)
