@@ -92,3 +92,122 @@ def test_time_steps_need_not_be_uniform(runs, tmp_path, capsys) -> None:
     assert main([str(run_dir), str(_bad(tmp_path, csv, lambda df: df.iloc[::2])), "--out",
                  str(tmp_path / "o.csv")]) == 0
     assert np.all(np.isfinite(pd.read_csv(tmp_path / "o.csv").to_numpy()))
+
+
+def _copy_run(run_dir: Path, dest: Path) -> Path:
+    import shutil
+
+    shutil.copytree(run_dir, dest, symlinks=False)
+    return dest
+
+
+@pytest.mark.slow
+def test_a_module_named_by_a_run_directory_is_never_imported(runs, tmp_path, capsys, monkeypatch) -> None:
+    """A run directory that holds a module and names it as the system's target: refused before
+    any import (the module's side effect, a file, is not there), one line, exit 2."""
+    import sys
+
+    _, run_dir, csv, _ = runs["wm"]
+    hostile = _copy_run(run_dir, tmp_path / "hostile")
+    marker = tmp_path / "pwned"
+    (hostile / "pwnmod.py").write_text(f"open({str(marker)!r}, 'w').write('x')\nclass Lorenz: pass\n")
+    text = (hostile / "run.yaml").read_text().replace("systems.lorenz.Lorenz", "pwnmod.Lorenz")
+    assert "pwnmod.Lorenz" in text
+    (hostile / "run.yaml").write_text(text)
+    monkeypatch.syspath_prepend(str(hostile))
+    monkeypatch.chdir(hostile)
+    assert main([str(hostile), str(csv), "--out", str(tmp_path / "o.csv")]) == 2
+    assert not marker.exists() and "pwnmod" not in sys.modules
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nothing was imported" in err[0], err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("text, message", [
+    ("a: &a [1, 1, 1]\nb: &b [*a, *a, *a]\nc: [*b, *b, *b]\n", "aliases"),
+    ("system:\n  name: ${oc.env:HOME}\n", "interpolations"),
+    ("- just\n- a list\n", "must be a mapping"),
+    ("a: [unclosed\n", "not valid YAML"),
+    (b"\xff\xfe\x00bad", "not UTF-8"),
+])
+def test_a_hostile_run_yaml_is_one_line(runs, tmp_path, capsys, text, message) -> None:
+    import os
+
+    _, run_dir, csv, _ = runs["wm"]
+    hostile = _copy_run(run_dir, tmp_path / "hostile")
+    if isinstance(text, bytes):
+        (hostile / "run.yaml").write_bytes(text)
+    else:
+        (hostile / "run.yaml").write_text(text)
+    assert main([str(hostile), str(csv), "--out", str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+    assert os.environ.get("HOME", "/nonexistent") not in err[0]
+    assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault, message", [
+    ("4 outputs", "the network gives 4 outputs"),
+    ("W0 inputs", "W0 takes"),
+    ("nan x0", "not finite"),
+    ("x0 shape", "x0 (4,)"),
+])
+def test_an_observer_that_does_not_fit_the_run_is_refused(runs, tmp_path, capsys, fault, message) -> None:
+    method = "ekf" if "x0" in fault else "wm"
+    _, run_dir, csv, _ = runs[method]
+    bad = _copy_run(run_dir, tmp_path / "bad")
+    if method == "wm":
+        w = dict(np.load(bad / "weights.npz"))
+        last = max(int(k[1:]) for k in w if k.startswith("W"))
+        if fault == "4 outputs":
+            w[f"W{last}"] = np.vstack([w[f"W{last}"], w[f"W{last}"][:1]])
+            w[f"b{last}"] = np.append(w[f"b{last}"], 0.0)
+        else:
+            w["W0"] = np.hstack([w["W0"], w["W0"][:, :1]])
+        np.savez(bad / "weights.npz", **w)
+    else:
+        k = dict(np.load(bad / "kalman.npz"))
+        k["x0"] = np.full(3, np.nan) if fault == "nan x0" else np.zeros(4)
+        np.savez(bad / "kalman.npz", **k)
+    assert main([str(bad), str(csv), "--out", str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+    assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("edit, message", [
+    (lambda df: df.to_csv(index=False).replace("other", "y", 1), "more than once"),
+    (lambda df: df.assign(y=(df.y > 0)), "booleans"),
+])
+def test_duplicated_and_boolean_columns_are_refused(runs, tmp_path, capsys, edit, message) -> None:
+    _, run_dir, csv, _ = runs["wm"]
+    assert main([str(run_dir), str(_bad(tmp_path, csv, edit)), "--out", str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err
+
+
+@pytest.mark.slow
+def test_estimates_that_are_not_finite_stop_unless_allowed(runs, tmp_path, capsys) -> None:
+    """One sample of 1e300: the filter overflows; exit 1, nothing written; with
+    --allow-nonfinite written, and the line says how many steps are not finite."""
+    _, run_dir, csv, _ = runs["wm"]
+    path = _bad(tmp_path, csv, lambda df: df.assign(y=df.y.where(df.index != 50, 1e300)))
+    out = tmp_path / "o.csv"
+    code = main([str(run_dir), str(path), "--out", str(out)])
+    if code == 0:  # the network saturates instead: finite output; nothing to refuse
+        assert np.isfinite(pd.read_csv(out).drop(columns="time").to_numpy()).all()
+        return
+    assert code == 1 and not out.exists()
+    assert "not finite" in capsys.readouterr().err
+    assert main([str(run_dir), str(path), "--out", str(out), "--allow-nonfinite"]) == 0
+    assert "not finite" in capsys.readouterr().out and out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("where, message", [("missing/o.csv", "does not exist"), (".", "a folder")])
+def test_out_into_a_missing_folder_or_onto_a_folder(runs, tmp_path, capsys, where, message) -> None:
+    _, run_dir, csv, _ = runs["wm"]
+    assert main([str(run_dir), str(csv), "--out", str(tmp_path / where)]) == 2
+    assert message in capsys.readouterr().err

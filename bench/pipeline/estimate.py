@@ -8,9 +8,15 @@ predict over it). OUT has ``time`` and one column per state, named as the system
 recorded system's columns are read and written in its device's convention (qube: alpha 0
 upright, as in its recordings). If INPUT also holds the state columns, the RMSE of each state
 after the run's burn-in (``data.burn_in / data.dt`` samples) is printed, angles as wrapped
-differences. Unknown columns are ignored; a missing column, time stamps that are not increasing
-and finite, an empty file or a directory that is not a run stop with one line naming the
-problem and exit code 2.
+differences. Unknown columns are ignored; a missing, duplicated or boolean column, values or
+time stamps that are not finite (or time that does not increase), an empty or unreadable file,
+an observer whose shapes do not fit the run's system and a directory that is not a run stop with
+one line naming the problem and exit code 2. Estimates that are not finite stop it too, unless
+``--allow-nonfinite`` (then the output says how many).
+
+Nothing in a run directory is executed: ``run.yaml`` is read as plain YAML (bounded size, no
+aliases, no interpolation), and the system and method it names must be options of the suite's
+config groups or of a folder the user names with ``--searchpath``; only then are they built.
 """
 
 from __future__ import annotations
@@ -23,21 +29,67 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
+import yaml
 
+from bench.config.registry import options, target_of
 from bench.config.spec import ConfigError, RunSpec, resolve
+
+MAX_RUN_YAML = 1 << 20  # bytes: a run's resolved config is a few kB
 
 
 class EstimateError(ValueError):
     """A bad input of ``bench.pipeline.estimate`` (one line)."""
 
 
-def load_run(run_dir: Path) -> tuple[RunSpec, object]:
+def read_run_yaml(path: Path) -> dict:
+    """A run's ``run.yaml`` as plain data: UTF-8, at most :data:`MAX_RUN_YAML` bytes, safe
+    YAML without anchors or aliases (no expansion blow-up), a mapping, no ``${...}``
+    interpolation anywhere (a run's config is written resolved)."""
+    if not path.is_file():
+        raise EstimateError(f"{path.parent}: not a run directory (no run.yaml)")
+    if path.stat().st_size > MAX_RUN_YAML:
+        raise EstimateError(f"{path}: larger than {MAX_RUN_YAML} bytes; not a run's config")
+    try:
+        text = path.read_bytes().decode("utf-8")
+        if any(isinstance(e, (yaml.AliasEvent,)) or getattr(e, "anchor", None) for e in yaml.parse(text)):
+            raise EstimateError(f"{path}: YAML anchors and aliases are not allowed in a run's config")
+        config = yaml.safe_load(text)
+    except UnicodeDecodeError:
+        raise EstimateError(f"{path}: not UTF-8 text") from None
+    except yaml.YAMLError as exc:
+        raise EstimateError(f"{path}: not valid YAML ({' '.join(str(exc).split())[:200]})") from None
+    if not isinstance(config, dict):
+        raise EstimateError(f"{path}: must be a mapping of config keys, got {type(config).__name__}")
+    for where, value in _leaves(config):
+        if isinstance(value, str) and "${" in value:
+            raise EstimateError(f"{path}: {where}: interpolations (${{...}}) are not allowed in a run's config")
+    return config
+
+
+def _leaves(node: object, where: str = "") -> list[tuple[str, object]]:
+    if isinstance(node, dict):
+        return [leaf for k, v in node.items() for leaf in _leaves(v, f"{where}.{k}" if where else str(k))]
+    if isinstance(node, list):
+        return [leaf for i, v in enumerate(node) for leaf in _leaves(v, f"{where}[{i}]")]
+    return [(where, node)]
+
+
+def check_targets(config: dict, path: Path, searchpath: list[str]) -> None:
+    """Every ``_target_`` in the config must be one that an option of the suite's config
+    groups (or of the ``searchpath`` folders) names: checked before anything is imported."""
+    known = {t for group in ("system", "method") for opt in options(group, searchpath).values()
+             if (t := target_of(opt))}
+    for where, value in _leaves(config):
+        if where.endswith("_target_") and value not in known:
+            raise EstimateError(f"{path}: {where}: {value!r} is not a system or method of the suite "
+                                f"or of a --searchpath folder; nothing was imported")
+
+
+def load_run(run_dir: Path, searchpath: list[str] | None = None) -> tuple[RunSpec, object]:
     """The run's checked spec (from its ``run.yaml``) and its trained observer."""
     path = run_dir / "run.yaml"
-    if not path.is_file():
-        raise EstimateError(f"{run_dir}: not a run directory (no run.yaml)")
-    config = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    config = read_run_yaml(path)
+    check_targets(config, path, searchpath or [])
     config["results_dir"] = tempfile.gettempdir()  # nothing is written; the run's folder may be gone
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -45,24 +97,66 @@ def load_run(run_dir: Path) -> tuple[RunSpec, object]:
             spec = resolve(config)
         except ConfigError as exc:
             raise EstimateError(f"{path}: {exc}") from None
+        except (TypeError, ValueError, AttributeError) as exc:
+            raise EstimateError(f"{path}: not a run's config ({' '.join(str(exc).split())})") from None
     observer = spec.build_observer()
     try:
         observer.load(run_dir)
     except (OSError, ValueError, KeyError) as exc:
         raise EstimateError(f"{run_dir}: the trained observer does not load ({exc})") from None
+    check_shapes(spec, observer, run_dir)
     return spec, observer
 
 
-def read_recording(path: Path, outputs: tuple[str, ...]) -> pd.DataFrame:
+def check_shapes(spec: RunSpec, observer: object, run_dir: Path) -> None:
+    """The trained observer fits the run's system: a network takes n_z inputs and gives one
+    output per state; a Kalman filter's x0 is (n,) and P0 (n, n), both finite."""
+    n, n_z = spec.system.n, spec.kkl.n_z
+    weights = getattr(observer, "weights", None)
+    if weights:
+        if weights[0][0].shape[1] != n_z:
+            raise EstimateError(f"{run_dir}/weights.npz: W0 takes {weights[0][0].shape[1]} inputs; "
+                                f"the run's filter has n_z = {n_z}")
+        if weights[-1][0].shape[0] != n:
+            raise EstimateError(f"{run_dir}/weights.npz: the network gives {weights[-1][0].shape[0]} "
+                                f"outputs; the run's system has {n} states")
+        if not all(np.isfinite(W).all() and np.isfinite(b).all() for W, b in weights):
+            raise EstimateError(f"{run_dir}/weights.npz: weights that are not finite")
+    x0, P0 = getattr(observer, "x0", None), getattr(observer, "P0", None)
+    if x0 is not None or P0 is not None:
+        x0, P0 = np.asarray(x0, float), np.asarray(P0, float)
+        if x0.shape != (n,) or P0.shape != (n, n):
+            raise EstimateError(f"{run_dir}/kalman.npz: x0 {x0.shape} and P0 {P0.shape}; the run's "
+                                f"system needs ({n},) and ({n}, {n})")
+        if not (np.isfinite(x0).all() and np.isfinite(P0).all()):
+            raise EstimateError(f"{run_dir}/kalman.npz: x0 or P0 is not finite")
+
+
+def read_recording(path: Path, outputs: tuple[str, ...], states: tuple[str, ...] = ()) -> pd.DataFrame:
+    """The recording's table, checked: the time and output columns present once each, every
+    value of them (and of any state column) a finite number, not a boolean."""
+    import csv
+
     try:
-        df = pd.read_csv(path)
+        with open(path, newline="", encoding="utf-8") as fh:
+            header = next(csv.reader(fh), [])
+        df = pd.read_csv(path, encoding="utf-8")
+    except UnicodeDecodeError:
+        raise EstimateError(f"{path}: not UTF-8 text") from None
+    except IsADirectoryError:
+        raise EstimateError(f"{path}: a folder, not a CSV file") from None
     except (OSError, pd.errors.EmptyDataError, pd.errors.ParserError) as exc:
         raise EstimateError(f"{path}: cannot read a table ({' '.join(str(exc).split())})") from None
     if df.empty:
         raise EstimateError(f"{path}: no rows")
-    for column in ("time", *outputs):
+    dup = sorted({c for c in header if header.count(c) > 1})
+    if dup:
+        raise EstimateError(f"{path}: column(s) {', '.join(map(repr, dup))} appear more than once")
+    for column in ("time", *outputs, *(c for c in states if c in df)):
         if column not in df:
             raise EstimateError(f"{path}: no {column!r} column (the run needs time and {', '.join(outputs)})")
+        if df[column].dtype == bool or df[column].astype(str).isin(["True", "False"]).any():
+            raise EstimateError(f"{path}: column {column!r} holds booleans, not numbers")
         if not np.all(np.isfinite(pd.to_numeric(df[column], errors="coerce"))):
             raise EstimateError(f"{path}: column {column!r} has values that are not finite numbers")
     t = df["time"].to_numpy(float)
@@ -76,13 +170,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_dir", help="a run directory (RESULTS_DIR/by_id/RUN_ID)")
     parser.add_argument("input", help="a CSV with time and the output column")
     parser.add_argument("--out", help="where to write the estimates (default: INPUT's name + .estimate.csv)")
+    parser.add_argument("--searchpath", action="append", default=[], metavar="DIR",
+                        help="a config folder of your own systems or methods (as hydra.searchpath; repeatable)")
+    parser.add_argument("--allow-nonfinite", action="store_true",
+                        help="write estimates even where they are not finite (the output says how many)")
     args = parser.parse_args(argv)
     run_dir, path = Path(args.run_dir), Path(args.input)
+    out = Path(args.out) if args.out else path.with_suffix(".estimate.csv")
     try:
-        spec, observer = load_run(run_dir)
+        if out.is_dir():
+            raise EstimateError(f"--out {out}: a folder; give a file name")
+        if not out.parent.is_dir():
+            raise EstimateError(f"--out {out}: its folder {out.parent} does not exist")
+        spec, observer = load_run(run_dir, args.searchpath)
         system = spec.system
         outputs = system.output_names()
-        df = read_recording(path, outputs)
+        df = read_recording(path, outputs, system.names())
     except EstimateError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -92,18 +195,25 @@ def main(argv: list[str] | None = None) -> int:
     if system.recorded:  # the device's convention -> the system's
         columns = system.from_recording(columns)
     y = np.stack([columns[c] for c in outputs], axis=-1)
-    x_hat = observer.estimate(t - t[0], (y[:, 0] if len(outputs) == 1 else y)[None])[0]
-    out = Path(args.out) if args.out else path.with_suffix(".estimate.csv")
+    with np.errstate(all="ignore"):
+        x_hat = observer.estimate(t - t[0], (y[:, 0] if len(outputs) == 1 else y)[None])[0]
+    bad = int((~np.isfinite(x_hat).all(axis=1)).sum())
+    if bad and not args.allow_nonfinite:
+        print(f"error: {path}: the estimates are not finite at {bad} of {len(t)} steps (an input far "
+              f"outside what the observer was trained on?); nothing written (--allow-nonfinite writes them)",
+              file=sys.stderr)
+        return 1
     written = {name: x_hat[:, i] for i, name in enumerate(names)}
     if system.recorded:
         written = system.to_recording(written)
     pd.DataFrame({"time": t, **written}).to_csv(out, index=False)
-    print(f"wrote {out} ({len(t)} steps)")
+    print(f"wrote {out} ({len(t)} steps" + (f"; {bad} of them not finite)" if bad else ")"))
     if all(name in columns for name in names):
         k = int(round(spec.data.burn_in / spec.data.dt))
         err = system.state_error(x_hat[k:], np.stack([columns[n] for n in names], axis=-1)[k:])
-        per_state = np.sqrt(np.mean(err ** 2, axis=0))
-        total = float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+        with np.errstate(all="ignore"):  # --allow-nonfinite: inf, said above
+            per_state = np.sqrt(np.mean(err ** 2, axis=0))
+            total = float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
         print(" ".join(f"rmse_{n}={v:.6g}" for n, v in zip(names, per_state)) + f" test_rmse={total:.6g} "
               f"(after the burn-in of {spec.data.burn_in:g})")
     return 0
