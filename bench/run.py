@@ -210,6 +210,24 @@ def check_group_choices(argv: list[str]) -> None:
                     sys.exit(2)
 
 
+def check_output_dirs(args: list[str]) -> None:
+    """``hydra.run.dir`` / ``hydra.sweep.dir`` given as plain paths must be folders a run can
+    write (Hydra would fail with a traceback after composing); one line and exit 2 otherwise."""
+    import tempfile
+
+    for arg in args:
+        key, _, value = arg.lstrip("+").partition("=")
+        if key not in ("hydra.run.dir", "hydra.sweep.dir") or not value or "${" in value or "," in value:
+            continue
+        try:
+            Path(value).mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=value, prefix=".write-probe-"):
+                pass
+        except OSError as exc:
+            print(f"error: {key}: must be a writable folder, got {value!r} ({exc.strerror})", file=sys.stderr)
+            sys.exit(2)
+
+
 def validate_argv(argv: list[str]) -> None:
     """Compose and check the run a command line asks for before it starts; a bad input ends
     the process with one line and exit code 2. A sweep's every job (the command line's and its
@@ -226,6 +244,7 @@ def validate_argv(argv: list[str]) -> None:
         return  # Hydra's own informational / redirected modes
     check_group_choices(argv)
     args = [a for a in argv if not a.startswith("-")]
+    check_output_dirs(args)
     try:
         parsed = OverridesParser.create().parse_overrides(args)
     except HydraException as exc:
@@ -238,8 +257,8 @@ def validate_argv(argv: list[str]) -> None:
             print(f"error: {o.get_key_element()}: several values ({o.input_line.split('=', 1)[1]}) "
                   "sweep only in a multirun (-m)", file=sys.stderr)
             sys.exit(2)
-        if o.key_or_group.startswith("hydra") and not o.key_or_group.startswith("hydra.searchpath"):
-            continue
+        if o.key_or_group.startswith("hydra") and not o.key_or_group.startswith(("hydra.searchpath", "hydra/")):
+            continue  # Hydra's own keys; its groups (hydra/launcher=...) are composed, for their errors
         if o.is_sweep_override():
             values = list(o.sweep_string_iterator()) if o.is_discrete_sweep() else []
             if values:
@@ -248,7 +267,8 @@ def validate_argv(argv: list[str]) -> None:
             first.append(o.input_line)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:
-            cfg = compose(config_name="config", overrides=first)
+            cfg = compose(config_name="config", overrides=first,
+                          return_hydra_config=any(o.startswith("hydra/") for o in first))
         except (HydraException, OmegaConfBaseException) as exc:
             print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
             sys.exit(2)

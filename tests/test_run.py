@@ -133,6 +133,14 @@ def test_rerun_skips_ok_runs_and_force_redoes(run_cli, fast_overrides: list[str]
         ("train=nosuch", "train"),
         ("results_dir=/proc/forbidden", "results_dir"),
         ("gamma=1,-1", "gamma"),  # one bad value stops the whole sweep
+        ("kkl.A=hello", "kkl.A"),
+        ("kkl.A=[[-1,0],[0]]", "kkl.A"),
+        ("kkl.A={a:1}", "kkl.A"),
+        ("kkl.B=oops", "kkl.B"),
+        ("~gamma", "method.gamma"),  # a key the method reads
+        ("threads=100000", "threads"),
+        ("hydra/launcher=nosuch", "hydra/launcher"),
+        ("results_dir=", "results_dir"),
     ],
 )
 def test_bad_input_stops_with_one_line(run_cli, fast_overrides, tmp_path, capsys, override, key) -> None:
@@ -142,11 +150,41 @@ def test_bad_input_stops_with_one_line(run_cli, fast_overrides, tmp_path, capsys
     if override.startswith("results_dir"):
         overrides = [o for o in overrides if not o.startswith("results_dir")]
     code = run_cli(*overrides, override)
+    if override == "results_dir=":
+        assert not list(Path("/").glob("by_id"))
     err = capsys.readouterr().err.strip().splitlines()
     err = [line for line in err if not line.startswith("warning:")]
     assert code != 0
     assert len(err) == 1 and err[0].startswith(f"error: {key}"), err
     assert not (tmp_path / "res" / "runs.csv").exists()
+
+
+def test_an_unwritable_run_dir_is_one_line(tmp_path: Path, capsys) -> None:
+    from bench.run import check_output_dirs
+
+    with pytest.raises(SystemExit) as exc:
+        check_output_dirs(["hydra.run.dir=/proc/nope"])
+    assert exc.value.code == 2
+    assert capsys.readouterr().err.startswith("error: hydra.run.dir: must be a writable folder")
+    check_output_dirs([f"hydra.run.dir={tmp_path / 'fine'}"])  # a folder it can make: fine
+    assert (tmp_path / "fine").is_dir()
+
+
+def test_a_badly_scaled_but_controllable_pair_is_accepted() -> None:
+    """PBH on rows scaled to a largest entry of 1: entries of 1e300 beside 1 do not hide the
+    rank; a pair that is not controllable still is not."""
+    import numpy as np
+
+    from bench.data.kkl import KKLError, check_pair
+
+    check_pair(np.array([[-1e300, 0], [0, -1.0]]), np.array([1.0, 1.0]))
+    with pytest.raises(KKLError, match="controllable"):
+        check_pair(np.array([[-1e300, 0], [0, -1.0]]), np.array([1.0, 0.0]))
+
+
+def test_a_test_noise_that_overflows_fails_at_evaluate(run_cli, fast_overrides, tmp_path) -> None:
+    assert run_cli(*fast_overrides, "test_noise=1e300", "lipschitz.exact=false") == 1
+    assert load(tmp_path / "res").status[0] == "failed:evaluate"
 
 
 def test_resolve_raises_config_error() -> None:

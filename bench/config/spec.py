@@ -13,6 +13,7 @@ passes.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import typing
 from dataclasses import dataclass
@@ -20,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
-from omegaconf.errors import ConfigAttributeError
+from omegaconf.errors import ConfigAttributeError, OmegaConfBaseException
 
 from bench.certificates.config import LipschitzConfig
 from bench.config.registry import load_target
@@ -50,8 +51,10 @@ class RunConfig(Record):
     force: bool = setting(False, doc="redo a run that has an ok row")
     cache: bool = setting(True, doc="reuse trajectories, fits and certificates")
     alpha: float = setting(0.05, gt=0, lt=1, doc="confidence level of Theorem 1's bound")
-    threads: int = at_least(1, 1, "torch threads per run")
+    threads: int = at_least(1, 1, "torch threads per run (at most 4 per core)")
 
+
+MAX_THREADS_PER_CORE = 4  # threads beyond a few per core only slow a run down (or exhaust memory)
 
 # Top-level keys that say how a run is done, not what it computes: not part of its identity.
 BOOKKEEPING = ("results_dir", "force", "cache", "threads", "save_estimates", "save_sample")
@@ -218,7 +221,10 @@ def build_method(node: dict[str, Any], system: System) -> tuple[MethodConfig, st
 
 def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     """Check every key of the composed config and return the run's :class:`RunSpec`."""
-    c = plain(cfg) if not isinstance(cfg, dict) else dict(cfg)
+    try:
+        c = plain(cfg) if not isinstance(cfg, dict) else dict(cfg)
+    except OmegaConfBaseException as exc:  # e.g. ~gamma: a key that others read is gone
+        raise ConfigError(hydra_error_line(exc)) from None
     groups = {k: _group(c, k) for k in GROUPS}
     top = {k: v for k, v in c.items() if k not in GROUPS}
     run = build(RunConfig, "", top)
@@ -230,6 +236,10 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
 
+    cores = os.cpu_count() or 1
+    if run.threads > MAX_THREADS_PER_CORE * cores:
+        raise ConfigError(f"threads: at most {MAX_THREADS_PER_CORE} per core ({MAX_THREADS_PER_CORE * cores} "
+                          f"on {cores} cores), got {run.threads}")
     if not str(run.results_dir).strip():
         raise ConfigError("results_dir: must name a folder (e.g. outputs), got ''")
     results_dir = Path(run.results_dir)
@@ -250,7 +260,12 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
 
 def hydra_error_line(exc: BaseException) -> str:
     """One line from a Hydra/OmegaConf composition error, naming the key."""
+    from hydra.errors import MissingConfigException
+
     cause = exc.__cause__ or exc
+    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and exc.options is not None:
+        group, _, choice = str(exc.missing_cfg_file).rpartition("/")
+        return f"{group}: must be one of {', '.join(sorted(exc.options))}; got {choice!r}"
     key = getattr(cause, "full_key", None)
     first = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
     if key:

@@ -33,11 +33,13 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Checks: shapes consistent, A Hurwitz, (A, B) controllable (PBH rank test).
     """
-    try:
-        A = np.asarray(A, dtype=float)
-        B = np.asarray(B, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise KKLError(f"kkl.A, kkl.B: must be numeric matrices ({exc})") from None
+    for key, value in (("A", A), ("B", B)):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise KKLError(f"kkl.{key}: must be a matrix of numbers (a list of equal-length lists), "
+                           f"got {value!r}"[:200]) from None
+        A, B = (arr, B) if key == "A" else (A, arr)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise KKLError(f"kkl.A: must be a square n_z x n_z matrix, got shape {A.shape}")
     if B.ndim == 2 and (B.shape[1] == 1 or B.shape == (1, A.shape[0])):  # a column or row vector
@@ -56,11 +58,14 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n_z = A.shape[0]
     # The PBH test, rank [A - lambda I, B] = n_z at every eigenvalue: Kalman's matrix
     # [B, AB, ..., A^{n_z-1} B] is too ill-conditioned to rank once |eigenvalues| spread widely.
+    # Each row scaled to a largest entry of 1 first (a left multiplication: the rank is the same), so that
+    # entries of very different sizes do not hide a rank that is there.
     B2 = B.reshape(n_z, -1)
-    scale = max(np.abs(A).max(), np.abs(B2).max())
     for lam in eig:
         pbh = np.hstack([A - lam * np.eye(n_z), B2])
-        if np.linalg.matrix_rank(pbh, tol=1e-10 * scale * n_z) < n_z:
+        norms = np.abs(pbh).max(axis=1, keepdims=True)  # (a 2-norm would overflow at 1e300)
+        pbh = np.divide(pbh, norms, out=np.zeros_like(pbh), where=norms > 0)
+        if np.linalg.matrix_rank(pbh, tol=1e-10 * n_z) < n_z:
             raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at an eigenvalue of A)")
     return A, B
 
@@ -123,7 +128,7 @@ class KKLFilter:
 
     @classmethod
     def from_config(cls, A: object, B: object, dt: float) -> KKLFilter:
-        A_arr, B_arr = check_pair(np.asarray(A, dtype=float), np.asarray(B, dtype=float))
+        A_arr, B_arr = check_pair(A, B)
         return cls(A_arr, B_arr, float(dt))
 
     @property

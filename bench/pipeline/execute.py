@@ -243,10 +243,11 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         info["error"] = f"{type(exc).__name__}: {exc}"
         info["traceback"] = traceback.format_exc()
         print(f"[{row['status']}] {info['error']}", file=sys.stderr)
-    for key in ("train_mse", "val_mse", "test_rmse"):
+    for key, where in (("train_mse", "fit"), ("val_mse", "fit"), ("test_rmse", "evaluate")):
         v = row.get(key)
-        if v is not None and not math.isfinite(v):
-            row["status"] = f"failed:{stage}"
+        if v is not None and not math.isfinite(v) and row["status"] == "ok":  # the stage that made it
+            row["status"] = f"failed:{where}"
+            info["error"] = f"{key} = {v}: not finite"
     metrics = {**row, "config": spec.resolved(), **info}
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=1, default=str))
     return row
