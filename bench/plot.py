@@ -1,8 +1,9 @@
-"""``python -m bench.plot``: figures from a results folder (:mod:`bench.studies.plot`)."""
+"""``python -m bench.plot``: figures from any results folder (:mod:`bench.studies.table_plot`;
+``--paper``: the paper's figures, :mod:`bench.studies.plot`)."""
 
 import sys
 
-from bench.studies.plot import main
+from bench.studies.table_plot import main
 
 if __name__ == "__main__":
     sys.exit(main())

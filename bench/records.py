@@ -17,7 +17,7 @@ import functools
 import math
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
@@ -158,6 +158,15 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def did_you_mean(name: str, choices: Iterable[str], prefix: str = "") -> str:
+    """``" (did you mean PREFIX.a, PREFIX.b?)"`` for the close matches of ``name`` among
+    ``choices`` (or "")."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(choices), n=3, cutoff=0.6)
+    return f" (did you mean {', '.join(_join(prefix, c) for c in close)}?)" if close else ""
+
+
 def build(cls: type[R], key: str, values: Mapping[str, Any] | None, *, owner: str = "") -> R:
     """A checked ``cls`` from the mapping of config group ``key`` (defaults for missing keys);
     ``owner`` names the record in the unknown-key message (e.g. the method's name)."""
@@ -168,7 +177,8 @@ def build(cls: type[R], key: str, values: Mapping[str, Any] | None, *, owner: st
     if unknown:
         allowed = ", ".join(sorted(known)) or "none"
         where = owner or key or "the top level"
-        raise ConfigError(f"{_join(key, unknown[0])}: unknown key of {where}; allowed: {allowed}")
+        raise ConfigError(f"{_join(key, unknown[0])}: unknown key of {where}{did_you_mean(unknown[0], known, key)}"
+                          f"; allowed: {allowed}")
     kwargs = {}
     for name, f in known.items():
         if name in values:

@@ -42,8 +42,9 @@ def summary(row: dict[str, Any], swept: list[str] | None = None, link: Path | No
     parts = [f"{k}={_short(row[k])}" for k in shown if row.get(k) is not None]
     parts += [f"{k}={_short(row[k])}" for k in (swept or []) if k not in shown and row.get(k) is not None]
     exact = f" {fmt('lip_exact')}" if row.get("lip_exact") is not None else ""
+    fit = "fit=cached" if row.get("fit_cached") else f"fit={row.get('fit_seconds') or 0:.1f}s"
     return (f"[{row['status']}] {row['system']} {row['method']} {' '.join(parts)}: {fmt('train_mse')} "
-            f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')}{exact} fit={row.get('fit_seconds') or 0:.1f}s "
+            f"{fmt('val_mse')} {fmt('test_rmse')} {fmt('lip_sdp')}{exact} {fit} "
             f"-> {row['run_id']} {link or row['run_dir']}")
 
 
@@ -62,6 +63,13 @@ def swept_keys(overrides: list[str]) -> list[str]:
             continue
         keys.append(LEGACY_COLUMNS.get(key, key))
     return keys
+
+
+def not_applying(spec: RunSpec, overrides: list[str]) -> list[str]:
+    """The top-level keys a job sets that its method does not read (``gamma`` for mlp or the
+    Kalman filters): they do not change the run, so jobs that differ only in them are one run."""
+    keys = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
+    return [k for k in ("gamma", "weight") if k in keys and getattr(spec.method, k, None) is None]
 
 
 def link_run_dir(spec: RunSpec, rid: str, run_dir: Path) -> Path:
@@ -106,8 +114,11 @@ def run_task(cfg: DictConfig) -> float:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     if not spec.force and rid in done:
-        print(f"[skip] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} already has an "
-              f"ok row in {table} (force=true redoes it)")
+        unused = [k for k in not_applying(spec, list(hc.overrides.task))]
+        why = (f"{', '.join(unused)} does not apply to {spec.method_name}: the same run as one already done"
+               if unused else "already has an ok row")
+        print(f"[skip] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} {why} in {table} "
+              f"(force=true redoes it)")
         return done[rid]
     import torch  # here: a sweep checks its configs and starts its simulations before torch's import
 

@@ -206,3 +206,25 @@ def test_real_subprocess_and_multirun(tmp_path: Path) -> None:
     assert bad.returncode == 2 and bad.stderr.strip() == "error: gamma: must be > 0, got -1.0"
     assert len(load(res / "runs.csv")) == 2
     assert set(CONTRACT_COLUMNS) <= set(df.columns)
+
+
+@pytest.mark.parametrize("override, suggestion", [("gama=10", "gamma"), ("train.epoch=10", "train.epochs"),
+                                                  ("hidden=[8]", "method.hidden"), ("method.hiden=[8]", "method.hidden")])
+def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_overrides, capsys, override,
+                                                               suggestion) -> None:
+    assert run_cli(*fast_overrides, override) == 2
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("warning:")]
+    assert len(err) == 1 and f"did you mean {suggestion}?" in err[0] and "allowed" in err[0], err
+
+
+def test_a_cached_training_says_fit_cached_and_a_key_that_does_not_apply_says_so(
+        run_cli, fast_overrides, tmp_path, capsys) -> None:
+    assert run_cli(*fast_overrides, "lipschitz.exact=false") == 0
+    capsys.readouterr()
+    assert run_cli(*fast_overrides, "lipschitz.exact=false", "force=true") == 0
+    out = capsys.readouterr().out
+    assert "fit=cached" in out and load(tmp_path / "res").fit_cached.iloc[0]
+    assert run_cli(*fast_overrides, "method=mlp", "gamma=3") == 0
+    capsys.readouterr()
+    assert run_cli(*fast_overrides, "method=mlp", "gamma=30") == 0
+    assert "gamma does not apply to mlp" in capsys.readouterr().out

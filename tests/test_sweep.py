@@ -298,3 +298,62 @@ def test_a_batched_sweep_through_submitits_local_executor_gives_the_local_worker
     assert len(a) == 4 and list(a.run_id) == list(b.run_id)
     for col in ("train_mse", "val_mse", "test_rmse", "lip_sdp", "lip_exact", "bound"):
         np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy(), err_msg=col)
+
+
+def test_a_jobs_file_sweep_with_a_key_replaced_runs_each_job_once(run_cli, fast_overrides, tmp_path) -> None:
+    """``hydra.sweeper.jobs_file`` lists the jobs; a key given on the command line replaces the
+    listed jobs' value, and the jobs that then coincide run once."""
+    jobs = tmp_path / "jobs.yaml"
+    jobs.write_text("- [gamma=1, seed=0]\n- [gamma=10, seed=0]\n- [gamma=10, seed=1]\n")
+    assert run_cli("-m", *fast_overrides, "lipschitz.exact=false", f"hydra.sweeper.jobs_file={jobs}",
+                   "gamma=3") == 0
+    df = load(tmp_path / "res")
+    assert sorted(zip(df.gamma, df.seed)) == [(3.0, 0), (3.0, 1)]
+
+
+@pytest.mark.slow
+def test_a_sweep_killed_twenty_times_at_random_points_ends_with_every_run_once(tmp_path) -> None:
+    """Fault injection: a batched sweep is killed (SIGKILL; the launcher alone or its whole
+    group, alternately) at a random moment, 20 times, each time rerun; after every kill no
+    worker is left and the table parses; at the end every run stands once, ok, with exactly one
+    ok row in the file and no line set aside."""
+    import csv
+    import os
+    import random
+    import signal
+    import time
+
+    rng = random.Random(0)
+    res = tmp_path / "res"
+    table = res / "runs.csv"
+    cmd = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "gamma=1,10", "seed=0,1,2",
+           *FAST, "lipschitz.exact=false", f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+    for attempt in range(20):
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        end = time.time() + rng.uniform(0.5, 9.0)
+        seen: set[int] = set()
+        while time.time() < end and proc.poll() is None:
+            seen |= _descendants(proc.pid)
+            time.sleep(0.1)
+        if proc.poll() is None:
+            if attempt % 2:
+                os.kill(proc.pid, signal.SIGKILL)  # the launcher alone
+            else:
+                os.killpg(proc.pid, signal.SIGKILL)  # the whole group
+        proc.wait()
+        deadline = time.time() + 20
+        while time.time() < deadline and any(_alive(p) for p in seen):
+            time.sleep(0.2)
+        assert not [p for p in seen if _alive(p)], f"attempt {attempt}: workers outlived the launcher"
+        if table.exists():
+            load(table)  # every row parses
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    final = load(table)
+    assert len(final) == 6 and final.run_id.is_unique and set(final.status) == {"ok"}
+    with open(table, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    ok = [r["run_id"] for r in rows if r["status"] == "ok"]
+    assert sorted(ok) == sorted(final.run_id), "an ok run was run (and written) twice"
+    assert not (res / "runs.csv.rejected").exists()

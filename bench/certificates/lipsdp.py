@@ -65,6 +65,9 @@ class Certificate:
     lip_exact: float | None = None
     exact_seconds: float | None = None
     exact_status: str = "off"  # off | ok | too large | time limit | inconsistent
+    # What proves lip_sdp, for checking it again (a cached certificate): rho_c and the
+    # multipliers of the rebalanced, normalized network (:func:`verify_certificate`).
+    proof: dict | None = None
 
 
 def spectral_norms(weights: NPWeights) -> list[float]:
@@ -203,18 +206,32 @@ def exact_rho(Ws: list[np.ndarray], lams: list[np.ndarray]) -> float | None:
 
 def verified_sqrt_rho(Ws: list[np.ndarray], lams: list[np.ndarray]) -> float | None:
     """sqrt(rho_c) for a rho_c at which M(rho_c, T) is proven negative definite, or None."""
+    rho_c = verified_rho(Ws, lams)
+    return None if rho_c is None else float(np.sqrt(rho_c))
+
+
+def verified_rho(Ws: list[np.ndarray], lams: list[np.ndarray]) -> float | None:
+    """A rho_c at which M(rho_c, T) is proven negative definite (:func:`lmi_holds`), or None."""
     rho = exact_rho(Ws, lams)
     if rho is None or not np.isfinite(rho):
         return None
     for margin in MARGINS:
         rho_c = rho * (1.0 + margin) + 1e-300
-        M = lmi_matrix(Ws, lams, rho_c)
-        eig = np.linalg.eigvalsh(M)
-        # eigvalsh is backward stable: computed eigenvalues are within ~ n eps ||M|| of the true.
-        slack = 10.0 * M.shape[0] * EPS * np.abs(eig).max()
-        if eig.max() < -slack:
-            return float(np.sqrt(rho_c))
+        if lmi_holds(Ws, lams, rho_c):
+            return rho_c
     return None
+
+
+def lmi_holds(Ws: list[np.ndarray], lams: list[np.ndarray], rho_c: float) -> bool:
+    """Whether M(rho_c, T) is negative definite, proven in float64: eigvalsh is backward stable
+    (computed eigenvalues within ~ n eps ||M|| of the true), so the largest must be below minus
+    that slack; multipliers must be non-negative (T_l >= 0 is part of the theorem)."""
+    if not all(np.all(lam >= 0) and np.all(np.isfinite(lam)) for lam in lams):
+        return False
+    M = lmi_matrix(Ws, lams, rho_c)
+    eig = np.linalg.eigvalsh(M)
+    slack = 10.0 * M.shape[0] * EPS * np.abs(eig).max()
+    return bool(eig.max() < -slack)
 
 
 def product_multipliers(Ws: list[np.ndarray]) -> list[np.ndarray]:
@@ -351,7 +368,25 @@ def barrier_multipliers(Ws: list[np.ndarray], lams0: list[np.ndarray], rel_tol: 
 
 def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neurons: int = 32,
                        log_multipliers: list[np.ndarray] | None = None) -> tuple[float, str, str]:
-    """(the smallest proven upper bound, how it was proven, the solver's status).
+    """(the smallest proven upper bound, how it was proven, the solver's status): see
+    :func:`upper_bound_and_proof`."""
+    return upper_bound_and_proof(weights, solver, max_cvxpy_neurons, log_multipliers)[:3]
+
+
+def _prepared(weights: NPWeights) -> tuple[NPWeights, list[np.ndarray], list[np.ndarray], float, list[np.ndarray]]:
+    """The network every bound is computed on: dead neurons pruned, rebalanced, normalized;
+    (pruned and rebalanced weights, the kept neurons, the normalized W_l, prod ||W_l||, the
+    rebalancing factors)."""
+    weights, kept = prune_dead(weights)
+    weights, ts = rebalance(weights)
+    Ws, scale = _normalized(weights)
+    return weights, kept, Ws, scale, ts
+
+
+def upper_bound_and_proof(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neurons: int = 32,
+                          log_multipliers: list[np.ndarray] | None = None
+                          ) -> tuple[float, str, str, dict | None]:
+    """(the smallest proven upper bound, how it was proven, the solver's status, its proof).
 
     Networks with at most ``max_cvxpy_neurons`` hidden neurons go to cvxpy (``solver``, CVXOPT by
     default); larger ones, and any whose solver fails, to :func:`barrier_multipliers`.
@@ -362,52 +397,102 @@ def lipsdp_upper_bound(weights: NPWeights, solver: str = "CVXOPT", max_cvxpy_neu
     prod_i sigma_i^2), all in logarithms until the end, so that e^(2s) never overflows."""
     pon = product_of_norms(weights)
     if len(weights) == 1:
-        return pon, "exact-linear", "n/a"
-    weights, kept = prune_dead(weights)  # the same increments, no neuron that cannot act
+        return pon, "exact-linear", "n/a", None
+    # pruned (the same increments, no neuron that cannot act), rebalanced (the same function,
+    # better conditioned) and normalized
+    weights, kept, Ws, scale, ts = _prepared(weights)
     if log_multipliers is not None:
         log_multipliers = [np.asarray(lm, float)[k] for lm, k in zip(log_multipliers, kept, strict=True)]
-    weights, ts = rebalance(weights)  # the same function, better conditioned
     pon = min(pon, product_of_norms(weights))
-    Ws, scale = _normalized(weights)
     if scale == 0.0:
-        return 0.0, "zero-layer", "n/a"
-    candidates: list[tuple[float, str]] = [(1.0, "pon")]  # normalized: prod ||W|| = 1
+        return 0.0, "zero-layer", "n/a", None
+    candidates: list[tuple[float, str, list | None]] = [(1.0, "pon", None)]  # normalized: prod ||W|| = 1
     if log_multipliers is not None:
         log_sigma = np.log(spectral_norms(weights))
         lams = [np.exp(np.asarray(lm, float) - 2.0 * np.log(t) - 2.0 * log_sigma[i + 1:].sum())
                 for i, (lm, t) in enumerate(zip(log_multipliers, ts, strict=True))]
-        value = verified_sqrt_rho(Ws, lams) if all(np.all(np.isfinite(lam)) for lam in lams) else None
+        value = verified_rho(Ws, lams) if all(np.all(np.isfinite(lam)) for lam in lams) else None
         if value is not None:
-            candidates.append((value, "structure"))
+            candidates.append((value, "structure", lams))
     n_hidden = sum(W.shape[0] for W in Ws[:-1])
     lams, status = (solve_lipsdp(Ws, solver) if n_hidden <= max_cvxpy_neurons
                     else (None, "skipped:large"))
     proven = None
     if lams is not None:
-        proven = verified_sqrt_rho(Ws, lams)
+        proven = verified_rho(Ws, lams)
         if proven is not None:
-            candidates.append((proven, "sdp"))
+            candidates.append((proven, "sdp", lams))
         else:
             for delta in (1e-9, 1e-6, 1e-3):
                 top = max(float(lam.max()) for lam in lams) or 1.0
                 repaired = [lam + delta * top for lam in lams]
-                value = verified_sqrt_rho(Ws, repaired)
+                value = verified_rho(Ws, repaired)
                 if value is not None:
-                    candidates.append((value, "sdp+repair"))
+                    candidates.append((value, "sdp+repair", repaired))
                     proven = value
                     break
     if proven is None:
         try:
-            value = verified_sqrt_rho(Ws, barrier_multipliers(Ws, product_multipliers(Ws)))
+            barrier = barrier_multipliers(Ws, product_multipliers(Ws))
+            value = verified_rho(Ws, barrier)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError):
             value = None
         if value is not None:
-            candidates.append((value, "barrier"))
-    value, how = min(candidates)
+            candidates.append((value, "barrier", barrier))
+    rho_c, how, proof_lams = min(candidates, key=lambda c: c[0])  # (rho_c for the normalized net; 1 for pon)
     if how == "pon":
-        return pon, how, status
-    # Undo the normalization; a relative 4 eps covers the product's round-off.
-    return float(value * scale * (1 + 4 * EPS)), how, status
+        return pon, how, status, None
+    proof = {"rho_c": float(rho_c), "lams": [np.asarray(lam, float).tolist() for lam in proof_lams]}
+    return sqrt_rho_bound(rho_c, scale), how, status, proof
+
+
+def sqrt_rho_bound(rho_c: float, scale: float) -> float:
+    """The reported bound of a proven rho_c on the normalized network: sqrt(rho_c) times prod
+    ||W_l||, with a relative 4 eps for the product's round-off."""
+    return float(float(np.sqrt(rho_c)) * scale * (1 + 4 * EPS))
+
+
+def verify_certificate(weights: NPWeights, cert: Certificate) -> bool:
+    """Whether ``cert`` (read back from a cache) holds for ``weights``: lip_pon is their product
+    of spectral norms; lip_sdp is proven again, as a fresh certificate is, from its stored
+    multipliers (M(rho_c, T) negative definite on the same rebalanced, normalized network) or is
+    the product of norms (or exact for a linear map); lip_lower <= lip_sdp and lip_exact lies in
+    [lip_lower, lip_sdp]."""
+    try:
+        pon = product_of_norms(weights)
+        if not np.isclose(cert.lip_pon, pon, rtol=1e-12, atol=0):
+            return False
+        up = float(cert.lip_sdp)
+        if not np.isfinite(up) or up < 0:
+            return False
+        if cert.sdp_method in ("pon", "exact-linear"):
+            pruned, _, _, _, _ = _prepared(weights) if len(weights) > 1 else (weights, 0, 0, 0, 0)
+            if up < min(pon, product_of_norms(pruned)) * (1 - 1e-12):
+                return False
+        elif cert.sdp_method == "zero-layer":
+            if _prepared(weights)[3] != 0.0 or up != 0.0:
+                return False
+        else:
+            proof = cert.proof or {}
+            _, _, Ws, scale, _ = _prepared(weights)
+            lams = [np.asarray(lam, float) for lam in proof["lams"]]
+            rho_c = float(proof["rho_c"])
+            if [lam.shape[0] for lam in lams] != [W.shape[0] for W in Ws[:-1]]:
+                return False
+            if not (lmi_holds(Ws, lams, rho_c) and up >= sqrt_rho_bound(rho_c, scale)):
+                return False
+        low = cert.lip_lower
+        if low is not None and not (0 <= low <= up * (1 + 1e-9)):
+            return False
+        exact = cert.lip_exact
+        if exact is not None and not ((low or 0.0) <= exact * (1 + 1e-9) and exact <= up * (1 + 1e-9)):
+            return False
+    except (KeyError, TypeError, ValueError, np.linalg.LinAlgError):
+        return False
+    return True
+
+
+
 
 
 def jacobian_norms(weights: NPWeights, z: np.ndarray) -> np.ndarray:
@@ -511,7 +596,7 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
     for weights, mult in zip(nets, log_multipliers, strict=True):
         start = time.perf_counter()
         with threadpool_limits(1):  # small dense matrices: BLAS threads only contend
-            uppers.append(lipsdp_upper_bound(weights, solver, log_multipliers=mult))
+            uppers.append(upper_bound_and_proof(weights, solver, log_multipliers=mult))
         seconds.append(time.perf_counter() - start)
     pts = [np.random.default_rng(seed).standard_normal((512, net[0][0].shape[1])) if p is None else p
            for net, p, seed in zip(nets, points, seeds, strict=True)]
@@ -525,7 +610,7 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
             lowers[i] = v
     certs = []
     for net, p, seed, up, low, sec in zip(nets, points, seeds, uppers, lowers, seconds, strict=True):
-        cert = Certificate(product_of_norms(net), up[0], low, up[1], up[2], sec)
+        cert = Certificate(product_of_norms(net), up[0], low, up[1], up[2], sec, proof=up[3])
         if config.exact:
             res = exact_lipschitz(net, p, max_neurons=config.exact_max_neurons,
                                   time_limit=config.exact_time_limit, seed=seed)
@@ -538,8 +623,15 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.lipschitz",
-                                     description="Lipschitz certificates of a saved ReLU network.")
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.lipschitz", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Lipschitz certificates of a saved ReLU network: the product of norms, LipSDP (proven in "
+                    "float64), the exact constant where the network is small enough, and a sampled lower bound.",
+        epilog="""examples:
+  python -m bench.lipschitz outputs/by_id/RUN_ID            # the run's weights.npz
+  python -m bench.lipschitz weights.npz --points z.npy      # lower bound over your own inputs
+
+docs: docs/certificates.md""")
     parser.add_argument("weights", help="a weights.npz (arrays W0, b0, ..., WL, bL), or a run directory "
                         "that holds one (RESULTS_DIR/by_id/RUN_ID)")
     parser.add_argument("--points", help="a .npy of inputs for the lower bound (default: N(0, I))")

@@ -105,8 +105,15 @@ def page() -> str:
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    parser = argparse.ArgumentParser(prog="python -m bench.configdoc",
-                                     description="Write the page of every config key.")
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.configdoc", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write the configuration reference: every config key with its type, default, allowed "
+                    "range and meaning, generated from the records that check them.",
+        epilog="""examples:
+  python -m bench.configdoc                   # docs/configuration.md under the current folder
+  python -m bench.configdoc /tmp/keys.md
+
+docs: docs/configuration-guide.md""")
     parser.add_argument("path", nargs="?", default=str(OUT), help=f"where (default {OUT})")
     path = Path(parser.parse_args(sys.argv[1:] if argv is None else argv).path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,17 @@ from bench.certificates.config import LipschitzConfig
 from bench.config.registry import load_target
 from bench.data.datasets import DataConfig
 from bench.data.kkl import KKLConfig, KKLFilter
-from bench.records import ConfigError, Record, at_least, build, check_value, nonneg, positive, setting
+from bench.records import (
+    ConfigError,
+    Record,
+    at_least,
+    build,
+    check_value,
+    did_you_mean,
+    nonneg,
+    positive,
+    setting,
+)
 from bench.store.results import TableNotWritable, check_writable
 from bench.training.config import TrainConfig
 from methods.base import BuildContext, MethodConfig, NeuralMethodConfig, Observer
@@ -258,6 +268,36 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
                    system_target=system_target, method_target=method_target, lipschitz=lipschitz)
 
 
+def _known_keys() -> dict[str, list[str]]:
+    """The keys of each level a command line may set: top level, and each group's record's
+    (a method's and a system's keys depend on which: their own records say them)."""
+    from dataclasses import fields
+
+    records = {"": RunConfig, "train": TrainConfig, "data": DataConfig, "kkl": KKLConfig,
+               "lipschitz": LipschitzConfig}
+    known = {level: [f.name for f in fields(cls) if f.init] for level, cls in records.items()}
+    known[""] += list(GROUPS)
+    return known
+
+
+def unknown_key(key: str) -> str:
+    """One line for an unknown key: close matches at its level (and the nested keys of that
+    name: ``hidden`` -> ``method.hidden``), and the keys allowed there."""
+    known = _known_keys()
+    level, _, leaf = key.rpartition(".")
+    if level not in known:
+        return f"{key}: unknown key"
+    allowed = known[level]
+    hint = did_you_mean(leaf, allowed, level)
+    nested = [f"{lv}.{leaf}" for lv, names in known.items() if lv and leaf in names]
+    if not level and leaf in ("hidden", "q", "weight", "scale_states"):  # a method's keys
+        nested.append(f"method.{leaf}")
+    if nested and not hint:
+        hint = f" (did you mean {', '.join(nested)}?)"
+    where = f"{level}.*" if level else "the top level"
+    return f"{key}: unknown key{hint}; allowed at {where}: {', '.join(sorted(allowed))}"
+
+
 def hydra_error_line(exc: BaseException) -> str:
     """One line from a Hydra/OmegaConf composition error, naming the key."""
     from hydra.errors import MissingConfigException
@@ -270,10 +310,10 @@ def hydra_error_line(exc: BaseException) -> str:
     first = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
     if key:
         if isinstance(cause, ConfigAttributeError):
-            return f"{key}: unknown key"
+            return unknown_key(str(key))
         return f"{key}: {first}"
     text = " ".join(str(exc).split())
     if text.startswith("Could not override '"):
         key = text[len("Could not override '"):].split("'", 1)[0]
-        return f"{key}: unknown key"
+        return unknown_key(key)
     return text

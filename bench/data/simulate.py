@@ -23,6 +23,7 @@ from scipy.integrate import ODEintWarning, odeint
 
 from bench.stages import stage
 from bench.store.identity import system_source
+from bench.store.seal import seal, sealed
 from systems.base import System
 
 RTOL = 1e-12
@@ -64,13 +65,12 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
     key = _cache_key(system, x0, t)
     if key in _MEMORY:
         return _MEMORY[key]
-    path = CACHE_DIR / f"traj-{key}.npy" if CACHE_DIR is not None else None
+    path = CACHE_DIR / f"traj-{key}.npz" if CACHE_DIR is not None else None
     if path is not None and path.exists():
-        try:
-            _MEMORY[key] = np.load(path, allow_pickle=False)
-            return _MEMORY[key]
-        except (OSError, ValueError):
-            pass  # a torn file from a killed job: simulate again
+        x = _read_entry(path, key, x0, len(t))
+        if x is not None:
+            _MEMORY[key] = x
+            return x
     with stage("simulation"):
         x = _integrate(system, x0, t)
     _MEMORY[key] = x
@@ -78,8 +78,25 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
         with open(tmp, "wb") as fh:
-            np.save(fh, x)
+            np.savez(fh, x=x, seal=np.array(seal(key, str(x.shape), x.tobytes())))
         os.replace(tmp, path)
+    return x
+
+
+def _read_entry(path: Path, key: str, x0: np.ndarray, T: int) -> np.ndarray | None:
+    """A cached trajectory, or None (then it is simulated again) unless it is what this key
+    names: sealed by this user's runs (:mod:`bench.store.seal`), of shape ``(batch, T, n)``,
+    finite, and starting at ``x0``."""
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            x, tag = f["x"], str(f["seal"])
+    except (OSError, ValueError, KeyError, EOFError):  # torn, foreign or not an npz
+        return None
+    if x.dtype != np.float64 or x.shape != (x0.shape[0], T, x0.shape[1]):
+        return None
+    if not (sealed(tag, key, str(x.shape), x.tobytes()) and np.isfinite(x).all()
+            and np.array_equal(x[:, 0], x0)):
+        return None
     return x
 
 

@@ -166,7 +166,17 @@ def read_recording(path: Path, outputs: tuple[str, ...], states: tuple[str, ...]
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.estimate", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.estimate", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Apply a run's trained observer (any method, any system) to a recording of the output: "
+                    "a CSV with time and the output column(s) in, the estimated states out; with the state "
+                    "columns present, the RMSE of each state after the burn-in is printed.",
+        epilog="""examples:
+  python -m bench.estimate outputs/by_id/RUN_ID recording.csv
+  python -m bench.estimate outputs/by_id/RUN_ID recording.csv --out estimates.csv
+  python -m bench.estimate outputs/by_id/RUN_ID data.csv --searchpath examples/conf   # your own system
+
+docs: docs/estimate.md""")
     parser.add_argument("run_dir", help="a run directory (RESULTS_DIR/by_id/RUN_ID)")
     parser.add_argument("input", help="a CSV with time and the output column")
     parser.add_argument("--out", help="where to write the estimates (default: INPUT's name + .estimate.csv)")

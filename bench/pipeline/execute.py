@@ -122,7 +122,8 @@ def network_certificates(specs: list[RunSpec], weights: list[list], datas: list[
     lacks are certified together (``certify_many``: their lower bounds as one stack)."""
     keys = [certificate_key(w, d.z_train, s.seed, m, s.lipschitz.values())
             for s, w, d, m in zip(specs, weights, datas, log_multipliers)]
-    certs = [load_certificate(s.cache_dir, k) if s.cache_dir is not None else None for s, k in zip(specs, keys)]
+    certs = [load_certificate(s.cache_dir, k, w) if s.cache_dir is not None else None
+             for s, k, w in zip(specs, keys, weights)]
     todo = [i for i, c in enumerate(certs) if c is None]
     by_config: dict[LipschitzConfig, list[int]] = {}
     for i in todo:
@@ -205,7 +206,7 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
         key = training_id(spec)
         report = load_fit(cache_dir, key, observer) if cacheable else None
-        info["fit_cached"] = report is not None
+        info["fit_cached"] = row["fit_cached"] = report is not None
         if report is None:
             report = observer.fit(data)
             if cacheable:

@@ -4,20 +4,30 @@ A fit is keyed by its training identity (``bench.config.identity.training_id``: 
 less its test environment, with the sources of the system, the data pipeline and the method), so
 that runs differing only in ``test_noise`` train once, a batched sweep can train ahead for every
 process, and a killed sweep keeps what it trained. A certificate is keyed by the weights' bytes
-(``bench.store.identity.certificate_key``), lip_T by its training set's bytes. Entries are read without pickle (``torch.load`` with
-``weights_only=True``, JSON): a cache directory shared by others cannot run code here, and an
-entry that does not load as plain tensors and numbers is recomputed.
+(``bench.store.identity.certificate_key``), lip_T by its training set's bytes.
+
+Nothing is believed unchecked. Entries are read without pickle (``torch.load`` with
+``weights_only=True``, JSON): a cache directory shared by others cannot run code here. Every
+entry carries a seal of its content (:mod:`bench.store.seal`), checked on read; a fit must also
+have the run's architecture (n_z inputs, the method's hidden widths, one output per state) and
+finite weights and losses; a certificate's upper bound is proven again from its stored
+multipliers (:func:`bench.certificates.lipsdp.verify_certificate`, the check a fresh
+certificate passes). An entry that fails any of this is recomputed (and overwritten).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-from bench.certificates.lipsdp import Certificate
+import numpy as np
+
+from bench.certificates.lipsdp import Certificate, verify_certificate
+from bench.store.seal import seal, sealed
 from methods.base import FitReport, NeuralKKLObserver
 
 
@@ -40,7 +50,17 @@ def save_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver, report: Fit
 
     blob = {"weights": [[torch.from_numpy(W), torch.from_numpy(b)] for W, b in observer.weights],
             "state": observer.state, "report": asdict(report)}
+    blob["seal"] = seal(*_fit_parts(key, observer.weights, observer.state, blob["report"]))
     write_atomically(fit_path(cache_dir, key), lambda tmp: torch.save(blob, tmp))
+
+
+def _fit_parts(key: str, weights: list, state: dict, report: dict) -> list[bytes | str]:
+    import numpy as np
+
+    parts: list[bytes | str] = [key, json.dumps(report, sort_keys=True, default=str)]
+    parts += [np.ascontiguousarray(a, dtype=np.float64).tobytes() for layer in weights for a in layer]
+    parts += [f"{k}:{np.asarray(v).tobytes().hex()}" for k, v in sorted(state.items())]
+    return parts
 
 
 def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitReport | None:
@@ -54,7 +74,17 @@ def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitRepor
         weights = [(W.numpy().copy(), b.numpy().copy()) for W, b in blob["weights"]]
         state = dict(blob["state"])
         report = FitReport(**blob["report"])
+        if not sealed(blob.get("seal"), *_fit_parts(key, weights, {k: v.numpy() if hasattr(v, "numpy") else v
+                                                                    for k, v in state.items()}, blob["report"])):
+            return None
     except Exception:  # a torn, foreign or unsafe file: train again
+        return None
+    widths = [weights[0][0].shape[1], *(W.shape[0] for W, _ in weights)]
+    if widths != [observer.kkl.n_z, *observer.hidden, observer.system.n]:
+        return None  # another architecture under this key: train again
+    numbers = [v for v in (report.train_mse, report.val_mse) if v is not None]
+    if not all(np.isfinite(W).all() and np.isfinite(b).all() for W, b in weights) or \
+            (report.error is None and not all(map(math.isfinite, numbers))):
         return None
     observer.weights, observer.state = weights, state
     return report
@@ -67,17 +97,26 @@ def _cert_path(cache_dir: Path, key: str) -> Path:
 def save_certificate(cache_dir: Path, key: str, cert: Certificate) -> None:
     """Keep a network's certificate (computed and verified by ``certify``): the runs that share
     the network (other test noises) report it without re-solving."""
-    write_atomically(_cert_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps(asdict(cert))))
+    fields = asdict(cert)
+    entry = {"certificate": fields, "seal": seal(key, json.dumps(fields, sort_keys=True))}
+    write_atomically(_cert_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps(entry)))
 
 
-def load_certificate(cache_dir: Path, key: str) -> Certificate | None:
+def load_certificate(cache_dir: Path, key: str, weights: list) -> Certificate | None:
+    """The cached certificate of ``weights``, if it is sealed and its upper bound is proven
+    again from its stored multipliers; else None (certify again)."""
     path = _cert_path(cache_dir, key)
     if not path.exists():
         return None
     try:
-        return Certificate(**json.loads(path.read_text()))
-    except (OSError, ValueError, TypeError):  # torn or foreign: certify again
+        entry = json.loads(path.read_text())
+        fields = entry["certificate"]
+        if not sealed(entry.get("seal"), key, json.dumps(fields, sort_keys=True)):
+            return None
+        cert = Certificate(**fields)
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):  # torn or foreign: certify again
         return None
+    return cert if verify_certificate(weights, cert) else None
 
 
 def _lip_t_path(cache_dir: Path, key: str) -> Path:
@@ -86,7 +125,8 @@ def _lip_t_path(cache_dir: Path, key: str) -> Path:
 
 def save_immersion(cache_dir: Path, key: str, value: float) -> None:
     """Keep lip_T of a training set (keyed by its samples' bytes): every run on it reads it back."""
-    write_atomically(_lip_t_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps({"lip_T": value})))
+    entry = {"lip_T": value, "seal": seal(key, repr(float(value)))}
+    write_atomically(_lip_t_path(cache_dir, key), lambda tmp: tmp.write_text(json.dumps(entry)))
 
 
 def load_immersion(cache_dir: Path, key: str) -> float | None:
@@ -94,6 +134,8 @@ def load_immersion(cache_dir: Path, key: str) -> float | None:
     if not path.exists():
         return None
     try:
-        return float(json.loads(path.read_text())["lip_T"])
+        entry = json.loads(path.read_text())
+        value = float(entry["lip_T"])
     except (OSError, ValueError, TypeError, KeyError):  # torn or foreign: compute again
         return None
+    return value if sealed(entry.get("seal"), key, repr(value)) and value >= 0 else None

@@ -39,6 +39,7 @@ EXTRA_COLUMNS = [
     "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse", "gen_mse",
     "lip_D", "lip_eps", "sdp_method", "lip_exact", "lip_exact_seconds", "alpha", "threads", "cache", "force", "save_estimates",
     "save_sample", "estimate_seconds_per_step", "diverged", "bound_corrected", "code_version", "source_hash", "torch_version", "created",
+    "fit_cached",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.", "lipschitz.")
@@ -52,7 +53,7 @@ FLOAT_COLUMNS = [
     "bound_corrected", "lip_exact", "lip_exact_seconds",
 ]
 INT_COLUMNS = ["seed", "n_params", "epochs", "n_z", "threads"]
-BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample", "diverged"]
+BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample", "diverged", "fit_cached"]
 STRING_COLUMNS = [c for c in COLUMNS if c not in FLOAT_COLUMNS + INT_COLUMNS + BOOL_COLUMNS]
 
 TABLE_NAME = "runs.csv"
@@ -414,3 +415,56 @@ def _apply_ok(done: dict[str, float], rows: list[dict[str, str]]) -> None:
             done[r["run_id"]] = float(r.get("val_mse") or "nan")
         else:
             done.pop(r["run_id"], None)
+
+
+def best_per_method(df: pd.DataFrame, by: tuple[str, ...] = ("system", "method", "noise", "test_noise"),
+                    on: str = "val_mse") -> pd.DataFrame:
+    """Per group of ``by`` (by default: each method on each system and noise), the ok row of
+    least ``on``. Validation losses are compared only within a method: a model-based filter's
+    validation loss (on its own validation trajectory, with the model it was given) is not on
+    the learned observers' scale, so the best of a mixed table is a per-method choice, then a
+    comparison of the chosen rows' test metrics."""
+    ok = df[(df.status == "ok") & df[on].notna()]
+    keys = [k for k in by if k in ok.columns]
+    idx = ok.groupby(keys, dropna=False)[on].idxmin()
+    return ok.loc[idx.values].sort_values(keys, kind="stable").reset_index(drop=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m bench.results DIR``: a table's summary; ``--best``, ``--compact``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.results", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Read a results table: how many runs, by status and method; the best row per method "
+                    "on validation (--best); or rewrite it with each run's last row only (--compact).",
+        epilog="""examples:
+  python -m bench.results outputs                 # runs per method and status
+  python -m bench.results outputs --best          # per method, system and noise: the row of least val_mse
+  python -m bench.results outputs --compact       # drop superseded rows (lines that do not parse are set aside)
+
+docs: docs/results-table.md""")
+    parser.add_argument("dir", help="a results folder (its runs.csv) or a runs.csv")
+    parser.add_argument("--best", action="store_true", help="the best row per method on validation loss")
+    parser.add_argument("--compact", action="store_true", help="rewrite the table with each run's last row")
+    args = parser.parse_args(argv)
+    try:
+        if args.compact:
+            print(f"compacted {_table_path(args.dir)}: {compact(args.dir)} superseded rows removed")
+            return 0
+        df = load(args.dir)
+    except (FileNotFoundError, ResultsFormatError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.best:
+        cols = [c for c in ("system", "method", "noise", "test_noise", "gamma", "seed", "val_mse", "test_rmse",
+                            "lip_sdp", "run_id") if c in df.columns]
+        print(best_per_method(df)[cols].to_string(index=False))
+        return 0
+    print(f"{_table_path(args.dir)}: {len(df)} runs")
+    print(df.groupby(["method", "status"], dropna=False).size().rename("runs").to_string())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -71,7 +71,18 @@ def collect(work_dir: Path, out_dir: Path, experiments: list[str], overwrite: bo
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.paper", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Reproduce the paper's case study from scratch: run the experiments' sweeps as one batched "
+                    "sweep, then write the table, the figures and REPORT.md (every claim of the paper with the "
+                    "number measured and a verdict) into --results-dir.",
+        epilog="""examples:
+  python -m bench.paper                          # the default run: results/paper/, work in outputs/paper/
+  python -m bench.paper --only fig2_sgd1         # the batch-1 SGD run, added to the same table
+  python -m bench.paper --results-dir /tmp/try --work-dir /tmp/try-work data.n_test=1 --only fig1
+
+A partial run (--only a part, or extra overrides) writes into a folder holding a table only with
+--overwrite. docs: docs/studies/paper.md""")
     parser.add_argument("--results-dir", default=str(Path("results") / "paper"),
                         help="where the tables, figures and REPORT.md go (default results/paper)")
     parser.add_argument("--work-dir", default=str(Path("outputs") / "paper"),

@@ -1,4 +1,4 @@
-"""``python -m bench.plot [DIR]``: the paper's figures (and a fifth) from the CSVs in DIR alone
+"""``python -m bench.plot DIR --paper``: the paper's figures (and three more) from the CSVs in DIR alone
 (default ``results/paper``): ``runs.csv``, ``sample.csv``, ``trajectories.csv``.
 
 Every point is the mean over seeds with the spread (min to max) shaded; reference methods are
@@ -278,7 +278,7 @@ def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     import argparse
 
-    parser = argparse.ArgumentParser(prog="python -m bench.plot", description=(
+    parser = argparse.ArgumentParser(prog="python -m bench.plot --paper", description=(
         "Draw the paper's figures (PNG and PDF) from the CSVs of a results folder: runs.csv, "
         "sample.csv, trajectories.csv."))
     parser.add_argument("dir", nargs="?", default=str(Path("results") / "paper"),

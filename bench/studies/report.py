@@ -439,8 +439,15 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.report", description=(
-        "Write REPORT.md from a reproduction folder's runs.csv and timings.csv."))
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.report", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write REPORT.md of the paper's reproduction from its folder's tables alone (runs.csv, "
+                    "timings.csv, sample.csv): each claim of the paper, the number measured, a verdict.",
+        epilog="""examples:
+  python -m bench.report                  # results/paper/REPORT.md
+  python -m bench.report /tmp/try         # another reproduction's folder
+
+docs: docs/studies/paper.md""")
     parser.add_argument("dir", nargs="?", default=str(Path("results") / "paper"))
     out_dir = Path(parser.parse_args(argv).dir)
     print(write_report(out_dir, load(out_dir / "runs.csv"), read_timings(out_dir)))

@@ -149,7 +149,15 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
     ``tags`` in ``results/NAME/runs.csv`` (``--results-dir``), ``draw(ok_rows, out_dir)`` the
     figures and ``report(out_dir, rows, timings)`` REPORT.md; a rerun that skips every run keeps
     the old timings. Exit code 2 on a bad input, 1 if a row failed."""
-    parser = argparse.ArgumentParser(prog=f"python -m bench.{name}", description=description)
+    parser = argparse.ArgumentParser(
+        prog=f"python -m bench.{name}", description=description, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"""examples:
+  python -m bench.{name}                      # results/{name}/, work in outputs/{name}/
+  python -m bench.{name} --skip-runs          # only collect, plot and report from outputs/{name}/
+  python -m bench.{name} --results-dir /tmp/{name} --work-dir /tmp/{name}-work train.epochs=10
+
+Changed settings write into a folder holding a table only with --overwrite.
+docs: docs/studies/{name}.md""")
     parser.add_argument("--results-dir", default=str(Path("results") / name))
     parser.add_argument("--work-dir", default=str(Path("outputs") / name))
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")

@@ -77,7 +77,15 @@ def write_table(path: Path, table: dict, losses: dict, systems: list[str]) -> No
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.tune_kalman", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.tune_kalman", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Choose the Kalman filters' process noise q per system and per test-noise sigma on held-out "
+                    "seeds, and write the table the runs read.",
+        epilog="""examples:
+  python -m bench.tune_kalman                          # every simulated system -> ./kalman.yaml
+  python -m bench.tune_kalman --systems vanderpol --out /tmp/kalman.yaml
+
+Copy the table to conf/tuning/kalman.yaml of a checkout to make it the suite's. docs: docs/methods.md""")
     simulated = [s for s in options("system") if s != "qube"]
     parser.add_argument("--systems", nargs="*", default=simulated, choices=simulated, metavar="SYSTEM")
     parser.add_argument("--work-dir", default=str(Path("outputs") / "tune_kalman"))

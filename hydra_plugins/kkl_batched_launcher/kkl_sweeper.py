@@ -71,7 +71,10 @@ class KKLSweeper(Sweeper):
         assert self.config is not None
         try:
             if self.jobs_file is not None:
-                jobs = [job for listed in read_jobs_file(str(self.jobs_file)) for job in expand([*listed, *arguments])]
+                # the command line's value of a key replaces a listed job's: listed jobs that
+                # then coincide run once
+                combined = (job for listed in read_jobs_file(str(self.jobs_file)) for job in expand([*listed, *arguments]))
+                jobs = list({tuple(job): job for job in combined}.values())
             else:
                 jobs = expand([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
         except (HydraException, ConfigError) as exc:

@@ -1,0 +1,8 @@
+"""``python -m bench.browse``: a static results browser (:mod:`bench.studies.browse`)."""
+
+import sys
+
+from bench.studies.browse import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,8 @@
+"""``python -m bench.results``: read, summarize or compact a results table (:mod:`bench.store.results`)."""
+
+import sys
+
+from bench.store.results import main
+
+if __name__ == "__main__":
+    sys.exit(main())

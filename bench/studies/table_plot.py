@@ -1,0 +1,163 @@
+"""Figures from any results table: a metric against a swept key, one line per method and per
+other setting that varies, the mean over seeds with a band from the lowest to the highest seed.
+
+``python -m bench.plot RESULTS_DIR`` (or ``kkl-bench plot``) draws it for a user's own sweep;
+``--paper`` draws the paper's figures from a study folder instead (:mod:`bench.studies.plot`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from bench.store.results import COLUMNS, PER_STATE_PREFIX, TRIVIAL_PREFIX, is_setting_column, load
+
+# The columns a sweep varies (besides the setting columns, ``train.lr`` and the like).
+SWEPT = ["system", "method", "gamma", "weight", "noise", "test_noise", "experiment", "hidden", "optimizer",
+         "epochs", "n_z"]
+# The columns a figure may show on its y axis.
+METRICS = ["test_rmse", "test_mse", "val_mse", "train_mse", "gen_mse", "lip_sdp", "lip_exact", "lip_lower",
+           "lip_pon", "bound", "bound_corrected", "lip_T", "h2_norm", "fit_seconds", "lip_seconds"]
+
+
+class PlotError(ValueError):
+    """A table or a choice of columns that cannot be drawn (one line)."""
+
+
+def settings(df: pd.DataFrame) -> list[str]:
+    """The setting columns of a table that vary among its rows (seed aside)."""
+    keys = [c for c in df.columns if c in SWEPT or (is_setting_column(c) and not c.startswith(
+        (PER_STATE_PREFIX, TRIVIAL_PREFIX)))]
+    return [c for c in keys if df[c].astype(str).nunique(dropna=False) > 1]
+
+
+def default_x(df: pd.DataFrame) -> str:
+    """The numeric setting that takes the most values (ties: the first in the table's order)."""
+    numeric = [c for c in settings(df) if pd.api.types.is_numeric_dtype(df[c])]
+    if not numeric:
+        raise PlotError("no numeric setting varies among the ok rows; pass --x KEY")
+    return max(numeric, key=lambda c: df[c].nunique())
+
+
+def _check_column(df: pd.DataFrame, key: str, flag: str, choices: list[str]) -> None:
+    if key not in df.columns or not pd.api.types.is_numeric_dtype(df[key]) or df[key].notna().sum() == 0:
+        close = difflib.get_close_matches(key, choices, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise PlotError(f"{flag} {key}: not a numeric column with values in this table{hint} "
+                        f"(allowed: {', '.join(choices)})")
+
+
+def select(df: pd.DataFrame, where: list[str]) -> pd.DataFrame:
+    """The rows whose columns equal every ``KEY=VALUE`` of ``where`` (compared as text)."""
+    for cond in where:
+        key, sep, value = cond.partition("=")
+        if not sep or key not in df.columns:
+            close = difflib.get_close_matches(key, list(df.columns), n=3)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise PlotError(f"--where {cond}: must be KEY=VALUE with KEY a column of the table{hint}")
+        text = df[key].astype(str)
+        numeric = pd.to_numeric(df[key], errors="coerce")
+        try:
+            df = df[(text == value) | (numeric == float(value))]
+        except ValueError:
+            df = df[text == value]
+    return df
+
+
+def plot_table(df: pd.DataFrame, out_dir: Path, metric: str = "test_rmse", x: str | None = None) -> list[Path]:
+    """Draw ``metric`` against ``x`` (default :func:`default_x`) for the ok rows of ``df``: one
+    line per combination of the other varying settings (method first), the mean over the
+    rest (seeds) with a min–max band; log axes where the values span a decade. Returns the PNG
+    and PDF paths (``fig_METRIC_vs_X``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from bench.studies.plot import band, save_figure
+
+    ok = df[df.status == "ok"]
+    if ok.empty:
+        raise PlotError(f"no ok rows to plot ({len(df)} rows, none ok)")
+    metrics = [c for c in METRICS if c in ok.columns and ok[c].notna().any()]
+    _check_column(ok, metric, "--metric", metrics)
+    x = x or default_x(ok)
+    _check_column(ok, x, "--x", [c for c in settings(ok) if pd.api.types.is_numeric_dtype(ok[c])])
+    ok = ok[ok[x].notna() & ok[metric].notna()]
+    lines = [c for c in settings(ok) if c != x]
+    lines = sorted(lines, key=lambda c: (c != "method", lines.index(c)))
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    groups = ok.groupby(lines, dropna=False, sort=True) if lines else [((), ok)]
+    for values, part in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        label = ", ".join(f"{k}={v}" if k != "method" else str(v) for k, v in zip(lines, values)) or metric
+        band(ax, part.sort_values(x), x, metric, label=label, ms=3)
+    xs, ys = ok[x].to_numpy(float), ok[metric].to_numpy(float)
+    if (xs > 0).all() and xs.max() >= 10 * xs.min():
+        ax.set_xscale("log")
+    if (ys > 0).all() and np.nanmax(ys) >= 10 * np.nanmin(ys):
+        ax.set_yscale("log")
+    ax.set_xlabel(x)
+    ax.set_ylabel(metric)
+    systems = ", ".join(sorted(ok.system.astype(str).unique()))
+    ax.set_title(f"{metric} against {x} ({systems}; mean over seeds, band min–max)", fontsize=9)
+    n_lines = len(ax.get_lines())
+    if n_lines > 1:  # beside the axes, in as many columns as it takes
+        ax.legend(fontsize=6 if n_lines > 12 else 7, frameon=False, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  ncol=1 + (n_lines - 1) // 30)
+    ax.grid(alpha=0.3)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return save_figure(fig, out_dir, f"fig_{metric}_vs_{x}".replace(".", "_"))
+
+
+EPILOG = """examples:
+  python -m bench.plot outputs                          # test_rmse against the key that varies most
+  python -m bench.plot outputs --metric lip_sdp --x gamma --out figures
+  python -m bench.plot results/designs --where experiment=designs --where noise=1
+  python -m bench.plot results/paper --paper            # the paper's figures from its tables
+
+docs: docs/studies/paper.md (the paper's figures), docs/results-table.md (the columns)
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m bench.plot", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
+        description="Draw a figure (PNG and PDF) from any results folder: a metric against a swept key, "
+                    "one line per method and per other varying setting, the mean over seeds with a band.")
+    parser.add_argument("dir", help="a results folder (its runs.csv) or a runs.csv")
+    parser.add_argument("--metric", default="test_rmse", help=f"the y axis (default test_rmse; one of {', '.join(METRICS)})")
+    parser.add_argument("--x", help="the x axis: a numeric setting column (default: the one that takes most values)")
+    parser.add_argument("--where", action="append", default=[], metavar="KEY=VALUE",
+                        help="only the rows with this value (repeatable), e.g. --where noise=1")
+    parser.add_argument("--out", help="where the figures go (default: the results folder)")
+    parser.add_argument("--paper", action="store_true",
+                        help="draw the paper's figures from a study folder (runs.csv, sample.csv, trajectories.csv)")
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    source = Path(args.dir)
+    if args.paper:
+        from bench.studies.plot import main as paper_main
+
+        return paper_main([str(source)])
+    out = Path(args.out) if args.out else (source if source.is_dir() else source.parent)
+    try:
+        df = select(load(source), args.where)
+        paths = plot_table(df, out, args.metric, args.x)
+    except (FileNotFoundError, PlotError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for p in paths:
+        print(p)
+    return 0
+
+
+__all__ = ["COLUMNS", "PlotError", "default_x", "main", "plot_table", "select", "settings"]
+
+
+if __name__ == "__main__":
+    sys.exit(main())

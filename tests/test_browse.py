@@ -1,0 +1,131 @@
+"""The results browser in a real headless Chromium (Debian's chromium and chromium-driver,
+driven by Selenium): the page loads without console errors, the table shows every run, a
+filter narrows it to the right count, the plots have their traces; a screenshot is kept."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bench.store.results import load
+from tests.conftest import FAST, ROOT
+
+CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+needs_browser = pytest.mark.skipif(not (CHROMIUM and DRIVER), reason="chromium and chromium-driver not installed")
+
+
+def _artifacts(tmp_path: Path) -> Path:
+    """Where screenshots go: $KKL_TEST_ARTIFACTS (CI keeps it), else the test's folder."""
+    out = Path(os.environ.get("KKL_TEST_ARTIFACTS") or tmp_path)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+@pytest.fixture(scope="module")
+def browser():  # noqa: ANN201
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1000",
+                "--allow-file-access-from-files"):
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(executable_path=DRIVER), options=options)
+    yield driver
+    driver.quit()
+
+
+@pytest.fixture(scope="module")
+def own_sweep(tmp_path_factory) -> Path:
+    """A user's own small sweep: wm and mlp at two gammas, two seeds, estimates saved."""
+    res = tmp_path_factory.mktemp("sweep") / "res"
+    cmd = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "method=wm,mlp", "gamma=3,30",
+           "seed=0,1", *FAST, "save_estimates=true", "lipschitz.exact=false", f"results_dir={res}",
+           f"hydra.sweep.dir={res.parent / 'sweep'}"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return res
+
+
+def _open(browser, page: Path) -> None:  # noqa: ANN001
+    browser.get(page.resolve().as_uri())
+    browser.get_log("browser")  # (what an earlier page logged)
+    browser.get(page.resolve().as_uri())
+
+
+def _severe(browser) -> list:  # noqa: ANN001
+    return [e for e in browser.get_log("browser") if e.get("level") == "SEVERE"]
+
+
+def _count(browser) -> int:  # noqa: ANN001
+    return len(browser.find_elements("css selector", "#runs tbody tr"))
+
+
+@pytest.mark.slow
+@needs_browser
+@pytest.mark.parametrize("which", ["own sweep", "results/paper"])
+def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which) -> None:
+    from selenium.webdriver.support.ui import Select
+
+    from bench.studies.browse import main
+
+    source = own_sweep if which == "own sweep" else ROOT / "results" / "paper"
+    site = tmp_path / "site"
+    assert main([str(source), "--out", str(site)]) == 0
+    df = load(source)
+    page = next(p for p in site.glob("*.html") if p.name != "index.html")
+    _open(browser, page)
+    assert not _severe(browser), _severe(browser)
+    assert _count(browser) == len(df)
+    method = "wm"
+    Select(browser.find_element("id", "filter-method")).select_by_value(method)
+    assert _count(browser) == int((df.method == method).sum())
+    assert browser.find_element("id", "count").text.startswith(f"{(df.method == method).sum()} of {len(df)}")
+    traces = browser.execute_script("return document.getElementById('plot-metric').data.length")
+    kept = df[(df.method == method) & df.gamma.notna() & (df.status == "ok")]
+    assert traces == 2 * kept.method.nunique()  # a line and a band per method left by the filter
+    Select(browser.find_element("id", "filter-method")).select_by_value("")
+    traces = browser.execute_script("return document.getElementById('plot-metric').data.length")
+    assert traces == 2 * df[df.gamma.notna() & (df.status == "ok")].method.nunique()  # (mlp, filters: no gamma)
+    assert browser.execute_script("return document.getElementById('plot-lipschitz').data.length") >= 2
+    if which == "own sweep":
+        assert browser.execute_script("return document.getElementById('plot-estimates').data.length") == 6
+    header = browser.find_elements("css selector", "#runs thead th")
+    assert [h.text for h in header][:2] == ["run_id", "status"]
+    column = [h.text for h in header].index("gamma")
+    header[column].click()  # sorted by gamma: ascending down the column
+    cells = [r.find_elements("tag name", "td")[column].text
+             for r in browser.find_elements("css selector", "#runs tbody tr")]
+    filled = [float(c) for c in cells if c]
+    assert filled == sorted(filled) and cells[len(filled):] == [""] * (len(cells) - len(filled))  # empty last
+    link = browser.find_element("css selector", "#runs tbody tr td a")
+    link.click()
+    assert "run " in browser.find_element("tag name", "h1").text
+    if which == "own sweep":
+        assert "system:" in browser.find_element("tag name", "pre").text  # its run.yaml
+    _open(browser, page)
+    shot = _artifacts(tmp_path) / f"browse-{'sweep' if which == 'own sweep' else 'paper'}.png"
+    browser.save_screenshot(str(shot))
+    assert shot.stat().st_size > 10_000
+    assert not _severe(browser)
+
+
+def test_an_empty_or_missing_table_is_one_line(tmp_path, capsys) -> None:
+    from bench.studies.browse import main
+
+    assert main([str(tmp_path / "nothing"), "--out", str(tmp_path / "site")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:")
+
+
+def test_table_data_cannot_end_the_script_element() -> None:
+    from bench.studies.browse import _json
+
+    assert "</script>" not in _json({"run_dir": "</script><script>alert(1)</script>"})
