@@ -12,7 +12,7 @@ alternately.
 3. Data generation, cold versus from the trajectory cache; 4. one ``bench.run``; 5. peak memory;
 6. the 35-run sweep end to end with its stage profile (and again without lip_exact), against the
    authors'-style training alone;
-7. ``bench.studies.paper`` at the content of its 45 s target, from an empty work directory;
+7. ``bench.studies.paper`` on a fixed part of its experiments (Adam only), from an empty work directory;
 8. appending a row to a table of 10 000 rows against one of 100;
 9. (``--only steps``, not in the CSV) one training step per method and stack size;
 10. batching the simulation and the networks' estimates, measured against the suite's way;
@@ -361,7 +361,7 @@ def bench_sweep(author_epochs: int = 300) -> None:
            f"({author:.0f} s, extrapolated from {n_author}) / this sweep's wall time")
     record("sweep", "the same, lipschitz.exact=false", wall_plain, author / wall_plain,
            f"{'ok' if plain.returncode == 0 else f'exit {plain.returncode}'}; the certificates of the "
-           "sweep as they were before lip_exact")
+           "sweep without the exact constant")
     record("sweep", "process start (imports)", start, None, "one python -c 'import bench.run, ...'")
     if exact is not None:
         record("lip_exact", "2x8 networks of the sweep, median per network", float(exact.median()), None,
@@ -488,8 +488,8 @@ def bench_identity() -> None:
            "ratio = without / with the cache (~/.cache/kkl-bench/source-digests.json)")
 
 
-# bench.studies.paper's content before its second training protocol and lip_exact were added: the
-# experiments its 45 s target was set on.
+# A fixed part of bench.studies.paper (Adam only, no lip_exact on Fig. 2), timed from an empty work
+# directory: its cost, apart from the study's other protocols.
 PAPER_CONTENT = ["fig3", "fig1", "fig4", "fig2", "fig2_ref", "fig3_ref"]
 
 
@@ -512,7 +512,7 @@ def bench_paper() -> None:
         split = f"; as it reports itself: {float(timings.seconds.iloc[0]):.1f} s training and jobs"
     record("paper", f"bench.studies.paper --only {' '.join(PAPER_CONTENT)}", wall, None,
            f"{status}; {rows} rows from an empty work directory, tables, figures and REPORT.md "
-           f"(the content of the 45 s target: Adam only, no lip_exact on Fig. 2){split}")
+           f"(Adam only, no lip_exact on Fig. 2){split}")
 
 
 def _exact_times(table: Path):  # noqa: ANN202 - a pandas Series or None

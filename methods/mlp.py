@@ -17,9 +17,7 @@ class MLPConfig(NeuralMethodConfig):
 
     name: ClassVar[str] = "mlp"
     # A training step's cost per network relative to wm's, for balancing the batched sweep's
-    # stacks over the processes: set when a stack of 70 stepped in 0.82 ms against wm's 1.63 ms
-    # (by autograd); with the backward pass written out, 0.61 ms against 1.73 ms
-    # (``python -m bench.perf --only steps``).
+    # stacks over the processes (the step times of ``python benchmarks/perf.py --only steps``).
     train_cost: ClassVar[float] = 0.5
 
     def build(self, ctx: BuildContext) -> MLPObserver:

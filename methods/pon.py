@@ -71,9 +71,8 @@ class PONConfig(NeuralMethodConfig):
 
     name: ClassVar[str] = "pon"
     # A training step's cost per network relative to wm's, for balancing the batched sweep's
-    # stacks over the processes: set when a stack of 70 stepped in 2.58 ms against wm's 1.63 ms
-    # (the norms' SVDs by autograd); with the gradient written out, 1.62 ms against 1.73 ms
-    # (``python -m bench.perf --only steps``): the hint is high (it orders pon's stacks earlier).
+    # stacks over the processes (the step times of ``python benchmarks/perf.py --only steps``):
+    # set high, so that pon's stacks start earlier.
     train_cost: ClassVar[float] = 1.5
     weight: float = nonneg(1e-3, "lambda of loss + lambda * prod_l ||W_l||_2")
 

@@ -47,7 +47,7 @@ def test_same_config_and_seed_give_the_same_row(tmp_path: Path) -> None:
         d = tmp_path / name
         d.mkdir()
         rows.append(execute(spec, d, base_row(spec, run_id(spec), d, "")))
-    drop = {"run_dir", "created", "fit_seconds", "lip_seconds", "estimate_seconds_per_step"}
+    drop = {"run_dir", "created", "fit_seconds", "lip_seconds", "estimate_seconds_per_step", "fit_cached"}
     assert rows[0]["status"] == "ok"
     assert {k: v for k, v in rows[0].items() if k not in drop} == {
         k: v for k, v in rows[1].items() if k not in drop}

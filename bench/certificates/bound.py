@@ -6,7 +6,7 @@ R_S(theta) < R_hat_S(theta) + (L_S L_T + 1)^2 Delta(h, sigma, alpha, eps), with 
             + (D + 2 eps) h s / sqrt(1 - alpha/2) + (D + eps) eps,
 
 where s is the white-noise intensity's square root. Our sigma is the per-sample standard deviation
-at the grid step dt, so s = sigma * sqrt(dt) (DESIGN.md: intensity sigma^2 dt).
+at the grid step dt, so s = sigma * sqrt(dt) (the white noise of intensity sigma^2 dt).
 
 ``bound`` transcribes eq. (23) as printed. The paper's derivation has two slips, corrected in
 :func:`delta_term_corrected` (``bound_corrected``; docs/theorem1.md derives it): Markov's

@@ -143,7 +143,7 @@ def _quiet_stdout() -> Iterator[None]:
 
 class _HiGHS:
     """One reusable HiGHS instance (highspy, the solver scipy's linprog wraps, called directly:
-    a tiny LP costs about 0.25 ms this way against 1.5 ms through linprog's checks)."""
+    linprog's input checks cost several times a tiny LP's solve)."""
 
     def __init__(self) -> None:
         import highspy

@@ -2,9 +2,8 @@
 
 Each trajectory is integrated on its own by scipy's ``odeint`` (ODEPACK's LSODA: Adams
 methods up to order 12, switching to BDF where the problem is stiff), rtol = atol = 1e-12, and
-sampled on ``t_k = k * dt``. Against the DOP853 (``solve_ivp``, rtol = atol = 1e-10) this suite
-used before, it is about ten times faster (its steps are taken in Fortran, with one Python call
-of ``f`` per stage) and closer to a tighter reference (``tests/test_simulate.py``). Trajectories
+sampled on ``t_k = k * dt``: its steps are taken in Fortran, with one Python call of ``f`` per
+stage, and it agrees with a tighter reference (``tests/test_simulate.py``). Trajectories
 are not stacked into one ODE: an adaptive solver shares one step size over a stack, so a
 trajectory's numbers would depend on which others share its batch; one solve per trajectory
 keeps every trajectory a function of its own initial condition. The trajectories of a sweep are

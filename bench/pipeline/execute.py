@@ -40,8 +40,8 @@ from methods.base import NeuralKKLObserver
 if TYPE_CHECKING:
     from bench.config.spec import RunSpec
 
-# Settings whose column predates the dotted names (DESIGN.md's contract and the first wave's
-# extras): the method's gamma and weight, its widths, the optimizer and the epochs.
+# Settings whose column is a fixed column of the table (the contract's and the suite's extras),
+# not a dotted one: the method's gamma and weight, its widths, the optimizer and the epochs.
 LEGACY_COLUMNS = {"method.gamma": "gamma", "method.weight": "weight", "method.hidden": "hidden",
                   "train.optimizer": "optimizer", "train.epochs": "epochs"}
 

@@ -114,8 +114,8 @@ def _installed(top: str) -> bool:
 
 # What this module reads off a source file (its code's digest, the modules it imports) is a
 # function of the file's bytes, of this module's own code and of the Python version (its syntax
-# trees), so it is kept on disk between processes, keyed by all three: parsing a run's ~30 files
-# costs about 0.4 s at every command's start, reading them and the cache a few milliseconds. An
+# trees), so it is kept on disk between processes, keyed by all three: parsing a run's files at
+# every command's start costs far more than reading the cache (``python benchmarks/perf.py --only identity``). An
 # entry can never be stale; a cache that cannot be read or written is ignored (and rewritten
 # when it can be). It grows by an entry per new version of a file; deleting it costs one cold
 # start.

@@ -1,6 +1,6 @@
 """The tidy results table: one row per run in ``${results_dir}/runs.csv``.
 
-Columns: the contract of DESIGN.md, this suite's extras, and one column per setting named by its
+Columns: the suite's contract (``CONTRACT_COLUMNS``), its extras, and one column per setting named by its
 dotted config key (``system.params.rho``, ``method.q``, ``train.lr``, ``data.m``, ``kkl.A``; a
 user's system or method brings its own). The header grows when a row brings a setting column the
 table lacks.
@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import pandas as pd
 
-# The contract of DESIGN.md, in order; then the columns this suite adds.
+# The contract's columns, in order (never renamed); then the columns this suite adds.
 CONTRACT_COLUMNS = [
     "run_id", "status", "system", "method", "gamma", "weight", "noise", "test_noise", "seed",
     "n_params", "train_mse", "val_mse", "test_rmse", "lip_pon", "lip_sdp", "lip_lower",

@@ -81,8 +81,8 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tupl
     return seconds, code
 
 
-# Columns that say when and by which commit a row was written, not what it holds.
-BOOKKEEPING_COLUMNS = ("created", "code_version")
+# Columns that say when, by which commit and from which cache a row was written, not what it holds.
+BOOKKEEPING_COLUMNS = ("created", "code_version", "fit_cached")
 
 
 def write_table(df: pd.DataFrame, path: Path) -> bool:

@@ -125,10 +125,9 @@ CERTIFY_GROUP = 3
 
 
 # A stack's step costs a fixed part (the kernels' per-call overhead, whatever the stack's size)
-# plus a part per network (``python -m bench.perf --only steps``, wm at batch 64 on this project's
-# machine: 0.75-0.88 ms a step at 18 networks, 1.67-1.73 ms at 70, a fixed part worth 24-36
-# networks in those two runs). The model takes it as worth this many (set from an earlier run; it
-# decides only how a group is split and which stack starts first).
+# plus a part per network; the model takes the fixed part as worth this many networks (measured
+# by ``python benchmarks/perf.py --only steps``: the step times at 18 and 70 networks). It decides
+# only how a group is split and which stack starts first, never a number of a row.
 STACK_OVERHEAD = 22.0
 
 

@@ -2,7 +2,7 @@
 
 Every neural method evaluates to such a network; a *stack* holds K networks of one architecture
 (shapes ``W_l (K, out, in)``, ``b_l (K, out)``) so that a sweep trains them in one loop.
-``weights.npz`` stores one network as float64 arrays ``W0, b0, ..., WL, bL`` (DESIGN.md).
+``weights.npz`` stores one network as float64 arrays ``W0, b0, ..., WL, bL`` (the suite's weights contract).
 """
 
 from __future__ import annotations
