@@ -36,16 +36,33 @@ nav:
   - Configuration:
       - Guide: configuration-guide.md
       - Reference: configuration.md
-  - Systems: systems.md
-  - Methods: methods.md
+  - Systems:
+      - Overview: systems/index.md
+      - Lorenz: systems/lorenz.md
+      - Van der Pol: systems/vanderpol.md
+      - Reversed Duffing: systems/duffing.md
+      - Rössler: systems/rossler.md
+      - The Qube recordings: systems/qube.md
+  - Methods:
+      - Overview: methods/index.md
+      - Wang–Manchester (wm): methods/wm.md
+      - Plain MLP (mlp): methods/mlp.md
+      - Product of norms (pon): methods/pon.md
+      - Spectral normalization (sn): methods/sn.md
+      - Orthogonal (orth): methods/orth.md
+      - Almost-orthogonal (aol): methods/aol.md
+      - EKF and UKF: methods/kalman.md
   - Certificates:
       - LipSDP and the exact constant: certificates.md
       - Theorem 1 and its validity: theorem1.md
   - Applying an observer to a recording: estimate.md
   - Studies:
       - The paper's case study: studies/paper.md
+      - "The paper's REPORT": results/paper/REPORT.md
       - The Qube hardware: studies/qube.md
+      - "The Qube REPORT": results/qube/REPORT.md
       - The Lipschitz designs: studies/designs.md
+      - "The designs REPORT": results/designs/REPORT.md
   - Extending: extending.md
   - Performance: performance.md
   - Layout: layout.md

@@ -16,3 +16,26 @@ def on_files(files: Files, config) -> Files:  # noqa: ANN001 - MkDocs' config ob
             files.append(File(str(path.relative_to(ROOT)), src_dir=str(ROOT), dest_dir=config["site_dir"],
                               use_directory_urls=config["use_directory_urls"]))
     return files
+
+
+PERF_MARKER = "<!-- perf-table -->"
+# The command of each benchmark group (``python benchmarks/perf.py --only GROUP``, or the whole run).
+PERF_COMMANDS = {"sweep": "--only sweep", "table": "--only table", "paper": "--only paper",
+                 "batching": "--only batching", "identity": "--only identity", "reference": "--reference DIR"}
+
+
+def on_page_markdown(markdown: str, page, config, files) -> str:  # noqa: ANN001 - MkDocs' objects
+    """The performance page's table: ``results/perf.csv`` as written by ``benchmarks/perf.py``."""
+    if PERF_MARKER not in markdown:
+        return markdown
+    import csv
+
+    path = ROOT / "results" / "perf.csv"
+    rows = list(csv.DictReader(path.open())) if path.is_file() else []
+    lines = ["| benchmark | variant | seconds | ratio | note | command |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        cmd = f"`python benchmarks/perf.py {PERF_COMMANDS.get(r['benchmark'], '')}`".replace(" `", "`")
+        cells = [r["benchmark"], r["variant"], f"{float(r['seconds']):.3g}" if r["seconds"] else "",
+                 f"{float(r['ratio']):.3g}" if r["ratio"] else "", r["note"], cmd]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return markdown.replace(PERF_MARKER, "\n".join(lines) if rows else "(no results/perf.csv yet)")

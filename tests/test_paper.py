@@ -234,3 +234,36 @@ def test_a_study_with_changed_settings_leaves_its_table(tmp_path: Path) -> None:
     before = (out / "runs.csv").read_bytes()
     assert main(["--results-dir", str(out), "--work-dir", str(work), "train.epochs=1"]) == 2
     assert not work.exists() and (out / "runs.csv").read_bytes() == before
+
+
+def test_skip_runs_over_a_malformed_table_is_one_line(tmp_path: Path, capsys) -> None:
+    from bench.studies.paper import main
+
+    out, work = tmp_path / "results", tmp_path / "work"
+    before = _shipped_copy(out)
+    work.mkdir()
+    (work / "runs.csv").write_text("a,b\n1,2\n")
+    assert main(["--results-dir", str(out), "--work-dir", str(work), "--skip-runs"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a kkl-bench table" in err[0], err
+    assert (out / "runs.csv").read_bytes() == before
+
+
+def _grid(values: dict[float, float], seeds: int = 5, spread: float = 0.01):  # noqa: ANN202
+    import numpy as np
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    return pd.DataFrame([{"gamma": g, "seed": s, "test_mse": v * (1 + spread * rng.standard_normal())}
+                         for g, v in values.items() for s in range(seeds)])
+
+
+def test_the_interior_optimum_rule_checks_both_ends() -> None:
+    """Best at the grid's lowest γ: not an interior optimum (the rule must fail); best inside
+    with both ends clearly worse: it is; best inside but the lower end as good: it is not."""
+    from bench.studies.report import interior_optimum
+
+    assert not interior_optimum(_grid({1: 1.0, 10: 1.5, 100: 2.0, 1000: 3.0}))
+    assert not interior_optimum(_grid({1: 3.0, 10: 2.0, 100: 1.5, 1000: 1.0}))
+    assert interior_optimum(_grid({1: 3.0, 10: 1.0, 100: 1.5, 1000: 3.0}))
+    assert not interior_optimum(_grid({1: 1.001, 10: 1.0, 100: 1.5, 1000: 3.0}, spread=0.05))

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.store.results import load
+from bench.store.results import ResultsFormatError, load
 from bench.studies.study import NotWritten, check_partial, merge_into, run_sweeps, write_table
 
 # What the figures' workers need (not torch: their server starts in a second)
@@ -116,6 +116,9 @@ A partial run (--only a part, or extra overrides) writes into a folder holding a
         df, written = collect(work_dir, out_dir, args.only, args.overwrite)
     except FileNotFoundError:
         print(f"error: {work_dir}: no results table to collect (run without --skip-runs)", file=sys.stderr)
+        return 2
+    except ResultsFormatError as e:  # a table that does not parse: not collected, not written
+        print(f"error: {e}", file=sys.stderr)
         return 2
     except NotWritten as e:
         print(f"error: {e}", file=sys.stderr)

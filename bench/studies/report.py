@@ -177,14 +177,24 @@ def fig3_claims(f3: pd.DataFrame, failed: pd.DataFrame) -> list[tuple[str, str, 
         mm = _means(d, "gamma", "test_mse")
         parts.append(f"σ={s:g}: best γ={mm.idxmin():g}, max/min {mm.max() / mm.min():.2f}")
         if s >= 3:
-            g_best = mm.idxmin()
-            # interior optimum: both ends worse than the best by a paired t-test
-            strong.append(g_best < mm.index.max() and _worse(_by_seed(d, mm.index.max(), "test_mse"),
-                                                             _by_seed(d, g_best, "test_mse")))
+            strong.append((s, interior_optimum(d)))
     rows.append(("At high test noise (sigma >= 3) the bound matters strongly and must be tuned",
-                 "strong dependence, interior optimum", "; ".join(parts) + " (γ=max worse than the best by a paired t-test)",
-                 "reproduced" if strong and all(strong) else "not reproduced"))
+                 "strong dependence, interior optimum", "; ".join(parts)
+                 + " (an interior optimum: the best γ is neither end of the grid, and both ends are worse "
+                   "than it by a paired t-test)",
+                 _over_sigma(strong) if strong else "not reproduced"))
     return rows
+
+
+def interior_optimum(d: pd.DataFrame, col: str = "test_mse") -> bool:
+    """Whether the mean of ``col`` over seeds is least at a γ strictly inside the grid, and both
+    ends of the grid are worse than that γ by a paired t-test over seeds."""
+    mm = _means(d, "gamma", col)
+    g_best, lo, hi = mm.idxmin(), mm.index.min(), mm.index.max()
+    if not lo < g_best < hi:
+        return False
+    best = _by_seed(d, g_best, col)
+    return _worse(_by_seed(d, lo, col), best) and _worse(_by_seed(d, hi, col), best)
 
 
 def protocol_claims(df: pd.DataFrame, exp2: str, exp3: str | None) -> list[tuple[str, str, str, str]]:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.store.results import header_for, load
+from bench.store.results import ResultsFormatError, header_for, load
 
 TIMINGS = "timings.csv"
 
@@ -184,6 +184,9 @@ docs: docs/studies/{name}.md""")
         df = merge_into(out_dir, df[df.experiment.isin(tags)], tags, args.overwrite)
     except FileNotFoundError:
         print(f"error: {work_dir}: no results table to collect (run without --skip-runs)", file=sys.stderr)
+        return 2
+    except ResultsFormatError as e:  # a table that does not parse: not collected, not written
+        print(f"error: {e}", file=sys.stderr)
         return 2
     except NotWritten as e:
         print(f"error: {e}", file=sys.stderr)
