@@ -3,10 +3,10 @@ the Jacobian against central differences of f, and f of one state against f of a
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from bench.config.registry import get_system, options, system_class
+from bench.help import command_parser
 from bench.records import ConfigError
 from systems.checks import assert_f_batches, jacobian_error
 
@@ -19,10 +19,8 @@ docs: docs/extending.md"""
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.checks", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
-        description="Check systems: each one's Jacobian against central differences of its f, and f of one "
-                    "state against f of a batch (bit for bit). One line per system; exit 1 if any fails.")
+    parser = command_parser("python -m bench.checks", "Check systems: each one's Jacobian against central differences of its f, and f of one "
+                    "state against f of a batch (bit for bit). One line per system; exit 1 if any fails.", EPILOG)
     parser.add_argument("systems", nargs="*", help="system names (default: every system option)")
     parser.add_argument("--searchpath", action="append", default=[], metavar="DIR",
                         help="a config folder of your own systems (as hydra.searchpath; repeatable)")

@@ -190,16 +190,12 @@ def test_duplicated_and_boolean_columns_are_refused(runs, tmp_path, capsys, edit
 
 @pytest.mark.slow
 def test_estimates_that_are_not_finite_stop_unless_allowed(runs, tmp_path, capsys) -> None:
-    """One sample of 1e300: the filter overflows; exit 1, nothing written; with
-    --allow-nonfinite written, and the line says how many steps are not finite."""
+    """One sample of 1e300: the estimates overflow or blow up (beyond 1e6); exit 1, nothing
+    written; with --allow-nonfinite written, and the line says how many steps are not finite."""
     _, run_dir, csv, _ = runs["wm"]
     path = _bad(tmp_path, csv, lambda df: df.assign(y=df.y.where(df.index != 50, 1e300)))
     out = tmp_path / "o.csv"
-    code = main([str(run_dir), str(path), "--out", str(out)])
-    if code == 0:  # the network saturates instead: finite output; nothing to refuse
-        assert np.isfinite(pd.read_csv(out).drop(columns="time").to_numpy()).all()
-        return
-    assert code == 1 and not out.exists()
+    assert main([str(run_dir), str(path), "--out", str(out)]) == 1 and not out.exists()
     assert "not finite" in capsys.readouterr().err
     assert main([str(run_dir), str(path), "--out", str(out), "--allow-nonfinite"]) == 0
     assert "not finite" in capsys.readouterr().out and out.exists()

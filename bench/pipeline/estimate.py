@@ -11,8 +11,9 @@ after the run's burn-in (``data.burn_in / data.dt`` samples) is printed, angles 
 differences. Unknown columns are ignored; a missing, duplicated or boolean column, values or
 time stamps that are not finite (or time that does not increase), an empty or unreadable file,
 an observer whose shapes do not fit the run's system and a directory that is not a run stop with
-one line naming the problem and exit code 2. Estimates that are not finite stop it too, unless
-``--allow-nonfinite`` (then the output says how many).
+one line naming the problem and exit code 2. Estimates that are not finite, or beyond the
+simulations' blow-up threshold (1e6), stop it too, unless ``--allow-nonfinite`` (then the output
+says how many).
 
 Nothing in a run directory is executed: ``run.yaml`` is read as plain YAML (bounded size, no
 aliases, no interpolation), and the system and method it names must be options of the suite's
@@ -33,6 +34,7 @@ import yaml
 
 from bench.config.registry import options, target_of
 from bench.config.spec import ConfigError, RunSpec, resolve
+from bench.data.simulate import BLOW_UP
 
 MAX_RUN_YAML = 1 << 20  # bytes: a run's resolved config is a few kB
 
@@ -207,17 +209,18 @@ docs: docs/estimate.md""")
     y = np.stack([columns[c] for c in outputs], axis=-1)
     with np.errstate(all="ignore"):
         x_hat = observer.estimate(t - t[0], (y[:, 0] if len(outputs) == 1 else y)[None])[0]
-    bad = int((~np.isfinite(x_hat).all(axis=1)).sum())
+    with np.errstate(invalid="ignore"):  # beyond the simulations' own blow-up threshold: not a state
+        bad = int((~(np.isfinite(x_hat) & (np.abs(x_hat) <= BLOW_UP)).all(axis=1)).sum())
     if bad and not args.allow_nonfinite:
-        print(f"error: {path}: the estimates are not finite at {bad} of {len(t)} steps (an input far "
-              f"outside what the observer was trained on?); nothing written (--allow-nonfinite writes them)",
-              file=sys.stderr)
+        print(f"error: {path}: the estimates are not finite or beyond {BLOW_UP:g} at {bad} of {len(t)} steps "
+              f"(an input far outside what the observer was trained on?); nothing written "
+              f"(--allow-nonfinite writes them)", file=sys.stderr)
         return 1
     written = {name: x_hat[:, i] for i, name in enumerate(names)}
     if system.recorded:
         written = system.to_recording(written)
     pd.DataFrame({"time": t, **written}).to_csv(out, index=False)
-    print(f"wrote {out} ({len(t)} steps" + (f"; {bad} of them not finite)" if bad else ")"))
+    print(f"wrote {out} ({len(t)} steps" + (f"; {bad} of them not finite or beyond {BLOW_UP:g})" if bad else ")"))
     if all(name in columns for name in names):
         k = int(round(spec.data.burn_in / spec.data.dt))
         err = system.state_error(x_hat[k:], np.stack([columns[n] for n in names], axis=-1)[k:])

@@ -19,7 +19,6 @@ Everything read from a table or a run folder is data: it is escaped into the pag
 
 from __future__ import annotations
 
-import argparse
 import html
 import json
 import re
@@ -29,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from bench.help import command_parser
 from bench.store.results import load
 from bench.studies.table_plot import METRICS, PlotError, default_x, settings
 
@@ -280,10 +280,8 @@ docs: docs/results-table.md (the columns)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.browse", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
-        description="Write a static results browser (open SITE/index.html from disk): per table, its runs "
-                    "sortable and filterable, interactive plots, the study's REPORT and each run's config.")
+    parser = command_parser("python -m bench.browse", "Write a static results browser (open SITE/index.html from disk): per table, its runs "
+                    "sortable and filterable, interactive plots, the study's REPORT and each run's config.", EPILOG)
     parser.add_argument("dirs", nargs="+", help="results folders (or runs.csv files)")
     parser.add_argument("--out", default="site", help="the site's folder (default: site)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)

@@ -9,7 +9,6 @@ runs.csv schema, the ``experiment`` column telling the figures apart; ``sample.c
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -17,8 +16,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bench.store.results import ResultsFormatError, load
-from bench.studies.study import NotWritten, check_partial, merge_into, run_sweeps, write_table
+from bench.help import command_parser
+from bench.store.results import load
+from bench.studies.study import (
+    COLLECT_ERRORS,
+    NotWritten,
+    check_partial,
+    collect_error,
+    merge_into,
+    run_sweeps,
+    write_table,
+)
 
 # What the figures' workers need (not torch: their server starts in a second)
 FIGURE_PRELOAD = ["matplotlib.pyplot", "pandas", "bench.studies.plot"]
@@ -71,12 +79,9 @@ def collect(work_dir: Path, out_dir: Path, experiments: list[str], overwrite: bo
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.paper", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Reproduce the paper's case study from scratch: run the experiments' sweeps as one batched "
+    parser = command_parser("python -m bench.paper", "Reproduce the paper's case study from scratch: run the experiments' sweeps as one batched "
                     "sweep, then write the table, the figures and REPORT.md (every claim of the paper with the "
-                    "number measured and a verdict) into --results-dir.",
-        epilog="""examples:
+                    "number measured and a verdict) into --results-dir.", """examples:
   python -m bench.paper                          # the default run: results/paper/, work in outputs/paper/
   python -m bench.paper --only fig2_sgd1         # the batch-1 SGD run, added to the same table
   python -m bench.paper --results-dir /tmp/try --work-dir /tmp/try-work data.n_test=1 --only fig1
@@ -114,15 +119,8 @@ A partial run (--only a part, or extra overrides) writes into a folder holding a
         return 2  # a bad input: nothing ran, nothing to collect
     try:
         df, written = collect(work_dir, out_dir, args.only, args.overwrite)
-    except FileNotFoundError:
-        print(f"error: {work_dir}: no results table to collect (run without --skip-runs)", file=sys.stderr)
-        return 2
-    except ResultsFormatError as e:  # a table that does not parse: not collected, not written
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except NotWritten as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    except COLLECT_ERRORS as exc:
+        return collect_error(exc, work_dir)
     unchanged = not written  # every run was skipped (or repeated a cached failure)
     from bench.studies.plot import figure_tasks
     from bench.studies.report import report_body, write_report

@@ -3,13 +3,13 @@ the paper says, what this suite measured (from ``runs.csv``) and a verdict by a 
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from bench.help import command_parser
 from bench.store.results import load
 from bench.studies.plot import PROTOCOLS
 from bench.studies.study import read_timings
@@ -449,11 +449,8 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.report", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Write REPORT.md of the paper's reproduction from its folder's tables alone (runs.csv, "
-                    "timings.csv, sample.csv): each claim of the paper, the number measured, a verdict.",
-        epilog="""examples:
+    parser = command_parser("python -m bench.report", "Write REPORT.md of the paper's reproduction from its folder's tables alone (runs.csv, "
+                    "timings.csv, sample.csv): each claim of the paper, the number measured, a verdict.", """examples:
   python -m bench.report                  # results/paper/REPORT.md
   python -m bench.report /tmp/try         # another reproduction's folder
 

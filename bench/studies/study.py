@@ -4,7 +4,6 @@ a study beside the paper's (:func:`run_study`)."""
 
 from __future__ import annotations
 
-import argparse
 import io
 import sys
 import time
@@ -13,6 +12,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from bench.help import command_parser
 from bench.store.results import ResultsFormatError, header_for, load
 
 TIMINGS = "timings.csv"
@@ -109,6 +109,18 @@ class NotWritten(Exception):
     """A study's table (and so its figures and report) left as they were: the one-line reason."""
 
 
+COLLECT_ERRORS = (FileNotFoundError, ResultsFormatError, NotWritten)
+
+
+def collect_error(exc: Exception, work_dir: Path) -> int:
+    """One line for what stopped a study's collection (no table, one that does not parse, one
+    that would lose rows); the exit code 2."""
+    what = (f"{work_dir}: no results table to collect (run without --skip-runs)"
+            if isinstance(exc, FileNotFoundError) else str(exc))
+    print(f"error: {what}", file=sys.stderr)
+    return 2
+
+
 def check_partial(out_dir: Path, partial: str | None, overwrite: bool) -> None:
     """Before any work: a partial run (``partial`` says how: ``--only``, changed settings) writes
     into a folder that already holds a study's table only with ``--overwrite``."""
@@ -149,9 +161,7 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
     ``tags`` in ``results/NAME/runs.csv`` (``--results-dir``), ``draw(ok_rows, out_dir)`` the
     figures and ``report(out_dir, rows, timings)`` REPORT.md; a rerun that skips every run keeps
     the old timings. Exit code 2 on a bad input, 1 if a row failed."""
-    parser = argparse.ArgumentParser(
-        prog=f"python -m bench.{name}", description=description, formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog=f"""examples:
+    parser = command_parser(f"python -m bench.{name}", description, f"""examples:
   python -m bench.{name}                      # results/{name}/, work in outputs/{name}/
   python -m bench.{name} --skip-runs          # only collect, plot and report from outputs/{name}/
   python -m bench.{name} --results-dir /tmp/{name} --work-dir /tmp/{name}-work train.epochs=10
@@ -182,15 +192,8 @@ docs: docs/studies/{name}.md""")
     try:
         df = load(work_dir)
         df = merge_into(out_dir, df[df.experiment.isin(tags)], tags, args.overwrite)
-    except FileNotFoundError:
-        print(f"error: {work_dir}: no results table to collect (run without --skip-runs)", file=sys.stderr)
-        return 2
-    except ResultsFormatError as e:  # a table that does not parse: not collected, not written
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except NotWritten as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    except COLLECT_ERRORS as exc:
+        return collect_error(exc, work_dir)
     unchanged = not write_table(df.sort_values(sort_by, kind="stable"), table)
     df = load(table)
     ok = df[df.status == "ok"]

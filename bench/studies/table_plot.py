@@ -7,13 +7,13 @@ other setting that varies, the mean over seeds with a band from the lowest to th
 
 from __future__ import annotations
 
-import argparse
 import difflib
 import sys
 from pathlib import Path
 
 import pandas as pd
 
+from bench.help import command_parser
 from bench.store.results import COLUMNS, PER_STATE_PREFIX, TRIVIAL_PREFIX, is_setting_column, load
 
 # The columns a sweep varies (besides the setting columns, ``train.lr`` and the like).
@@ -126,10 +126,8 @@ docs: docs/studies/paper.md (the paper's figures), docs/results-table.md (the co
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.plot", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
-        description="Draw a figure (PNG and PDF) from any results folder: a metric against a swept key, "
-                    "one line per method and per other varying setting, the mean over seeds with a band.")
+    parser = command_parser("python -m bench.plot", "Draw a figure (PNG and PDF) from any results folder: a metric against a swept key, "
+                    "one line per method and per other varying setting, the mean over seeds with a band.", EPILOG)
     parser.add_argument("dir", help="a results folder (its runs.csv) or a runs.csv")
     parser.add_argument("--metric", default="test_rmse", help=f"the y axis (default test_rmse; one of {', '.join(METRICS)})")
     parser.add_argument("--x", help="the x axis: a numeric setting column (default: the one that takes most values)")

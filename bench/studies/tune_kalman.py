@@ -12,7 +12,6 @@ diverging. A run with ``method.q=null`` (the default) reads the q of the nearest
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ import pandas as pd
 import yaml
 
 from bench.config.registry import options
+from bench.help import command_parser
 from bench.store.results import load
 from methods.kalman_base import TUNING_FILE, tuning_table
 
@@ -77,11 +77,8 @@ def write_table(path: Path, table: dict, losses: dict, systems: list[str]) -> No
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.tune_kalman", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Choose the Kalman filters' process noise q per system and per test-noise sigma on held-out "
-                    "seeds, and write the table the runs read.",
-        epilog="""examples:
+    parser = command_parser("python -m bench.tune_kalman", "Choose the Kalman filters' process noise q per system and per test-noise sigma on held-out "
+                    "seeds, and write the table the runs read.", """examples:
   python -m bench.tune_kalman                          # every simulated system -> ./kalman.yaml
   python -m bench.tune_kalman --systems vanderpol --out /tmp/kalman.yaml
 

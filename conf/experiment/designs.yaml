@@ -7,7 +7,7 @@ defaults:
   - override /method: wm
 experiment: designs
 lipschitz:
-  exact: false  # lip_exact off: 560 networks would add about two minutes to the study's budget
+  exact: false  # lip_exact off: for 560 networks it would add minutes to the study
 hydra:
   sweeper:
     params:
