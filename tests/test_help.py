@@ -9,6 +9,9 @@ import pytest
 
 from bench.cli import COMMANDS
 
+# runpy's note that a module is imported before it runs as __main__ (what `kkl-bench` does too)
+pytestmark = pytest.mark.filterwarnings("ignore:.*found in sys.modules:RuntimeWarning")
+
 
 @pytest.mark.parametrize("name", [n for n in COMMANDS if n != "run"])  # run: Hydra's page (test_config)
 def test_every_command_has_a_description_examples_and_docs(name: str, monkeypatch, capsys) -> None:
