@@ -114,7 +114,7 @@ def run_task(cfg: DictConfig) -> float:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     if not spec.force and rid in done:
-        unused = [k for k in not_applying(spec, list(hc.overrides.task))]
+        unused = not_applying(spec, list(hc.overrides.task))
         why = (f"{', '.join(unused)} does not apply to {spec.method_name}: the same run as one already done"
                if unused else "already has an ok row")
         print(f"[skip] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} {why} in {table} "

@@ -103,13 +103,13 @@ def page() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
+    from bench.help import command_parser
 
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.configdoc", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Write the configuration reference: every config key with its type, default, allowed "
-                    "range and meaning, generated from the records that check them.",
-        epilog="""examples:
+    parser = command_parser(
+        "python -m bench.configdoc",
+        "Write the configuration reference: every config key with its type, default, allowed "
+        "range and meaning, generated from the records that check them.",
+        """examples:
   python -m bench.configdoc                   # docs/configuration.md under the current folder
   python -m bench.configdoc /tmp/keys.md
 

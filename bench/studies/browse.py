@@ -4,8 +4,9 @@ folders.
 ``python -m bench.browse RESULTS_DIR [RESULTS_DIR ...] --out SITE`` writes ``SITE/index.html``
 and, per table, a page with
 
-- its runs as a table that sorts (click a column's header) and filters (system, method, noise,
-  status, and free text over every column), every setting column included;
+- its runs as a table that sorts (click a column's header) and filters (system, method,
+  experiment, noise, test noise, status, and free text over every column), every setting column
+  included;
 - interactive plots (Plotly), drawn from the runs the filters keep: a metric against γ (or any
   swept key) per method, the mean over the kept runs at each value (seeds, and whatever else
   the filters leave) with a min–max band; lip_sdp and lip_exact against γ with the line L = γ;
@@ -30,7 +31,7 @@ import pandas as pd
 
 from bench.help import command_parser
 from bench.store.results import load
-from bench.studies.table_plot import METRICS, PlotError, default_x, settings
+from bench.studies.table_plot import METRICS, PlotError, default_x, settings, spans_a_decade
 
 FILTERS = ["system", "method", "experiment", "noise", "test_noise", "status"]
 MAX_YAML = 1 << 20  # bytes of a run.yaml shown
@@ -54,9 +55,7 @@ def _records(df: pd.DataFrame) -> list[dict]:
 
 
 def _axis(values: pd.Series) -> dict:
-    v = values.dropna().to_numpy(float)
-    log = len(v) > 0 and (v > 0).all() and v.max() >= 10 * v.min()
-    return {"type": "log"} if log else {}
+    return {"type": "log"} if spans_a_decade(values) else {}
 
 
 def plots(df: pd.DataFrame, source: Path) -> list[dict]:

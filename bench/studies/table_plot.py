@@ -51,6 +51,12 @@ def _check_column(df: pd.DataFrame, key: str, flag: str, choices: list[str]) -> 
                         f"(allowed: {', '.join(choices)})")
 
 
+def spans_a_decade(values: pd.Series) -> bool:
+    """Whether an axis of these values is drawn logarithmic: all positive, spanning a factor 10."""
+    v = values.dropna().to_numpy(float)
+    return len(v) > 0 and bool((v > 0).all()) and v.max() >= 10 * v.min()
+
+
 def select(df: pd.DataFrame, where: list[str]) -> pd.DataFrame:
     """The rows whose columns equal every ``KEY=VALUE`` of ``where`` (compared as text)."""
     for cond in where:
@@ -77,7 +83,6 @@ def plot_table(df: pd.DataFrame, out_dir: Path, metric: str = "test_rmse", x: st
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     from bench.studies.plot import band, save_figure
 
@@ -97,10 +102,9 @@ def plot_table(df: pd.DataFrame, out_dir: Path, metric: str = "test_rmse", x: st
         values = values if isinstance(values, tuple) else (values,)
         label = ", ".join(f"{k}={v}" if k != "method" else str(v) for k, v in zip(lines, values)) or metric
         band(ax, part.sort_values(x), x, metric, label=label, ms=3)
-    xs, ys = ok[x].to_numpy(float), ok[metric].to_numpy(float)
-    if (xs > 0).all() and xs.max() >= 10 * xs.min():
+    if spans_a_decade(ok[x]):
         ax.set_xscale("log")
-    if (ys > 0).all() and np.nanmax(ys) >= 10 * np.nanmin(ys):
+    if spans_a_decade(ok[metric]):
         ax.set_yscale("log")
     ax.set_xlabel(x)
     ax.set_ylabel(metric)
@@ -154,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["COLUMNS", "PlotError", "default_x", "main", "plot_table", "select", "settings"]
+__all__ = ["COLUMNS", "PlotError", "default_x", "main", "plot_table", "select", "settings", "spans_a_decade"]
 
 
 if __name__ == "__main__":
