@@ -15,6 +15,7 @@ COMMANDS = {
     "run": ("bench.run", "one run, or a sweep with -m (Hydra overrides)"),
     "paper": ("bench.studies.paper", "reproduce the paper's case study into results/paper/"),
     "qube": ("bench.studies.qube", "the Qube hardware study into results/qube/"),
+    "pendulum": ("bench.studies.pendulum", "the double pendulum study into results/double_pendulum/"),
     "designs": ("bench.studies.designs", "the Lipschitz designs study into results/designs/"),
     "estimate": ("bench.pipeline.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
     "lipschitz": ("bench.certificates.lipsdp", "certify a saved network (weights.npz)"),

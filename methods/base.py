@@ -89,6 +89,9 @@ class NeuralMethodConfig(MethodConfig):
     scale_states: bool = setting(False, doc="train on the states standardized by the training samples' "
                                  "mean and standard deviation (per state; the saved network maps back to "
                                  "physical units, and a prior bound gamma holds for the standardized map)")
+    scale_inputs: bool = setting(False, doc="feed the network z standardized by the training samples' mean and "
+                                 "standard deviation (per filter state; folded into the saved first layer, "
+                                 "and a prior bound gamma holds for the standardized map)")
 
     def check(self, key: str) -> None:
         if not self.hidden:
@@ -158,6 +161,7 @@ class NeuralKKLObserver(Observer):
         self.weights: list[tuple[np.ndarray, np.ndarray]] | None = None
         self.state: dict[str, torch.Tensor] = {}
         self.scale_states = False  # method.scale_states (set by the run's spec)
+        self.scale_inputs = False  # method.scale_inputs (likewise)
 
     # --- what a subclass provides -------------------------------------------------------------
     @classmethod
@@ -246,8 +250,8 @@ def fit_together(
         raise ValueError("fit_together: members must share one method and architecture")
     if len({d.z_train.shape for d in datasets}) != 1:
         raise ValueError("fit_together: members' training sets must have one shape")
-    if len({m.scale_states for m in members}) != 1:
-        raise ValueError("fit_together: members must share method.scale_states")
+    if len({(m.scale_states, m.scale_inputs) for m in members}) != 1:
+        raise ValueError("fit_together: members must share method.scale_states and method.scale_inputs")
     stack = cls.build_stack(members)
     f64 = torch.float64
     z_tr = torch.as_tensor(np.stack([d.z_train for d in datasets]), dtype=f64)
@@ -260,6 +264,15 @@ def fit_together(
         spread = x_tr.std(1, keepdim=True)
         spread = torch.where(spread > 0, spread, torch.ones_like(spread))  # a constant state stays as it is
         x_tr, x_va = (x_tr - shift) / spread, (x_va - shift) / spread
+    scaled_in = members[0].scale_inputs
+    if scaled_in:  # method.scale_inputs: each member sees (z - mean) / std of its own training samples
+        # (the filter states of a slow output with a large offset, e.g. a pendulum's angle near pi,
+        # differ by a few percent of their mean: unscaled, a ReLU network's first layer sees
+        # nearly collinear inputs)
+        z_shift = z_tr.mean(1, keepdim=True)
+        z_spread = z_tr.std(1, keepdim=True)
+        z_spread = torch.where(z_spread > 0, z_spread, torch.ones_like(z_spread))
+        z_tr, z_va = (z_tr - z_shift) / z_spread, (z_va - z_shift) / z_spread
     for k, (member, d) in enumerate(zip(members, datasets, strict=False)):
         out_bias = torch.zeros(d.x_train.shape[1], dtype=f64) if scaled else torch.as_tensor(d.x_train.mean(0))
         member.init_member(stack, k, member.init_generator(), out_bias)
@@ -278,13 +291,19 @@ def fit_together(
         member.weights = [(W[k].detach().numpy().copy(), b[k].detach().numpy().copy()) for W, b in weights]
         member.state = _member_state(stack, k)
         train_mse, val_mse = float(result.train_mse[k]), float(result.val_mse[k])
+        if scaled_in:  # folded into the first layer: W1 ((z - mean) / std) + b1 = W1' z + b1'
+            s_in, mu_in = z_spread[k, 0].numpy(), z_shift[k, 0].numpy()
+            W_in, b_in = member.weights[0]
+            W_phys = W_in / s_in[None, :]
+            member.weights[0] = (W_phys, b_in - W_phys @ mu_in)
+            member.state["in_scale"], member.state["in_shift"] = z_spread[k, 0].clone(), z_shift[k, 0].clone()
         if scaled:
-            # Back to physical units, folded into the output layer: x = std * f(z) + mean. The
-            # losses reported are then the physical ones, as for every other network.
+            # Back to physical units, folded into the output layer: x = std * f(z) + mean.
             s, mu = spread[k, 0].numpy(), shift[k, 0].numpy()
             W_out, b_out = member.weights[-1]
             member.weights[-1] = (s[:, None] * W_out, s * b_out + mu)
             member.state["out_scale"], member.state["out_shift"] = spread[k, 0].clone(), shift[k, 0].clone()
+        if scaled or scaled_in:  # the losses reported are the physical ones, as for every other network
             train_mse, val_mse = (float(np.mean(np.sum((numpy_forward(zz, member.weights) - xx) ** 2, -1)))
                                   for zz, xx in ((d.z_train, d.x_train), (d.z_val, d.x_val)))
         reports.append(FitReport(

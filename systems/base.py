@@ -52,6 +52,18 @@ def state_error(x_hat: np.ndarray, x: np.ndarray, angle_states: tuple[int, ...] 
     return err
 
 
+def per_output_pair(A1: Any, B1: Any, p: int) -> tuple[list, list]:
+    """The filter pair of ``p`` outputs, each with its own copy of the one-output pair
+    ``(A1, B1)``: A = diag(A1, ..., A1), B = diag(B1, ..., B1)."""
+    A1, B1 = np.asarray(A1, float), np.asarray(B1, float)
+    n_z = len(B1)
+    A = np.kron(np.eye(p), A1)
+    B = np.zeros((p * n_z, p))
+    for k in range(p):
+        B[k * n_z:(k + 1) * n_z, k] = B1
+    return A.tolist(), B.tolist()
+
+
 @dataclass(frozen=True)
 class System:
     """Base class. Subclasses set ``name``, ``n`` and override :meth:`f`, :meth:`jacobian`, :meth:`h`.
@@ -181,6 +193,9 @@ class RecordedSystem(System):
     """
 
     recorded: ClassVar[bool] = True
+    # The recordings are the consecutive pieces of one recording (time stamps on its clock):
+    # the filters run over consecutive pieces as one signal (bench.data.datasets.recording_runs).
+    continuous: ClassVar[bool] = False
     default_train_files: ClassVar[tuple[int, ...]] = ()
     default_test_files: ClassVar[tuple[int, ...]] = ()
 
@@ -189,7 +204,8 @@ class RecordedSystem(System):
         raise NotImplementedError
 
     def load_recording(self, number: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
-        """``(t (T,), x (T, n))`` of one recording, t starting at 0 (steps need not be uniform)."""
+        """``(t (T,), x (T, n))`` of one recording, t starting at 0 (steps need not be uniform;
+        a piece of a continuous recording: t on the recording's clock)."""
         raise NotImplementedError
 
     def recordings_digest(self) -> str:  # pragma: no cover - abstract

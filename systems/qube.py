@@ -30,7 +30,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from systems.base import RecordedSystem
+from systems.base import RecordedSystem, per_output_pair
 
 RECORDINGS = Path(__file__).parent / "recordings" / "qube"
 COLUMNS = ("id", "alpha", "theta", "alpha_dot", "theta_dot", "time")
@@ -153,12 +153,7 @@ class Qube(RecordedSystem):
         """One 9-state filter per output: for ``both``, A = diag(A1, A1), B = diag(B1, B1)."""
         if self.output != "both":
             return self.kkl_A, self.kkl_B
-        A1, B1 = np.asarray(self.kkl_A), np.asarray(self.kkl_B)
-        zero = np.zeros_like(A1)
-        A = np.block([[A1, zero], [zero, A1]])
-        B = np.zeros((2 * len(B1), 2))
-        B[:len(B1), 0], B[len(B1):, 1] = B1, B1
-        return A.tolist(), B.tolist()
+        return per_output_pair(self.kkl_A, self.kkl_B, 2)
 
     # --- the recordings ----------------------------------------------------------------------
     def recording_numbers(self) -> tuple[int, ...]:
@@ -174,8 +169,9 @@ class Qube(RecordedSystem):
         return _digest(self.recording_numbers())
 
     def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
-        """Model trajectories' initial states: uniform over the box the training recordings
-        cover (every state's min and max over recordings 1-7), angles included."""
+        """Points uniform over the box the default training recordings cover (every state's min
+        and max over recordings 1-7): the model checks' sample points. (The model's training
+        trajectories start from recorded states: ``bench.data.datasets.recorded_initial_states``.)"""
         x = np.concatenate([self.load_recording(i)[1] for i in self.default_train_files])
         return rng.uniform(x.min(axis=0), x.max(axis=0), size=(count, self.n))
 

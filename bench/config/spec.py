@@ -156,6 +156,7 @@ class RunSpec:
                                                   self.test_noise))
         if isinstance(self.method, NeuralMethodConfig):
             observer.scale_states = self.method.scale_states  # type: ignore[attr-defined]
+            observer.scale_inputs = self.method.scale_inputs  # type: ignore[attr-defined]
         return observer
 
 
@@ -290,7 +291,7 @@ def unknown_key(key: str) -> str:
     allowed = known[level]
     hint = did_you_mean(leaf, allowed, level)
     nested = [f"{lv}.{leaf}" for lv, names in known.items() if lv and leaf in names]
-    if not level and leaf in ("hidden", "q", "weight", "scale_states"):  # a method's keys
+    if not level and leaf in ("hidden", "q", "weight", "scale_states", "scale_inputs"):  # a method's keys
         nested.append(f"method.{leaf}")
     if nested and not hint:
         hint = f" (did you mean {', '.join(nested)}?)"

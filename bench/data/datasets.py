@@ -3,7 +3,9 @@
 One training trajectory (``data.n_train`` of them; the paper has one) from x0 ~ the system's
 initial distribution, simulated on [0, t_end]; the filter starts from z(0) = 0; m instants drawn
 uniformly without replacement from the grid points in [burn_in, t_end] of all of them; a random
-split into training (1 - val_fraction) and validation. Test data are
+split into training (1 - val_fraction) and validation (``data.val_split=instants``, the paper's;
+``blocks`` and ``trajectories`` hold out whole time blocks or trajectories instead, so that
+validation is not the training data's near neighbours: :func:`validation_mask`). Test data are
 n_test fresh trajectories on [0, t_test], the observer again started at z(0) = 0, scored after the
 burn-in. Every random draw comes from its own stream of ``seed`` so that, e.g., changing the test
 noise leaves the training data unchanged.
@@ -51,6 +53,11 @@ class DataConfig(Record):
     test_files: list[int] | None = setting(None, ge=1, doc="recorded systems: test recordings (null: the system's)")
     train_on: Literal["recordings", "model"] | None = setting(
         None, doc="recorded systems: train on the recordings or on the identified model (null: recordings)")
+    val_split: Literal["instants", "blocks", "trajectories"] = setting(
+        "instants", doc="validation samples: random instants (the paper's), held-out time blocks, or held-out "
+        "trajectories (recordings, pieces)")
+    val_blocks: int = at_least(2, 10, "val_split=blocks: blocks each training trajectory is cut into; every "
+                               "round(1 / val_fraction)-th is held out")
 
     def for_system(self, system: System, key: str = "data") -> DataConfig:
         """The record with the system's defaults filled in and every cross-key rule checked."""
@@ -61,7 +68,7 @@ class DataConfig(Record):
                 raise ConfigError(f"{key}.{name}: only for recorded systems (e.g. system=qube); "
                                   f"{system.name} is simulated")
         cfg = self._defaults(system, ("t_end", "n_train", "burn_in", "dt", "m", "n_test", "t_test"))
-        cfg._check_grid(key, cfg.n_train * (int(round(cfg.t_end / cfg.dt)) - int(round(cfg.burn_in / cfg.dt)) + 1),
+        cfg._check_grid(key, [int(round(cfg.t_end / cfg.dt)) - int(round(cfg.burn_in / cfg.dt)) + 1] * cfg.n_train,
                         f"grid points lie in [burn_in, t_end] ({cfg.n_train} trajectories)")
         if cfg.t_test <= cfg.burn_in:
             raise ConfigError(f"{key}.t_test: must exceed {key}.burn_in = {cfg.burn_in}, got {cfg.t_test}")
@@ -75,15 +82,30 @@ class DataConfig(Record):
                 values[name] = float(values[name])
         return replace(self, **values)
 
-    def _check_grid(self, key: str, n_grid: int, where: str) -> None:
+    def _check_grid(self, key: str, lengths: list[int], where: str, units: list[list[int]] | None = None) -> None:
+        """``lengths``: each training trajectory's samples after the burn-in; ``units``: the
+        sizes of the trajectories' units (``val_split=trajectories``; default: one each)."""
         if self.burn_in >= (self.t_end if self.t_end is not None else math.inf):
             raise ConfigError(f"{key}.burn_in: must be below {key}.t_end = {self.t_end}, got {self.burn_in}")
+        lengths = [max(v, 0) for v in lengths]
+        n_grid = sum(lengths)
         if self.m > n_grid:
             raise ConfigError(f"{key}.m: at most {n_grid} {where}, got {self.m}")
         n_val = int(round(self.val_fraction * self.m))
         if n_val < 1 or self.m - n_val < 1:
             raise ConfigError(f"{key}.val_fraction: must leave both splits non-empty (with {key}.m = "
                               f"{self.m}), got {self.val_fraction}")
+        if self.val_split == "instants":
+            return
+        units = units if units is not None else [[v] for v in lengths]
+        if self.val_split == "trajectories" and sum(len(u) for u in units) < 2:
+            raise ConfigError(f"{key}.val_split: trajectories needs at least two training trajectories "
+                              f"(or recordings), got one; use blocks")
+        held = validation_mask(self, units)
+        n_held = int(held.sum())
+        if n_val > n_held or self.m - n_val > len(held) - n_held:
+            raise ConfigError(f"{key}.m: {self.m} samples need {n_val} validation and {self.m - n_val} training "
+                              f"samples; val_split={self.val_split} holds out {n_held} of {len(held)}")
 
     def _for_recorded(self, system: RecordedSystem, key: str) -> DataConfig:
         """Recorded systems: the recordings set the test horizon (``n_test``, ``t_test`` stay
@@ -120,16 +142,97 @@ class DataConfig(Record):
         cfg = replace(cfg, **files)
         k_burn = int(round(cfg.burn_in / cfg.dt))
         if train_on == "model":
-            n_grid = cfg.n_train * (int(round(cfg.t_end / cfg.dt)) - k_burn + 1)
-            where = f"grid points lie in [burn_in, t_end] ({cfg.n_train} model trajectories)"
+            cfg._check_grid(key, [int(round(cfg.t_end / cfg.dt)) - k_burn + 1] * cfg.n_train,
+                            f"grid points lie in [burn_in, t_end] ({cfg.n_train} model trajectories)")
         else:
-            n_grid = sum(max(len(system.load_recording(i)[0]) - k_burn, 0) for i in files["train_files"])
-            where = "samples of the training recordings lie after the burn-in"
-        cfg._check_grid(key, n_grid, where)
-        shortest = min(len(system.load_recording(i)[0]) for i in files["test_files"])
+            runs = recording_runs(system, files["train_files"], k_burn)
+            cfg._check_grid(key, [len(r.t) - k_burn for r in runs],
+                            "samples of the training recordings lie after the burn-in", [r.units(k_burn) for r in runs])
+        shortest = min(len(r.t) for r in recording_runs(system, files["test_files"], k_burn))
         if shortest <= k_burn:
             raise ConfigError(f"{key}.burn_in: must be shorter than the test recordings, got {cfg.burn_in}")
         return cfg
+
+
+def validation_mask(cfg: DataConfig, units: list[list[int]]) -> np.ndarray:
+    """Which candidate samples ``val_split`` holds out for validation, over the training
+    trajectories' post-burn-in samples in order (``units``: per trajectory, the sizes of its
+    recordings or pieces, in time order). ``blocks``: each trajectory cut into ``val_blocks``
+    contiguous blocks, every ``round(1 / val_fraction)``-th held out (spread over the whole
+    horizon: a decaying recording's early and late parts both validate); ``trajectories``: the
+    last ``round(val_fraction * units)`` units (at least one) held out whole."""
+    sizes = [int(v) for u in units for v in u]
+    mask = np.zeros(sum(sizes), dtype=bool)
+    if cfg.val_split == "blocks":
+        every = max(int(round(1.0 / cfg.val_fraction)), 2)
+        start = 0
+        for u in units:
+            length = int(sum(u))
+            for b, block in enumerate(np.array_split(np.arange(start, start + length), cfg.val_blocks)):
+                if b % every == every - 1:
+                    mask[block] = True
+            start += length
+    elif cfg.val_split == "trajectories":
+        held = max(1, int(round(cfg.val_fraction * len(sizes))))
+        mask[sum(sizes[:len(sizes) - held]):] = True
+    return mask
+
+
+@dataclass(frozen=True)
+class RecordingRun:
+    """Consecutive samples of a recording: ``t (T,)`` from 0, ``x (T, n)``, and the recordings
+    (or pieces) it is made of, ``numbers``, with their sample counts ``sizes`` (a warm-up prefix
+    from the pieces before the first, if any, counted in none)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    numbers: tuple[int, ...]
+    sizes: tuple[int, ...]
+
+    def units(self, k_burn: int) -> list[int]:
+        """The recordings' (pieces') sample counts after the run's first ``k_burn`` samples."""
+        out, skip = [], k_burn - (len(self.t) - sum(self.sizes))
+        for size in self.sizes:
+            cut = min(max(skip, 0), size)
+            out.append(size - cut)
+            skip -= size
+        return out
+
+
+def recording_runs(system: RecordedSystem, numbers: list[int], k_burn: int) -> list[RecordingRun]:
+    """The trajectories that the recordings ``numbers`` make. Separate recordings: one each,
+    in the given order. The pieces of one continuous recording (``system.continuous``): each
+    maximal run of consecutive pieces is one signal, preceded by the ``k_burn`` samples before it
+    (the previous pieces' output warms the filters up, so scoring after the burn-in scores the
+    pieces themselves whole; a run from the first piece has no prefix and loses its burn-in)."""
+    if not system.continuous:
+        out = []
+        for i in numbers:
+            t, x = system.load_recording(i)
+            out.append(RecordingRun(t, x, (int(i),), (len(t),)))
+        return out
+    chosen = sorted(int(i) for i in numbers)
+    groups: list[list[int]] = []
+    for i in chosen:
+        if groups and i == groups[-1][-1] + 1:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    known = system.recording_numbers()
+    out = []
+    for group in groups:
+        pieces = [system.load_recording(i) for i in group]
+        before: list[tuple[np.ndarray, np.ndarray]] = []
+        need, prev = k_burn, group[0] - 1
+        while need > 0 and prev in known:
+            t_p, x_p = system.load_recording(prev)
+            before.insert(0, (t_p[-need:], x_p[-need:]))
+            need -= len(before[0][0])
+            prev -= 1
+        t = np.concatenate([p[0] for p in (*before, *pieces)])
+        x = np.concatenate([p[1] for p in (*before, *pieces)])
+        out.append(RecordingRun(t - t[0], x, tuple(group), tuple(len(p[0]) for p in pieces)))
+    return out
 
 
 @dataclass
@@ -194,10 +297,51 @@ def simulated_part(system: System, cfg: DataConfig, seed: int, part: str) -> np.
     (cached by :func:`bench.data.simulate.simulate`): ``train``, ``data.n_train`` trajectories over
     ``t_end``; ``test``, ``n_test`` over ``t_test``; ``val``, the filters' one validation
     trajectory over the test grid; each part from its own stream of initial states."""
+    if system.recorded:  # data.train_on=model: from where the hardware goes
+        return model_trajectories(system, cfg, seed)
     x0_stream, count, horizon = {"train": (STREAM_TRAIN_X0, cfg.n_train, cfg.t_end),
                                  "test": (STREAM_TEST_X0, cfg.n_test, cfg.t_test),
                                  "val": (STREAM_VAL_X0, 1, cfg.t_test)}[part]
     return simulate(system, system.sample_x0(stream(seed, x0_stream), count), time_grid(horizon, cfg.dt))
+
+
+REGION_MARGIN = 0.05  # a model trajectory may leave the recordings' box by this share of each range
+REGION_ROUNDS = 20  # rounds of candidates before giving up
+
+
+def model_trajectories(system: RecordedSystem, cfg: DataConfig, seed: int) -> np.ndarray:
+    """The identified model's training trajectories (``data.train_on=model``), ``(n_train, T, n)``
+    over ``t_end``, each from the recorded state at an instant drawn uniformly from the training
+    recordings, kept only if it stays in the box the training recordings cover (widened by
+    :data:`REGION_MARGIN` of each state's range): candidates are drawn ``n_train`` at a time and
+    kept in order. A box of initial states would pair states the hardware never combines (the
+    largest angle with the largest rate), with more energy than any recording, and the model's
+    own errors can carry a trajectory from a recorded state out of where the hardware goes."""
+    rec = np.concatenate([r.x for r in recording_runs(system, cfg.train_files, 0)])
+    lo, hi = rec.min(axis=0), rec.max(axis=0)
+    lo, hi = lo - REGION_MARGIN * (hi - lo), hi + REGION_MARGIN * (hi - lo)
+    rng, t = stream(seed, STREAM_TRAIN_X0), time_grid(cfg.t_end, cfg.dt)
+    kept: list[np.ndarray] = []
+    for _ in range(REGION_ROUNDS):
+        x = simulate(system, rec[rng.choice(len(rec), size=cfg.n_train, replace=False)], t)
+        inside = np.all((x >= lo) & (x <= hi), axis=(1, 2))
+        kept += list(x[inside])
+        if len(kept) >= cfg.n_train:
+            return np.stack(kept[:cfg.n_train])
+    raise ValueError(f"data.train_on=model: only {len(kept)} of {REGION_ROUNDS * cfg.n_train} model trajectories "
+                     f"over data.t_end = {cfg.t_end} stay where the training recordings go (shorten data.t_end)")
+
+
+def _wrap_like(x: np.ndarray, reference: np.ndarray, angles: tuple[int, ...]) -> np.ndarray:
+    """``x`` with its angle states moved by whole turns into [ref - pi, ref + pi), ``ref`` the
+    recordings' mean angle: model targets in the convention the recordings (and the wrapped
+    scoring) use."""
+    if not angles:
+        return x
+    x = x.copy()
+    idx = list(angles)
+    x[..., idx] = reference[idx] + np.mod(x[..., idx] - reference[idx] + np.pi, 2 * np.pi) - np.pi
+    return x
 
 
 def validation_trajectory(system: System, cfg: DataConfig, noise: float, seed: int,
@@ -211,16 +355,17 @@ def validation_trajectory(system: System, cfg: DataConfig, noise: float, seed: i
     :func:`bench.pipeline.metrics.evaluate` takes."""
     k_burn = int(round(cfg.burn_in / cfg.dt))
     if system.recorded:
-        t, x = _recordings(system, cfg.train_files)
+        t, x = _recordings(system, cfg.train_files, k_burn)
         return measure(system, x, noise, stream(seed, STREAM_VAL_NOISE)), x, k_burn, t
     x = simulated_part(system, cfg, seed, "val")
     y = measure(system, x, noise, stream(seed, STREAM_VAL_NOISE))
     return y, x, k_burn, time_grid(cfg.t_test, cfg.dt)
 
 
-def _recordings(system: RecordedSystem, numbers: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """Recordings cut to the shortest one's length: ``t (b, T)`` (each from 0) and ``x (b, T, n)``."""
-    loaded = [system.load_recording(i) for i in numbers]
+def _recordings(system: RecordedSystem, numbers: list[int], k_burn: int) -> tuple[np.ndarray, np.ndarray]:
+    """The recordings' trajectories (:func:`recording_runs`) cut to the shortest one's length:
+    ``t (b, T)`` (each from 0) and ``x (b, T, n)``."""
+    loaded = [(r.t, r.x) for r in recording_runs(system, numbers, k_burn)]
     T = min(len(t) for t, _ in loaded)
     return np.stack([t[:T] for t, _ in loaded]), np.stack([x[:T] for _, x in loaded])
 
@@ -240,7 +385,7 @@ def _make_dataset(
         _TRAINING_PARTS[key] = _training_part(system, kkl, cfg, noise, seed)
     train = _TRAINING_PARTS[key]
     if system.recorded:
-        t_test, x_test = _recordings(system, cfg.test_files)
+        t_test, x_test = _recordings(system, cfg.test_files, int(round(cfg.burn_in / cfg.dt)))
     else:
         t_test = time_grid(cfg.t_test, cfg.dt)
         x_test = simulated_part(system, cfg, seed, "test")
@@ -261,24 +406,34 @@ def _make_dataset(
 
 
 def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, seed: int) -> dict[str, Any]:
-    """The training and validation samples of a data set, with z_train_clean, eps and x_mean."""
+    """The training and validation samples of a data set, with z_train_clean, eps and x_mean
+    (the constant predictor: the training states' mean; on a recorded system the training
+    recordings', whatever the observer trains on, so every row scored on the recordings has one
+    yardstick)."""
     k_burn = int(round(cfg.burn_in / cfg.dt))
+    x_recorded = None
+    if system.recorded:
+        runs = recording_runs(system, cfg.train_files, k_burn)
+        x_recorded = np.concatenate([r.x[k_burn:] for r in runs])
     if system.recorded and cfg.train_on == "recordings":
-        # Each recording filtered on its own time stamps, then the post-burn-in samples of all
-        # of them concatenated: a draw of m among them is the simulated protocol's draw.
-        trajs = [system.load_recording(i) for i in cfg.train_files]
+        # Each recording (each run of consecutive pieces) filtered on its own time stamps, then the
+        # post-burn-in samples of all of them concatenated: a draw of m among them is the simulated
+        # protocol's draw.
         rng_noise = stream(seed, STREAM_TRAIN_NOISE)
         parts = []
-        for t_i, x_i in trajs:
-            y_clean_i = system.h(x_i)
-            y_i = measure(system, x_i, noise, rng_noise)
-            z_i = kkl.filter(y_i, t=t_i)
-            zc_i = kkl.filter(y_clean_i, t=t_i) if noise > 0 else z_i
-            za_i = kkl.filter(y_clean_i, z0=zc_i[-1], t=t_i)
-            parts.append((x_i[k_burn:], z_i[k_burn:], zc_i[k_burn:], za_i[k_burn:]))
+        for r in runs:
+            y_clean_i = system.h(r.x)
+            y_i = measure(system, r.x, noise, rng_noise)
+            z_i = kkl.filter(y_i, t=r.t)
+            zc_i = kkl.filter(y_clean_i, t=r.t) if noise > 0 else z_i
+            za_i = kkl.filter(y_clean_i, z0=zc_i[-1], t=r.t)
+            parts.append((r.x[k_burn:], z_i[k_burn:], zc_i[k_burn:], za_i[k_burn:]))
         x_s, z_s, zc_s, za_s = (np.concatenate([p[j] for p in parts]) for j in range(4))
+        units = [r.units(k_burn) for r in runs]
     else:
         x = simulated_part(system, cfg, seed, "train")  # (k, T, n)
+        if x_recorded is not None:
+            x = _wrap_like(x, x_recorded.mean(axis=0), tuple(system.angle_states))
         y_clean = system.h(x)
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
         z = kkl.filter(y)
@@ -287,14 +442,22 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         # The (trajectory, grid point) pairs after the burn-in, trajectory-major: with one
         # trajectory a draw among them is the paper's protocol, draw for draw.
         x_s, z_s, zc_s, za_s = (a[:, k_burn:].reshape(-1, a.shape[-1]) for a in (x, z, z_clean, z_apart))
+        units = [[x.shape[1] - k_burn]] * x.shape[0]
 
     if cfg.m > len(x_s):
         raise ValueError(f"data.m: {cfg.m} exceeds the {len(x_s)} samples after burn-in")
     rng = stream(seed, STREAM_SAMPLE)
-    flat = rng.choice(len(x_s), size=cfg.m, replace=False)
-    perm = rng.permutation(cfg.m)
     n_val = int(round(cfg.val_fraction * cfg.m))
-    train, val = flat[perm[n_val:]], flat[perm[:n_val]]
+    if cfg.val_split == "instants":  # the paper's: m instants, then a random split of them
+        flat = rng.choice(len(x_s), size=cfg.m, replace=False)
+        perm = rng.permutation(cfg.m)
+        train, val = flat[perm[n_val:]], flat[perm[:n_val]]
+    else:  # held-out blocks or trajectories: each side drawn from its own candidates
+        held = validation_mask(cfg, units)
+        pool_train, pool_val = np.flatnonzero(~held), np.flatnonzero(held)
+        train = pool_train[rng.choice(len(pool_train), size=cfg.m - n_val, replace=False)]
+        val = pool_val[rng.choice(len(pool_val), size=n_val, replace=False)]
+        flat = np.concatenate([train, val])
     return dict(
         z_train=z_s[train],
         x_train=x_s[train],
@@ -302,5 +465,5 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         x_val=x_s[val],
         z_train_clean=zc_s[train],
         eps=float(np.linalg.norm(za_s[flat] - zc_s[flat], axis=1).max()),
-        x_mean=x_s.mean(axis=0),
+        x_mean=(x_s if x_recorded is None else x_recorded).mean(axis=0),
     )

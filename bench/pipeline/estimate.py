@@ -7,8 +7,8 @@ need not be uniform (the filter holds each sample exactly over its own step, the
 predict over it). OUT has ``time`` and one column per state, named as the system names them; a
 recorded system's columns are read and written in its device's convention (qube: alpha 0
 upright, as in its recordings). If INPUT also holds the state columns, the RMSE of each state
-after the run's burn-in (``data.burn_in / data.dt`` samples) is printed, angles as wrapped
-differences. Unknown columns are ignored; a missing, duplicated or boolean column, values or
+after a burn-in (``--burn-in`` seconds; default the run's ``data.burn_in``) is printed, angles
+as wrapped differences. Unknown columns are ignored; a missing, duplicated or boolean column, values or
 time stamps that are not finite (or time that does not increase), an empty or unreadable file,
 an observer whose shapes do not fit the run's system and a directory that is not a run stop with
 one line naming the problem and exit code 2. Estimates that are not finite, or beyond the
@@ -184,6 +184,8 @@ docs: docs/estimate.md""")
     parser.add_argument("--out", help="where to write the estimates (default: INPUT's name + .estimate.csv)")
     parser.add_argument("--searchpath", action="append", default=[], metavar="DIR",
                         help="a config folder of your own systems or methods (as hydra.searchpath; repeatable)")
+    parser.add_argument("--burn-in", type=float, metavar="SECONDS",
+                        help="time not scored at the start (default: the run's data.burn_in)")
     parser.add_argument("--allow-nonfinite", action="store_true",
                         help="write estimates even where they are not finite (the output says how many)")
     args = parser.parse_args(argv)
@@ -194,6 +196,8 @@ docs: docs/estimate.md""")
             raise EstimateError(f"--out {out}: a folder; give a file name")
         if not out.parent.is_dir():
             raise EstimateError(f"--out {out}: its folder {out.parent} does not exist")
+        if args.burn_in is not None and not (np.isfinite(args.burn_in) and args.burn_in >= 0):
+            raise EstimateError(f"--burn-in: must be a finite number of seconds >= 0, got {args.burn_in}")
         spec, observer = load_run(run_dir, args.searchpath)
         system = spec.system
         outputs = system.output_names()
@@ -221,14 +225,17 @@ docs: docs/estimate.md""")
         written = system.to_recording(written)
     pd.DataFrame({"time": t, **written}).to_csv(out, index=False)
     print(f"wrote {out} ({len(t)} steps" + (f"; {bad} of them not finite or beyond {BLOW_UP:g})" if bad else ")"))
-    if all(name in columns for name in names):
-        k = int(round(spec.data.burn_in / spec.data.dt))
+    burn_in = spec.data.burn_in if args.burn_in is None else args.burn_in
+    k = int(np.searchsorted(t - t[0], burn_in - 1e-9))  # the first sample at or after the burn-in
+    if all(name in columns for name in names) and k >= len(t):
+        print(f"no RMSE: the recording ({t[-1] - t[0]:g} s) is not longer than the burn-in of {burn_in:g}")
+    elif all(name in columns for name in names):
         err = system.state_error(x_hat[k:], np.stack([columns[n] for n in names], axis=-1)[k:])
         with np.errstate(all="ignore"):  # --allow-nonfinite: inf, said above
             per_state = np.sqrt(np.mean(err ** 2, axis=0))
             total = float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
         print(" ".join(f"rmse_{n}={v:.6g}" for n, v in zip(names, per_state)) + f" test_rmse={total:.6g} "
-              f"(after the burn-in of {spec.data.burn_in:g})")
+              f"(after the burn-in of {burn_in:g})")
     return 0
 
 

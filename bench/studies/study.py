@@ -155,21 +155,23 @@ def merge_into(out_dir: Path, new: pd.DataFrame, experiments: list[str], overwri
 def run_study(name: str, description: str, experiments: list[str], tags: list[str], sort_by: list[str],
               draw: Callable[[pd.DataFrame, Path], object],
               report: Callable[[Path, pd.DataFrame, dict[str, float]], object],
-              argv: list[str] | None = None) -> int:
+              argv: list[str] | None = None, folder: str | None = None) -> int:
     """The command line of a study beside the paper's (``python -m bench.NAME``, e.g. qube,
-    designs): run ``experiments`` into ``outputs/NAME`` (``--work-dir``), keep the rows tagged
-    ``tags`` in ``results/NAME/runs.csv`` (``--results-dir``), ``draw(ok_rows, out_dir)`` the
+    designs): run ``experiments`` into ``outputs/FOLDER`` (``--work-dir``; FOLDER is NAME unless
+    given), keep the rows tagged ``tags`` in ``results/FOLDER/runs.csv`` (``--results-dir``),
+    ``draw(ok_rows, out_dir)`` the
     figures and ``report(out_dir, rows, timings)`` REPORT.md; a rerun that skips every run keeps
     the old timings. Exit code 2 on a bad input, 1 if a row failed."""
+    folder = folder or name
     parser = command_parser(f"python -m bench.{name}", description, f"""examples:
-  python -m bench.{name}                      # results/{name}/, work in outputs/{name}/
-  python -m bench.{name} --skip-runs          # only collect, plot and report from outputs/{name}/
+  python -m bench.{name}                      # results/{folder}/, work in outputs/{folder}/
+  python -m bench.{name} --skip-runs          # only collect, plot and report from outputs/{folder}/
   python -m bench.{name} --results-dir /tmp/{name} --work-dir /tmp/{name}-work train.epochs=10
 
 Changed settings write into a folder holding a table only with --overwrite.
 docs: docs/studies/{name}.md""")
-    parser.add_argument("--results-dir", default=str(Path("results") / name))
-    parser.add_argument("--work-dir", default=str(Path("outputs") / name))
+    parser.add_argument("--results-dir", default=str(Path("results") / folder))
+    parser.add_argument("--work-dir", default=str(Path("outputs") / folder))
     parser.add_argument("--skip-runs", action="store_true", help="only collect, plot and report")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace the table in --results-dir even by a partial run or one with fewer rows")

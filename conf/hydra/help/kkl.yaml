@@ -16,10 +16,10 @@ template: |-
   ${hydra.help.header}
 
   Config groups (GROUP=OPTION):
-    system=      lorenz (default), vanderpol, duffing, rossler, qube (recorded hardware)
+    system=      lorenz (default), vanderpol, duffing, rossler, qube, double_pendulum (recorded hardware)
     method=      wm (default), mlp, pon, sn, orth, aol, ekf, ukf
     train=       adam (default), paper (the paper's SGD)
-    +experiment= fig1, fig2, fig3, fig4 (the paper's figures), qube, designs, smoke
+    +experiment= fig1, fig2, fig3, fig4 (the paper's figures), qube, pendulum, designs, smoke
     (your own systems and methods: hydra.searchpath=[file://PATH/conf])
 
   Common keys (KEY=VALUE):

@@ -1,0 +1,375 @@
+"""``python -m bench.pendulum``: the experimental double pendulum study, from scratch.
+
+Runs ``conf/experiment/pendulum.yaml`` (wm over gamma, trained on pieces 1-20 of the recording
+and on the identified model), ``pendulum_nets.yaml`` (mlp and every Lipschitz design),
+``pendulum_model.yaml`` (mlp on the model), ``pendulum_kalman.yaml`` (ekf, ukf through the model),
+all tested on pieces 21-26, and ``pendulum_energy.yaml`` (mlp and wm on an interleaved split,
+one test piece per energy level), and writes under ``results/double_pendulum/``: ``runs.csv``,
+``fig_test_piece`` (measured and estimated states on a test piece), ``fig_ratio_per_state``
+(each method's error ratio per state), ``fig_gamma`` (wm's error against gamma),
+``fig_energy`` (each test piece's error against its mechanical energy), ``timings.csv`` and
+``REPORT.md``.
+
+"Best" is chosen without the test pieces: the lowest mean validation loss (held-out time blocks of
+the training pieces). Every ratio divides a test RMSE by the constant predictor's (the training
+pieces' mean state), whatever the observer was trained on.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy import stats  # noqa: E402
+
+from bench.studies.plot import band, save_figure  # noqa: E402
+from bench.studies.stats import paired  # noqa: E402
+from bench.studies.study import run_study  # noqa: E402
+
+EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy"]
+STATES = ("phi1", "phi2", "dphi1", "dphi2")
+ESTIMATED = STATES[1:]  # phi1 is the output
+TARGETS = {"phi2": 0.6, "dphi1": 0.35, "dphi2": 0.5}  # the ratios the best learned observer must reach
+TEST_PIECE = 23  # drawn in fig_test_piece
+KALMAN = ("ekf", "ukf")
+
+
+def main_split(ok: pd.DataFrame) -> pd.DataFrame:
+    return ok[ok.experiment == "pendulum"]
+
+
+def ratios(d: pd.DataFrame) -> pd.DataFrame:
+    """Each row's per-state ratio of test RMSE to the constant predictor's."""
+    return pd.DataFrame({s: d[f"rmse_{s}"] / d[f"trivial_rmse_{s}"] for s in STATES})
+
+
+def best_gamma(ok: pd.DataFrame, train_on: str) -> float | None:
+    """The gamma of the main split's wm runs trained on ``train_on`` with the lowest mean val_mse."""
+    wm = main_split(ok)
+    wm = wm[(wm.method == "wm") & (wm["data.train_on"] == train_on)]
+    return None if wm.empty else float(wm.groupby("gamma").val_mse.mean().idxmin())
+
+
+def configurations(ok: pd.DataFrame) -> list[tuple[str, str, pd.DataFrame]]:
+    """The main split's (label, trained on, rows): every method per training source, wm at its
+    best gamma by validation."""
+    out = []
+    for (method, train_on), d in main_split(ok).groupby(["method", "data.train_on"], dropna=False):
+        label = method
+        if method == "wm":
+            gamma = best_gamma(ok, train_on)
+            d, label = d[d.gamma == gamma], f"wm (gamma={gamma:g})"
+        out.append((label, "model (filter)" if method in KALMAN else train_on, d))
+    return out
+
+
+def summary(ok: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for label, train_on, d in configurations(ok):
+        r = ratios(d)
+        row = {"method": label, "trained on": train_on, "runs": len(d), "val_mse": d.val_mse.mean(),
+               "lip": d.lip_sdp.mean() if d.lip_sdp.notna().any() else np.nan}
+        for s in STATES:
+            row[s], row[f"{s}_sd"], row[f"{s}_ratio"] = d[f"rmse_{s}"].mean(), d[f"rmse_{s}"].std(ddof=0), r[s].mean()
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def best_learned(table: pd.DataFrame) -> pd.Series:
+    """The learned observer (trained on the recording) of lowest mean validation loss."""
+    learned = table[table["trained on"] == "recordings"]
+    return learned.loc[learned.val_mse.idxmin()]
+
+
+# --- scoring piece by piece (the energy question) ---------------------------------------------
+def per_piece(run_dir: Path, pieces: list[int], train_pieces: list[int]) -> pd.DataFrame:
+    """A run's observer on each of ``pieces`` (warmed up on the burn-in before it, as in the
+    runs): per piece, each state's RMSE ratio to the constant predictor of ``train_pieces``, and
+    the piece's mean mechanical energy."""
+    from bench.data.datasets import recording_runs
+    from bench.pipeline.estimate import load_run
+
+    spec, observer = load_run(run_dir)
+    system = spec.system
+    k = int(round(spec.data.burn_in / spec.data.dt))
+    x_mean = np.concatenate([r.x[k:] for r in recording_runs(system, train_pieces, k)]).mean(axis=0)
+    runs = recording_runs(system, pieces, k)
+    T = min(len(r.t) for r in runs)
+    t = np.stack([r.t[:T] for r in runs])
+    x = np.stack([r.x[:T] for r in runs])
+    x_hat = observer.estimate(t, system.h(x))
+    rows = []
+    for i, r in enumerate(runs):
+        err = system.state_error(x_hat[i, k:], x[i, k:])
+        triv = system.state_error(np.broadcast_to(x_mean, x[i, k:].shape), x[i, k:])
+        rmse, base = np.sqrt(np.mean(err ** 2, axis=0)), np.sqrt(np.mean(triv ** 2, axis=0))
+        rows.append({"piece": r.numbers[0], "energy": float(system.energy(x[i, k:]).mean()),
+                     **{s: float(v / b) for s, v, b in zip(STATES, rmse, base)}})
+    return pd.DataFrame(rows)
+
+
+def energy_table(ok: pd.DataFrame) -> pd.DataFrame:
+    """Per test piece of the energy split: the ratios of mlp and wm (each seed) and of the EKF
+    trained for the main split (it learns nothing from the pieces: only its initial guess is the
+    training pieces' mean)."""
+    e = ok[ok.experiment == "pendulum_energy"]
+    frames = []
+    for _, row in e.iterrows():
+        d = per_piece(Path(row.run_dir), list(row["data.test_files"]), list(row["data.train_files"]))
+        frames.append(d.assign(method=row.method, seed=row.seed))
+    ekf = main_split(ok)[main_split(ok).method == "ekf"]
+    if len(e) and len(ekf):
+        pieces = list(e["data.test_files"].iloc[0])
+        d = per_piece(Path(ekf.run_dir.iloc[0]), pieces, list(ekf["data.train_files"].iloc[0]))
+        frames.append(d.assign(method="ekf", seed=0))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def energy_trend(table: pd.DataFrame, method: str) -> tuple[float, float]:
+    """Spearman's rank correlation (and its p-value) between a piece's energy and the method's
+    mean ratio over the estimated states, over the test pieces (means over seeds)."""
+    d = table[table.method == method].groupby("piece")[[*ESTIMATED, "energy"]].mean()
+    if len(d) < 3:
+        return float("nan"), float("nan")
+    rho, p = stats.spearmanr(d.energy, d[list(ESTIMATED)].mean(axis=1))
+    return float(rho), float(p)
+
+
+def validation_agreement(ok: pd.DataFrame, train_on: str) -> tuple[float, int]:
+    """Spearman's rank correlation across gamma between wm's mean validation and test loss."""
+    wm = main_split(ok)
+    wm = wm[(wm.method == "wm") & (wm["data.train_on"] == train_on)]
+    g = wm.groupby("gamma")[["val_mse", "test_mse"]].mean()
+    if len(g) < 3:
+        return float("nan"), len(g)
+    return float(stats.spearmanr(g.val_mse, g.test_mse)[0]), len(g)
+
+
+# --- figures -----------------------------------------------------------------------------------
+def fig_test_piece(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
+    """Measured and estimated phi2, dphi1, dphi2 over a test piece (seed 0's runs)."""
+    from bench.data.datasets import recording_runs
+    from bench.pipeline.estimate import load_run
+
+    picks = []
+    m = main_split(ok)
+    gamma = best_gamma(ok, "recordings")
+    for label, sel in ((f"wm (gamma={gamma:g})", (m.method == "wm") & (m.gamma == gamma)),
+                       ("mlp", m.method == "mlp"), ("ekf", m.method == "ekf")):
+        d = m[sel & (m.seed == 0) & (m["data.train_on"] == "recordings")]
+        if len(d):
+            picks.append((label, Path(d.run_dir.iloc[0])))
+    fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), sharex=True)
+    drawn = False
+    for label, run_dir in picks:
+        spec, observer = load_run(run_dir)
+        k = int(round(spec.data.burn_in / spec.data.dt))
+        run, = recording_runs(spec.system, [TEST_PIECE], k)
+        x_hat = observer.estimate(run.t[None], spec.system.h(run.x)[None])[0]
+        t = run.t - run.t[k]
+        if not drawn:
+            for ax, i in zip(axes, (1, 2, 3)):
+                ax.plot(t[k:], run.x[k:, i], "k", lw=1.4, label="measured")
+            drawn = True
+        for ax, i in zip(axes, (1, 2, 3)):
+            ax.plot(t[k:], x_hat[k:, i], lw=0.9, label=label)
+    for ax, name in zip(axes, ("phi2 [rad]", "dphi1 [rad/s]", "dphi2 [rad/s]")):
+        ax.set(ylabel=name)
+    axes[0].set(title=f"test piece {TEST_PIECE}: the outer arm and both rates from the inner angle phi1 alone")
+    axes[-1].set(xlabel="time into the piece [s]")
+    axes[0].legend(fontsize=8, ncol=4)
+    return save_figure(fig, out_dir, "fig_test_piece")
+
+
+def fig_ratio_per_state(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
+    table = summary(ok)
+    labels = [f"{r['method']}\n({r['trained on']})" for _, r in table.iterrows()]
+    fig, ax = plt.subplots(figsize=(max(8, 0.9 * len(table)), 4))
+    width = 0.27
+    pos = np.arange(len(table))
+    for j, s in enumerate(ESTIMATED):
+        ax.bar(pos + (j - 1) * width, table[f"{s}_ratio"], width, label=s)
+    for s, v in TARGETS.items():
+        ax.axhline(v, lw=0.6, ls=":", color=f"C{ESTIMATED.index(s)}")
+    ax.set(yscale="log", ylabel="test RMSE / constant predictor's", xticks=pos,
+           title="double pendulum, test pieces 21-26: each method's error ratio per state (dotted: the targets)")
+    ax.set_xticklabels(labels, fontsize=7)
+    ax.legend(fontsize=8)
+    return save_figure(fig, out_dir, "fig_ratio_per_state")
+
+
+def fig_gamma(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
+    m = main_split(ok)
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.6))
+    for ax, s in zip(axes, ESTIMATED):
+        for train_on, style in (("recordings", "-"), ("model", "--")):
+            wm = m[(m.method == "wm") & (m["data.train_on"] == train_on)]
+            if len(wm):
+                band(ax, wm.assign(ratio=wm[f"rmse_{s}"] / wm[f"trivial_rmse_{s}"]), "gamma", "ratio", ls=style,
+                     label=f"wm, trained on {train_on}")
+        for method, color in (("mlp", "C2"), ("ekf", "C4")):
+            d = m[(m.method == method) & (m["data.train_on"] == "recordings")]
+            if len(d):
+                ax.axhline((d[f"rmse_{s}"] / d[f"trivial_rmse_{s}"]).mean(), color=color, ls=":", label=method)
+        ax.set(xscale="log", yscale="log", xlabel="prior bound gamma", title=f"{s}: test RMSE / constant predictor's")
+    axes[0].legend(fontsize=7)
+    fig.suptitle("double pendulum, test pieces 21-26 (5 seeds: mean, min-max band)")
+    return save_figure(fig, out_dir, "fig_gamma")
+
+
+def fig_energy(energy: pd.DataFrame, out_dir: Path) -> list[Path]:
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.6))
+    for ax, s in zip(axes, ESTIMATED):
+        for method, d in energy.groupby("method"):
+            g = d.groupby("piece")[[s, "energy"]].mean()
+            ax.plot(g.energy, g[s], marker="o", label=method)
+        ax.set(xscale="log", yscale="log", xlabel="piece's mean energy [J]", title=f"{s}: RMSE / constant predictor's")
+    axes[0].legend(fontsize=8)
+    fig.suptitle("double pendulum, energy split: test pieces 5, 10, 15, 20, 25 (mean over seeds)")
+    return save_figure(fig, out_dir, "fig_energy")
+
+
+def draw(ok: pd.DataFrame, out_dir: Path) -> None:
+    fig_test_piece(ok, out_dir)
+    fig_ratio_per_state(ok, out_dir)
+    fig_gamma(ok, out_dir)
+    energy = energy_table(ok)
+    if len(energy):
+        fig_energy(energy, out_dir)
+        energy.round(6).to_csv(out_dir / "energy.csv", index=False)
+
+
+# --- the report ---------------------------------------------------------------------------------
+def _cell(r: pd.Series, s: str) -> str:
+    return f"{r[s]:.3g} ± {r[s + '_sd']:.2g} ({r[s + '_ratio']:.2f})"
+
+
+def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> None:
+    ok = df[df.status == "ok"]
+    failed = df[df.status != "ok"]
+    table = summary(ok)
+    m = main_split(ok)
+    lines = ["# The experimental double pendulum: observers on a chaotic recording", "",
+             "Written by `python -m bench.pendulum` from `runs.csv`. One free-swing recording at 1 kHz "
+             "(Kaheman et al. 2022), 26 consecutive pieces of 2.667 s; output y = phi1 (the inner "
+             "encoder); training pieces 1-20, test pieces 21-26, run as one signal (the filters warm up "
+             "on the 0.5 s before the first test piece, so the test pieces are scored whole). Mean over "
+             "seeds (spread: standard deviation); ratio = RMSE / the constant predictor's (the training "
+             "pieces' mean state), the same yardstick for every row, whatever it was trained on. wm is "
+             "shown at its gamma of lowest mean validation loss; validation samples are held-out time "
+             "blocks of the training pieces (`data.val_split=blocks`), never the test pieces. The networks "
+             "see standardized filter states and learn standardized states (`method.scale_inputs`, "
+             "`method.scale_states`: this system's defaults), so gamma bounds the standardized map; "
+             "`lip` is the certified constant (LipSDP) of the saved network in physical units.", "",
+             f"Rows: {len(df)} ({len(failed)} failed).", "",
+             "| method | trained on | runs | val_mse | lip | " + " | ".join(f"RMSE {s} (ratio)" for s in STATES) + " |",
+             "|---|---|---|---|---|" + "---|" * len(STATES)]
+    for _, r in table.iterrows():
+        lip = f"{r['lip']:.3g}" if np.isfinite(r["lip"]) else "-"
+        lines.append(f"| {r['method']} | {r['trained on']} | {r['runs']} | {r['val_mse']:.3g} | {lip} | "
+                     + " | ".join(_cell(r, s) for s in STATES) + " |")
+    triv = {s: m[f"trivial_rmse_{s}"].iloc[0] for s in STATES} if len(m) else {}
+    lines += ["", "Constant predictor on the test pieces: " + ", ".join(f"{s} {v:.3g}" for s, v in triv.items()) + "."]
+
+    best = best_learned(table)
+    lines += ["", "## The target: the best learned observer by validation", "",
+              f"Of the observers trained on the recording, **{best['method']}** has the lowest mean validation "
+              f"loss ({best['val_mse']:.3g}). Its test ratios against the targets:", ""]
+    for s, target in TARGETS.items():
+        v = best[f"{s}_ratio"]
+        lines.append(f"- {s}: {v:.2f} (target {target}): {'reached' if v <= target else 'not reached'}")
+
+    kal = table[table["trained on"] == "model (filter)"]
+    learned = table[table["trained on"] == "recordings"]
+    lines += ["", "## How close do learned observers come to a filter with an excellent model?", ""]
+    if len(kal) and len(learned):
+        ek = kal.iloc[kal[[f"{s}_ratio" for s in ESTIMATED]].mean(axis=1).argmin()]
+        lines.append(f"The identified model tracks the recording within 0.014 rad over 1 s (the system's model "
+                     f"check), and the best model-based filter, {ek['method']}, reaches ratios "
+                     + ", ".join(f"{s} {ek[s + '_ratio']:.3f}" for s in ESTIMATED) + ". The best learned "
+                     f"observer by validation ({best['method']}) reaches "
+                     + ", ".join(f"{s} {best[s + '_ratio']:.2f}" for s in ESTIMATED) + ": "
+                     + ", ".join(f"{best[s + '_ratio'] / ek[s + '_ratio']:.0f}x" for s in ESTIMATED)
+                     + " the filter's error. The learned observers know neither the model nor the noise; "
+                     "the filters know the model, with q and r_floor chosen on the training pieces' validation "
+                     "loss (`method_defaults` of the system).")
+
+    lines += ["", "## Does learning on the model transfer to the hardware?", ""]
+    pairs = []
+    for method in ("wm", "mlp"):
+        rec = [r for _, r in table.iterrows() if r["method"].startswith(method) and r["trained on"] == "recordings"]
+        mod = [r for _, r in table.iterrows() if r["method"].startswith(method) and r["trained on"] == "model"]
+        if rec and mod:
+            pairs.append((rec[0], mod[0]))
+    for rec, mod in pairs:
+        lines.append(f"- {mod['method']} trained on the model: ratios "
+                     + ", ".join(f"{s} {mod[s + '_ratio']:.2f}" for s in ESTIMATED)
+                     + f"; {rec['method']} trained on the recording: "
+                     + ", ".join(f"{s} {rec[s + '_ratio']:.2f}" for s in ESTIMATED) + ".")
+    lines.append("The model's training trajectories start from recorded states at instants drawn from the training "
+                 "pieces (20 trajectories of 3 s), so they carry the energies the hardware had.")
+
+    lines += ["", "## Does the Lipschitz bound matter on a chaotic real system?", "",
+              "| gamma | " + " | ".join(f"{s} ratio (recordings)" for s in ESTIMATED) + " | val_mse | lip | "
+              + " | ".join(f"{s} ratio (model)" for s in ESTIMATED) + " |", "|---|" + "---|" * (2 * len(ESTIMATED) + 2)]
+    wm = m[m.method == "wm"]
+    for g, d in wm.groupby("gamma"):
+        rec, mod = d[d["data.train_on"] == "recordings"], d[d["data.train_on"] == "model"]
+        rr, rm = ratios(rec).mean(), ratios(mod).mean()
+        lines.append(f"| {g:g} | " + " | ".join(f"{rr[s]:.2f}" for s in ESTIMATED)
+                     + f" | {rec.val_mse.mean():.3g} | {rec.lip_sdp.mean():.3g} | "
+                     + " | ".join(f"{rm[s]:.2f}" for s in ESTIMATED) + " |")
+    mlp = m[(m.method == "mlp") & (m["data.train_on"] == "recordings")]
+    g_best = best_gamma(ok, "recordings")
+    if len(mlp) and g_best is not None:
+        wm_best = wm[(wm.gamma == g_best) & (wm["data.train_on"] == "recordings")]
+        mean, se, verdict = paired(wm_best.set_index("seed").test_mse, mlp.set_index("seed").test_mse)
+        lines += ["", f"Paired over seeds, wm at gamma = {g_best:g} against the unconstrained mlp: test loss "
+                  f"difference {mean:.3g} ± {se:.2g} (standard error): **{verdict}** (paired t-test, 5 %). The mlp's "
+                  f"certified constant is {mlp.lip_sdp.mean():.3g}, wm's {wm_best.lip_sdp.mean():.3g}."]
+    for train_on in ("recordings", "model"):
+        rho, n = validation_agreement(ok, train_on)
+        lines.append(f"- Validation against test (wm trained on the {train_on}): Spearman's rank correlation across "
+                     f"the {n} gammas between mean val_mse and mean test_mse: {rho:.2f} (held-out time blocks).")
+
+    energy_path = out_dir / "energy.csv"
+    lines += ["", "## Is the error larger on low- or high-energy pieces?", ""]
+    if energy_path.exists():
+        energy = pd.read_csv(energy_path)
+        lines += ["The energy split trains on 21 pieces and tests on pieces 5, 10, 15, 20 and 25 (the recording "
+                  "loses energy to friction: their mean mechanical energies fall from "
+                  f"{energy.energy.max():.3f} J to {energy.energy.min():.3f} J). Each piece is scored on its own "
+                  "(warmed up on the 0.5 s before it); ratio = RMSE / the constant predictor's on that piece, "
+                  "mean over the estimated states phi2, dphi1, dphi2 and the seeds:", "",
+                  "| piece | energy [J] | " + " | ".join(sorted(energy.method.unique())) + " |",
+                  "|---|---|" + "---|" * energy.method.nunique()]
+        mean_ratio = energy.assign(ratio=energy[list(ESTIMATED)].mean(axis=1))
+        pivot = mean_ratio.pivot_table(index="piece", columns="method", values="ratio")
+        e_of = mean_ratio.groupby("piece").energy.mean()
+        for piece, r in pivot.iterrows():
+            lines.append(f"| {piece} | {e_of[piece]:.3f} | " + " | ".join(f"{v:.2f}" for v in r.values) + " |")
+        lines.append("")
+        for method in sorted(energy.method.unique()):
+            rho, p = energy_trend(energy, method)
+            trend = "larger on high-energy pieces" if rho > 0 else "larger on low-energy pieces"
+            lines.append(f"- {method}: Spearman's rank correlation between a piece's energy and its mean ratio "
+                         f"{rho:.2f} (p = {p:.2g}, 5 pieces): the relative error is {trend}.")
+    lines += ["", "## Cost", "", "Each sweep's seconds and the study's total.", "", "| part | seconds |", "|---|---|"]
+    lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]
+    (out_dir / "REPORT.md").write_text("\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_study("pendulum", __doc__.splitlines()[0], EXPERIMENTS, ["pendulum", "pendulum_energy"],
+                     ["experiment", "method", "data.train_on", "gamma", "seed"], draw, write_report, argv,
+                     folder="double_pendulum")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
