@@ -43,6 +43,7 @@ nav:
       - Reversed Duffing: systems/duffing.md
       - Rössler: systems/rossler.md
       - The Qube recordings: systems/qube.md
+      - The double pendulum recording: systems/double_pendulum.md
   - Methods:
       - Overview: methods/index.md
       - Wang–Manchester (wm): methods/wm.md
@@ -61,6 +62,8 @@ nav:
       - "The paper's REPORT": results/paper/REPORT.md
       - The Qube hardware: studies/qube.md
       - "The Qube REPORT": results/qube/REPORT.md
+      - The double pendulum: studies/pendulum.md
+      - "The double pendulum REPORT": results/double_pendulum/REPORT.md
       - The Lipschitz designs: studies/designs.md
       - "The designs REPORT": results/designs/REPORT.md
   - Extending: extending.md

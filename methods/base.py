@@ -54,6 +54,7 @@ class BuildContext:
     seed: int
     train: TrainConfig
     test_noise: float
+    noise: float = 0.0  # the training data's
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,9 +75,9 @@ class MethodConfig(Record):
     def check_system(self, system: System, key: str) -> None:
         """Checks against the run's system (a :class:`ConfigError` naming the key); default: none."""
 
-    def for_run(self, system: System, test_noise: float) -> MethodConfig:
-        """The record with the keys left to the run filled in (the Kalman filters' tuned q);
-        default: itself."""
+    def for_run(self, system: System, test_noise: float, noise: float = 0.0) -> MethodConfig:
+        """The record with the keys left to the run filled in (the Kalman filters' tuned q), given
+        the run's test and training noise levels; default: itself."""
         return self
 
 

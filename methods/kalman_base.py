@@ -2,10 +2,13 @@
 
 Settings (``method.*``): ``q`` (process noise Q = q I per step; the true model has none, a
 little keeps the filter from over-trusting its linearization), ``p0`` (P0 = p0 diag(var x) of the
-training trajectory), ``r_floor`` (R = max(sigma_test^2, r_floor): the filter knows the test
-environment's noise level), ``n_sub`` (RK4 sub-steps per dt) and ``model`` (model parameters the
-filter uses instead of the true ones, e.g. ``{rho: 20}``, to test a wrong model). The initial
-guess is the attractor's mean (the training trajectory's, after burn-in).
+training trajectory), ``r_floor`` (R = max(sigma^2, r_floor)), ``noise_from`` (which sigma the
+filter is told: ``test``, the test environment's, with q tuned for it, the suite's reference
+lines as the paper's figures draw them; or ``train``, the training data's, with q tuned for that,
+told no more than the learned observers are), ``n_sub`` (RK4 sub-steps per dt) and ``model``
+(model parameters the filter uses instead of the true ones, e.g. ``{rho: 20}``, to test a wrong
+model). Either way a filter knows the model's equations. The initial guess is the attractor's
+mean (the training trajectory's, after burn-in).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import hashlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import yaml
@@ -36,7 +39,10 @@ class KalmanConfig(MethodConfig):
     q: float | None = nonneg(None, "process noise Q = q I per step (null: the tuned table's, "
                              "conf/tuning/kalman.yaml, else fallback_q)")
     p0: float = positive(1.0, "P0 = p0 diag(var x) of the training trajectory")
-    r_floor: float = positive(1e-6, "R = max(test_noise^2, r_floor)")
+    r_floor: float = positive(1e-6, "R = max(sigma^2, r_floor), sigma the noise level noise_from names")
+    noise_from: Literal["test", "train"] = setting(
+        "test", doc="the noise level the filter is told (R, and the tuned q): the test environment's, or the "
+        "training data's (as the learned observers)")
     n_sub: int = at_least(1, 1, "RK4 sub-steps per dt")
     model: dict[str, float] = setting({}, doc="model parameters the filter uses instead of the true ones")
 
@@ -49,14 +55,15 @@ class KalmanConfig(MethodConfig):
 
     fallback_q: ClassVar[float] = 1e-3  # a system the tuning table does not list
 
-    def for_run(self, system: System, test_noise: float) -> KalmanConfig:
+    def for_run(self, system: System, test_noise: float, noise: float = 0.0) -> KalmanConfig:
         if self.q is not None:
             return self
-        q = tuned_q(system.name, self.name, test_noise)
+        q = tuned_q(system.name, self.name, test_noise if self.noise_from == "test" else noise)
         return dataclasses.replace(self, q=self.fallback_q if q is None else q)
 
     def kalman_kwargs(self, ctx: Any) -> dict[str, Any]:
-        return dict(system=ctx.system, kkl=ctx.kkl, seed=ctx.seed, test_noise=ctx.test_noise, q=self.q,
+        told = ctx.test_noise if self.noise_from == "test" else ctx.noise
+        return dict(system=ctx.system, kkl=ctx.kkl, seed=ctx.seed, sigma=told, q=self.q,
                     p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model)
 
 
@@ -100,13 +107,13 @@ DIVERGED_TRACE = 1e6  # and so has a covariance whose trace grew this many times
 
 
 class KalmanObserver(Observer):
-    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float, *,
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, sigma: float, *,
                  q: float, p0: float, r_floor: float, n_sub: int,
                  model: dict[str, float] | None = None) -> None:
         super().__init__(system, kkl, seed)
         self.model = system.with_params(**model) if model else system
         self.q, self.p0, self.n_sub = float(q), float(p0), int(n_sub)
-        self.R = max(float(test_noise) ** 2, float(r_floor))
+        self.R = max(float(sigma) ** 2, float(r_floor))  # sigma: the noise level the filter is told
         self.dt = kkl.dt
         self.x0: np.ndarray | None = None
         self.P0: np.ndarray | None = None

@@ -84,14 +84,17 @@ class WangManchesterStack(StackModel):
     def K(self) -> int:
         return self.gamma.shape[0]
 
-    def init_member(self, k: int, gen: torch.Generator, out_bias: torch.Tensor) -> None:
+    def init_member(self, k: int, gen: torch.Generator, out_bias: torch.Tensor, output_scale: float = 1.0) -> None:
         """Initialize network k: [X; Y] Glorot-normal (as RobustNeuralNetworks.jl), s = 0
-        (Psi = I), hidden biases U(-1/sqrt(c), 1/sqrt(c)), output bias = ``out_bias``."""
+        (Psi = I), hidden biases U(-1/sqrt(c), 1/sqrt(c)), output bias = ``out_bias``; the
+        output layer's Y times ``output_scale`` (``method.init=unit_gain``)."""
         with torch.no_grad():
             for i, (c, d) in enumerate(zip(self.widths[:-1], self.widths[1:], strict=False)):
                 std = math.sqrt(2.0 / (c + 2 * d))
                 self.X[i][k] = std * torch.randn(d, d, generator=gen, dtype=torch.float64)
                 self.Y[i][k] = std * torch.randn(c, d, generator=gen, dtype=torch.float64)
+                if i == len(self.widths) - 2:
+                    self.Y[i][k] *= output_scale
                 if i < len(self.widths) - 2:
                     bound = 1.0 / math.sqrt(c)
                     u = torch.rand(d, generator=gen, dtype=torch.float64)

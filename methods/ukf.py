@@ -46,9 +46,9 @@ class UKFConfig(KalmanConfig):
 class UKFObserver(KalmanObserver):
     name = "ukf"
 
-    def __init__(self, system: System, kkl: KKLFilter, seed: int, test_noise: float, *,
+    def __init__(self, system: System, kkl: KKLFilter, seed: int, sigma: float, *,
                  alpha: float, **kwargs: object) -> None:
-        super().__init__(system, kkl, seed, test_noise, **kwargs)  # type: ignore[arg-type]
+        super().__init__(system, kkl, seed, sigma, **kwargs)  # type: ignore[arg-type]
         self.alpha = float(alpha)
 
     def new_filter(self) -> _PrecomputedUKF:

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 import numpy as np
 
-from bench.records import positive
+from bench.records import positive, setting
 from methods.base import BoundedKKLObserver, BuildContext, NeuralKKLObserver, NeuralMethodConfig
 
 if TYPE_CHECKING:
@@ -20,9 +20,15 @@ class WMConfig(NeuralMethodConfig):
 
     name: ClassVar[str] = "wm"
     gamma: float = positive(doc="prior Lipschitz bound (Definitions 1-2)")
+    init: Literal["glorot", "unit_gain"] = setting(
+        "glorot", doc="initialization: Glorot-normal direct parameters (RobustNeuralNetworks.jl's; the "
+        "initial map's gain grows with gamma), or the same draw with the output layer's Y divided by "
+        "max(gamma, 1) (an initial gain independent of gamma)")
 
     def build(self, ctx: BuildContext) -> WMObserver:
-        return WMObserver(ctx.system, ctx.kkl, ctx.seed, self.hidden, ctx.train, self.gamma)
+        observer = WMObserver(ctx.system, ctx.kkl, ctx.seed, self.hidden, ctx.train, self.gamma)
+        observer.init = self.init
+        return observer
 
 
 class WMObserver(BoundedKKLObserver):
@@ -35,8 +41,12 @@ class WMObserver(BoundedKKLObserver):
         m0 = members[0]
         return WangManchesterStack(m0.kkl.n_z, m0.hidden, m0.system.n, cls.gammas(members))
 
+    init = "glorot"  # method.init
+
     def init_member(self, stack, k, gen, out_bias) -> None:  # noqa: ANN001
-        stack.init_member(k, gen, out_bias)
+        # unit_gain: x = sqrt(gamma) N_L h_L with h_L of size ~sqrt(gamma) |z| and N_L ~ Y_L
+        # for a small Y_L (the Cayley transform), so Y_L / gamma keeps the initial gain O(1).
+        stack.init_member(k, gen, out_bias, output_scale=1.0 / max(self.gamma, 1.0) if self.init == "unit_gain" else 1.0)
 
     def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
         """log T_l = log gamma + 2 s_l (methods.lbdn.structural_log_multipliers), the trained s_l.

@@ -60,9 +60,9 @@ def test_validation_is_held_out_whole(split) -> None:
     units = [[100, 100, 100], [50]]
     mask = validation_mask(cfg, units)
     assert len(mask) == 350
-    if split == "blocks":  # blocks 4 and 9 of each trajectory: contiguous, a fifth of each
+    if split == "blocks":  # blocks 2 and 7 of each trajectory: contiguous, a fifth of each
         assert mask[:300].sum() == 60 and mask[300:].sum() == 10
-        assert mask[120:150].all() and not mask[:120].any() and mask[270:300].all()
+        assert mask[60:90].all() and not mask[:60].any() and mask[210:240].all() and not mask[240:300].any()
     else:  # the last of the four units
         assert mask[300:].all() and not mask[:300].any()
 

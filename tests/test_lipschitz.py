@@ -217,3 +217,16 @@ def test_badly_scaled_wm_networks_keep_their_certificate_within_gamma(tmp_path) 
     # The exact constant of each (2 x 8: computed by default) sits inside the bracket.
     assert df.lip_exact.notna().all()
     assert (df.lip_lower <= df.lip_exact * (1 + 1e-9)).all() and (df.lip_exact <= df.lip_sdp * (1 + 1e-9)).all()
+
+
+def test_the_heldout_bound_covers_the_mean_as_often_as_it_claims() -> None:
+    """Hoeffding over n bounded losses: over many draws of five losses in [0, 1] the bound falls
+    below the true mean at most alpha of the time, and a bound without its margin (the mean
+    alone) does half of the time."""
+    from bench.certificates.bound import heldout_bound, loss_range
+
+    rng = np.random.default_rng(0)
+    draws = rng.uniform(0.0, 1.0, size=(4000, 5))  # true mean 0.5
+    bounds = np.array([heldout_bound(d, 1.0, 0.1) for d in draws])
+    assert (bounds < 0.5).mean() <= 0.1 and (draws.mean(1) < 0.5).mean() > 0.4
+    assert loss_range(2.0, 0.5, 3.0, 1.0) == 5.5 ** 2  # (D + ||S(0)|| + L Z)^2

@@ -70,6 +70,7 @@ def test_cli_run_writes_row_and_run_dir(run_cli, fast_overrides: list[str], tmp_
     assert row.lip_sdp <= 10.0 * (1 + 1e-5)
     assert row.h2_norm == pytest.approx(np.sqrt(1 / 16 + 1 / 8 + 1 / 4 + 1 / 2))
     assert row.lip_T > 0 and row.bound >= row.train_mse and row.lip_seconds > 0
+    assert np.isfinite(row.bound_heldout) and row.bound_heldout > row.test_mse  # Hoeffding's margin is positive
     run_dir = Path(row.run_dir)
     for name in (".hydra/config.yaml", "metrics.json", "model.pt", "weights.npz"):
         assert (run_dir / name).is_file(), name

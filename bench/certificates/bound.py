@@ -16,6 +16,11 @@ lost, so (D + 2 eps) |v| + (D + eps) eps becomes 2 (D + eps) |v| + (2 D + eps) e
 
     Delta_c = D^2 sqrt(ln(4/alpha) / (2m)) + h^2 s^2 / (alpha/2)
               + 2 (D + eps) h s / sqrt(alpha/2) + (2 D + eps) eps.
+
+Neither is a 1 - alpha statement about a network trained on the samples it averages over
+(docs/theorem1.md). ``bound_heldout`` is one (:func:`heldout_bound`): Hoeffding's inequality over
+the per-trajectory losses of the test trajectories, which are independent of each other and of
+the trained network, with the loss's range made explicit by the certified constant.
 """
 
 from __future__ import annotations
@@ -71,3 +76,19 @@ def generalization_bound(train_mse: float, lip_S: float, lip_T: float, D: float,
 def _square(v: float) -> float:
     """v**2, inf where it overflows (a certificate of 1e200 gives an infinite bound, not an error)."""
     return v * v
+
+
+def loss_range(D: float, offset: float, lip: float, Z: float) -> float:
+    """An upper bound of the loss ||x - S(z)||^2 wherever ||x|| <= D and ||z|| <= Z, for a network
+    S with ||S(0)|| = ``offset`` and Lipschitz constant ``lip``: ||x - S(z)|| <= ||x|| + ||S(0)|| +
+    lip ||z|| (the triangle inequality and ||S(z) - S(0)|| <= lip ||z||)."""
+    return _square(D + offset + lip * Z)
+
+
+def heldout_bound(losses: np.ndarray, loss_max: float, alpha: float) -> float:
+    """With confidence 1 - alpha, the expected per-trajectory loss is below the mean of the n
+    per-trajectory ``losses`` plus ``loss_max`` sqrt(ln(1/alpha) / 2n) (Hoeffding's inequality,
+    one-sided), provided the n trajectories are independent draws, independent of the network,
+    and every per-trajectory loss lies in [0, loss_max]."""
+    losses = np.asarray(losses, float)
+    return float(losses.mean() + loss_max * math.sqrt(math.log(1.0 / alpha) / (2.0 * len(losses))))

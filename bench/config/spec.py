@@ -153,7 +153,7 @@ class RunSpec:
     def build_observer(self) -> Observer:
         """The (unfitted) observer: the method record's factory."""
         observer = self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,
-                                                  self.test_noise))
+                                                  self.test_noise, self.noise))
         if isinstance(self.method, NeuralMethodConfig):
             observer.scale_states = self.method.scale_states  # type: ignore[attr-defined]
             observer.scale_inputs = self.method.scale_inputs  # type: ignore[attr-defined]
@@ -241,7 +241,7 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     run = build(RunConfig, "", top)
     system, system_target = build_system(groups["system"])
     method, method_target = build_method(groups["method"], system)
-    method = method.for_run(system, run.noise if run.test_noise is None else run.test_noise)
+    method = method.for_run(system, run.noise if run.test_noise is None else run.test_noise, run.noise)
     train = build(TrainConfig, "train", groups["train"])
     data = build(DataConfig, "data", groups["data"]).for_system(system)
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)

@@ -56,8 +56,11 @@ class DataConfig(Record):
     val_split: Literal["instants", "blocks", "trajectories"] = setting(
         "instants", doc="validation samples: random instants (the paper's), held-out time blocks, or held-out "
         "trajectories (recordings, pieces)")
-    val_blocks: int = at_least(2, 10, "val_split=blocks: blocks each training trajectory is cut into; every "
-                               "round(1 / val_fraction)-th is held out")
+    score_from: float | None = nonneg(None, "test scoring starts this long after a test trajectory's start "
+                                      "(null: burn_in; the training burn-in stays burn_in)")
+    score_for: float | None = positive(None, "test scoring lasts this long (null: to the trajectory's end)")
+    val_blocks: int = at_least(2, 10, "val_split=blocks: blocks each training trajectory is cut into; the middle "
+                               "one of every round(1 / val_fraction) is held out")
 
     def for_system(self, system: System, key: str = "data") -> DataConfig:
         """The record with the system's defaults filled in and every cross-key rule checked."""
@@ -72,7 +75,22 @@ class DataConfig(Record):
                         f"grid points lie in [burn_in, t_end] ({cfg.n_train} trajectories)")
         if cfg.t_test <= cfg.burn_in:
             raise ConfigError(f"{key}.t_test: must exceed {key}.burn_in = {cfg.burn_in}, got {cfg.t_test}")
+        cfg._check_scoring(key, int(round(cfg.t_test / cfg.dt)) + 1)
         return cfg
+
+    def scored(self) -> tuple[int, int | None]:
+        """The test trajectories' scored samples ``[k0, k1)`` on the grid (k1 None: to the end)."""
+        k0 = int(round((self.burn_in if self.score_from is None else self.score_from) / self.dt))
+        return k0, None if self.score_for is None else k0 + int(round(self.score_for / self.dt)) + 1
+
+    def _check_scoring(self, key: str, length: int) -> None:
+        k0, k1 = self.scored()
+        if k0 >= length:
+            raise ConfigError(f"{key}.score_from: must be shorter than the test trajectories "
+                              f"({(length - 1) * self.dt:g}), got {self.score_from}")
+        if k1 is not None and k1 > length:
+            raise ConfigError(f"{key}.score_for: the window ends after the test trajectories' end "
+                              f"({(length - 1) * self.dt:g}); got score_for = {self.score_for}")
 
     def _defaults(self, system: System, names: tuple[str, ...]) -> DataConfig:
         values = {name: getattr(system, name) if getattr(self, name) is None else getattr(self, name)
@@ -151,6 +169,7 @@ class DataConfig(Record):
         shortest = min(len(r.t) for r in recording_runs(system, files["test_files"], k_burn))
         if shortest <= k_burn:
             raise ConfigError(f"{key}.burn_in: must be shorter than the test recordings, got {cfg.burn_in}")
+        cfg._check_scoring(key, shortest)
         return cfg
 
 
@@ -158,8 +177,9 @@ def validation_mask(cfg: DataConfig, units: list[list[int]]) -> np.ndarray:
     """Which candidate samples ``val_split`` holds out for validation, over the training
     trajectories' post-burn-in samples in order (``units``: per trajectory, the sizes of its
     recordings or pieces, in time order). ``blocks``: each trajectory cut into ``val_blocks``
-    contiguous blocks, every ``round(1 / val_fraction)``-th held out (spread over the whole
-    horizon: a decaying recording's early and late parts both validate); ``trajectories``: the
+    contiguous blocks, the middle one of every ``round(1 / val_fraction)`` held out (spread over
+    the whole horizon, and never the last block: a decaying recording's end, nearest the test
+    pieces that follow it, stays in training); ``trajectories``: the
     last ``round(val_fraction * units)`` units (at least one) held out whole."""
     sizes = [int(v) for u in units for v in u]
     mask = np.zeros(sum(sizes), dtype=bool)
@@ -169,7 +189,7 @@ def validation_mask(cfg: DataConfig, units: list[list[int]]) -> np.ndarray:
         for u in units:
             length = int(sum(u))
             for b, block in enumerate(np.array_split(np.arange(start, start + length), cfg.val_blocks)):
-                if b % every == every - 1:
+                if b % every == every // 2:
                     mask[block] = True
             start += length
     elif cfg.val_split == "trajectories":
@@ -244,7 +264,8 @@ class Dataset:
     ``t_test (T,)`` (recorded systems: ``(n_test, T)``, each recording's own time stamps, cut to
     the shortest test recording), ``x_test (n_test, T, n)``, ``y_test (n_test, T)`` (``(n_test,
     T, p)`` for p outputs; at ``test_noise``) and
-    ``y_test_clean`` (noiseless); ``k_burn`` is the grid index where scoring starts. ``eps`` is the
+    ``y_test_clean`` (noiseless); ``k_burn`` is the grid index where scoring starts and
+    ``k_end`` where it ends (None: at the end; ``data.score_from``, ``data.score_for``). ``eps`` is the
     size of z - T(x) left after the burn-in (Assumption 3), measured as the largest distance, over
     the sampled instants, between two noiseless filters started apart (z(0) = 0 and z(0) = the
     filter's final value, a point of T(attractor)).
@@ -266,6 +287,7 @@ class Dataset:
     test_noise: float
     state_names: tuple[str, ...] = ()
     angle_states: tuple[int, ...] = ()
+    k_end: int | None = None
 
 
 _DATASETS: dict[str, Dataset] = {}
@@ -391,13 +413,15 @@ def _make_dataset(
         x_test = simulated_part(system, cfg, seed, "test")
     y_test_clean = system.h(x_test)
     y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
+    k0, k1 = cfg.scored()
     return Dataset(
         **train,
         t_test=t_test,
         x_test=x_test,
         y_test=y_test,
         y_test_clean=y_test_clean,
-        k_burn=int(round(cfg.burn_in / cfg.dt)),
+        k_burn=k0,
+        k_end=k1,
         noise=float(noise),
         test_noise=float(test_noise),
         state_names=system.names(),

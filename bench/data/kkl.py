@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 
-from bench.records import ConfigError, Record, setting
+from bench.records import ConfigError, Record, positive, setting
 from bench.stages import stage
 
 if TYPE_CHECKING:
@@ -209,12 +209,39 @@ class KKLFilter:
         return z
 
 
+def bessel_pair(order: int, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+    """A real pair (A, B) whose eigenvalues are the poles of ``scipy.signal.bessel(order, cutoff,
+    analog=True)`` (its default phase normalization): A block-diagonal, one block
+    [[re, im], [-im, re]] per complex pair and the real pole alone, B = 1 on each block's first
+    state (controllable: the poles are distinct and each block's [b, A b] has determinant -im)."""
+    from scipy.signal import bessel
+
+    _, poles, _ = bessel(int(order), float(cutoff), analog=True, output="zpk")
+    blocks, b = [], []
+    for p in sorted(poles, key=lambda v: (v.real, v.imag)):
+        if abs(p.imag) < 1e-12 * abs(p):
+            blocks.append(np.array([[p.real]]))
+            b.append([1.0])
+        elif p.imag > 0:
+            blocks.append(np.array([[p.real, p.imag], [-p.imag, p.real]]))
+            b.append([1.0, 0.0])
+    n = sum(len(m) for m in blocks)
+    A, i = np.zeros((n, n)), 0
+    for m in blocks:
+        A[i:i + len(m), i:i + len(m)] = m
+        i += len(m)
+    return A, np.concatenate(b)
+
+
 @dataclass(frozen=True)
 class KKLConfig(Record):
     """The ``kkl.*`` keys: the filter pair as nested lists; null takes the system's default."""
 
     A: Any = setting(None, doc="n_z x n_z Hurwitz matrix (null: the system's)")
     B: Any = setting(None, doc="length-n_z vector (n_z x p for p outputs) with (A, B) controllable (null: the system's)")
+    bessel_order: int | None = setting(None, ge=1, doc="instead of A and B: the poles of an analog Bessel filter of "
+                                       "this order (n_z = order), one output")
+    bessel_cutoff: float = positive(1.0, "bessel_order: the Bessel filter's cut-off [rad/s]")
 
     def filter_for(self, system: System, dt: float) -> KKLFilter:
         """The checked filter of a run (a :class:`ConfigError` naming kkl.A or kkl.B otherwise);
@@ -222,6 +249,10 @@ class KKLConfig(Record):
         default_A, default_B = system.kkl_pair()
         A = default_A if self.A is None else self.A
         B = default_B if self.B is None else self.B
+        if self.bessel_order is not None:
+            if self.A is not None or self.B is not None:
+                raise ConfigError("kkl.bessel_order: sets A and B itself; leave kkl.A and kkl.B null")
+            A, B = bessel_pair(self.bessel_order, self.bessel_cutoff)
         try:
             kkl = KKLFilter.from_config(A, B, dt)
         except KKLError as exc:

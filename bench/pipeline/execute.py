@@ -15,7 +15,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
-from bench.certificates.bound import generalization_bound, generalization_bound_corrected, immersion_lipschitz
+from bench.certificates.bound import (
+    generalization_bound,
+    generalization_bound_corrected,
+    heldout_bound,
+    immersion_lipschitz,
+    loss_range,
+)
 from bench.certificates.config import LipschitzConfig
 from bench.certificates.lipsdp import Certificate, certify_many
 from bench.config.identity import run_source, training_id
@@ -194,6 +200,22 @@ def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
             "bound_corrected": bound_corrected}
 
 
+def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.ndarray, lip: float) -> float:
+    """``bound_heldout``: with confidence 1 - alpha, the expected test loss of the trained
+    network (per trajectory, after the burn-in, at the test noise) is below this
+    (:func:`bench.certificates.bound.heldout_bound` over the test trajectories). The loss's range
+    takes D and Z, the largest ||x|| and ||z|| over the scored test instants, as essential bounds
+    (docs/theorem1.md states the assumptions)."""
+    from bench.training.relu_net import numpy_forward
+
+    k, k1 = data.k_burn, data.k_end
+    z = observer.kkl.filter(data.y_test, t=data.t_test)[:, k:k1]
+    Z = float(np.linalg.norm(z, axis=-1).max())
+    D = float(np.linalg.norm(data.x_test[:, k:k1], axis=-1).max())
+    offset = float(np.linalg.norm(numpy_forward(np.zeros((1, z.shape[-1])), observer.weights)))
+    return heldout_bound(trajectory_mse, loss_range(D, offset, lip, Z), spec.alpha)
+
+
 def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
     """Data -> fit -> evaluate; a failure at any stage ends in a row whose status names it."""
     info: dict[str, Any] = {}
@@ -221,6 +243,7 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         # No validation samples (the filters): a validation trajectory, estimated with the test's.
         validation = validation_trajectory(spec) if row.get("val_mse") is None else None
         scores = evaluate(observer, data, generalized=network, validation=validation)
+        trajectory_mse = scores.pop("trajectory_mse")
         reason = scores.pop("divergence", "")
         if reason:  # a result, not a failure: the row says diverged, the reason goes here
             info["divergence"] = reason
@@ -230,6 +253,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
             stage = "certificate"
             row.update(certificates(spec, observer.weights, data, row["train_mse"],
                                     observer.lipsdp_log_multipliers()))
+            if not spec.system.recorded:  # recordings are not independent draws
+                row["bound_heldout"] = test_bound(spec, observer, data, trajectory_mse, row["lip_sdp"])
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:

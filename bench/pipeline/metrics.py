@@ -65,12 +65,12 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     if observer.ahead_seconds_per_step is not None:  # computed in lockstep with other runs'
         per_step = observer.ahead_seconds_per_step
     x_hat = x_all[:len(data.y_test)]
-    k = data.k_burn
+    k, k1 = data.k_burn, data.k_end
     diverged = observer.divergence(x_all)  # the Kalman filters': "" or why; None: not checked
-    if not np.all(np.isfinite(x_all[:, k:])):  # a failed row (that says why), never a number
+    if not np.all(np.isfinite(x_all[:, k:k1])):  # a failed row (that says why), never a number
         raise FloatingPointError("estimate: non-finite state estimates" + (f" ({diverged})" if diverged else ""))
-    x_test = data.x_test[:, k:]
-    err = state_error(x_hat[:, k:], x_test, angles)
+    x_test = data.x_test[:, k:k1]
+    err = state_error(x_hat[:, k:k1], x_test, angles)
     err_trivial = state_error(np.broadcast_to(data.x_mean, x_test.shape), x_test, angles)
     test_mse, trivial = _mse(err), _mse(err_trivial)
     if diverged == "" and test_mse > trivial:  # a filter that does worse than a constant has lost the state
@@ -78,7 +78,7 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     gen_mse = None
     if generalized:
         x_clean = observer.estimate(t, data.y_test_clean) if data.test_noise > 0 else x_hat
-        gen_mse = state_mse(x_clean[:, k:], x_test, angles)
+        gen_mse = state_mse(x_clean[:, k:k1], x_test, angles)
     per_state = np.sqrt(np.mean(err ** 2, axis=(0, 1)))
     trivial_state = np.sqrt(np.mean(err_trivial ** 2, axis=(0, 1)))
     out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
@@ -88,6 +88,7 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
            "gen_mse": gen_mse}
     if diverged is not None:  # the row says whether; metrics.json says why
         out["diverged"], out["divergence"] = bool(diverged), diverged
+    out["trajectory_mse"] = np.mean(np.sum(err ** 2, axis=-1), axis=1)  # per test trajectory (not a column)
     if validation is not None:
         y_val, x_val, kv, t_val = validation
         x_v = x_all[len(data.y_test):] if same_grid else observer.estimate(t_val, y_val)

@@ -2,9 +2,9 @@
 
 Runs ``conf/experiment/pendulum.yaml`` (wm over gamma, trained on pieces 1-20 of the recording
 and on the identified model), ``pendulum_nets.yaml`` (mlp and every Lipschitz design),
-``pendulum_model.yaml`` (mlp on the model), ``pendulum_kalman.yaml`` (ekf, ukf through the model),
-all tested on pieces 21-26, and ``pendulum_energy.yaml`` (mlp and wm on an interleaved split,
-one test piece per energy level), and writes under ``results/double_pendulum/``: ``runs.csv``,
+``pendulum_model.yaml`` (mlp and wm on the model), ``pendulum_kalman.yaml`` (ekf, ukf through
+the model), all tested on pieces 21-26, and ``pendulum_energy.yaml`` (the mlp on an interleaved
+split, one test piece per energy level), and writes under ``results/double_pendulum/``: ``runs.csv``,
 ``fig_test_piece`` (measured and estimated states on a test piece), ``fig_ratio_per_state``
 (each method's error ratio per state), ``fig_gamma`` (wm's error against gamma),
 ``fig_energy`` (each test piece's error against its mechanical energy), ``timings.csv`` and
@@ -17,6 +17,7 @@ pieces' mean state), whatever the observer was trained on.
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -114,19 +115,24 @@ def per_piece(run_dir: Path, pieces: list[int], train_pieces: list[int]) -> pd.D
     return pd.DataFrame(rows)
 
 
+def _pieces(value: object) -> list[int]:
+    """A ``data.*_files`` cell of runs.csv (written as a JSON list) as piece numbers."""
+    return [int(v) for v in (json.loads(value) if isinstance(value, str) else value)]
+
+
 def energy_table(ok: pd.DataFrame) -> pd.DataFrame:
-    """Per test piece of the energy split: the ratios of mlp and wm (each seed) and of the EKF
+    """Per test piece of the energy split: the ratios of the mlp (each seed) and of the EKF
     trained for the main split (it learns nothing from the pieces: only its initial guess is the
     training pieces' mean)."""
     e = ok[ok.experiment == "pendulum_energy"]
     frames = []
     for _, row in e.iterrows():
-        d = per_piece(Path(row.run_dir), list(row["data.test_files"]), list(row["data.train_files"]))
+        d = per_piece(Path(row.run_dir), _pieces(row["data.test_files"]), _pieces(row["data.train_files"]))
         frames.append(d.assign(method=row.method, seed=row.seed))
     ekf = main_split(ok)[main_split(ok).method == "ekf"]
     if len(e) and len(ekf):
-        pieces = list(e["data.test_files"].iloc[0])
-        d = per_piece(Path(ekf.run_dir.iloc[0]), pieces, list(ekf["data.train_files"].iloc[0]))
+        pieces = _pieces(e["data.test_files"].iloc[0])
+        d = per_piece(Path(ekf.run_dir.iloc[0]), pieces, _pieces(ekf["data.train_files"].iloc[0]))
         frames.append(d.assign(method="ekf", seed=0))
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 

@@ -1,8 +1,8 @@
 # @package _global_
 # The double pendulum study (python -m bench.pendulum): wm over gamma, trained on pieces 1-20 of
-# the recording and on the identified model (sim-to-real), tested on pieces 21-26, 5 seeds.
-# Its companions: pendulum_nets (the other networks), pendulum_kalman (ekf, ukf) and
-# pendulum_energy (an interleaved split: one test piece per energy level).
+# the recording, tested on pieces 21-26, 5 seeds. Its companions: pendulum_nets (the other
+# networks), pendulum_model (mlp and wm trained on the identified model), pendulum_kalman (ekf,
+# ukf) and pendulum_energy (an interleaved split: one test piece per energy level).
 defaults:
   - pendulum_data
   - override /method: wm
@@ -11,5 +11,4 @@ hydra:
   sweeper:
     params:
       gamma: 1,10,100,1000
-      data.train_on: recordings,model
       seed: 0,1,2,3,4
