@@ -224,16 +224,14 @@ def check_group_choices(argv: list[str]) -> None:
 def check_output_dirs(args: list[str]) -> None:
     """``hydra.run.dir`` / ``hydra.sweep.dir`` given as plain paths must be folders a run can
     write (Hydra would fail with a traceback after composing); one line and exit 2 otherwise."""
-    import tempfile
+    from bench.store.paths import ensure_writable_folder
 
     for arg in args:
         key, _, value = arg.lstrip("+").partition("=")
         if key not in ("hydra.run.dir", "hydra.sweep.dir") or not value or "${" in value or "," in value:
             continue
         try:
-            Path(value).mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile(dir=value, prefix=".write-probe-"):
-                pass
+            ensure_writable_folder(value)
         except OSError as exc:
             print(f"error: {key}: must be a writable folder, got {value!r} ({exc.strerror})", file=sys.stderr)
             sys.exit(2)

@@ -37,7 +37,6 @@ Command line: ``python -m bench.lipschitz PATH/weights.npz`` (or a run directory
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 import warnings
@@ -623,11 +622,13 @@ def certify_many(nets: list[NPWeights], points: list[np.ndarray | None], seeds: 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.lipschitz", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Lipschitz certificates of a saved ReLU network: the product of norms, LipSDP (proven in "
-                    "float64), the exact constant where the network is small enough, and a sampled lower bound.",
-        epilog="""examples:
+    from bench.help import command_parser
+
+    parser = command_parser(
+        "python -m bench.lipschitz",
+        "Lipschitz certificates of a saved ReLU network: the product of norms, LipSDP (proven in "
+        "float64), the exact constant where the network is small enough, and a sampled lower bound.",
+        """examples:
   python -m bench.lipschitz outputs/by_id/RUN_ID            # the run's weights.npz
   python -m bench.lipschitz weights.npz --points z.npy      # lower bound over your own inputs
 

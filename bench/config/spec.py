@@ -14,7 +14,6 @@ passes.
 from __future__ import annotations
 
 import os
-import tempfile
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +37,7 @@ from bench.records import (
     positive,
     setting,
 )
+from bench.store.paths import ensure_writable_folder
 from bench.store.results import TableNotWritable, check_writable
 from bench.training.config import TrainConfig
 from methods.base import BuildContext, MethodConfig, NeuralMethodConfig, Observer
@@ -255,9 +255,7 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
         raise ConfigError("results_dir: must name a folder (e.g. outputs), got ''")
     results_dir = Path(run.results_dir)
     try:
-        results_dir.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=results_dir, prefix=".write-probe-"):
-            pass  # a unique name: parallel jobs must not remove each other's probe
+        ensure_writable_folder(results_dir)
     except OSError as exc:
         raise ConfigError(f"results_dir: must be a writable directory, got {str(results_dir)!r} "
                           f"({exc.strerror})") from None

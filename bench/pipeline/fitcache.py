@@ -55,8 +55,7 @@ def save_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver, report: Fit
 
 
 def _fit_parts(key: str, weights: list, state: dict, report: dict) -> list[bytes | str]:
-    import numpy as np
-
+    """What a fit's seal covers: its key, report, weights and state (tensors or arrays alike)."""
     parts: list[bytes | str] = [key, json.dumps(report, sort_keys=True, default=str)]
     parts += [np.ascontiguousarray(a, dtype=np.float64).tobytes() for layer in weights for a in layer]
     parts += [f"{k}:{np.asarray(v).tobytes().hex()}" for k, v in sorted(state.items())]
@@ -74,8 +73,7 @@ def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitRepor
         weights = [(W.numpy().copy(), b.numpy().copy()) for W, b in blob["weights"]]
         state = dict(blob["state"])
         report = FitReport(**blob["report"])
-        if not sealed(blob.get("seal"), *_fit_parts(key, weights, {k: v.numpy() if hasattr(v, "numpy") else v
-                                                                    for k, v in state.items()}, blob["report"])):
+        if not sealed(blob.get("seal"), *_fit_parts(key, weights, state, blob["report"])):
             return None
     except Exception:  # a torn, foreign or unsafe file: train again
         return None

@@ -85,7 +85,7 @@ def check_writable(results_dir: Path) -> None:
             raise TableNotWritable(f"{path}: must be a regular file (it is a {_kind(path)})")
         if kind == "folder" and not path.is_dir():
             raise TableNotWritable(f"{path}: must be a folder (it is a {_kind(path)})")
-        if not os.access(path, os.W_OK | (os.X_OK if kind == "folder" else 0)):
+        if kind == "folder" and not os.access(path, os.W_OK | os.X_OK):
             raise TableNotWritable(f"{path}: not writable")
         if kind == "file":
             try:  # what an append does (root passes os.access; an immutable file still refuses)
@@ -432,13 +432,13 @@ def best_per_method(df: pd.DataFrame, by: tuple[str, ...] = ("system", "method",
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m bench.results DIR``: a table's summary; ``--best``, ``--compact``."""
-    import argparse
+    from bench.help import command_parser
 
-    parser = argparse.ArgumentParser(
-        prog="python -m bench.results", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Read a results table: how many runs, by status and method; the best row per method "
-                    "on validation (--best); or rewrite it with each run's last row only (--compact).",
-        epilog="""examples:
+    parser = command_parser(
+        "python -m bench.results",
+        "Read a results table: how many runs, by status and method; the best row per method "
+        "on validation (--best); or rewrite it with each run's last row only (--compact).",
+        """examples:
   python -m bench.results outputs                 # runs per method and status
   python -m bench.results outputs --best          # per method, system and noise: the row of least val_mse
   python -m bench.results outputs --compact       # drop superseded rows (lines that do not parse are set aside)

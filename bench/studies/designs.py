@@ -191,6 +191,20 @@ def best_designs(d: pd.DataFrame) -> list[str]:
     return lines
 
 
+def agreement_rows(fig2: pd.DataFrame) -> list[str]:
+    """Per sigma, each design's rank correlation across gamma of mean val_mse and test_mse."""
+    from scipy import stats
+
+    rows = []
+    for sigma, d in fig2.groupby("noise"):
+        cells = []
+        for m in DESIGNS:
+            g = d[d.method == m].groupby("gamma")[["val_mse", "test_mse"]].mean()
+            cells.append(f"{stats.spearmanr(g.val_mse, g.test_mse)[0]:.2f}" if len(g) >= 3 else "-")
+        rows.append(f"| {sigma:g} | " + " | ".join(cells) + " |")
+    return rows
+
+
 def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> Path:
     ok = df[df.status == "ok"]
     fig2, fig3 = ok[ok.experiment == "designs"], ok[ok.experiment == "designs_fig3"]
@@ -246,6 +260,13 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
         "## Trained without noise, tested in noisy environments (the Fig. 3 protocol)", "",
         "Test loss, wm − design at equal γ per test σ (`fig_noisy_environments.png`).", "",
         *test_summary, "", *test_lines,
+        "## Does validation predict test?", "",
+        "Validation samples are held-out time blocks of the training trajectory (`data.val_split=blocks`, the "
+        "middle block of every five), not the paper's random instants. Spearman's rank correlation across γ "
+        "between each design's mean validation loss and its mean test loss (Fig. 2 protocol, tested at the "
+        "training σ):", "",
+        "| σ | " + " | ".join(DESIGNS) + " |", "|---|" + "---|" * len(DESIGNS),
+        *agreement_rows(fig2), "",
     ]
     if timings:
         lines += ["## Cost", "", "Wall time of the last `python -m bench.designs` that ran the sweeps "

@@ -34,8 +34,10 @@ FIGURE_PRELOAD = ["matplotlib.pyplot", "pandas", "bench.studies.plot"]
 # The sweeps' networks are trained together before any sweep's jobs run (fig1 and fig4 evaluate
 # fig3's gamma = 10, seed 0 network), and the jobs of all of them run together.
 # The default run: the figures' wm sweeps under the suite's Adam default and under the paper's
-# SGD (batch 64), the references and the filter-dimension study.
-EXPERIMENTS = ["fig3", "fig3_sgd", "fig1", "fig4", "fig2", "fig2_sgd", "fig2_ref", "fig3_ref", "fig2_nz7"]
+# SGD (batch 64), the references (the filters told the test noise, and told only the training
+# noise), the filter-dimension study and the initialization variant at gamma = 1000.
+EXPERIMENTS = ["fig3", "fig3_sgd", "fig1", "fig4", "fig2", "fig2_sgd", "fig2_ref", "fig3_ref", "fig3_ref_honest",
+               "fig2_nz7", "fig2_sgd_init", "fig3_sgd_init"]
 # Run once on request (--only fig2_sgd1: plain SGD, batch 1, about a quarter of an hour); its
 # rows are collected with the others.
 EXTRA_EXPERIMENTS = ["fig2_sgd1"]
@@ -122,6 +124,10 @@ A partial run (--only a part, or extra overrides) writes into a folder holding a
     except COLLECT_ERRORS as exc:
         return collect_error(exc, work_dir)
     unchanged = not written  # every run was skipped (or repeated a cached failure)
+    if not args.skip_runs and (written or not (out_dir / "divergence.csv").is_file()):
+        from bench.studies.divergence import diagnose
+
+        diagnose(out_dir, df)  # the failed fits' first steps, replayed (divergence.csv)
     from bench.studies.plot import figure_tasks
     from bench.studies.report import report_body, write_report
     from bench.studies.study import read_timings, write_timings

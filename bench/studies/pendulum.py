@@ -2,7 +2,7 @@
 
 Runs ``conf/experiment/pendulum.yaml`` (wm over gamma, trained on pieces 1-20 of the recording
 and on the identified model), ``pendulum_nets.yaml`` (mlp and every Lipschitz design),
-``pendulum_model.yaml`` (mlp and wm on the model), ``pendulum_kalman.yaml`` (ekf, ukf through
+``pendulum_model.yaml`` (the mlp on the model), ``pendulum_kalman.yaml`` (ekf, ukf through
 the model), all tested on pieces 21-26, and ``pendulum_energy.yaml`` (the mlp on an interleaved
 split, one test piece per energy level), and writes under ``results/double_pendulum/``: ``runs.csv``,
 ``fig_test_piece`` (measured and estimated states on a test piece), ``fig_ratio_per_state``
@@ -111,7 +111,8 @@ def per_piece(run_dir: Path, pieces: list[int], train_pieces: list[int]) -> pd.D
         triv = system.state_error(np.broadcast_to(x_mean, x[i, k:].shape), x[i, k:])
         rmse, base = np.sqrt(np.mean(err ** 2, axis=0)), np.sqrt(np.mean(triv ** 2, axis=0))
         rows.append({"piece": r.numbers[0], "energy": float(system.energy(x[i, k:]).mean()),
-                     **{s: float(v / b) for s, v, b in zip(STATES, rmse, base)}})
+                     **{s: float(v / b) for s, v, b in zip(STATES, rmse, base)},
+                     **{f"rmse_{s}": float(v) for s, v in zip(STATES, rmse)}})
     return pd.DataFrame(rows)
 
 
@@ -137,13 +138,15 @@ def energy_table(ok: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
-def energy_trend(table: pd.DataFrame, method: str) -> tuple[float, float]:
+def energy_trend(table: pd.DataFrame, method: str, prefix: str = "") -> tuple[float, float]:
     """Spearman's rank correlation (and its p-value) between a piece's energy and the method's
-    mean ratio over the estimated states, over the test pieces (means over seeds)."""
-    d = table[table.method == method].groupby("piece")[[*ESTIMATED, "energy"]].mean()
+    mean over the estimated states of its ratio (``prefix`` "rmse_": of its RMSE), over the test
+    pieces (means over seeds)."""
+    cols = [prefix + s for s in ESTIMATED]
+    d = table[table.method == method].groupby("piece")[[*cols, "energy"]].mean()
     if len(d) < 3:
         return float("nan"), float("nan")
-    rho, p = stats.spearmanr(d.energy, d[list(ESTIMATED)].mean(axis=1))
+    rho, p = stats.spearmanr(d.energy, d[cols].mean(axis=1))
     return float(rho), float(p)
 
 
@@ -351,21 +354,30 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
         lines += ["The energy split trains on 21 pieces and tests on pieces 5, 10, 15, 20 and 25 (the recording "
                   "loses energy to friction: their mean mechanical energies fall from "
                   f"{energy.energy.max():.3f} J to {energy.energy.min():.3f} J). Each piece is scored on its own "
-                  "(warmed up on the 0.5 s before it); ratio = RMSE / the constant predictor's on that piece, "
-                  "mean over the estimated states phi2, dphi1, dphi2 and the seeds:", "",
-                  "| piece | energy [J] | " + " | ".join(sorted(energy.method.unique())) + " |",
+                  "(warmed up on the 0.5 s before it). Per piece, the mean over the estimated states phi2, dphi1, "
+                  "dphi2 and the seeds of the RMSE and of the ratio (RMSE / the constant predictor's on that piece, "
+                  "whose spread shrinks with the energy):", "",
+                  "| piece | energy [J] | " + " | ".join(f"{m} RMSE (ratio)" for m in sorted(energy.method.unique())) + " |",
                   "|---|---|" + "---|" * energy.method.nunique()]
-        mean_ratio = energy.assign(ratio=energy[list(ESTIMATED)].mean(axis=1))
-        pivot = mean_ratio.pivot_table(index="piece", columns="method", values="ratio")
-        e_of = mean_ratio.groupby("piece").energy.mean()
-        for piece, r in pivot.iterrows():
-            lines.append(f"| {piece} | {e_of[piece]:.3f} | " + " | ".join(f"{v:.2f}" for v in r.values) + " |")
+        per = energy.assign(ratio=energy[list(ESTIMATED)].mean(axis=1),
+                            rmse=energy[[f"rmse_{s}" for s in ESTIMATED]].mean(axis=1))
+        ratio = per.pivot_table(index="piece", columns="method", values="ratio")
+        rmse = per.pivot_table(index="piece", columns="method", values="rmse")
+        e_of = per.groupby("piece").energy.mean()
+        for piece in ratio.index:
+            lines.append(f"| {piece} | {e_of[piece]:.3f} | " + " | ".join(
+                f"{rmse.loc[piece, m]:.3g} ({ratio.loc[piece, m]:.2f})" for m in ratio.columns) + " |")
         lines.append("")
         for method in sorted(energy.method.unique()):
-            rho, p = energy_trend(energy, method)
-            trend = "larger on high-energy pieces" if rho > 0 else "larger on low-energy pieces"
-            lines.append(f"- {method}: Spearman's rank correlation between a piece's energy and its mean ratio "
-                         f"{rho:.2f} (p = {p:.2g}, 5 pieces): the relative error is {trend}.")
+            parts = []
+            for what, prefix in (("RMSE", "rmse_"), ("ratio", "")):
+                rho, p = energy_trend(energy, method, prefix)
+                if p < 0.05:
+                    trend = "larger on high-energy pieces" if rho > 0 else "larger on low-energy pieces"
+                else:
+                    trend = "no trend five pieces can show"
+                parts.append(f"its {what} {rho:.2f} (p = {p:.2g}: {trend})")
+            lines.append(f"- {method}: Spearman's rank correlation with the piece's energy, " + "; ".join(parts) + ".")
     lines += ["", "## Cost", "", "Each sweep's seconds and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]
     (out_dir / "REPORT.md").write_text("\n".join(lines) + "\n")

@@ -60,6 +60,33 @@ def summary(ok: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def rank_agreement(ok: pd.DataFrame, train_on: str) -> float:
+    """Spearman's rank correlation across gamma between wm's mean val_mse and mean test_mse."""
+    from scipy import stats
+
+    wm = ok[(ok.method == "wm") & (ok["data.train_on"] == train_on)]
+    g = wm.groupby("gamma")[["val_mse", "test_mse"]].mean()
+    return float(stats.spearmanr(g.val_mse, g.test_mse)[0]) if len(g) >= 3 else float("nan")
+
+
+def region_line(ok: pd.DataFrame) -> str:
+    """How far the model's training trajectories of the study's seeds go outside the box the
+    training recordings cover (as a share of each state's recorded range)."""
+    from bench.data.datasets import DataConfig, model_trajectories, recording_runs
+    from systems.qube import Qube
+
+    system = Qube()
+    cfg = DataConfig(train_on="model").for_system(system)
+    rec = np.concatenate([r.x for r in recording_runs(system, cfg.train_files, 0)])
+    lo, hi = rec.min(axis=0), rec.max(axis=0)
+    worst = -np.inf
+    for seed in sorted(ok.seed.unique()):
+        x = model_trajectories(system, cfg, int(seed))
+        worst = max(worst, float(np.max(np.maximum(lo - x.min((0, 1)), x.max((0, 1)) - hi) / (hi - lo))))
+    where = "outside it by at most" if worst > 0 else "inside it, the nearest at"
+    return f"over the {ok.seed.nunique()} seeds the trajectories stay {where} {abs(worst):.1%} of a state's range"
+
+
 def fig_rmse(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
     fig, axes = plt.subplots(1, 4, figsize=(15, 3.6))
     wm = ok[ok.method == "wm"]
@@ -148,13 +175,37 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     lines += ["", "alpha ratio of wm per gamma, trained on the recordings: "
               + ", ".join(f"{g:g}: {v:.2f}" for g, v in by_gamma.items()) + ".", "",
               "## Sim-to-real", "",
-              "Mean alpha ratio per gamma of wm trained on the identified model (initial states uniform "
-              "over the box the training recordings cover) against wm trained on the recordings:", ""]
+              "wm trained on the identified model against wm trained on the recordings, both scored on the test "
+              "recordings against the same constant predictor (the training recordings' mean state). The model's "
+              "training trajectories start from recorded states at instants drawn from the training recordings and "
+              "are kept only inside the box the training recordings cover, widened by 5 % of each state's range "
+              f"({region_line(ok)}). Mean RMSE and ratio per gamma:", ""]
     wm_model = ok[(ok.method == "wm") & (ok["data.train_on"] == "model")]
-    by_model = (wm_model.rmse_alpha / wm_model.trivial_rmse_alpha).groupby(wm_model.gamma).mean()
-    lines += ["| gamma | recordings | model |", "|---|---|---|"]
+    lines += ["| gamma | alpha RMSE (ratio), recordings | alpha RMSE (ratio), model | alpha_dot ratio, recordings | "
+              "alpha_dot ratio, model |", "|---|---|---|---|---|"]
     for g in by_gamma.index:
-        lines.append(f"| {g:g} | {by_gamma[g]:.2f} | {by_model.get(g, np.nan):.2f} |")
+        r, m = wm[wm.gamma == g], wm_model[wm_model.gamma == g]
+        lines.append(f"| {g:g} | {r.rmse_alpha.mean():.3g} ({by_gamma[g]:.2f}) | {m.rmse_alpha.mean():.3g} "
+                     f"({(m.rmse_alpha / m.trivial_rmse_alpha).mean():.2f}) | "
+                     f"{(r.rmse_alpha_dot / r.trivial_rmse_alpha_dot).mean():.2f} | "
+                     f"{(m.rmse_alpha_dot / m.trivial_rmse_alpha_dot).mean():.2f} |")
+    better = [g for g in by_gamma.index if len(wm_model[wm_model.gamma == g])
+              and wm_model[wm_model.gamma == g].rmse_alpha.mean() < wm[wm.gamma == g].rmse_alpha.mean()]
+    lines += ["", "Training on the model gives the lower alpha RMSE at "
+              + (", ".join(f"gamma = {g:g}" for g in better) if better else "no gamma")
+              + f" of {len(by_gamma)}; the recordings' own data give it at the others.", "",
+              "## Does validation predict test?", "",
+              "Validation samples are held-out time blocks of the training recordings (`data.val_split=blocks`: "
+              "the middle block of every five). Spearman's rank correlation across gamma between wm's mean "
+              "validation loss and mean test loss: "
+              + ", ".join(f"trained on the {src} {rank_agreement(ok, src):.2f}" for src in ("recordings", "model"))
+              + ".", "",
+              "## What the baselines are told", "",
+              "The EKF and UKF know the identified model's equations; their q and R's floor (the encoders' "
+              "quantization) were chosen on the training recordings' validation loss, and there is no added noise, "
+              "so nothing about the test recordings is told to them: the suite's honest variant "
+              "(`method.noise_from=train`) is the same filter here. The learned observers know neither the model "
+              "nor anything of the test recordings."]
     lines += ["", "## Cost", "", "Each sweep's seconds (its command line, networks trained in stacks "
               "then the jobs), and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]

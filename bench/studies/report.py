@@ -230,18 +230,31 @@ def shared_claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
         all3 = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
         lost = (all3.status != "ok") | (all3["diverged"].fillna(False).astype(bool) if "diverged" in all3 else False)
 
-        def filt(method: str, s: float) -> str:
-            d = all3[(all3.method == method) & (all3.test_noise == s)]
-            kept = d[~lost[d.index]]
+        honest = df[(df.experiment == "fig3_ref_honest") & df.method.isin(["ekf", "ukf"])]
+
+        def filt(rows: pd.DataFrame, method: str, s: float) -> str:
+            d = rows[(rows.method == method) & (rows.test_noise == s)]
+            bad = (d.status != "ok") | (d["diverged"].fillna(False).astype(bool) if "diverged" in d else False)
+            kept = d[~bad]
             text = _fmt(kept.test_mse.mean()) if len(kept) else "-"
             return text if len(kept) == len(d) else f"{text} ({len(d) - len(kept)}/{len(d)} diverged)"
 
-        rows.append(("(beyond the paper) The EKF and UKF with the true model as references (q tuned per "
-                     "test sigma on held-out seeds)", "not in the paper",
+        rows.append(("(beyond the paper) The EKF and UKF with the true model as references, told the test "
+                     "sigma (R = σ², q tuned per test σ on held-out seeds)", "not in the paper",
                      f"test loss EKF / UKF vs wm (Adam) at γ = {g:g} (its lowest validation loss): " + ", ".join(
-                         f"σ={s:g}: {filt('ekf', s)} / {filt('ukf', s)} vs {_fmt(w[s])}" for s in w.index)
+                         f"σ={s:g}: {filt(all3, 'ekf', s)} / {filt(all3, 'ukf', s)} vs {_fmt(w[s])}" for s in w.index)
                      + f"; {int(lost.sum())} of {len(all3)} filter runs diverged (reasons in their "
                      "metrics.json), left out of the means", "measured"))
+        if len(honest):
+            n_lost = int(((honest.status != "ok") | honest["diverged"].fillna(False).astype(bool)).sum())
+            rows.append(("(beyond the paper) The same filters told no more than the learned observers: the "
+                         "training noise (σ = 0: R at its floor 1e-6, q tuned for the lowest σ), "
+                         "`method.noise_from=train`", "not in the paper",
+                         "test loss EKF / UKF vs wm (Adam) at γ = " + f"{g:g}: " + ", ".join(
+                             f"σ={s:g}: {filt(honest, 'ekf', s)} / {filt(honest, 'ukf', s)} vs {_fmt(w[s])}"
+                             for s in w.index)
+                         + f"; {n_lost} of {len(honest)} diverged, left out. Both variants know the model's equations; "
+                         "the learned observers know neither the model nor the test noise", "measured"))
     if len(f4):
         r = f4.set_index("test_noise").test_rmse.sort_index()
         rows.append(("Fig. 4: at low sigma the estimates track the states; the error grows with sigma",
@@ -293,6 +306,80 @@ def filter_dimension(f2: pd.DataFrame, nz7: pd.DataFrame) -> tuple[str, str, str
             "the loss, lip_T and the bound?", "not in the paper (the report blamed the vacuous bound on n_z = 4)",
             measured, f"measured: n_z = 7 lowers the val loss at {lower} of {len(verdicts)} settings (raises it at "
             f"{higher}); {falls('lip_T')}; {falls('bound')}")
+
+
+def heldout_bound_lines(df: pd.DataFrame) -> list[str]:
+    """The valid held-out bound beside the measured test loss, per protocol and sigma, for wm at
+    every gamma (means over seeds)."""
+    from bench.studies.plot import usable
+
+    ok = usable(df)
+    wm = ok[(ok.method == "wm") & ok.experiment.isin(["fig2", "fig2_sgd", "fig3", "fig3_sgd"])]
+    if "bound_heldout" not in wm or wm.bound_heldout.isna().all():
+        return []
+    lines = ["", "## Which bound is valid, under which assumptions", "",
+             "`bound` (eq. 23 as printed) and `bound_corrected` (its slips repaired) are evaluated on the training "
+             "sample of the trained network: not a 1 − α statement for it (the network is fitted to those samples, "
+             "which are instants of one trajectory; docs/theorem1.md). `bound_heldout` is valid at 1 − α = "
+             f"{1 - float(wm.alpha.iloc[0]):g}: Hoeffding over the {int(ok['data.n_test'].iloc[0]) if 'data.n_test' in ok else 3} "
+             "independent test trajectories' losses for the fixed network, the loss's range (D + ‖S(0)‖ + L_S Z)² "
+             "from the certified constant and the largest ‖x‖ and ‖z‖ on the test instants. It bounds the expected "
+             "test loss at the test noise. Means over seeds:", "",
+             "| experiment | σ (test) | γ | test loss | bound_heldout | bound_heldout / test loss | bound_corrected |",
+             "|---|---|---|---|---|---|---|"]
+    for (exp, s, g), d in wm.groupby(["experiment", "test_noise", "gamma"]):
+        if g not in (1.0, 10.0, 100.0, 1000.0):
+            continue
+        lines.append(f"| {exp} | {s:g} | {g:g} | {_fmt(d.test_mse.mean())} | {_fmt(d.bound_heldout.mean())} | "
+                     f"{d.bound_heldout.mean() / d.test_mse.mean():.3g} | {_fmt(d.bound_corrected.mean())} |")
+    ratio = wm.bound_heldout / wm.test_mse
+    lines += ["", f"Over all {len(wm)} wm rows of these experiments, bound_heldout / test loss: median {_fmt(ratio.median())}, "
+              f"max {_fmt(ratio.max())}; it is loose (the certified constant times ‖z‖ sets the loss's range) but "
+              "valid as stated, and it grows with γ through L_S."]
+    return lines
+
+
+def validation_agreement(df: pd.DataFrame) -> list[str]:
+    """Spearman's rank correlation across gamma between mean validation and mean test loss, per
+    protocol and noise level (the paper's split: validation instants drawn among the training
+    trajectory's)."""
+    from scipy import stats
+
+    from bench.studies.plot import usable
+
+    ok = usable(df)
+    lines = ["", "## Does validation predict test?", "",
+             "The paper's split (`data.val_split=instants`, kept for the reproduction): a random fifth of the m "
+             "instants of the one training trajectory validates. Spearman's rank correlation across γ between the "
+             "mean validation loss and the mean test loss, per σ (Fig. 2: trained and tested at σ; Fig. 3: trained "
+             "noiselessly, so one validation loss per network, tested at each σ):", "",
+             "| experiment | " + " | ".join(["σ", "rank correlation"]) + " |", "|---|---|---|"]
+    for exp in ("fig2", "fig2_sgd", "fig3", "fig3_sgd"):
+        d = ok[(ok.experiment == exp) & (ok.method == "wm")]
+        for s, ds in d.groupby("test_noise"):
+            g = ds.groupby("gamma")[["val_mse", "test_mse"]].mean()
+            if len(g) >= 3:
+                lines.append(f"| {exp} | {s:g} | {stats.spearmanr(g.val_mse, g.test_mse)[0]:.2f} |")
+    return lines
+
+
+def init_variant_lines(df: pd.DataFrame) -> list[str]:
+    """The labelled initialization variant at gamma = 1000 beside the paper's SGD runs."""
+    lines = []
+    for base, variant, by in (("fig2_sgd", "fig2_sgd_init", "noise"), ("fig3_sgd", "fig3_sgd_init", "test_noise")):
+        a = df[(df.experiment == base) & (df.gamma == 1000.0)]
+        b = df[df.experiment == variant]
+        if not len(b):
+            continue
+        if not lines:
+            lines = ["", "| experiment | σ | runs failed (default init) | runs failed (unit_gain) | mean test loss "
+                     "(default, ok runs) | mean test loss (unit_gain) |", "|---|---|---|---|---|---|"]
+        for s in sorted(b[by].unique()):
+            da, db = a[a[by] == s], b[b[by] == s]
+            lines.append(f"| {base} / {variant} | {s:g} | {int((da.status != 'ok').sum())} of {len(da)} | "
+                         f"{int((db.status != 'ok').sum())} of {len(db)} | {_fmt(da[da.status == 'ok'].test_mse.mean())} | "
+                         f"{_fmt(db[db.status == 'ok'].test_mse.mean())} |")
+    return lines
 
 
 def _values(d: pd.DataFrame, col: str) -> str:
@@ -434,6 +521,12 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
               "runs and filter runs flagged diverged (the `diverged` column) are left out of every mean and "
               "counted."]
     lines += lip_T_growth(out_dir)
+    lines += heldout_bound_lines(df)
+    lines += validation_agreement(df)
+    from bench.studies.divergence import summary as divergence_summary
+
+    lines += divergence_summary(out_dir / "divergence.csv")
+    lines += init_variant_lines(df)
     lines += ["", "## Why numbers differ", "",
               "- The paper reports one run per point and does not give its batch size, initial "
               "conditions or noise convention; we use 5 seeds, batch 64, a box of initial "

@@ -6,6 +6,8 @@ defaults:
   - paper_data
   - override /method: wm
 experiment: designs
+data:
+  val_split: blocks  # held-out time blocks of the training trajectory, not the paper's instants
 lipschitz:
   exact: false  # lip_exact off: for 560 networks it would add minutes to the study
 hydra:

@@ -6,6 +6,8 @@ defaults:
   - override /method: wm
 experiment: designs_fig3
 noise: 0.0
+data:
+  val_split: blocks  # held-out time blocks of the training trajectory, not the paper's instants
 lipschitz:
   exact: false  # lip_exact off: 560 networks would add about two minutes to the study's budget
 hydra:

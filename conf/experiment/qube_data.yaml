@@ -5,6 +5,8 @@
 # constant predictor against 0.44: the README's check).
 defaults:
   - override /system: qube
+data:
+  val_split: blocks  # held-out time blocks of the training recordings
 train:
   batch_size: 256
   lr: 0.003
