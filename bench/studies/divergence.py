@@ -16,9 +16,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+MAX_STEPS = 200  # steps replayed at most (batch 1: an epoch is 1600 steps; the failures come within ten)
+
 
 def first_steps(overrides: list[str]) -> dict[str, float | int | None]:
-    """Replay the first epoch's minibatch steps of the run that ``overrides`` compose (a wm run):
+    """Replay the first epoch's minibatch steps (at most :data:`MAX_STEPS`) of the run that
+    ``overrides`` compose (a wm run):
     the initial loss and gradient norm, the first step's parameter change relative to the
     parameters' norm, the largest loss seen, and the step whose loss was not finite (None)."""
     import torch
@@ -42,7 +45,7 @@ def first_steps(overrides: list[str]) -> dict[str, float | int | None]:
     params = list(stack.parameters())
     out: dict[str, float | int | None] = {"nonfinite_step": None, "max_loss": 0.0}
     bs = spec.train.batch_size
-    for step in range(math.ceil(z.shape[1] / bs)):
+    for step in range(min(math.ceil(z.shape[1] / bs), MAX_STEPS)):
         batch = order[step * bs:(step + 1) * bs]
         loss, _ = stack.loss_and_grads(z[:, batch], x[:, batch], None)
         value = float(loss[0])
@@ -90,7 +93,8 @@ def summary(path: Path) -> list[str]:
     bad = g[g.failed]
     lines = ["", "## The failures at γ = 1000 under the paper's SGD", "",
              "Every failed run stopped at epoch 0 with a non-finite loss. Replaying each affected setting's first "
-             "epoch on its own data, initialization and minibatch order, for every seed (`divergence.csv`, "
+             f"epoch (at most {MAX_STEPS} steps) on its own data, initialization and minibatch order, for every seed "
+             "(`divergence.csv`, "
              "written by `python -m bench.paper`; `bench/studies/divergence.py`):", "",
              "| experiment | σ | seed | failed | init | initial loss | initial gradient norm | first step / ‖θ‖ | "
              "largest loss | non-finite at step |", "|---|---|---|---|---|---|---|---|---|---|"]

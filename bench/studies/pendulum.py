@@ -324,26 +324,39 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     lines.append("The model's training trajectories start from recorded states at instants drawn from the training "
                  "pieces (20 trajectories of 3 s), so they carry the energies the hardware had.")
 
-    lines += ["", "## Does the Lipschitz bound matter on a chaotic real system?", "",
-              "| gamma | " + " | ".join(f"{s} ratio (recordings)" for s in ESTIMATED) + " | val_mse | lip | "
-              + " | ".join(f"{s} ratio (model)" for s in ESTIMATED) + " |", "|---|" + "---|" * (2 * len(ESTIMATED) + 2)]
     wm = m[m.method == "wm"]
+    model_wm = wm[wm["data.train_on"] == "model"]
+    lines += ["", "## Does the Lipschitz bound matter on a chaotic real system?", "",
+              "wm trained on the recording, per gamma (means over seeds):", "",
+              "| gamma | " + " | ".join(f"{s} ratio" for s in ESTIMATED) + " | val_mse | lip |"
+              + ("".join(f" {s} ratio (model) |" for s in ESTIMATED) if len(model_wm) else ""),
+              "|---|" + "---|" * (len(ESTIMATED) + 2) + ("---|" * len(ESTIMATED) if len(model_wm) else "")]
     for g, d in wm.groupby("gamma"):
         rec, mod = d[d["data.train_on"] == "recordings"], d[d["data.train_on"] == "model"]
         rr, rm = ratios(rec).mean(), ratios(mod).mean()
         lines.append(f"| {g:g} | " + " | ".join(f"{rr[s]:.2f}" for s in ESTIMATED)
-                     + f" | {rec.val_mse.mean():.3g} | {rec.lip_sdp.mean():.3g} | "
-                     + " | ".join(f"{rm[s]:.2f}" for s in ESTIMATED) + " |")
+                     + f" | {rec.val_mse.mean():.3g} | {rec.lip_sdp.mean():.3g} |"
+                     + ("".join(f" {rm[s]:.2f} |" for s in ESTIMATED) if len(model_wm) else ""))
     mlp = m[(m.method == "mlp") & (m["data.train_on"] == "recordings")]
     g_best = best_gamma(ok, "recordings")
     if len(mlp) and g_best is not None:
         wm_best = wm[(wm.gamma == g_best) & (wm["data.train_on"] == "recordings")]
-        mean, se, verdict = paired(wm_best.set_index("seed").test_mse, mlp.set_index("seed").test_mse)
-        lines += ["", f"Paired over seeds, wm at gamma = {g_best:g} against the unconstrained mlp: test loss "
-                  f"difference {mean:.3g} ± {se:.2g} (standard error): **{verdict}** (paired t-test, 5 %). The mlp's "
-                  f"certified constant is {mlp.lip_sdp.mean():.3g}, wm's {wm_best.lip_sdp.mean():.3g}."]
+        lines += ["", "Each design against the unconstrained mlp, paired over seeds (test loss difference ± its "
+                  "standard error; paired t-test, 5 %), with its mean certified constant (LipSDP, physical units):", "",
+                  "| design | test loss − mlp's | verdict | lip |", "|---|---|---|---|"]
+        designs = [(f"wm (gamma={g_best:g})", wm_best)] + [
+            (name, m[(m.method == name) & (m["data.train_on"] == "recordings")]) for name in ("pon", "sn", "orth", "aol")]
+        for name, d in designs:
+            if len(d) and d.gamma.notna().any() and not name.startswith("wm"):
+                name = f"{name} (gamma={d.gamma.iloc[0]:g})"
+            if len(d):
+                mean, se, verdict = paired(d.set_index("seed").test_mse, mlp.set_index("seed").test_mse)
+                lines.append(f"| {name} | {mean:.3g} ± {se:.2g} | {verdict} | {d.lip_sdp.mean():.3g} |")
+        lines += [f"| mlp | 0 | - | {mlp.lip_sdp.mean():.3g} |", ""]
     for train_on in ("recordings", "model"):
         rho, n = validation_agreement(ok, train_on)
+        if n < 3:
+            continue
         lines.append(f"- Validation against test (wm trained on the {train_on}): Spearman's rank correlation across "
                      f"the {n} gammas between mean val_mse and mean test_mse: {rho:.2f} (held-out time blocks).")
 

@@ -83,8 +83,10 @@ def region_line(ok: pd.DataFrame) -> str:
     for seed in sorted(ok.seed.unique()):
         x = model_trajectories(system, cfg, int(seed))
         worst = max(worst, float(np.max(np.maximum(lo - x.min((0, 1)), x.max((0, 1)) - hi) / (hi - lo))))
-    where = "outside it by at most" if worst > 0 else "inside it, the nearest at"
-    return f"over the {ok.seed.nunique()} seeds the trajectories stay {where} {abs(worst):.1%} of a state's range"
+    if worst > 0:
+        return (f"over the {ok.seed.nunique()} seeds the largest excursion beyond the recorded range is {worst:.1%} "
+                "of that state's range, within the margin")
+    return f"over the {ok.seed.nunique()} seeds every trajectory stays inside the recorded range"
 
 
 def fig_rmse(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
@@ -145,8 +147,9 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
              "training recordings 1-7, test recordings 8-10, scored after a 1 s burn-in; angles as "
              "wrapped differences; alpha is measured from the hanging position. Mean over seeds "
              "(the spread is the standard deviation); ratio = RMSE / the constant predictor's "
-             "(the training data's mean state). wm is shown at its gamma of lowest mean validation "
-             "loss (validation samples come from the training data, never the test recordings). The "
+             "(the training recordings' mean state, for every row, whatever it was trained on). wm is shown at "
+             "its gamma of lowest mean validation loss (validation samples are held-out time blocks of the "
+             "training recordings, never the test recordings). The "
              "networks learn the states standardized by the training samples' mean and spread "
              "(`method.scale_states`, this system's default), so wm's gamma bounds the map onto the "
              "standardized states; saved in physical units, its certified constant is at most gamma "
@@ -191,9 +194,10 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
                      f"{(m.rmse_alpha_dot / m.trivial_rmse_alpha_dot).mean():.2f} |")
     better = [g for g in by_gamma.index if len(wm_model[wm_model.gamma == g])
               and wm_model[wm_model.gamma == g].rmse_alpha.mean() < wm[wm.gamma == g].rmse_alpha.mean()]
-    lines += ["", "Training on the model gives the lower alpha RMSE at "
-              + (", ".join(f"gamma = {g:g}" for g in better) if better else "no gamma")
-              + f" of {len(by_gamma)}; the recordings' own data give it at the others.", "",
+    lines += ["", (f"Training on the model gives the lower alpha RMSE at {', '.join(f'gamma = {g:g}' for g in better)}; "
+                   "the recordings' own data at the other gammas." if better else
+                   f"Training on the recordings gives the lower alpha RMSE at every one of the {len(by_gamma)} gammas."),
+              "",
               "## Does validation predict test?", "",
               "Validation samples are held-out time blocks of the training recordings (`data.val_split=blocks`: "
               "the middle block of every five). Spearman's rank correlation across gamma between wm's mean "
