@@ -117,3 +117,24 @@ def test_a_trained_observer_on_a_recording_it_never_saw(run_cli, tmp_path, capsy
     estimates = pd.read_csv(tmp_path / "late.estimate.csv")
     assert list(estimates.columns) == ["time", "phi1", "phi2", "dphi1", "dphi2"] and len(estimates) == len(joined)
     assert "after the burn-in of 1" in out and "rmse_dphi1=" in out
+
+
+@pytest.mark.slow
+def test_every_method_runs_on_the_recording(tmp_path) -> None:
+    """Every network and both filters on two training pieces and one test piece: each state
+    scored, every row on the training pieces' yardstick, the system's network defaults."""
+    import subprocess
+    import sys
+
+    quick = [a for a in QUICK if not a.startswith("method.hidden")]  # the system's own 32-32
+    res = subprocess.run([sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", *quick,
+                          "data.train_files=[1,2]", "method=wm,mlp,pon,sn,orth,aol,ekf,ukf", f"results_dir={tmp_path}",
+                          f"hydra.sweep.dir={tmp_path}/s"], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-2000:]
+    df = load(tmp_path)
+    assert sorted(df.method) == ["aol", "ekf", "mlp", "orth", "pon", "sn", "ukf", "wm"] and (df.status == "ok").all()
+    for name in ("phi1", "phi2", "dphi1", "dphi2"):
+        assert df[f"rmse_{name}"].notna().all() and df[f"trivial_rmse_{name}"].nunique() == 1
+    nets = df[~df.method.isin(["ekf", "ukf"])]
+    assert nets["method.scale_inputs"].all() and nets["method.scale_states"].all()
+    assert (df[df.method == "ekf"].rmse_phi2 < 0.05).all()  # the identified model is excellent

@@ -15,7 +15,8 @@ from bench.pipeline.execute import base_row, execute
 from bench.store.results import COLUMNS, is_setting_column
 from systems.checks import assert_f_batches, assert_jacobian_matches
 
-SYSTEMS = sorted(s for s in options("system") if s != "qube")  # the recorded one: tests/test_qube.py
+# The simulated ones (the recorded: tests/test_qube.py, tests/test_double_pendulum.py).
+SYSTEMS = sorted(s for s in options("system") if not get_system(s).recorded)
 
 BOUNDED = ("wm", "sn", "orth", "aol")  # a prior bound gamma by construction
 TINY = ["data.t_end=50", "data.m=300", "data.n_test=1", "data.t_test=30", "train.epochs=3",

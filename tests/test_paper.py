@@ -53,7 +53,7 @@ def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: 
     from bench.studies.report import write_report
     from bench.studies.study import read_timings
 
-    for name in ("runs.csv", "timings.csv", "sample.csv"):  # sample.csv: lip_T's growth with m
+    for name in ("runs.csv", "timings.csv", "sample.csv", "divergence.csv"):  # sample.csv: lip_T's growth with m
         shutil.copy(SHIPPED / name, tmp_path / name)
     path = write_report(tmp_path, load(tmp_path / "runs.csv"), read_timings(tmp_path))
     assert path.read_bytes() == (SHIPPED / "REPORT.md").read_bytes()

@@ -199,7 +199,7 @@ def fig_test_piece(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
 def fig_ratio_per_state(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
     table = summary(ok)
     labels = [f"{r['method']}\n({r['trained on']})" for _, r in table.iterrows()]
-    fig, ax = plt.subplots(figsize=(max(8, 0.9 * len(table)), 4))
+    fig, ax = plt.subplots(figsize=(max(9, 1.1 * len(table)), 4.4))
     width = 0.27
     pos = np.arange(len(table))
     for j, s in enumerate(ESTIMATED):
@@ -208,7 +208,7 @@ def fig_ratio_per_state(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
         ax.axhline(v, lw=0.6, ls=":", color=f"C{ESTIMATED.index(s)}")
     ax.set(yscale="log", ylabel="test RMSE / constant predictor's", xticks=pos,
            title="double pendulum, test pieces 21-26: each method's error ratio per state (dotted: the targets)")
-    ax.set_xticklabels(labels, fontsize=7)
+    ax.set_xticklabels(labels, fontsize=7, rotation=25, ha="right")
     ax.legend(fontsize=8)
     return save_figure(fig, out_dir, "fig_ratio_per_state")
 
