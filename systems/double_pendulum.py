@@ -22,9 +22,6 @@ and the parameters they estimated (``SOURCE.md``). Its Jacobian is taken by comp
 from __future__ import annotations
 
 import functools
-import gzip
-import hashlib
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,32 +29,18 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from systems.base import RecordedSystem, per_output_pair
+from systems.recorded import MeasuredStates, read_csv_gz, values_digest
 
 RECORDINGS = Path(__file__).parent / "recordings" / "double_pendulum"
 COLUMNS = ("time", "phi1", "phi2", "dphi1", "dphi2")
-OUTPUTS = {"phi1": (0,), "phi2": (1,), "both": (0, 1)}
+OUTPUTS: dict[str, tuple[int, ...]] = {"phi1": (0,), "phi2": (1,), "both": (0, 1)}
 PIECES = tuple(range(1, 27))
 
 
 @functools.cache
 def _read(number: int) -> np.ndarray:
     """One piece as shipped: the columns of :data:`COLUMNS`."""
-    path = RECORDINGS / f"piece{number:02d}.csv.gz"
-    with gzip.open(path, "rt") as fh:
-        text = fh.read()
-    header, *_ = text.split("\n", 1)
-    if tuple(header.strip().split(",")) != COLUMNS:
-        raise ValueError(f"{path}: columns {header.strip()!r}, expected {','.join(COLUMNS)}")
-    data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1)
-    data.setflags(write=False)
-    return data
-
-
-@functools.cache
-def _digest(numbers: tuple[int, ...]) -> str:
-    """A hash of the pieces' values (once per process: every run's identity reads it)."""
-    return hashlib.sha256(b"".join(_read(i).tobytes() for i in numbers)).hexdigest()[:16]
+    return read_csv_gz(RECORDINGS / f"piece{number:02d}.csv.gz", COLUMNS)
 
 
 def _filter_pair(n_z: int = 9) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...]]:
@@ -68,7 +51,7 @@ def _filter_pair(n_z: int = 9) -> tuple[tuple[tuple[float, ...], ...], tuple[flo
 
 
 @dataclass(frozen=True)
-class DoublePendulum(RecordedSystem):
+class DoublePendulum(MeasuredStates):
     name: str = "double_pendulum"
     n: int = 4
     t_end: float = 3.0  # the model's trajectories (data.train_on=model), about a piece each
@@ -97,6 +80,7 @@ class DoublePendulum(RecordedSystem):
     g: float = 9.80858
 
     options: ClassVar[tuple[str, ...]] = ("output",)
+    outputs: ClassVar[dict[str, tuple[int, ...]]] = OUTPUTS
     angle_states: ClassVar[tuple[int, ...]] = (0, 1)
     continuous: ClassVar[bool] = True
     default_train_files: ClassVar[tuple[int, ...]] = tuple(range(1, 21))
@@ -141,31 +125,6 @@ class DoublePendulum(RecordedSystem):
         c1, c2 = (m1 * a1 + m2 * L1) * self.g, m2 * a2 * self.g
         return kinetic + c1 * (np.cos(p1) + 1.0) + c2 * (np.cos(p2) + 1.0)
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """df/dx by complex steps: df/dx_j = Im f(x + i h e_j) / h, h = 1e-30 (no cancellation)."""
-        h = 1e-30
-        x = np.asarray(x, float)
-        probes = x[..., None, :] + 1j * h * np.eye(self.n)  # (..., n_probe j, n)
-        return np.swapaxes(self.f(probes).imag / h, -1, -2)  # (..., i, j) = df_i / dx_j
-
-    def h(self, x: np.ndarray) -> np.ndarray:
-        idx = OUTPUTS[self.output]
-        return x[..., idx[0]] if len(idx) == 1 else x[..., list(idx)]
-
-    def output_names(self) -> tuple[str, ...]:
-        return tuple(self.state_names[i] for i in OUTPUTS[self.output])
-
-    def kkl_pair(self) -> tuple[Any, Any]:
-        """One 9-state filter per output: for ``both``, A = diag(A1, A1), B = diag(B1, B1)."""
-        if self.output != "both":
-            return self.kkl_A, self.kkl_B
-        return per_output_pair(self.kkl_A, self.kkl_B, 2)
-
-    def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
-        """Points uniform over the box the training pieces cover: the model checks' sample points."""
-        x = np.concatenate([self.load_recording(i)[1] for i in self.default_train_files])
-        return rng.uniform(x.min(axis=0), x.max(axis=0), size=(count, self.n))
-
     # --- the recording -----------------------------------------------------------------------
     def recording_numbers(self) -> tuple[int, ...]:
         return PIECES
@@ -175,4 +134,4 @@ class DoublePendulum(RecordedSystem):
         return d[:, 0].copy(), d[:, 1:].copy()
 
     def recordings_digest(self) -> str:
-        return _digest(self.recording_numbers())
+        return values_digest(_read, self.recording_numbers())

@@ -20,9 +20,6 @@ round-off for this analytic f).
 from __future__ import annotations
 
 import functools
-import gzip
-import hashlib
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,31 +27,17 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from systems.base import RecordedSystem, per_output_pair
+from systems.recorded import MeasuredStates, read_csv_gz, values_digest
 
 RECORDINGS = Path(__file__).parent / "recordings" / "qube"
 COLUMNS = ("id", "alpha", "theta", "alpha_dot", "theta_dot", "time")
-OUTPUTS = {"theta": (0,), "alpha": (1,), "both": (0, 1)}
+OUTPUTS: dict[str, tuple[int, ...]] = {"theta": (0,), "alpha": (1,), "both": (0, 1)}
 
 
 @functools.cache
 def _read(number: int) -> np.ndarray:
     """One recording as the device wrote it: the columns of :data:`COLUMNS`."""
-    path = RECORDINGS / f"example_csv_fin{number}.csv.gz"
-    with gzip.open(path, "rt") as fh:
-        text = fh.read()
-    header, *_ = text.split("\n", 1)
-    if tuple(header.strip().split(",")) != COLUMNS:
-        raise ValueError(f"{path}: columns {header.strip()!r}, expected {','.join(COLUMNS)}")
-    data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1)
-    data.setflags(write=False)
-    return data
-
-
-@functools.cache
-def _digest(numbers: tuple[int, ...]) -> str:
-    """A hash of the recordings' values (once per process: every run's identity reads it)."""
-    return hashlib.sha256(b"".join(_read(i).tobytes() for i in numbers)).hexdigest()[:16]
+    return read_csv_gz(RECORDINGS / f"example_csv_fin{number}.csv.gz", COLUMNS)
 
 
 def hanging_angle(alpha_device: np.ndarray) -> np.ndarray:
@@ -68,7 +51,7 @@ def device_angle(alpha: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Qube(RecordedSystem):
+class Qube(MeasuredStates):
     name: str = "qube"
     n: int = 4
     t_end: float = 12.0  # the model's trajectories (data.train_on=model)
@@ -97,6 +80,7 @@ class Qube(RecordedSystem):
     g: float = 9.81
 
     options: ClassVar[tuple[str, ...]] = ("output",)
+    outputs: ClassVar[dict[str, tuple[int, ...]]] = OUTPUTS
     angle_states: ClassVar[tuple[int, ...]] = (0, 1)
     default_train_files: ClassVar[tuple[int, ...]] = (1, 2, 3, 4, 5, 6, 7)
     default_test_files: ClassVar[tuple[int, ...]] = (8, 9, 10)
@@ -135,26 +119,6 @@ class Qube(RecordedSystem):
         thdd, aldd = self._accelerations(np.sin, np.cos, x[..., 1], x[..., 2], x[..., 3])
         return np.stack([x[..., 2], x[..., 3], thdd, aldd], axis=-1)
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """df/dx by complex steps: df/dx_j = Im f(x + i h e_j) / h, h = 1e-30 (no cancellation)."""
-        h = 1e-30
-        x = np.asarray(x, float)
-        probes = x[..., None, :] + 1j * h * np.eye(self.n)  # (..., n_probe j, n)
-        return np.swapaxes(self.f(probes).imag / h, -1, -2)  # (..., i, j) = df_i / dx_j
-
-    def h(self, x: np.ndarray) -> np.ndarray:
-        idx = OUTPUTS[self.output]
-        return x[..., idx[0]] if len(idx) == 1 else x[..., list(idx)]
-
-    def output_names(self) -> tuple[str, ...]:
-        return tuple(self.state_names[i] for i in OUTPUTS[self.output])
-
-    def kkl_pair(self) -> tuple[Any, Any]:
-        """One 9-state filter per output: for ``both``, A = diag(A1, A1), B = diag(B1, B1)."""
-        if self.output != "both":
-            return self.kkl_A, self.kkl_B
-        return per_output_pair(self.kkl_A, self.kkl_B, 2)
-
     # --- the recordings ----------------------------------------------------------------------
     def recording_numbers(self) -> tuple[int, ...]:
         return tuple(range(1, 11))
@@ -166,14 +130,7 @@ class Qube(RecordedSystem):
         return t, x
 
     def recordings_digest(self) -> str:
-        return _digest(self.recording_numbers())
-
-    def sample_x0(self, rng: np.random.Generator, count: int) -> np.ndarray:
-        """Points uniform over the box the default training recordings cover (every state's min
-        and max over recordings 1-7): the model checks' sample points. (The model's training
-        trajectories start from recorded states: ``bench.data.datasets.recorded_initial_states``.)"""
-        x = np.concatenate([self.load_recording(i)[1] for i in self.default_train_files])
-        return rng.uniform(x.min(axis=0), x.max(axis=0), size=(count, self.n))
+        return values_digest(_read, self.recording_numbers())
 
     def from_recording(self, columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out = dict(columns)
