@@ -193,14 +193,14 @@ def best_designs(d: pd.DataFrame) -> list[str]:
 
 def agreement_rows(fig2: pd.DataFrame) -> list[str]:
     """Per sigma, each design's rank correlation across gamma of mean val_mse and test_mse."""
-    from scipy import stats
+    from bench.studies.stats import val_test_agreement
 
     rows = []
     for sigma, d in fig2.groupby("noise"):
         cells = []
         for m in DESIGNS:
-            g = d[d.method == m].groupby("gamma")[["val_mse", "test_mse"]].mean()
-            cells.append(f"{stats.spearmanr(g.val_mse, g.test_mse)[0]:.2f}" if len(g) >= 3 else "-")
+            rho, n = val_test_agreement(d[d.method == m])
+            cells.append(f"{rho:.2f}" if n >= 3 else "-")
         rows.append(f"| {sigma:g} | " + " | ".join(cells) + " |")
     return rows
 

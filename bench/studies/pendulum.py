@@ -29,8 +29,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from bench.studies.plot import band, save_figure  # noqa: E402
-from bench.studies.stats import paired  # noqa: E402
+from bench.studies.plot import band, example_runs, save_figure  # noqa: E402
+from bench.studies.stats import paired, val_test_agreement  # noqa: E402
 from bench.studies.study import run_study  # noqa: E402
 
 EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy"]
@@ -153,11 +153,7 @@ def energy_trend(table: pd.DataFrame, method: str, prefix: str = "") -> tuple[fl
 def validation_agreement(ok: pd.DataFrame, train_on: str) -> tuple[float, int]:
     """Spearman's rank correlation across gamma between wm's mean validation and test loss."""
     wm = main_split(ok)
-    wm = wm[(wm.method == "wm") & (wm["data.train_on"] == train_on)]
-    g = wm.groupby("gamma")[["val_mse", "test_mse"]].mean()
-    if len(g) < 3:
-        return float("nan"), len(g)
-    return float(stats.spearmanr(g.val_mse, g.test_mse)[0]), len(g)
+    return val_test_agreement(wm[(wm.method == "wm") & (wm["data.train_on"] == train_on)])
 
 
 # --- figures -----------------------------------------------------------------------------------
@@ -166,14 +162,7 @@ def fig_test_piece(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
     from bench.data.datasets import recording_runs
     from bench.pipeline.estimate import load_run
 
-    picks = []
-    m = main_split(ok)
-    gamma = best_gamma(ok, "recordings")
-    for label, sel in ((f"wm (gamma={gamma:g})", (m.method == "wm") & (m.gamma == gamma)),
-                       ("mlp", m.method == "mlp"), ("ekf", m.method == "ekf")):
-        d = m[sel & (m.seed == 0) & (m["data.train_on"] == "recordings")]
-        if len(d):
-            picks.append((label, Path(d.run_dir.iloc[0])))
+    picks = example_runs(main_split(ok), best_gamma(ok, "recordings"))
     fig, axes = plt.subplots(3, 1, figsize=(11, 7.5), sharex=True)
     drawn = False
     for label, run_dir in picks:

@@ -48,6 +48,18 @@ def band(ax, df: pd.DataFrame, x: str, y: str, **kw) -> None:  # noqa: ANN001
     ax.fill_between(mean.index, lo.values, hi.values, color=line.get_color(), alpha=0.18, lw=0)
 
 
+def example_runs(rows: pd.DataFrame, gamma: float | None) -> list[tuple[str, Path]]:
+    """Seed 0's runs trained on the recordings that a recorded study draws: wm at ``gamma``
+    (its best by validation), the mlp and the EKF, as (label, run directory)."""
+    picks = []
+    for label, sel in ((f"wm (gamma={gamma:g})", (rows.method == "wm") & (rows.gamma == gamma)),
+                       ("mlp", rows.method == "mlp"), ("ekf", rows.method == "ekf")):
+        d = rows[sel & (rows.seed == 0) & (rows["data.train_on"] == "recordings")]
+        if len(d):
+            picks.append((label, Path(d.run_dir.iloc[0])))
+    return picks
+
+
 # No creation date or version stamp in the files: regenerated from the same tables, every figure
 # is the same bytes (a shipped figure shows as changed only when its numbers do).
 PNG_METADATA = {"Software": None}

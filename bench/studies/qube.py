@@ -23,7 +23,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.studies.plot import band, save_figure  # noqa: E402
+from bench.studies.plot import band, example_runs, save_figure  # noqa: E402
+from bench.studies.stats import val_test_agreement  # noqa: E402
 from bench.studies.study import run_study  # noqa: E402
 
 EXPERIMENTS = ["qube", "qube_nets", "qube_kalman"]
@@ -58,15 +59,6 @@ def summary(ok: pd.DataFrame) -> pd.DataFrame:
             row[f"{s}_ratio"] = (d[f"rmse_{s}"] / d[f"trivial_rmse_{s}"]).mean()
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def rank_agreement(ok: pd.DataFrame, train_on: str) -> float:
-    """Spearman's rank correlation across gamma between wm's mean val_mse and mean test_mse."""
-    from scipy import stats
-
-    wm = ok[(ok.method == "wm") & (ok["data.train_on"] == train_on)]
-    g = wm.groupby("gamma")[["val_mse", "test_mse"]].mean()
-    return float(stats.spearmanr(g.val_mse, g.test_mse)[0]) if len(g) >= 3 else float("nan")
 
 
 def region_line(ok: pd.DataFrame) -> str:
@@ -115,13 +107,7 @@ def fig_recording(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
 
     system = Qube()
     t, x = system.load_recording(TEST_RECORDING)
-    picks = []
-    gamma = best_wm(ok, "recordings")
-    for label, sel in ((f"wm (gamma={gamma:g})", (ok.method == "wm") & (ok.gamma == gamma)),
-                       ("mlp", ok.method == "mlp"), ("ekf", ok.method == "ekf")):
-        d = ok[sel & (ok.seed == 0) & (ok["data.train_on"] == "recordings")]
-        if len(d):
-            picks.append((label, Path(d.run_dir.iloc[0])))
+    picks = example_runs(ok, best_wm(ok, "recordings"))
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     for ax, i in zip(axes, (1, 3)):
         ax.plot(t, x[:, i], "k", lw=1.2, label="recorded")
@@ -202,7 +188,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
               "Validation samples are held-out time blocks of the training recordings (`data.val_split=blocks`: "
               "the middle block of every five). Spearman's rank correlation across gamma between wm's mean "
               "validation loss and mean test loss: "
-              + ", ".join(f"trained on the {src} {rank_agreement(ok, src):.2f}" for src in ("recordings", "model"))
+              + ", ".join(f"trained on the {src} {val_test_agreement(ok[(ok.method == 'wm') & (ok['data.train_on'] == src)])[0]:.2f}"
+                         for src in ("recordings", "model"))
               + ".", "",
               "## What the baselines are told", "",
               "The EKF and UKF know the identified model's equations; their q and R's floor (the encoders' "

@@ -343,9 +343,8 @@ def validation_agreement(df: pd.DataFrame) -> list[str]:
     """Spearman's rank correlation across gamma between mean validation and mean test loss, per
     protocol and noise level (the paper's split: validation instants drawn among the training
     trajectory's)."""
-    from scipy import stats
-
     from bench.studies.plot import usable
+    from bench.studies.stats import val_test_agreement
 
     ok = usable(df)
     lines = ["", "## Does validation predict test?", "",
@@ -357,9 +356,9 @@ def validation_agreement(df: pd.DataFrame) -> list[str]:
     for exp in ("fig2", "fig2_sgd", "fig3", "fig3_sgd"):
         d = ok[(ok.experiment == exp) & (ok.method == "wm")]
         for s, ds in d.groupby("test_noise"):
-            g = ds.groupby("gamma")[["val_mse", "test_mse"]].mean()
-            if len(g) >= 3:
-                lines.append(f"| {exp} | {s:g} | {stats.spearmanr(g.val_mse, g.test_mse)[0]:.2f} |")
+            rho, n = val_test_agreement(ds)
+            if n >= 3:
+                lines.append(f"| {exp} | {s:g} | {rho:.2f} |")
     return lines
 
 

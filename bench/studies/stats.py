@@ -1,4 +1,4 @@
-"""The studies' paired tests over seeds."""
+"""The studies' paired tests over seeds, and the agreement of validation with test."""
 
 from __future__ import annotations
 
@@ -21,3 +21,12 @@ def paired(a: pd.Series, b: pd.Series) -> tuple[float, float, str]:
         return mean, se, "no difference" if mean == 0.0 else ("lower" if mean < 0 else "higher")
     p = 2 * stats.t.sf(abs(mean) / se, n - 1)
     return mean, se, "no difference" if p >= LEVEL else ("lower" if mean < 0 else "higher")
+
+
+def val_test_agreement(rows: pd.DataFrame, by: str = "gamma") -> tuple[float, int]:
+    """Spearman's rank correlation across ``by`` between the mean validation loss and the mean
+    test loss of ``rows`` (NaN with fewer than three values of ``by``), and how many there are."""
+    g = rows.groupby(by)[["val_mse", "test_mse"]].mean()
+    if len(g) < 3:
+        return float("nan"), len(g)
+    return float(stats.spearmanr(g.val_mse, g.test_mse)[0]), len(g)
