@@ -11,6 +11,8 @@ defaults:
   - system: lorenz
   - method: wm
   - train: adam
+  - input: zero
+  - test_input: same
   - override hydra/sweeper: kkl
   - override hydra/help: kkl
   - override hydra/job_logging: none

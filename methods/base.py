@@ -3,8 +3,11 @@
 An observer is fitted on a :class:`bench.data.datasets.Dataset` and then estimates a state sequence from a
 measured output sequence: ``estimate(t, y) -> x_hat`` with ``y (batch, T)`` (``(batch, T, p)``
 for p outputs), the time stamps ``t (T,)`` or ``(batch, T)`` (the grid of step dt, or a
-recording's own, not uniform) and ``x_hat (batch, T, n)``. KKL methods filter y to z with the configured (A, B) (started at z = 0)
-and apply their learned map x_hat = T_dagger(z); model-based methods use the system's model.
+recording's own, not uniform) and ``x_hat (batch, T, n)``; a system's inputs come as ``u (batch,
+T, m)`` (``estimate(t, y, u)``; an observer that takes no ``u`` serves the autonomous systems).
+KKL methods filter y (and, with ``kkl.input_mode=filter``, u) to z with the configured filter
+(started at z = 0) and apply their learned map x_hat = T_dagger(z); model-based methods use the
+system's model.
 """
 
 from __future__ import annotations
@@ -114,7 +117,7 @@ class Observer(ABC):
     def fit(self, data: Dataset) -> FitReport: ...
 
     @abstractmethod
-    def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray: ...
+    def estimate(self, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray: ...
 
     def save(self, run_dir: Path) -> None:
         """Write the trained model into the run directory (default: ``weights.npz`` if the
@@ -192,12 +195,12 @@ class NeuralKKLObserver(Observer):
     def fit(self, data: Dataset) -> FitReport:
         return fit_together([self], [data], progress=True)[0]
 
-    def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def estimate(self, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         if self.weights is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
         from bench.training.relu_net import numpy_forward
 
-        return numpy_forward(self.kkl.filter(y, t=t), self.weights)
+        return numpy_forward(self.kkl.filter(y, t=t, u=u), self.weights)
 
     def save(self, run_dir: Path) -> None:
         import torch

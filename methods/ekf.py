@@ -61,10 +61,11 @@ class EKFObserver(KalmanObserver):
         return (self.h_jacobian, self.hx)
 
     def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None,
-                    params: FilterParams | None = None) -> np.ndarray:
+                    params: FilterParams | None = None, u: np.ndarray | None = None) -> np.ndarray:
         """filterpy's ExtendedKalmanFilter.update and predict for a batch of filters: x (B, n),
         P (B, n, n), measurements y (B, T) (or (B, T, p)), the model's steps dt or ``steps``;
-        each filter's own x0, P0, q and R in ``params`` (default: this observer's)."""
+        each filter's own x0, P0, q and R in ``params`` (default: this observer's); the inputs
+        ``u (B, T, m)`` (None: none) held over each step."""
         B, T = y.shape[:2]
         n, p = self.system.n, self.system.n_y
         Y = y.reshape(B, T, p)
@@ -87,14 +88,14 @@ class EKFObserver(KalmanObserver):
             out[:, k] = x
             traces[k] = np.einsum("bii->b", P)
             if k < T - 1:
-                x, F = rk4_step_jacobian(self.model, x, self.step_of(steps, k), self.n_sub)
+                x, F = rk4_step_jacobian(self.model, x, self.step_of(steps, k), self.n_sub, self.input_at(u, k))
                 P = F @ P @ F.transpose(0, 2, 1) + Q
         self.set_traces(traces)
         return out
 
-    def predict_all(self, filters: list[_NonlinearEKF], dt: float | np.ndarray) -> None:
+    def predict_all(self, filters: list[_NonlinearEKF], dt: float | np.ndarray, u: np.ndarray | None = None) -> None:
         x = np.stack([f.x for f in filters])
-        x_next, F = rk4_step_jacobian(self.model, x, dt, self.n_sub)
+        x_next, F = rk4_step_jacobian(self.model, x, dt, self.n_sub, u)
         for f, xn, Fi in zip(filters, x_next, F):
             f.next_x, f.F = xn, Fi
             f.predict()

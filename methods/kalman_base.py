@@ -7,7 +7,8 @@ filter is told: ``test``, the test environment's, with q tuned for it, the suite
 lines as the paper's figures draw them; or ``train``, the training data's, with q tuned for that,
 told no more than the learned observers are), ``n_sub`` (RK4 sub-steps per dt) and ``model``
 (model parameters the filter uses instead of the true ones, e.g. ``{rho: 20}``, to test a wrong
-model). Either way a filter knows the model's equations. The initial guess is the attractor's
+model). Either way a filter knows the model's equations, and a system's input enters its model
+(held at its sample over each step, :mod:`methods.model_step`). The initial guess is the attractor's
 mean (the training trajectory's, after burn-in).
 """
 
@@ -154,20 +155,20 @@ class KalmanObserver(Observer):
     def hx(self, x: np.ndarray) -> np.ndarray:
         return np.atleast_1d(self.model.h(x))
 
-    def estimate(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def estimate(self, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """Every trajectory's filter at once, in numpy arrays with a leading batch axis
         (:meth:`run_batched`): filterpy's equations, without its per-filter Python (about 5x
         faster at 4 trajectories). :meth:`estimate_filterpy` is the reference it is tested
         against (equal to 1e-10)."""
         if self.x0 is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
-        ahead = _AHEAD.pop(self.input_key(t, y), None)
+        ahead = _AHEAD.pop(self.input_key(t, y, u), None)
         if ahead is not None:  # computed in lockstep with other runs' (estimate_together)
             x_hat, self.max_trace, self.ahead_seconds_per_step = ahead
             return x_hat
         self.ahead_seconds_per_step = None
         y = self._outputs(y)
-        return self.run_batched(y, self._steps(t, y.shape[0], y.shape[1]))
+        return self.run_batched(y, self._steps(t, y.shape[0], y.shape[1]), u=self._inputs(u, y))
 
     def filter_params(self, batch: int) -> FilterParams:
         """This observer's x0, P0, q and R for ``batch`` filters (new arrays)."""
@@ -187,10 +188,10 @@ class KalmanObserver(Observer):
         return (type(self).__name__, type(self.model).__name__, repr(sorted(self.model.params().items())),
                 repr(sorted(self.model.option_values().items())), self.n_sub, self.dt)
 
-    def input_key(self, t: np.ndarray | None, y: np.ndarray) -> str:
+    def input_key(self, t: np.ndarray | None, y: np.ndarray, u: np.ndarray | None = None) -> str:
         """An estimate's inputs, as a key: the observer's settings and what it estimates from."""
-        digest = hashlib.sha256(repr((self.lockstep_key(), self.q, self.R)).encode())
-        for a in (self.x0, self.P0, y, t):
+        digest = hashlib.sha256(repr((self.lockstep_key(), self.q, self.R, u is None)).encode())
+        for a in (self.x0, self.P0, y, t, u):
             a = np.zeros(0) if a is None else np.ascontiguousarray(a, dtype=float)
             digest.update(repr(a.shape).encode())
             digest.update(a.tobytes())
@@ -201,6 +202,21 @@ class KalmanObserver(Observer):
         y = np.asarray(y, dtype=float)
         return y[None] if y.ndim == (1 if self.system.n_y == 1 else 2) else y
 
+    def _inputs(self, u: np.ndarray | None, y: np.ndarray) -> np.ndarray | None:
+        """u as ``(batch, T, m)`` beside ``y (batch, T[, p])``, or None (no input)."""
+        if u is None:
+            return None
+        u = np.asarray(u, dtype=float)
+        u = u[None] if u.ndim == 2 else u
+        if u.shape[:2] != y.shape[:2]:
+            raise ValueError(f"{self.name}: inputs of shape {u.shape} for outputs of shape {y.shape}")
+        return u
+
+    @staticmethod
+    def input_at(u: np.ndarray | None, k: int) -> np.ndarray | None:
+        """The inputs held over step k, ``(B, m)`` (None: no input)."""
+        return None if u is None else u[:, k]
+
     def _steps(self, t: np.ndarray | None, batch: int, T: int) -> np.ndarray | None:
         """Each trajectory's steps ``(batch, T - 1)`` on recorded time stamps; ``None`` on the
         grid of step dt (the model's step is then the float dt, as before)."""
@@ -210,15 +226,17 @@ class KalmanObserver(Observer):
         """The model's step from sample k to k + 1: dt, or each trajectory's own."""
         return self.dt if steps is None else steps[:, k]
 
-    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:  # pragma: no cover
+    def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None, params: FilterParams | None = None,
+                    u: np.ndarray | None = None) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
 
-    def estimate_filterpy(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def estimate_filterpy(self, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """One filterpy filter per trajectory, advanced in lockstep so that the model is
         evaluated once per step for all of them (the same arithmetic as one at a time)."""
         if self.x0 is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
         y = self._outputs(y)
+        u = self._inputs(u, y)
         steps = self._steps(t, y.shape[0], y.shape[1])
         filters = [self.new_filter() for _ in range(y.shape[0])]
         out = np.empty((*y.shape[:2], self.system.n))
@@ -228,7 +246,7 @@ class KalmanObserver(Observer):
                 f.P = 0.5 * (f.P + f.P.T)
                 out[i, k] = f.x
             if k < y.shape[1] - 1:
-                self.predict_all(filters, self.step_of(steps, k))
+                self.predict_all(filters, self.step_of(steps, k), self.input_at(u, k))
         return out
 
     def new_filter(self) -> Any:  # pragma: no cover - abstract
@@ -237,49 +255,54 @@ class KalmanObserver(Observer):
     def update_args(self) -> tuple:
         return ()
 
-    def predict_all(self, filters: list[Any], dt: float | np.ndarray) -> None:  # pragma: no cover
+    def predict_all(self, filters: list[Any], dt: float | np.ndarray,
+                    u: np.ndarray | None = None) -> None:  # pragma: no cover
         raise NotImplementedError
 
     def settings(self) -> dict[str, Any]:
         return {"q": self.q, "p0": self.p0, "R": self.R, "n_sub": self.n_sub}
 
 
-def estimate_together(calls: list[tuple[KalmanObserver, np.ndarray | None, np.ndarray]]) -> list[np.ndarray]:
-    """Several filters' estimates (``(observer, t, y)`` each, as :meth:`KalmanObserver.estimate`
-    takes them) advanced in one lockstep: every trajectory of every call is one filter of one
+def estimate_together(calls: list[tuple]) -> list[np.ndarray]:
+    """Several filters' estimates (``(observer, t, y)`` or ``(observer, t, y, u)`` each, as
+    :meth:`KalmanObserver.estimate` takes them) advanced in one lockstep: every trajectory of every call is one filter of one
     batch, with its own x0, P0, q and R, so that the per-step cost of the numpy calls is paid
     once for all of them. The observers must share :meth:`KalmanObserver.lockstep_key` and the
     number of time steps; each estimate equals the observer's own (tested) and each observer
     gets the max_trace of its own trajectories. The answers are also kept for the observers'
     next :meth:`~KalmanObserver.estimate` of the same inputs (the run's own call), with the
     lockstep's seconds per step and trajectory."""
+    calls = [(*c, None) if len(c) == 3 else tuple(c) for c in calls]
     first = calls[0][0]
-    ys, steps, params = [], [], []
-    for obs, t, y in calls:
+    ys, us, steps, params = [], [], [], []
+    for obs, t, y, u in calls:
         if obs.lockstep_key() != first.lockstep_key():
             raise ValueError("estimate_together: the filters differ in method, model or integration")
         if obs.x0 is None:
             raise RuntimeError(f"{obs.name}: estimate() before fit()")
         yy = obs._outputs(y)
         ys.append(yy)
+        us.append(obs._inputs(u, yy))
         steps.append(obs._steps(t, yy.shape[0], yy.shape[1]))
         params.append(obs.filter_params(yy.shape[0]))
-    if len({y.shape[1:] for y in ys}) != 1 or len({s is None for s in steps}) != 1:
+    if (len({y.shape[1:] for y in ys}) != 1 or len({s is None for s in steps}) != 1
+            or len({u is None for u in us}) != 1):
         raise ValueError("estimate_together: the calls differ in their number of steps or time grid")
     start = time.perf_counter()
     Y = np.concatenate(ys)
     S = None if steps[0] is None else np.concatenate(steps)
     P = tuple(np.concatenate([pp[i] for pp in params]) for i in range(4))
-    x_all = first.run_batched(Y, S, P)  # type: ignore[arg-type]
+    U = None if us[0] is None else np.concatenate(us)
+    x_all = first.run_batched(Y, S, P, u=U)  # type: ignore[arg-type]
     per_step = (time.perf_counter() - start) / (Y.shape[0] * Y.shape[1])
     traces, out, at = first.trace_max, [], 0
-    for (obs, t, y), yy in zip(calls, ys, strict=True):
+    for (obs, t, y, u), yy in zip(calls, ys, strict=True):
         b = yy.shape[0]
         x_hat = x_all[at:at + b]
         own = traces[at:at + b]
         max_trace = float(np.max(own)) if len(own) else 0.0
         at += b
-        _AHEAD[obs.input_key(t, y)] = (x_hat, max_trace, per_step)
+        _AHEAD[obs.input_key(t, y, u)] = (x_hat, max_trace, per_step)
         out.append(x_hat)
     return out
 

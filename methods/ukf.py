@@ -68,11 +68,12 @@ class UKFObserver(KalmanObserver):
         return ukf
 
     def run_batched(self, y: np.ndarray, steps: np.ndarray | None = None,
-                    params: FilterParams | None = None) -> np.ndarray:
+                    params: FilterParams | None = None, u: np.ndarray | None = None) -> np.ndarray:
         """filterpy's UnscentedKalmanFilter (Merwe points, its weights) for a batch of filters:
         x (B, n), P (B, n, n), sigma points (B, 2n + 1, n), measurements y (B, T) (or
         (B, T, p)), the model's steps dt or ``steps``; each filter's own x0, P0, q and R in
-        ``params`` (default: this observer's)."""
+        ``params`` (default: this observer's); the inputs ``u (B, T, m)`` (None: none) held
+        over each step."""
         B, T = y.shape[:2]
         n, p = self.system.n, self.system.n_y
         points = MerweScaledSigmaPoints(n, alpha=self.alpha, beta=2.0, kappa=3.0 - n)
@@ -111,8 +112,9 @@ class UKFObserver(KalmanObserver):
             out[:, k] = x
             traces[k] = np.einsum("bii->b", P)
             if k < T - 1:
+                u_k = None if u is None else u[:, k, None]  # (B, 1, m): every sigma point's
                 propagated = rk4_step(self.model, self._sigma_points(x, P, scale), self.step_of(steps, k),
-                                      self.n_sub)
+                                      self.n_sub, u_k)
                 x, P = self._unscented(propagated, Wm, Wc, Q)
                 sigmas = self._sigma_points(x, P, scale)  # filterpy's predict redraws the points
         self.set_traces(traces)
@@ -149,7 +151,7 @@ class UKFObserver(KalmanObserver):
         U = L.transpose(0, 2, 1)  # rows of U are the columns of L
         return np.concatenate([x[:, None], x[:, None] + U, x[:, None] - U], axis=1)
 
-    def predict_all(self, filters: list[_PrecomputedUKF], dt: float | np.ndarray) -> None:
+    def predict_all(self, filters: list[_PrecomputedUKF], dt: float | np.ndarray, u: np.ndarray | None = None) -> None:
         n = self.system.n
         jitter = 1e-9 * np.eye(n)
         sigmas = []
@@ -162,7 +164,7 @@ class UKFObserver(KalmanObserver):
                     f.P = 0.5 * (f.P + f.P.T) + jitter * 10.0**attempt * max(np.trace(f.P), 1.0)
             else:
                 raise np.linalg.LinAlgError("ukf: covariance lost positive definiteness")
-        propagated = rk4_step(self.model, np.stack(sigmas), dt, self.n_sub)
+        propagated = rk4_step(self.model, np.stack(sigmas), dt, self.n_sub, None if u is None else u[:, None])
         for f, s in zip(filters, propagated):
             f.next_sigmas_f = s
             f.predict()

@@ -1,7 +1,9 @@
-"""The System interface: an autonomous plant x' = f(x), y = h(x) with a scalar output.
+"""The System interface: a plant x' = f(x, u), y = h(x), with m inputs (m = 0: autonomous).
 
 Every system is a small frozen dataclass; arrays are 1-D per state and batched on a leading
-axis: ``f(x)`` takes ``x`` of shape ``(..., n)`` and returns the same shape.
+axis: ``f(x, u)`` takes ``x`` of shape ``(..., n)`` and ``u`` of shape ``(..., m)`` (m = ``n_u``; or None: no
+input, the autonomous vector field computed exactly as without the input term) and returns the
+shape of ``x``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,17 @@ def components(x: np.ndarray) -> list:
     if x.ndim == 1:
         return x.tolist()
     return [x[..., i] for i in range(x.shape[-1])]
+
+
+def input_components(u: np.ndarray | None, x: np.ndarray, m: int) -> list:
+    """The input components of ``u (..., m)`` as :func:`components` gives the state's (floats
+    for one state, arrays otherwise); ``m`` zeros when ``u`` is None."""
+    if u is None:
+        return [0.0] * m
+    u = np.asarray(u, float)
+    if x.ndim == 1 and u.ndim == 1:
+        return u.tolist()
+    return [u[..., j] for j in range(m)]
 
 
 def assemble(parts: list, x: np.ndarray) -> np.ndarray:
@@ -74,6 +87,11 @@ class System:
     KKL pair ``kkl_A``/``kkl_B``, ``n_train`` (training trajectories: more than one where one orbit
     cannot cover the test set), ``state_names`` (the per-state columns; default x1, ..., xn) and
     ``output_name`` (the measured output's column in a recording, ``python -m bench.estimate``).
+
+    A system with inputs names them in :attr:`inputs` (their columns, ``u`` for one by default)
+    and takes them in ``f(x, u)`` and ``jacobian(x, u)``; ``u = None`` is the zero input, and its
+    value must be the autonomous one to the last bit (the suite's results at ``input=zero`` do
+    not move when a system gains an input).
     """
 
     name: str = "system"
@@ -103,15 +121,23 @@ class System:
     angle_states: ClassVar[tuple[int, ...]] = ()
     method_defaults: ClassVar[dict[str, dict[str, Any]]] = {}
     recorded: ClassVar[bool] = False
+    # ``inputs``: the inputs' names (empty: autonomous); ``input_doc``: where they enter, in words.
+    inputs: ClassVar[tuple[str, ...]] = ()
+    input_doc: ClassVar[str] = ""
 
-    def f(self, x: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
-        """The vector field x' = f(x), ``(..., n) -> (..., n)``."""
+    def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:  # pragma: no cover - abstract
+        """The vector field x' = f(x, u), ``(..., n), (..., m) -> (..., n)``."""
         raise NotImplementedError
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """df/dx at ``x`` of shape ``(..., n)``, returned with shape ``(..., n, n)`` (optional:
-        only the EKF needs it)."""
+    def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """df/dx at ``x`` of shape ``(..., n)`` (and input ``u``), returned with shape
+        ``(..., n, n)`` (optional: only the EKF needs it)."""
         raise NotImplementedError(f"system {self.name} defines no jacobian")
+
+    @property
+    def n_u(self) -> int:
+        """The number of inputs, m (``self.m`` is the protocol's sample count)."""
+        return len(self.inputs)
 
     @classmethod
     def has_jacobian(cls) -> bool:

@@ -1,13 +1,17 @@
 """Reversed Duffing oscillator of the KKL literature (Ramos et al. 2020; Buisson-Fenet et al. 2022):
-x1' = x2^3, x2' = -x1, y = x1. Conservative: every orbit is closed."""
+x1' = x2^3, x2' = -x1 + u, y = x1. Conservative: every orbit is closed.
+
+The input u is a force on the second equation (as a forcing term of an oscillator enters its
+velocity); ``input=zero`` is the autonomous system."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from systems.base import System, assemble, assemble_matrix, components
+from systems.base import System, assemble, assemble_matrix, components, input_components
 
 
 @dataclass(frozen=True)
@@ -25,11 +29,17 @@ class Duffing(System):
     n_train: int = 5  # each orbit keeps its energy: one trajectory covers one orbit only
     source: str = "n_z = 2n + 1 = 5 (Brivadis et al. 2023); eigenvalues -1..-5 chosen here"
 
-    def f(self, x: np.ndarray) -> np.ndarray:
-        x1, x2 = components(x)
-        return assemble([x2 * x2 * x2, -x1], x)
+    inputs: ClassVar[tuple[str, ...]] = ("u",)
+    input_doc: ClassVar[str] = "x2' = -x1 + u: a force on the second equation"
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
+    def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        x1, x2 = components(x)
+        if u is None:
+            return assemble([x2 * x2 * x2, -x1], x)
+        (u1,) = input_components(u, x, 1)
+        return assemble([x2 * x2 * x2, -x1 + u1], x)
+
+    def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         _x1, x2 = components(x)
         return assemble_matrix([[0.0, 3.0 * x2 * x2], [-1.0, 0.0]], x)
 

@@ -1,13 +1,17 @@
-"""Rössler system, x1' = -x2 - x3, x2' = x1 + a x2, x3' = b + x3 (x1 - c), y = x2
-(a = b = 0.2, c = 5.7: the chaotic regime)."""
+"""Rössler system, x1' = -x2 - x3, x2' = x1 + a x2 + u, x3' = b + x3 (x1 - c), y = x2
+(a = b = 0.2, c = 5.7: the chaotic regime).
+
+The input u is added to the second equation, the measured state's (as HyperKKL's). HyperKKL's own
+parameter set, a = b = 0.1 and c = 14, is ``system=rossler_hyperkkl``."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from systems.base import System, assemble, assemble_matrix, components
+from systems.base import System, assemble, assemble_matrix, components, input_components
 
 
 @dataclass(frozen=True)
@@ -27,11 +31,17 @@ class Rossler(System):
     b: float = 0.2
     c: float = 5.7
 
-    def f(self, x: np.ndarray) -> np.ndarray:
-        x1, x2, x3 = components(x)
-        return assemble([-x2 - x3, x1 + self.a * x2, self.b + x3 * (x1 - self.c)], x)
+    inputs: ClassVar[tuple[str, ...]] = ("u",)
+    input_doc: ClassVar[str] = "x2' = x1 + a x2 + u: added to the measured state's equation"
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
+    def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        x1, x2, x3 = components(x)
+        dx2 = x1 + self.a * x2
+        if u is not None:
+            dx2 = dx2 + input_components(u, x, 1)[0]
+        return assemble([-x2 - x3, dx2, self.b + x3 * (x1 - self.c)], x)
+
+    def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         x1, _x2, x3 = components(x)
         return assemble_matrix([[0.0, -1.0, -1.0], [1.0, self.a, 0.0], [x3, 0.0, x1 - self.c]], x)
 

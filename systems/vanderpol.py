@@ -1,12 +1,15 @@
-"""Van der Pol oscillator, x1' = x2, x2' = mu (1 - x1^2) x2 - x1, y = x1 (mu = 1)."""
+"""Van der Pol oscillator, x1' = x2, x2' = mu (1 - x1^2) x2 - x1 + u, y = x1 (mu = 1).
+
+The input u is a force on the second equation (the forced Van der Pol oscillator)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from systems.base import System, assemble, assemble_matrix, components
+from systems.base import System, assemble, assemble_matrix, components, input_components
 
 
 @dataclass(frozen=True)
@@ -24,11 +27,17 @@ class VanDerPol(System):
     source: str = "n_z = 2n + 1 = 5 (Brivadis et al. 2023); eigenvalues -1..-5 chosen here"
     mu: float = 1.0
 
-    def f(self, x: np.ndarray) -> np.ndarray:
-        x1, x2 = components(x)
-        return assemble([x2, self.mu * (1.0 - x1 * x1) * x2 - x1], x)
+    inputs: ClassVar[tuple[str, ...]] = ("u",)
+    input_doc: ClassVar[str] = "x2' = mu (1 - x1^2) x2 - x1 + u: a force on the second equation"
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
+    def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        x1, x2 = components(x)
+        if u is None:
+            return assemble([x2, self.mu * (1.0 - x1 * x1) * x2 - x1], x)
+        (u1,) = input_components(u, x, 1)
+        return assemble([x2, self.mu * (1.0 - x1 * x1) * x2 - x1 + u1], x)
+
+    def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         x1, x2 = components(x)
         return assemble_matrix([[0.0, 1.0],
                                 [-2.0 * self.mu * x1 * x2 - 1.0, self.mu * (1.0 - x1 * x1)]], x)

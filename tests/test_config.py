@@ -88,7 +88,9 @@ def test_every_setting_has_a_column(tmp_path: Path, method: str) -> None:
     leaves.update(flatten("system.params", config["system"]["params"]))
     leaves.update(flatten("method", {k: v for k, v in config["method"].items() if k != "_target_"}))
     for key in leaves:
+        key = key.removesuffix("._target_")  # an input family: its name is the group's column
         assert LEGACY_COLUMNS.get(key, key) in row, key
+    assert row["input"] == row["test_input"] == "zero"
 
 
 @pytest.mark.slow

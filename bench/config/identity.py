@@ -54,7 +54,7 @@ def training_id(spec: RunSpec) -> str:
     certificate settings (``lipschitz.*``), with the sources of the system, the data pipeline and
     the method."""
     ident = config_identity(spec)
-    for key in ("test_noise", "experiment", "alpha", "lipschitz"):
+    for key in ("test_noise", "test_input", "experiment", "alpha", "lipschitz"):
         ident.pop(key)
     ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test", "test_files")}
     return stable_hash({"config": ident, "code": fit_source(spec), "libraries": library_versions()}, 20)

@@ -93,8 +93,16 @@ def page() -> str:
     for name, path in options("system").items():
         cls = load_target(target_of(path), "system")
         params = ", ".join(f"`{p}` = {getattr(cls, p)!r}" for p in cls.param_names()) or "none"
+        inputs = f"; inputs {', '.join(cls.inputs)} ({cls.input_doc})" if cls.inputs else ""
         out.append(f"- `{name}` (`{cls.__module__}.{cls.__name__}`): params {params}; "
-                   f"t_end {cls.t_end:g}, burn_in {cls.burn_in:g}, n_z {len(cls.kkl_B)}")
+                   f"t_end {cls.t_end:g}, burn_in {cls.burn_in:g}, n_z {len(cls.kkl_B)}{inputs}")
+    out += ["", "## Inputs (`input=NAME`, `test_input=NAME`; `input.*` are the fields of the record `_target_` "
+            "names; `test_input=same`, the default, tests on the training's family and keys)", ""]
+    for name, path in options("input").items():
+        cls = load_target(target_of(path), "input")
+        table = record_table(cls, "input.")
+        out += [f"### `{name}` (`{cls.__module__}.{cls.__name__}`)", "",
+                *(table if len(table) > 2 else ["no keys"]), ""]
     out += ["", "## Methods (`method=NAME`; `method.*` are the fields of the record `_target_` names)", ""]
     for name, path in options("method").items():
         cls: Any = load_target(target_of(path), "method")

@@ -7,7 +7,8 @@ defaults from :class:`bench.config.spec.RunConfig`, :class:`bench.training.train
 nodes are open mappings (not in struct mode): their keys are their record's, which Hydra does
 not know before the YAML names it, so ``bench.config.spec.resolve`` checks them (an unknown key is
 refused there, with or without ``+``). Every node is typed ``Any`` here: types and ranges are
-checked by the records, with one-line messages.
+checked by the records, with one-line messages. The ``input`` and ``test_input`` nodes are open
+likewise (an input family names its record by ``_target_``).
 """
 
 from __future__ import annotations
@@ -44,9 +45,11 @@ def config_schema():  # noqa: ANN201 - an OmegaConf DictConfig
         *[(name, cls, field(default_factory=cls)) for name, cls in fixed.items()],
         ("system", dict, field(default_factory=dict)),
         ("method", dict, field(default_factory=dict)),
+        ("input", dict, field(default_factory=dict)),
+        ("test_input", dict, field(default_factory=dict)),
     ], bases=(top,)))
     node = OmegaConf.structured(root)
-    for group in ("system", "method"):
+    for group in ("system", "method", "input", "test_input"):
         OmegaConf.set_struct(node[group], False)
     return node
 

@@ -5,7 +5,9 @@
 ``params`` its fields), the method (the ``MethodConfig`` that ``method._target_`` names), and the
 fixed groups ``train`` (:class:`bench.training.train.TrainConfig`), ``data``
 (:class:`bench.data.datasets.DataConfig`), ``kkl`` (:class:`bench.data.kkl.KKLConfig`) and ``lipschitz``
-(:class:`bench.certificates.lipsdp.LipschitzConfig`). Each key has its
+(:class:`bench.certificates.lipsdp.LipschitzConfig`), and the input signals ``input`` and
+``test_input`` (the ``InputConfig`` their ``_target_`` names, :mod:`bench.data.inputs`; the test's
+defaults to the training's). Each key has its
 default in exactly one record; an unknown key, a wrong type or a value out of range raises
 :class:`ConfigError` with one line naming the key. Nothing is simulated or written before this
 passes.
@@ -25,6 +27,7 @@ from omegaconf.errors import ConfigAttributeError, OmegaConfBaseException
 from bench.certificates.config import LipschitzConfig
 from bench.config.registry import load_target
 from bench.data.datasets import DataConfig
+from bench.data.inputs import InputConfig, ZeroInput
 from bench.data.kkl import KKLConfig, KKLFilter
 from bench.records import (
     ConfigError,
@@ -83,6 +86,10 @@ class RunSpec:
     system_target: str
     method_target: str
     lipschitz: LipschitzConfig = LipschitzConfig()
+    input: InputConfig = ZeroInput()
+    test_input: InputConfig = ZeroInput()
+    input_target: str = "bench.data.inputs.ZeroInput"
+    test_input_target: str = "bench.data.inputs.ZeroInput"
 
     # The top-level keys, by name.
     @property
@@ -147,8 +154,17 @@ class RunSpec:
                            "params": self.system.params()},
                 "method": {"_target_": self.method_target, **self.method.values()},
                 "train": self.train.values(), "data": self.data.values(),
-                "kkl": {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist()},
+                "kkl": self._kkl_values(),
+                "input": {"_target_": self.input_target, **self.input.values()},
+                "test_input": {"_target_": self.test_input_target, **self.test_input.values()},
                 "lipschitz": self.lipschitz.values()}
+
+    def _kkl_values(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist(),
+                               "input_mode": "ignore" if self.kkl.A_u is None else "filter"}
+        if self.kkl.A_u is not None:
+            out.update(A_u=self.kkl.A_u.tolist(), B_u=self.kkl.B_u.tolist())
+        return out
 
     def build_observer(self) -> Observer:
         """The (unfitted) observer: the method record's factory."""
@@ -177,7 +193,7 @@ def plain(cfg: Any) -> Any:
     return cfg
 
 
-GROUPS = ("system", "method", "train", "data", "kkl", "lipschitz")
+GROUPS = ("system", "method", "train", "data", "kkl", "lipschitz", "input", "test_input")
 
 
 def _group(c: dict[str, Any], key: str) -> dict[str, Any]:
@@ -217,6 +233,20 @@ def build_system(node: dict[str, Any]) -> tuple[System, str]:
     return cls(**checked, **options), str(target)
 
 
+def build_input(node: dict[str, Any], key: str, system: System) -> tuple[InputConfig, str]:
+    """An input family's record (``input`` or ``test_input``), checked against the system's
+    inputs: a system without inputs takes only ``zero``."""
+    target = node.pop("_target_", None)
+    cls = load_target(target, key)
+    if not (isinstance(cls, type) and issubclass(cls, InputConfig)):
+        raise ConfigError(f"{key}._target_: {target!r} is not an InputConfig subclass (bench/data/inputs.py)")
+    record = build(cls, key, node, owner=cls.name or target)
+    if system.n_u == 0 and not isinstance(record, ZeroInput):
+        raise ConfigError(f"{key}: {system.name} has no input; only {key}=zero (systems with inputs: "
+                          "their class's inputs, e.g. system=vanderpol)")
+    return record, str(target)
+
+
 def build_method(node: dict[str, Any], system: System) -> tuple[MethodConfig, str]:
     target = node.pop("_target_", None)
     cls = load_target(target, "method")
@@ -246,6 +276,10 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     data = build(DataConfig, "data", groups["data"]).for_system(system)
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
+    inputs = {key: build_input(groups[key], key, system) if groups[key] else (ZeroInput(), "bench.data.inputs.ZeroInput")
+              for key in ("input", "test_input")}
+    if not groups["test_input"]:  # test_input=same: the training's
+        inputs["test_input"] = inputs["input"]
 
     cores = os.cpu_count() or 1
     if run.threads > MAX_THREADS_PER_CORE * cores:
@@ -264,7 +298,9 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     except TableNotWritable as exc:
         raise ConfigError(f"results_dir: {exc}") from None
     return RunSpec(run=run, system=system, method=method, train=train, data=data, kkl=kkl,
-                   system_target=system_target, method_target=method_target, lipschitz=lipschitz)
+                   system_target=system_target, method_target=method_target, lipschitz=lipschitz,
+                   input=inputs["input"][0], test_input=inputs["test_input"][0],
+                   input_target=inputs["input"][1], test_input_target=inputs["test_input"][1])
 
 
 def _known_keys() -> dict[str, list[str]]:

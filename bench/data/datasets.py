@@ -7,7 +7,10 @@ split into training (1 - val_fraction) and validation (``data.val_split=instants
 ``blocks`` and ``trajectories`` hold out whole time blocks or trajectories instead, so that
 validation is not the training data's near neighbours: :func:`validation_mask`). Test data are
 n_test fresh trajectories on [0, t_test], the observer again started at z(0) = 0, scored after the
-burn-in. Every random draw comes from its own stream of ``seed`` so that, e.g., changing the test
+burn-in. A system with inputs is driven on every trajectory by its own draw of the input family
+(``input`` for training and validation, ``test_input`` for the test trajectories): the inputs
+are part of the data set, and the filter of ``kkl.input_mode=filter`` filters them beside y.
+Every random draw comes from its own stream of ``seed`` so that, e.g., changing the test
 noise leaves the training data unchanged.
 """
 
@@ -15,10 +18,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
+from bench.data.inputs import InputConfig, ZeroInput, sampled
 from bench.data.kkl import KKLFilter
 from bench.data.simulate import measure, simulate, time_grid
 from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
@@ -28,12 +32,23 @@ from systems.base import RecordedSystem, System
 # Independent random streams of one seed (np.random.default_rng([seed, stream])).
 STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_NOISE = range(5)
 STREAM_VAL_X0, STREAM_VAL_NOISE = 5, 6
+STREAM_TRAIN_INPUT, STREAM_TEST_INPUT, STREAM_VAL_INPUT = 7, 8, 9
 STREAM_INIT, STREAM_BATCHES = 10, 11
 
 
 def stream(seed: int, which: int) -> np.random.Generator:
     """The generator of one named random stream of ``seed``."""
     return np.random.default_rng([int(seed), int(which)])
+
+
+class Inputs(NamedTuple):
+    """A run's input families: ``train`` (training and validation trajectories) and ``test``."""
+
+    train: InputConfig = ZeroInput()
+    test: InputConfig = ZeroInput()
+
+
+NO_INPUTS = Inputs()
 
 
 @dataclass(frozen=True)
@@ -264,7 +279,8 @@ class Dataset:
     ``t_test (T,)`` (recorded systems: ``(n_test, T)``, each recording's own time stamps, cut to
     the shortest test recording), ``x_test (n_test, T, n)``, ``y_test (n_test, T)`` (``(n_test,
     T, p)`` for p outputs; at ``test_noise``) and
-    ``y_test_clean`` (noiseless); ``k_burn`` is the grid index where scoring starts and
+    ``y_test_clean`` (noiseless); ``u_test (n_test, T, m)`` the test inputs (None: no input);
+    ``k_burn`` is the grid index where scoring starts and
     ``k_end`` where it ends (None: at the end; ``data.score_from``, ``data.score_for``). ``eps`` is the
     size of z - T(x) left after the burn-in (Assumption 3), measured as the largest distance, over
     the sampled instants, between two noiseless filters started apart (z(0) = 0 and z(0) = the
@@ -288,43 +304,51 @@ class Dataset:
     state_names: tuple[str, ...] = ()
     angle_states: tuple[int, ...] = ()
     k_end: int | None = None
+    u_test: np.ndarray | None = None
 
 
 _DATASETS: dict[str, Dataset] = {}
 
 
 def make_dataset(
-    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
+    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int,
+    inputs: Inputs = NO_INPUTS,
 ) -> Dataset:
     """Simulate, measure, filter and sample by the paper's protocol (memoized per process: the
-    runs of a sweep that share system, filter, data settings, noise levels and seed share it).
-    Keys left null in ``cfg`` take the system's defaults."""
+    runs of a sweep that share system, filter, data settings, inputs, noise levels and seed share
+    it). Keys left null in ``cfg`` take the system's defaults."""
     if None in (cfg.t_end, cfg.burn_in, cfg.n_train):
         cfg = cfg.for_system(system)
-    key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), float(test_noise),
-                int(seed)))
+    key = repr((system, kkl.key(), cfg, float(noise), float(test_noise), int(seed), inputs))
     if key not in _DATASETS:
         if len(_DATASETS) >= 64:
             _DATASETS.clear()
         with stage("data"):
-            _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed)
+            _DATASETS[key] = _make_dataset(system, kkl, cfg, noise, test_noise, seed, inputs)
     return _DATASETS[key]
 
 
 SIMULATED_PARTS = ("train", "test", "val")
 
 
-def simulated_part(system: System, cfg: DataConfig, seed: int, part: str) -> np.ndarray:
-    """The states of one part (:data:`SIMULATED_PARTS`) of a data set's simulated trajectories
-    (cached by :func:`bench.data.simulate.simulate`): ``train``, ``data.n_train`` trajectories over
-    ``t_end``; ``test``, ``n_test`` over ``t_test``; ``val``, the filters' one validation
-    trajectory over the test grid; each part from its own stream of initial states."""
+def simulated_part(system: System, cfg: DataConfig, seed: int, part: str,
+                   inputs: Inputs = NO_INPUTS) -> tuple[np.ndarray, np.ndarray | None]:
+    """The states and inputs of one part (:data:`SIMULATED_PARTS`) of a data set's simulated
+    trajectories (cached by :func:`bench.data.simulate.simulate`): ``train``, ``data.n_train``
+    trajectories over ``t_end``; ``test``, ``n_test`` over ``t_test`` driven by the test input;
+    ``val``, the filters' one validation trajectory over the test grid driven by the training
+    input; each part from its own streams of initial states and inputs. Returns ``(x (k, T, n),
+    u (k, T, m) or None)``."""
     if system.recorded:  # data.train_on=model: from where the hardware goes
-        return model_trajectories(system, cfg, seed)
-    x0_stream, count, horizon = {"train": (STREAM_TRAIN_X0, cfg.n_train, cfg.t_end),
-                                 "test": (STREAM_TEST_X0, cfg.n_test, cfg.t_test),
-                                 "val": (STREAM_VAL_X0, 1, cfg.t_test)}[part]
-    return simulate(system, system.sample_x0(stream(seed, x0_stream), count), time_grid(horizon, cfg.dt))
+        return model_trajectories(system, cfg, seed), None
+    x0_stream, u_stream, count, horizon, family = {
+        "train": (STREAM_TRAIN_X0, STREAM_TRAIN_INPUT, cfg.n_train, cfg.t_end, inputs.train),
+        "test": (STREAM_TEST_X0, STREAM_TEST_INPUT, cfg.n_test, cfg.t_test, inputs.test),
+        "val": (STREAM_VAL_X0, STREAM_VAL_INPUT, 1, cfg.t_test, inputs.train)}[part]
+    t = time_grid(horizon, cfg.dt)
+    signals = family.draw_many(stream(seed, u_stream), count, system.n_u, horizon)
+    x = simulate(system, system.sample_x0(stream(seed, x0_stream), count), t, signals)
+    return x, sampled(signals, t, count, system.n_u)
 
 
 REGION_MARGIN = 0.05  # a model trajectory may leave the recordings' box by this share of each range
@@ -366,22 +390,22 @@ def _wrap_like(x: np.ndarray, reference: np.ndarray, angles: tuple[int, ...]) ->
     return x
 
 
-def validation_trajectory(system: System, cfg: DataConfig, noise: float, seed: int,
-                          ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+def validation_trajectory(system: System, cfg: DataConfig, noise: float, seed: int, inputs: Inputs = NO_INPUTS,
+                          ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray | None]:
     """For methods without validation samples (the model-based filters): one fresh trajectory of
     ``data.t_test`` (the test grid) from the seed's own validation stream, measured at the
     training noise level (the environment a model is selected in); its loss after the burn-in
     is their ``val_mse``, so that every method has one to tune on (e.g. by Optuna). On a
     recorded system the training recordings are the validation trajectories (cut to their
-    common length). Returns ``(y (b, T), x (b, T, n), k_burn, t)``, what
+    common length). Returns ``(y (b, T), x (b, T, n), k_burn, t, u (b, T, m) or None)``, what
     :func:`bench.pipeline.metrics.evaluate` takes."""
     k_burn = int(round(cfg.burn_in / cfg.dt))
     if system.recorded:
         t, x = _recordings(system, cfg.train_files, k_burn)
-        return measure(system, x, noise, stream(seed, STREAM_VAL_NOISE)), x, k_burn, t
-    x = simulated_part(system, cfg, seed, "val")
+        return measure(system, x, noise, stream(seed, STREAM_VAL_NOISE)), x, k_burn, t, None
+    x, u = simulated_part(system, cfg, seed, "val", inputs)
     y = measure(system, x, noise, stream(seed, STREAM_VAL_NOISE))
-    return y, x, k_burn, time_grid(cfg.t_test, cfg.dt)
+    return y, x, k_burn, time_grid(cfg.t_test, cfg.dt), u
 
 
 def _recordings(system: RecordedSystem, numbers: list[int], k_burn: int) -> tuple[np.ndarray, np.ndarray]:
@@ -398,19 +422,21 @@ _TRAINING_PARTS: dict[str, dict[str, Any]] = {}
 
 
 def _make_dataset(
-    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int
+    system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, test_noise: float, seed: int,
+    inputs: Inputs,
 ) -> Dataset:
-    key = repr((system, kkl.A.tobytes(), kkl.B.tobytes(), kkl.dt, cfg, float(noise), int(seed)))
+    key = repr((system, kkl.key(), cfg, float(noise), int(seed), inputs.train))
     if key not in _TRAINING_PARTS:
         if len(_TRAINING_PARTS) >= 32:
             _TRAINING_PARTS.clear()
-        _TRAINING_PARTS[key] = _training_part(system, kkl, cfg, noise, seed)
+        _TRAINING_PARTS[key] = _training_part(system, kkl, cfg, noise, seed, inputs)
     train = _TRAINING_PARTS[key]
+    u_test = None
     if system.recorded:
         t_test, x_test = _recordings(system, cfg.test_files, int(round(cfg.burn_in / cfg.dt)))
     else:
         t_test = time_grid(cfg.t_test, cfg.dt)
-        x_test = simulated_part(system, cfg, seed, "test")
+        x_test, u_test = simulated_part(system, cfg, seed, "test", inputs)
     y_test_clean = system.h(x_test)
     y_test = measure(system, x_test, test_noise, stream(seed, STREAM_TEST_NOISE))
     k0, k1 = cfg.scored()
@@ -426,10 +452,12 @@ def _make_dataset(
         test_noise=float(test_noise),
         state_names=system.names(),
         angle_states=tuple(system.angle_states),
+        u_test=u_test,
     )
 
 
-def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, seed: int) -> dict[str, Any]:
+def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, seed: int,
+                   inputs: Inputs = NO_INPUTS) -> dict[str, Any]:
     """The training and validation samples of a data set, with z_train_clean, eps and x_mean
     (the constant predictor: the training states' mean; on a recorded system the training
     recordings', whatever the observer trains on, so every row scored on the recordings has one
@@ -455,14 +483,14 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         x_s, z_s, zc_s, za_s = (np.concatenate([p[j] for p in parts]) for j in range(4))
         units = [r.units(k_burn) for r in runs]
     else:
-        x = simulated_part(system, cfg, seed, "train")  # (k, T, n)
+        x, u = simulated_part(system, cfg, seed, "train", inputs)  # (k, T, n), (k, T, m) or None
         if x_recorded is not None:
             x = _wrap_like(x, x_recorded.mean(axis=0), tuple(system.angle_states))
         y_clean = system.h(x)
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
-        z = kkl.filter(y)
-        z_clean = kkl.filter(y_clean) if noise > 0 else z
-        z_apart = kkl.filter(y_clean, z0=z_clean[:, -1])
+        z = kkl.filter(y, u=u)
+        z_clean = kkl.filter(y_clean, u=u) if noise > 0 else z
+        z_apart = kkl.filter(y_clean, z0=z_clean[:, -1], u=u)
         # The (trajectory, grid point) pairs after the burn-in, trajectory-major: with one
         # trajectory a draw among them is the paper's protocol, draw for draw.
         x_s, z_s, zc_s, za_s = (a[:, k_burn:].reshape(-1, a.shape[-1]) for a in (x, z, z_clean, z_apart))

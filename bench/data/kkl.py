@@ -5,13 +5,19 @@ With y held constant over each step (zero-order hold) the exact recursion is
 read off one matrix exponential of the augmented matrix ``[[A, B], [0, 0]] dt``. On recorded
 time stamps whose steps h_k are not uniform the same hold is exact per step (``Ad_k = e^{A h_k}``,
 one exponential per step, batched). B is ``(n_z,)`` for one output, ``(n_z, p)`` for p outputs.
+
+A system's input u enters the observer as ``kkl.input_mode`` says: ``ignore``, the static KKL
+observer of the paper, z from y alone; ``filter``, the input filtered too, z_u' = A_u z_u + B_u u
+(held likewise), and the network maps (z, z_u) to x, so that every network design (and its prior
+bound and certificates) applies unchanged to the input-aware observer.
 """
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
@@ -120,11 +126,14 @@ def h2_norm(A: np.ndarray, B: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class KKLFilter:
-    """The observer's linear filter on a fixed grid step ``dt``."""
+    """The observer's linear filter on a fixed grid step ``dt``: the output's pair (A, B) and,
+    for ``kkl.input_mode=filter``, the input's pair (A_u, B_u) beside it (B_u ``(n_zu, m)``)."""
 
     A: np.ndarray
     B: np.ndarray
     dt: float
+    A_u: np.ndarray | None = None
+    B_u: np.ndarray | None = None
 
     @classmethod
     def from_config(cls, A: object, B: object, dt: float) -> KKLFilter:
@@ -133,7 +142,29 @@ class KKLFilter:
 
     @property
     def n_z(self) -> int:
+        """The observer state's size, the network's input: n_z of the output's filter plus the
+        input's."""
+        return self.A.shape[0] + (0 if self.A_u is None else self.A_u.shape[0])
+
+    @property
+    def n_zy(self) -> int:
+        """The output filter's state size."""
         return self.A.shape[0]
+
+    @property
+    def n_u(self) -> int:
+        """The inputs the observer filters (0 unless ``input_mode=filter``)."""
+        return 0 if self.B_u is None else self.B_u.shape[1]
+
+    def key(self) -> tuple:
+        """What defines the filter (a data set's memo key)."""
+        extra = () if self.A_u is None else (self.A_u.tobytes(), self.B_u.tobytes(), self.B_u.shape)
+        return (self.A.tobytes(), self.B.tobytes(), self.dt, *extra)
+
+    @functools.cached_property
+    def _input_filter(self) -> KKLFilter:
+        B_u = self.B_u[:, 0] if self.B_u.shape[1] == 1 else self.B_u
+        return KKLFilter(self.A_u, B_u, self.dt)
 
     @property
     def discrete(self) -> tuple[np.ndarray, np.ndarray]:
@@ -143,13 +174,31 @@ class KKLFilter:
     def n_y(self) -> int:
         return 1 if self.B.ndim == 1 else self.B.shape[1]
 
-    def filter(self, y: np.ndarray, z0: np.ndarray | None = None, t: np.ndarray | None = None) -> np.ndarray:
+    def filter(self, y: np.ndarray, z0: np.ndarray | None = None, t: np.ndarray | None = None,
+               u: np.ndarray | None = None) -> np.ndarray:
         """z from y of shape ``(batch, T)`` (or ``(T,)``; ``(batch, T, p)`` or ``(T, p)`` for p
         outputs), z(0) = z0 (default 0), on the grid of step ``dt`` or, given, on the time stamps
-        ``t`` (``(T,)`` shared or ``(batch, T)``; steps equal to dt take the grid's path).
+        ``t`` (``(T,)`` shared or ``(batch, T)``; steps equal to dt take the grid's path); with an
+        input filter, the inputs ``u`` (``(batch, T, m)`` or ``(T, m)``; None: zero) filtered
+        beside it, their states after y's.
 
-        Returns ``(batch, T, n_z)`` (or ``(T, n_z)``); ``z_k`` depends on ``y_0 .. y_{k-1}``.
+        Returns ``(batch, T, n_z)`` (or ``(T, n_z)``); ``z_k`` depends on ``y_0 .. y_{k-1}``
+        (and ``u_0 .. u_{k-1}``).
         """
+        if self.A_u is None:
+            return self._output_filter(y, z0, t)
+        n_zy = self.n_zy
+        z = self._output_filter(y, None if z0 is None else z0[..., :n_zy], t)
+        if u is None:
+            u = np.zeros((*z.shape[:-1], self.n_u))
+        u = np.asarray(u, float)
+        if u.shape[:-1] != z.shape[:-1] or u.shape[-1] != self.n_u:
+            raise ValueError(f"filter: u must have shape {(*z.shape[:-1], self.n_u)}, got {u.shape}")
+        z_u = self._input_filter._output_filter(u[..., 0] if self.n_u == 1 else u,
+                                                None if z0 is None else z0[..., n_zy:], t)
+        return np.concatenate([z, z_u], axis=-1)
+
+    def _output_filter(self, y: np.ndarray, z0: np.ndarray | None, t: np.ndarray | None) -> np.ndarray:
         with stage("filtering"):
             y = np.asarray(y, dtype=float)
             single = y.ndim == (1 if self.n_y == 1 else 2)
@@ -165,13 +214,13 @@ class KKLFilter:
     def _filter_steps(self, y: np.ndarray, z0: np.ndarray | None, steps: np.ndarray) -> np.ndarray:
         """The exact hold per step ``steps (batch, T - 1)`` (recorded, non-uniform time stamps)."""
         batch, T, _ = y.shape
-        z = np.empty((batch, T, self.n_z))
+        z = np.empty((batch, T, self.n_zy))
         z[:, 0] = 0.0 if z0 is None else z0
         if _is_diagonal(self.A):
             # Diagonal A: e^{a h} and (e^{a h} - 1) / a B, in closed form for every step.
             a = np.diag(self.A)
             Ad = np.exp(steps[..., None] * a)  # (batch, T - 1, n_z)
-            u = np.einsum("ij,bkj->bki", self.B.reshape(self.n_z, -1), y[:, :-1]) * ((Ad - 1.0) / a)
+            u = np.einsum("ij,bkj->bki", self.B.reshape(self.n_zy, -1), y[:, :-1]) * ((Ad - 1.0) / a)
             for k in range(T - 1):
                 z[:, k + 1] = Ad[:, k] * z[:, k] + u[:, k]
             return z
@@ -184,7 +233,7 @@ class KKLFilter:
     def _filter(self, y: np.ndarray, z0: np.ndarray | None) -> np.ndarray:
         Ad, Bd = self.discrete
         batch, T, _ = y.shape
-        z = np.empty((batch, T, self.n_z))
+        z = np.empty((batch, T, self.n_zy))
         z[:, 0] = 0.0 if z0 is None else z0
         AdT = Ad.T
         if self.n_y > 1:  # p outputs: the input of each state is the row Bd_i . y_k
@@ -198,7 +247,7 @@ class KKLFilter:
             # (scipy.signal imported here: 0.4 s a process that only checks or simulates spares).
             from scipy.signal import lfilter
 
-            start = np.broadcast_to(z[:, 0], (batch, self.n_z))
+            start = np.broadcast_to(z[:, 0], (batch, self.n_zy))
             for i, (a, b) in enumerate(zip(np.diag(Ad), Bd)):
                 # out[k] = b y_k + a out[k-1] with out[-1] = z_0: out[k] = z_{k+1}.
                 out, _ = lfilter([b], [1.0, -a], y2[:, :-1], axis=1, zi=a * start[:, i:i + 1])
@@ -242,6 +291,12 @@ class KKLConfig(Record):
     bessel_order: int | None = setting(None, ge=1, doc="instead of A and B: the poles of an analog Bessel filter of "
                                        "this order (n_z = order), one output")
     bessel_cutoff: float = positive(1.0, "bessel_order: the Bessel filter's cut-off [rad/s]")
+    input_mode: Literal["ignore", "filter"] = setting(
+        "ignore", doc="how the observer uses the system's input: ignore it (the static KKL map of the paper), "
+        "or filter it too (z_u' = A_u z_u + B_u u) and map (z, z_u) to x")
+    A_u: Any = setting(None, doc="input_mode=filter: the input filter's Hurwitz matrix (null: a copy of the "
+                       "output's one-output A per input)")
+    B_u: Any = setting(None, doc="input_mode=filter: n_zu x m (null: a copy of the output's one-output B per input)")
 
     def filter_for(self, system: System, dt: float) -> KKLFilter:
         """The checked filter of a run (a :class:`ConfigError` naming kkl.A or kkl.B otherwise);
@@ -260,13 +315,46 @@ class KKLConfig(Record):
         if kkl.n_y != system.n_y:
             raise ConfigError(f"kkl.B: must have one column per output of {system.name} "
                               f"({system.n_y}: {', '.join(system.output_names())}), got {kkl.n_y}")
-        if kkl.n_z < 2 * system.n + 1:
+        if self.input_mode == "ignore":
+            for name in ("A_u", "B_u"):
+                if getattr(self, name) is not None:
+                    raise ConfigError(f"kkl.{name}: only with kkl.input_mode=filter (got input_mode=ignore)")
+        else:
+            kkl = self._with_input_filter(kkl, system)
+        if kkl.n_zy < 2 * system.n + 1:
             warnings.warn(
                 f"kkl.A: n_z = {kkl.n_z} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "
                 "(Brivadis et al. 2023); the KKL map may not be injective",
                 NZWarning, stacklevel=2,
             )
         return kkl
+
+    def _with_input_filter(self, kkl: KKLFilter, system: System) -> KKLFilter:
+        """``kkl`` with the input's pair (A_u, B_u) beside it: the keys', or one copy per input of
+        the output's one-output pair (for p outputs, of the first output's block)."""
+        if system.n_u == 0:
+            raise ConfigError(f"kkl.input_mode: {self.input_mode} needs a system with inputs; {system.name} has none "
+                              "(use input_mode=ignore)")
+        if (self.A_u is None) != (self.B_u is None):
+            raise ConfigError("kkl.A_u, kkl.B_u: set both or neither")
+        if self.A_u is None:
+            A1, B1 = kkl.A, kkl.B
+            if B1.ndim == 2:  # p outputs: the first output's block
+                rows = np.flatnonzero(B1[:, 0])
+                A1, B1 = A1[np.ix_(rows, rows)], B1[rows, 0]
+            A_u = np.kron(np.eye(system.n_u), A1)
+            B_u = np.kron(np.eye(system.n_u), B1.reshape(-1, 1))
+        else:
+            A_u, B_u = self.A_u, self.B_u
+        try:
+            A_u, B_u = check_pair(A_u, B_u)
+        except KKLError as exc:
+            raise ConfigError(str(exc).replace("kkl.A", "kkl.A_u").replace("kkl.B", "kkl.B_u")) from None
+        B_u = B_u.reshape(len(B_u), -1)
+        if B_u.shape[1] != system.n_u:
+            raise ConfigError(f"kkl.B_u: must have one column per input of {system.name} ({system.n_u}), "
+                              f"got {B_u.shape[1]}")
+        return KKLFilter(kkl.A, kkl.B, kkl.dt, A_u, B_u)
 
 
 class NZWarning(UserWarning):

@@ -2,7 +2,8 @@
 
 Each trajectory is integrated on its own by scipy's ``odeint`` (ODEPACK's LSODA: Adams
 methods up to order 12, switching to BDF where the problem is stiff), rtol = atol = 1e-12, and
-sampled on ``t_k = k * dt``: its steps are taken in Fortran, with one Python call of ``f`` per
+sampled on ``t_k = k * dt``. A system's input enters as its signal u(t) in continuous time
+(``bench.data.inputs``; the solver meets a square wave's jumps where they are). Its steps are taken in Fortran, with one Python call of ``f`` per
 stage, and it agrees with a tighter reference (``tests/test_simulate.py``). Trajectories
 are not stacked into one ODE: an adaptive solver shares one step size over a stack, so a
 trajectory's numbers would depend on which others share its batch; one solve per trajectory
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint
 
+from bench.data.inputs import Signal
 from bench.stages import stage
 from bench.store.identity import system_source
 from bench.store.seal import seal, sealed
@@ -44,24 +46,29 @@ def time_grid(t_end: float, dt: float) -> np.ndarray:
 # Trajectories are cached, in memory and (when set) on disk, keyed by everything that defines
 # them: the system, its parameters and its source code (with this module's), the initial
 # conditions, the grid and the tolerances. A sweep then simulates each trajectory once, whatever
-# the noise, gamma or method of its runs, and an edit of the system's f simulates anew.
+# the noise, gamma or method of its runs, and an edit of the system's f simulates anew. A
+# trajectory's input signal is part of its key (its repr holds every drawn number).
 CACHE_DIR: Path | None = None
 _MEMORY: dict[str, np.ndarray] = {}
 
 
-def _cache_key(system: System, x0: np.ndarray, t: np.ndarray) -> str:
-    blob = repr((system, system_source(system), x0.tobytes(), x0.shape, float(t[0]), float(t[-1]), len(t),
-                 RTOL, ATOL))
+def _cache_key(system: System, x0: np.ndarray, t: np.ndarray, signals: list[Signal] | None = None) -> str:
+    parts = (system, system_source(system), x0.tobytes(), x0.shape, float(t[0]), float(t[-1]), len(t), RTOL, ATOL)
+    blob = repr(parts if signals is None else (*parts, signals))
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
-def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """States on the grid ``t`` from initial conditions ``x0`` of shape ``(batch, n)`` (cached).
+def simulate(system: System, x0: np.ndarray, t: np.ndarray, signals: list[Signal] | None = None) -> np.ndarray:
+    """States on the grid ``t`` from initial conditions ``x0`` of shape ``(batch, n)`` (cached),
+    each trajectory driven by its own input signal (``signals``, one per trajectory; None: no
+    input, the autonomous vector field).
 
     Returns an array of shape ``(batch, len(t), n)``.
     """
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
-    key = _cache_key(system, x0, t)
+    if signals is not None and len(signals) != len(x0):
+        raise ValueError(f"simulate: {len(signals)} input signals for {len(x0)} initial states")
+    key = _cache_key(system, x0, t, signals)
     if key in _MEMORY:
         return _MEMORY[key]
     path = CACHE_DIR / f"traj-{key}.npz" if CACHE_DIR is not None else None
@@ -71,7 +78,7 @@ def simulate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
             _MEMORY[key] = x
             return x
     with stage("simulation"):
-        x = _integrate(system, x0, t)
+        x = _integrate(system, x0, t, signals)
     _MEMORY[key] = x
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -99,14 +106,16 @@ def _read_entry(path: Path, key: str, x0: np.ndarray, T: int) -> np.ndarray | No
     return x
 
 
-def _integrate(system: System, x0: np.ndarray, t: np.ndarray) -> np.ndarray:
+def _integrate(system: System, x0: np.ndarray, t: np.ndarray, signals: list[Signal] | None = None) -> np.ndarray:
     batch, n = x0.shape
     out = np.empty((batch, len(t), n))
 
-    def rhs(x: np.ndarray, _t: float) -> np.ndarray:  # one trajectory: f's float path
-        return system.f(x)
-
     for i in range(batch):
+        signal = None if signals is None else signals[i]
+
+        def rhs(x: np.ndarray, tk: float, signal: Signal | None = signal) -> np.ndarray:  # f's float path
+            return system.f(x) if signal is None else system.f(x, signal(tk))
+
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", ODEintWarning)  # reported below as a SimulationError
             x, info = odeint(rhs, x0[i], t, rtol=RTOL, atol=ATOL, mxstep=MAX_STEPS, full_output=True)

@@ -79,11 +79,11 @@ def _leaves(node: object, where: str = "") -> list[tuple[str, object]]:
 def check_targets(config: dict, path: Path, searchpath: list[str]) -> None:
     """Every ``_target_`` in the config must be one that an option of the suite's config
     groups (or of the ``searchpath`` folders) names: checked before anything is imported."""
-    known = {t for group in ("system", "method") for opt in options(group, searchpath).values()
+    known = {t for group in ("system", "method", "input", "test_input") for opt in options(group, searchpath).values()
              if (t := target_of(opt))}
     for where, value in _leaves(config):
         if where.endswith("_target_") and value not in known:
-            raise EstimateError(f"{path}: {where}: {value!r} is not a system or method of the suite "
+            raise EstimateError(f"{path}: {where}: {value!r} is not a system, method or input of the suite "
                                 f"or of a --searchpath folder; nothing was imported")
 
 

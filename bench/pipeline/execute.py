@@ -36,7 +36,7 @@ from bench.pipeline.fitcache import (
     save_fit,
     save_immersion,
 )
-from bench.pipeline.metrics import estimate_calls, evaluate
+from bench.pipeline.metrics import estimate, estimate_calls, evaluate
 from bench.records import flatten
 from bench.stages import stage
 from bench.store.identity import certificate_key
@@ -63,13 +63,23 @@ def setting_columns(spec: RunSpec) -> dict[str, Any]:
         del config[key]
     for group in ("system", "method"):
         del config[group]["_target_"]
+    families = {}
+    for group in ("input", "test_input"):  # the family's name as the group's column, its keys dotted
+        families[group] = _family_name(config[group].pop("_target_"))
     if not spec.trains:  # no network: no training and no certificate settings
         del config["train"]
         del config["lipschitz"]
-    cols = flatten("", config)
+    cols = {**families, **flatten("", config)}
     if "hidden" in config["method"]:
         cols["method.hidden"] = "-".join(map(str, config["method"]["hidden"]))
     return {LEGACY_COLUMNS.get(k, k): v for k, v in cols.items()}
+
+
+def _family_name(target: str) -> str:
+    """An input family's name (``zero``, ``sinusoid``, ...) from its record's ``_target_``."""
+    from bench.config.registry import load_target
+
+    return getattr(load_target(target, "input"), "name", "") or target.rpartition(".")[2]
 
 
 def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str | None = None) -> dict[str, Any]:
@@ -165,9 +175,9 @@ def estimate_ahead(specs: list[RunSpec]) -> None:
             calls = estimate_calls(data, validation_trajectory(spec))
         except Exception:  # noqa: BLE001 - its job records the failure
             continue
-        for t, y in calls:
-            key = (observer.lockstep_key(), np.shape(y)[1:], np.ndim(t) == 1)
-            groups.setdefault(key, []).append((observer, t, y))
+        for t, y, u in calls:
+            key = (observer.lockstep_key(), np.shape(y)[1:], np.ndim(t) == 1, u is None)
+            groups.setdefault(key, []).append((observer, t, y, u))
     for calls in groups.values():
         if len(calls) > 1:
             try:
@@ -209,7 +219,7 @@ def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.n
     from bench.training.relu_net import numpy_forward
 
     k, k1 = data.k_burn, data.k_end
-    z = observer.kkl.filter(data.y_test, t=data.t_test)[:, k:k1]
+    z = observer.kkl.filter(data.y_test, t=data.t_test, u=data.u_test)[:, k:k1]
     Z = float(np.linalg.norm(z, axis=-1).max())
     D = float(np.linalg.norm(data.x_test[:, k:k1], axis=-1).max())
     offset = float(np.linalg.norm(numpy_forward(np.zeros((1, z.shape[-1])), observer.weights)))
@@ -259,8 +269,10 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         observer.save(run_dir)
         if spec.run.save_estimates:
             t0 = data.t_test if data.t_test.ndim == 1 else data.t_test[:1]
+            u0 = None if data.u_test is None else data.u_test[:1]
             np.savez(run_dir / "estimates.npz", t=t0.reshape(-1), x=data.x_test[0], y=data.y_test[0],
-                     x_hat=observer.estimate(t0, data.y_test[:1])[0], k_burn=data.k_burn)
+                     x_hat=estimate(observer, t0, data.y_test[:1], u0)[0], k_burn=data.k_burn,
+                     **({} if u0 is None else {"u": u0[0]}))
         if spec.run.save_sample:
             np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
                      x=np.concatenate([data.x_train, data.x_val]))

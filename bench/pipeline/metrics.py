@@ -23,19 +23,42 @@ def _mse(err: np.ndarray) -> float:
     return float(np.mean(np.sum(err ** 2, axis=-1)))
 
 
-Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray]  # y (b, T), x (b, T, n), k_burn, t
+def smape(err: np.ndarray, x_hat: np.ndarray, x: np.ndarray) -> float:
+    """HyperKKL's symmetric mean absolute percentage error, in percent: the mean over samples of
+    200 ||x - x_hat|| / (||x|| + ||x_hat||) (0 where both are 0), ``err = x_hat - x`` (angles
+    wrapped). Bounded by 200 (an overflowing estimate counts 200); scale-free, so systems of
+    different sizes can be set side by side."""
+    with np.errstate(all="ignore"):
+        num = 200.0 * np.linalg.norm(err, axis=-1)
+        den = np.linalg.norm(x, axis=-1) + np.linalg.norm(x_hat, axis=-1)
+        ratio = np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+    return float(np.mean(np.where(np.isfinite(ratio), ratio, 200.0)))
 
 
-def estimate_calls(data: Dataset, validation: Validation | None) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The ``(t, y)`` of the estimates :func:`evaluate` asks for: the test trajectories, with the
-    validation trajectories in the same call where they share the test's grid (the simulated
+# y (b, T), x (b, T, n), k_burn, t, u (b, T, m) or None
+Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray, "np.ndarray | None"]
+Call = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]  # t, y, u
+
+
+def estimate_calls(data: Dataset, validation: Validation | None) -> list[Call]:
+    """The ``(t, y, u)`` of the estimates :func:`evaluate` asks for: the test trajectories, with
+    the validation trajectories in the same call where they share the test's grid (the simulated
     systems), else in a call of their own (a recorded system's)."""
-    t, y = data.t_test, data.y_test
+    t, y, u = data.t_test, data.y_test, data.u_test
     if validation is None:
-        return [(t, y)]
+        return [(t, y, u)]
     if np.array_equal(validation[3], t):
-        return [(t, np.concatenate([data.y_test, validation[0]]))]
-    return [(t, y), (validation[3], validation[0])]
+        u_val = validation[4]
+        both = None if u is None and u_val is None else np.concatenate(
+            [np.zeros_like(u_val) if u is None else u, np.zeros_like(u) if u_val is None else u_val])
+        return [(t, np.concatenate([data.y_test, validation[0]]), both)]
+    return [(t, y, u), (validation[3], validation[0], validation[4])]
+
+
+def estimate(observer: Observer, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+    """``observer.estimate``, given the inputs only where there are some (an observer of the
+    autonomous systems need not take them)."""
+    return observer.estimate(t, y) if u is None else observer.estimate(t, y, u)
 
 
 def evaluate(observer: Observer, data: Dataset, generalized: bool = True,
@@ -48,7 +71,8 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
               validation: Validation | None) -> dict[str, float | None]:
     """Run the observer on the test trajectories (started at z = 0 / its initial guess) and
     score after the burn-in: ``test_mse``, ``test_rmse = sqrt(test_mse)`` and, for scale, the
-    RMSE of the trivial predictor x_hat = the training trajectory's mean (``trivial_rmse``), and
+    RMSE of the trivial predictor x_hat = the training trajectory's mean (``trivial_rmse``), ``test_smape``
+    (:func:`smape`, on the same samples), and
     ``estimate_seconds_per_step``, the estimate's wall time per time step of one trajectory
     (the whole observer online: filter plus network, or predict plus update), and ``gen_mse``,
     the same loss from noiseless outputs: the generalized loss R_S of Theorem 1
@@ -57,10 +81,10 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     methods without validation samples: its loss is ``val_mse``. Angle states (a recorded
     pendulum's) are scored by wrapped differences."""
     angles = data.angle_states
-    (t, y), *rest = estimate_calls(data, validation)
+    (t, y, u), *rest = estimate_calls(data, validation)
     same_grid = validation is not None and not rest
     start = time.perf_counter()
-    x_all = observer.estimate(t, y)
+    x_all = estimate(observer, t, y, u)
     per_step = (time.perf_counter() - start) / (y.shape[0] * y.shape[1])  # filter + map, or predict + update
     if observer.ahead_seconds_per_step is not None:  # computed in lockstep with other runs'
         per_step = observer.ahead_seconds_per_step
@@ -77,11 +101,12 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
         diverged = f"lost track: test loss {test_mse:.3g} above the constant predictor's {trivial:.3g}"
     gen_mse = None
     if generalized:
-        x_clean = observer.estimate(t, data.y_test_clean) if data.test_noise > 0 else x_hat
+        x_clean = estimate(observer, t, data.y_test_clean, data.u_test) if data.test_noise > 0 else x_hat
         gen_mse = state_mse(x_clean[:, k:k1], x_test, angles)
     per_state = np.sqrt(np.mean(err ** 2, axis=(0, 1)))
     trivial_state = np.sqrt(np.mean(err_trivial ** 2, axis=(0, 1)))
-    out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)), "estimate_seconds_per_step": per_step,
+    out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)),
+           "test_smape": smape(err, x_hat[:, k:k1], x_test), "estimate_seconds_per_step": per_step,
            **{f"rmse_{name}": float(v) for name, v in zip(data.state_names, per_state)},
            "trivial_rmse": float(np.sqrt(trivial)),
            **{f"trivial_rmse_{name}": float(v) for name, v in zip(data.state_names, trivial_state)},
@@ -90,7 +115,7 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
         out["diverged"], out["divergence"] = bool(diverged), diverged
     out["trajectory_mse"] = np.mean(np.sum(err ** 2, axis=-1), axis=1)  # per test trajectory (not a column)
     if validation is not None:
-        y_val, x_val, kv, t_val = validation
-        x_v = x_all[len(data.y_test):] if same_grid else observer.estimate(t_val, y_val)
+        y_val, x_val, kv, t_val, u_val = validation
+        x_v = x_all[len(data.y_test):] if same_grid else estimate(observer, t_val, y_val, u_val)
         out["val_mse"] = state_mse(x_v[:, kv:], x_val[:, kv:], angles)
     return out

@@ -29,7 +29,7 @@ from omegaconf import DictConfig
 
 from bench.config.spec import ConfigError, RunSpec, resolve
 from bench.data.datasets import SIMULATED_PARTS, simulated_part
-from bench.pipeline.data import dataset_for
+from bench.pipeline.data import dataset_for, inputs_of
 from bench.pipeline.fitcache import fit_path, save_fit
 from bench.store.results import TABLE_NAME, ok_run_ids
 from bench.sweep.pool import Workers
@@ -108,14 +108,14 @@ def simulate_part(spec: RunSpec, part: str) -> None:
         return
     simulate_module.CACHE_DIR = spec.cache_dir
     try:
-        simulated_part(spec.system, spec.data, spec.seed, part)
+        simulated_part(spec.system, spec.data, spec.seed, part, inputs_of(spec))
     except Exception:  # noqa: BLE001
         pass
 
 
 def data_key(spec: RunSpec) -> str:
     """What a run's trajectories depend on (not its noise levels, nor its filter)."""
-    return repr((spec.system, spec.data, spec.seed, str(spec.results_dir), spec.cache))
+    return repr((spec.system, spec.data, spec.seed, spec.input, spec.test_input, str(spec.results_dir), spec.cache))
 
 
 # Networks per certificate task: small enough for the two processes to share the certificates

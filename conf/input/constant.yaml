@@ -1,0 +1,2 @@
+# input=constant (bench/data/inputs.py: the keys and their defaults)
+_target_: bench.data.inputs.ConstantInput

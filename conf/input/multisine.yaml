@@ -1,0 +1,2 @@
+# input=multisine (bench/data/inputs.py: the keys and their defaults)
+_target_: bench.data.inputs.MultisineInput

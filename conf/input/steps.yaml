@@ -1,0 +1,2 @@
+# input=steps (bench/data/inputs.py: the keys and their defaults)
+_target_: bench.data.inputs.StepsInput

@@ -1,0 +1,2 @@
+# test_input=same (the default): the test trajectories' input is the training's family and keys
+{}
