@@ -209,8 +209,22 @@ class NeuralKKLObserver(Observer):
 
         assert self.weights is not None
         save_weights(run_dir / "weights.npz", self.weights)
+        if self.kkl.gain is not None:  # kkl.input_mode=affine: the observer's learned Psi
+            np.savez(run_dir / "input_gain.npz", **self.kkl.gain.arrays())
         torch.save({"method": self.name, "hyper": self.hyper(), "direct": self.state},
                    run_dir / "model.pt")
+
+
+    def load(self, run_dir: Path) -> None:
+        """The network's ``weights.npz`` and, for ``kkl.input_mode=affine``, its ``input_gain.npz``
+        (checked against the filter: shapes, dtype, finite values)."""
+        super().load(run_dir)
+        if self.kkl.mode == "affine":
+            from bench.data.input_gain import InputGain
+
+            with np.load(run_dir / "input_gain.npz", allow_pickle=False) as f:
+                gain = InputGain.from_arrays(dict(f), self.kkl.n_zy, self.system.n_u)
+            self.kkl = self.kkl.with_gain(gain)
 
 
 class BoundedKKLObserver(NeuralKKLObserver):

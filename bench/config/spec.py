@@ -160,10 +160,12 @@ class RunSpec:
                 "lipschitz": self.lipschitz.values()}
 
     def _kkl_values(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist(),
-                               "input_mode": "ignore" if self.kkl.A_u is None else "filter"}
+        out: dict[str, Any] = {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist(), "input_mode": self.kkl.mode}
         if self.kkl.A_u is not None:
             out.update(A_u=self.kkl.A_u.tolist(), B_u=self.kkl.B_u.tolist())
+        if self.kkl.affine is not None:
+            a = self.kkl.affine
+            out.update(affine_hidden=list(a.hidden), affine_steps=a.steps, affine_lr=a.lr, affine_samples=a.samples)
         return out
 
     def build_observer(self) -> Observer:

@@ -22,6 +22,7 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
+from bench.data.input_gain import InputGain, central_differences, learn_input_gain
 from bench.data.inputs import InputConfig, ZeroInput, sampled
 from bench.data.kkl import KKLFilter
 from bench.data.simulate import measure, simulate, time_grid
@@ -32,7 +33,7 @@ from systems.base import RecordedSystem, System
 # Independent random streams of one seed (np.random.default_rng([seed, stream])).
 STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_NOISE = range(5)
 STREAM_VAL_X0, STREAM_VAL_NOISE = 5, 6
-STREAM_TRAIN_INPUT, STREAM_TEST_INPUT, STREAM_VAL_INPUT = 7, 8, 9
+STREAM_TRAIN_INPUT, STREAM_TEST_INPUT, STREAM_VAL_INPUT, STREAM_GAIN = 7, 8, 9, 12
 STREAM_INIT, STREAM_BATCHES = 10, 11
 
 
@@ -280,6 +281,8 @@ class Dataset:
     the shortest test recording), ``x_test (n_test, T, n)``, ``y_test (n_test, T)`` (``(n_test,
     T, p)`` for p outputs; at ``test_noise``) and
     ``y_test_clean`` (noiseless); ``u_test (n_test, T, m)`` the test inputs (None: no input);
+    ``kkl`` the filter the samples were made with (with ``kkl.input_mode=affine``, with the Psi
+    learned from this data set: the observer's filter);
     ``k_burn`` is the grid index where scoring starts and
     ``k_end`` where it ends (None: at the end; ``data.score_from``, ``data.score_for``). ``eps`` is the
     size of z - T(x) left after the burn-in (Assumption 3), measured as the largest distance, over
@@ -305,6 +308,7 @@ class Dataset:
     angle_states: tuple[int, ...] = ()
     k_end: int | None = None
     u_test: np.ndarray | None = None
+    kkl: KKLFilter | None = None
 
 
 _DATASETS: dict[str, Dataset] = {}
@@ -488,6 +492,8 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
             x = _wrap_like(x, x_recorded.mean(axis=0), tuple(system.angle_states))
         y_clean = system.h(x)
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
+        if kkl.mode == "affine" and u is not None:  # Psi first: the observer's states depend on it
+            kkl = kkl.with_gain(_input_gain(system, kkl, cfg, seed, x, y, u))
         z = kkl.filter(y, u=u)
         z_clean = kkl.filter(y_clean, u=u) if noise > 0 else z
         z_apart = kkl.filter(y_clean, z0=z_clean[:, -1], u=u)
@@ -518,4 +524,30 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         z_train_clean=zc_s[train],
         eps=float(np.linalg.norm(za_s[flat] - zc_s[flat], axis=1).max()),
         x_mean=(x_s if x_recorded is None else x_recorded).mean(axis=0),
+        kkl=kkl,
     )
+
+
+def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: np.ndarray, y: np.ndarray,
+                u: np.ndarray) -> InputGain:
+    """Psi of ``kkl.input_mode=affine`` (:mod:`bench.data.input_gain`) from the training
+    trajectories ``x, y, u`` and the same initial states run again with the input off (the
+    autonomous data on which the linear filter's state after the burn-in is T(x)); each kind
+    subsampled to ``kkl.affine_samples`` points after the burn-in, from the seed's own stream."""
+    settings = kkl.affine
+    k_burn = int(round(cfg.burn_in / cfg.dt))
+    x_aut, _ = simulated_part(system, cfg, seed, "train")
+    z_aut = kkl.filter(system.h(x_aut))  # noiseless: T is a property of the plant
+
+    def samples(a: np.ndarray) -> np.ndarray:  # after the burn-in, the last point left out (x' one-sided)
+        a = a if a.ndim == 3 else a[..., None]
+        return a[:, k_burn:-1].reshape(-1, a.shape[-1])
+
+    rng = stream(seed, STREAM_GAIN)
+    xa, za = samples(x_aut), samples(z_aut)
+    xd, xdd, yd, ud = samples(x), samples(central_differences(x, cfg.dt)), samples(y), samples(u)
+    ia = rng.choice(len(xa), size=min(settings.samples, len(xa)), replace=False)
+    idr = rng.choice(len(xd), size=min(settings.samples, len(xd)), replace=False)
+    with stage("input gain"):
+        return learn_input_gain(xa[ia], za[ia], xd[idr], xdd[idr], yd[idr], ud[idr], kkl.A, kkl.B, settings,
+                                int(rng.integers(2**62)))

@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import functools
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 
-from bench.records import ConfigError, Record, positive, setting
+from bench.data.input_gain import GainSettings, InputGain
+from bench.records import ConfigError, Record, at_least, positive, setting
 from bench.stages import stage
 
 if TYPE_CHECKING:
@@ -134,6 +135,9 @@ class KKLFilter:
     dt: float
     A_u: np.ndarray | None = None
     B_u: np.ndarray | None = None
+    # input_mode=affine: how Psi is learned, and once learned from a data set, Psi itself.
+    affine: GainSettings | None = None
+    gain: InputGain | None = None
 
     @classmethod
     def from_config(cls, A: object, B: object, dt: float) -> KKLFilter:
@@ -156,10 +160,20 @@ class KKLFilter:
         """The inputs the observer filters (0 unless ``input_mode=filter``)."""
         return 0 if self.B_u is None else self.B_u.shape[1]
 
+    @property
+    def mode(self) -> str:
+        """``kkl.input_mode``: ignore, filter or affine."""
+        return "filter" if self.A_u is not None else "affine" if self.affine is not None else "ignore"
+
     def key(self) -> tuple:
         """What defines the filter (a data set's memo key)."""
         extra = () if self.A_u is None else (self.A_u.tobytes(), self.B_u.tobytes(), self.B_u.shape)
-        return (self.A.tobytes(), self.B.tobytes(), self.dt, *extra)
+        learned = () if self.gain is None else self.gain.key()
+        return (self.A.tobytes(), self.B.tobytes(), self.dt, *extra, self.affine, *learned)
+
+    def with_gain(self, gain: InputGain) -> KKLFilter:
+        """The input-affine filter with its learned Psi."""
+        return replace(self, gain=gain)
 
     @functools.cached_property
     def _input_filter(self) -> KKLFilter:
@@ -185,6 +199,8 @@ class KKLFilter:
         Returns ``(batch, T, n_z)`` (or ``(T, n_z)``); ``z_k`` depends on ``y_0 .. y_{k-1}``
         (and ``u_0 .. u_{k-1}``).
         """
+        if self.gain is not None and u is not None:
+            return self._affine_filter(y, z0, t, u)
         if self.A_u is None:
             return self._output_filter(y, z0, t)
         n_zy = self.n_zy
@@ -197,6 +213,28 @@ class KKLFilter:
         z_u = self._input_filter._output_filter(u[..., 0] if self.n_u == 1 else u,
                                                 None if z0 is None else z0[..., n_zy:], t)
         return np.concatenate([z, z_u], axis=-1)
+
+    def _affine_filter(self, y: np.ndarray, z0: np.ndarray | None, t: np.ndarray | None, u: np.ndarray) -> np.ndarray:
+        """z_{k+1} = Ad z_k + Bd y_k + Gd Psi(z_k) u_k (input_mode=affine), on the grid of step dt."""
+        with stage("filtering"):
+            y = np.asarray(y, dtype=float)
+            single = y.ndim == (1 if self.n_y == 1 else 2)
+            y2 = y[None] if single else y
+            y2 = y2.reshape(*y2.shape[:2], -1)
+            u2 = np.asarray(u, float)
+            u2 = u2[None] if single else u2
+            if recorded_steps(t, self.dt, y2.shape[0], y2.shape[1]) is not None:
+                raise ValueError("filter: the input-affine observer runs on the grid of step dt only")
+            Ad, Bd = self.discrete
+            Gd = zoh_discretize(self.A, np.eye(self.n_zy), self.dt)[1]
+            batch, T, _ = y2.shape
+            z = np.empty((batch, T, self.n_zy))
+            z[:, 0] = 0.0 if z0 is None else z0
+            drive = np.einsum("ip,bkp->bki", Bd.reshape(self.n_zy, -1), y2)
+            for k in range(T - 1):
+                psi_u = np.einsum("bij,bj->bi", self.gain(z[:, k]), u2[:, k])
+                z[:, k + 1] = z[:, k] @ Ad.T + drive[:, k] + psi_u @ Gd.T
+            return z[0] if single else z
 
     def _output_filter(self, y: np.ndarray, z0: np.ndarray | None, t: np.ndarray | None) -> np.ndarray:
         with stage("filtering"):
@@ -291,12 +329,19 @@ class KKLConfig(Record):
     bessel_order: int | None = setting(None, ge=1, doc="instead of A and B: the poles of an analog Bessel filter of "
                                        "this order (n_z = order), one output")
     bessel_cutoff: float = positive(1.0, "bessel_order: the Bessel filter's cut-off [rad/s]")
-    input_mode: Literal["ignore", "filter"] = setting(
+    input_mode: Literal["ignore", "filter", "affine"] = setting(
         "ignore", doc="how the observer uses the system's input: ignore it (the static KKL map of the paper), "
-        "or filter it too (z_u' = A_u z_u + B_u u) and map (z, z_u) to x")
+        "or filter it too (z_u' = A_u z_u + B_u u) and map (z, z_u) to x, or the input-affine observer "
+        "z' = A z + B y + Psi(z) u with Psi learned (Woelk, Morris & Tang; bench/data/input_gain.py)")
     A_u: Any = setting(None, doc="input_mode=filter: the input filter's Hurwitz matrix (null: a copy of the "
                        "output's one-output A per input)")
     B_u: Any = setting(None, doc="input_mode=filter: n_zu x m (null: a copy of the output's one-output B per input)")
+    affine_hidden: list[int] = setting([32, 32], ge=1, doc="input_mode=affine: hidden widths of the tanh MLPs "
+                                       "Psi and T_phi (the forward map Psi is learned with)")
+    affine_steps: int = at_least(1, 1000, "input_mode=affine: full-batch Adam steps of Psi's training")
+    affine_lr: float = positive(3e-3, "input_mode=affine: Adam's learning rate for Psi")
+    affine_samples: int = at_least(10, 3000, "input_mode=affine: samples of each kind (autonomous, input-driven) "
+                                   "Psi is learned from")
 
     def filter_for(self, system: System, dt: float) -> KKLFilter:
         """The checked filter of a run (a :class:`ConfigError` naming kkl.A or kkl.B otherwise);
@@ -315,12 +360,18 @@ class KKLConfig(Record):
         if kkl.n_y != system.n_y:
             raise ConfigError(f"kkl.B: must have one column per output of {system.name} "
                               f"({system.n_y}: {', '.join(system.output_names())}), got {kkl.n_y}")
-        if self.input_mode == "ignore":
+        if self.input_mode != "filter":
             for name in ("A_u", "B_u"):
                 if getattr(self, name) is not None:
-                    raise ConfigError(f"kkl.{name}: only with kkl.input_mode=filter (got input_mode=ignore)")
-        else:
+                    raise ConfigError(f"kkl.{name}: only with kkl.input_mode=filter (got input_mode={self.input_mode})")
+        if self.input_mode == "filter":
             kkl = self._with_input_filter(kkl, system)
+        elif self.input_mode == "affine":
+            if system.n_u == 0:
+                raise ConfigError(f"kkl.input_mode: affine needs a system with inputs; {system.name} has none "
+                                  "(use input_mode=ignore)")
+            kkl = replace(kkl, affine=GainSettings(tuple(self.affine_hidden), self.affine_steps, self.affine_lr,
+                                                   self.affine_samples))
         if kkl.n_zy < 2 * system.n + 1:
             warnings.warn(
                 f"kkl.A: n_z = {kkl.n_z} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "

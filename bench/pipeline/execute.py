@@ -235,6 +235,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         data = dataset_for(spec)
         stage = "fit"
         observer = spec.build_observer()
+        if data.kkl is not None and isinstance(observer, NeuralKKLObserver):
+            observer.kkl = data.kkl  # the data set's filter (input_mode=affine: with its learned Psi)
         cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
         key = training_id(spec)
         report = load_fit(cache_dir, key, observer) if cacheable else None
