@@ -163,13 +163,22 @@ class RunSpec:
         out: dict[str, Any] = {"A": self.kkl.A.tolist(), "B": self.kkl.B.tolist(), "input_mode": self.kkl.mode}
         if self.kkl.A_u is not None:
             out.update(A_u=self.kkl.A_u.tolist(), B_u=self.kkl.B_u.tolist())
+        if self.kkl.hyper is not None:
+            h = self.kkl.hyper
+            out.update(hyper_window=h.stride * (h.points - 1) * self.kkl.dt, hyper_points=h.points,
+                       hyper_hidden=h.hidden, hyper_rank=h.rank)
         if self.kkl.affine is not None:
             a = self.kkl.affine
             out.update(affine_hidden=list(a.hidden), affine_steps=a.steps, affine_lr=a.lr, affine_samples=a.samples)
         return out
 
     def build_observer(self) -> Observer:
-        """The (unfitted) observer: the method record's factory."""
+        """The (unfitted) observer: the method record's factory (``kkl.input_mode=hyper``:
+        HyperKKL's decoder with the mlp's widths, ``methods.hyper``)."""
+        if self.kkl.mode == "hyper":
+            from methods.hyper import hyper_observer
+
+            return hyper_observer(self.system, self.kkl, self.seed, self.method.hidden, self.train)  # type: ignore[attr-defined]
         observer = self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,
                                                   self.test_noise, self.noise))
         if isinstance(self.method, NeuralMethodConfig):
@@ -277,6 +286,9 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     train = build(TrainConfig, "train", groups["train"])
     data = build(DataConfig, "data", groups["data"]).for_system(system)
     kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
+    if kkl.mode == "hyper" and method.name != "mlp":
+        raise ConfigError(f"kkl.input_mode: hyper is HyperKKL's decoder, an mlp with input-dependent weights; "
+                          f"use method=mlp (got method={method.name})")
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
     inputs = {key: build_input(groups[key], key, system) if groups[key] else (ZeroInput(), "bench.data.inputs.ZeroInput")
               for key in ("input", "test_input")}

@@ -23,7 +23,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 from bench.data.input_gain import InputGain, central_differences, learn_input_gain
-from bench.data.inputs import InputConfig, ZeroInput, sampled
+from bench.data.inputs import InputConfig, ZeroInput, sampled, windows
 from bench.data.kkl import KKLFilter
 from bench.data.simulate import measure, simulate, time_grid
 from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
@@ -281,7 +281,8 @@ class Dataset:
     the shortest test recording), ``x_test (n_test, T, n)``, ``y_test (n_test, T)`` (``(n_test,
     T, p)`` for p outputs; at ``test_noise``) and
     ``y_test_clean`` (noiseless); ``u_test (n_test, T, m)`` the test inputs (None: no input);
-    ``kkl`` the filter the samples were made with (with ``kkl.input_mode=affine``, with the Psi
+    ``w_train``, ``w_val`` (``kkl.input_mode=hyper``) each sample's recent input past
+    (:func:`bench.data.inputs.windows`); ``kkl`` the filter the samples were made with (with ``kkl.input_mode=affine``, with the Psi
     learned from this data set: the observer's filter);
     ``k_burn`` is the grid index where scoring starts and
     ``k_end`` where it ends (None: at the end; ``data.score_from``, ``data.score_for``). ``eps`` is the
@@ -309,6 +310,8 @@ class Dataset:
     k_end: int | None = None
     u_test: np.ndarray | None = None
     kkl: KKLFilter | None = None
+    w_train: np.ndarray | None = None
+    w_val: np.ndarray | None = None
 
 
 _DATASETS: dict[str, Dataset] = {}
@@ -501,6 +504,7 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         # trajectory a draw among them is the paper's protocol, draw for draw.
         x_s, z_s, zc_s, za_s = (a[:, k_burn:].reshape(-1, a.shape[-1]) for a in (x, z, z_clean, z_apart))
         units = [[x.shape[1] - k_burn]] * x.shape[0]
+        u_all = u if u is not None else np.zeros((*x.shape[:2], system.n_u))
 
     if cfg.m > len(x_s):
         raise ValueError(f"data.m: {cfg.m} exceeds the {len(x_s)} samples after burn-in")
@@ -516,7 +520,14 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         train = pool_train[rng.choice(len(pool_train), size=cfg.m - n_val, replace=False)]
         val = pool_val[rng.choice(len(pool_val), size=n_val, replace=False)]
         flat = np.concatenate([train, val])
+    windows_of = {}
+    if kkl.mode == "hyper":  # each sample's input past (trajectory-major samples of equal length)
+        per = len(x_s) // len(units)
+        h = kkl.hyper
+        for name, idx in (("w_train", train), ("w_val", val)):
+            windows_of[name] = windows(u_all, idx // per, k_burn + idx % per, h.points, h.stride)
     return dict(
+        **windows_of,
         z_train=z_s[train],
         x_train=x_s[train],
         z_val=z_s[val],

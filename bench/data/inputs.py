@@ -229,6 +229,17 @@ def sampled(signals: list[Signal] | None, t: np.ndarray, count: int, m: int) -> 
     return np.stack([s.sample(t) for s in signals])
 
 
+def windows(u: np.ndarray, trajectory: np.ndarray, k: np.ndarray, points: int, stride: int) -> np.ndarray:
+    """The recent input past of samples ``(trajectory[i], k[i])`` of ``u (b, T, m)``: ``(N, points,
+    m)``, the samples ``k - stride (points - 1), ..., k - stride, k``, oldest first (zero before the
+    trajectory's start, where the system had no input yet)."""
+    lags = stride * np.arange(points - 1, -1, -1)
+    idx = np.asarray(k)[:, None] - lags[None, :]
+    out = u[np.asarray(trajectory)[:, None], np.clip(idx, 0, None)]
+    out[idx < 0] = 0.0
+    return out
+
+
 def zero() -> InputConfig:
     """The record of ``input=zero``."""
     return ZeroInput()

@@ -9,7 +9,10 @@ one exponential per step, batched). B is ``(n_z,)`` for one output, ``(n_z, p)``
 A system's input u enters the observer as ``kkl.input_mode`` says: ``ignore``, the static KKL
 observer of the paper, z from y alone; ``filter``, the input filtered too, z_u' = A_u z_u + B_u u
 (held likewise), and the network maps (z, z_u) to x, so that every network design (and its prior
-bound and certificates) applies unchanged to the input-aware observer.
+bound and certificates) applies unchanged to the input-aware observer; ``affine``, the input-affine
+observer z' = A z + B y + Psi(z) u with Psi learned (:mod:`bench.data.input_gain`); ``hyper``,
+HyperKKL's input-conditioned decoder (``methods.hyper``): z from y alone, and an encoder of the
+recent input past (a window of :class:`HyperSettings`) correcting the decoder's weights.
 """
 
 from __future__ import annotations
@@ -126,6 +129,18 @@ def h2_norm(A: np.ndarray, B: np.ndarray) -> float:
 
 
 @dataclass(frozen=True)
+class HyperSettings:
+    """``kkl.input_mode=hyper``: the decoder reads ``points`` input samples ``stride`` grid steps
+    apart (the last one the current), through an LSTM of ``hidden`` units whose state sets the
+    rank-``rank`` corrections of the first and last layers' weights."""
+
+    points: int
+    stride: int
+    hidden: int
+    rank: int
+
+
+@dataclass(frozen=True)
 class KKLFilter:
     """The observer's linear filter on a fixed grid step ``dt``: the output's pair (A, B) and,
     for ``kkl.input_mode=filter``, the input's pair (A_u, B_u) beside it (B_u ``(n_zu, m)``)."""
@@ -138,6 +153,7 @@ class KKLFilter:
     # input_mode=affine: how Psi is learned, and once learned from a data set, Psi itself.
     affine: GainSettings | None = None
     gain: InputGain | None = None
+    hyper: HyperSettings | None = None  # input_mode=hyper: the decoder's input window and encoder
 
     @classmethod
     def from_config(cls, A: object, B: object, dt: float) -> KKLFilter:
@@ -163,13 +179,15 @@ class KKLFilter:
     @property
     def mode(self) -> str:
         """``kkl.input_mode``: ignore, filter or affine."""
+        if self.hyper is not None:
+            return "hyper"
         return "filter" if self.A_u is not None else "affine" if self.affine is not None else "ignore"
 
     def key(self) -> tuple:
         """What defines the filter (a data set's memo key)."""
         extra = () if self.A_u is None else (self.A_u.tobytes(), self.B_u.tobytes(), self.B_u.shape)
         learned = () if self.gain is None else self.gain.key()
-        return (self.A.tobytes(), self.B.tobytes(), self.dt, *extra, self.affine, *learned)
+        return (self.A.tobytes(), self.B.tobytes(), self.dt, *extra, self.affine, *learned, self.hyper)
 
     def with_gain(self, gain: InputGain) -> KKLFilter:
         """The input-affine filter with its learned Psi."""
@@ -329,10 +347,11 @@ class KKLConfig(Record):
     bessel_order: int | None = setting(None, ge=1, doc="instead of A and B: the poles of an analog Bessel filter of "
                                        "this order (n_z = order), one output")
     bessel_cutoff: float = positive(1.0, "bessel_order: the Bessel filter's cut-off [rad/s]")
-    input_mode: Literal["ignore", "filter", "affine"] = setting(
+    input_mode: Literal["ignore", "filter", "affine", "hyper"] = setting(
         "ignore", doc="how the observer uses the system's input: ignore it (the static KKL map of the paper), "
         "or filter it too (z_u' = A_u z_u + B_u u) and map (z, z_u) to x, or the input-affine observer "
-        "z' = A z + B y + Psi(z) u with Psi learned (Woelk, Morris & Tang; bench/data/input_gain.py)")
+        "z' = A z + B y + Psi(z) u with Psi learned (Woelk, Morris & Tang; bench/data/input_gain.py), or "
+        "HyperKKL's decoder with input-dependent low-rank weight corrections (methods/hyper.py; method=mlp)")
     A_u: Any = setting(None, doc="input_mode=filter: the input filter's Hurwitz matrix (null: a copy of the "
                        "output's one-output A per input)")
     B_u: Any = setting(None, doc="input_mode=filter: n_zu x m (null: a copy of the output's one-output B per input)")
@@ -340,6 +359,11 @@ class KKLConfig(Record):
                                        "Psi and T_phi (the forward map Psi is learned with)")
     affine_steps: int = at_least(1, 1000, "input_mode=affine: full-batch Adam steps of Psi's training")
     affine_lr: float = positive(3e-3, "input_mode=affine: Adam's learning rate for Psi")
+    hyper_window: float | None = positive(None, "input_mode=hyper: the input past the encoder reads [time] "
+                                          "(null: 5 time constants of the slowest eigenvalue of A)")
+    hyper_points: int = at_least(2, 20, "input_mode=hyper: samples of the input past, evenly spaced over the window")
+    hyper_hidden: int = at_least(1, 16, "input_mode=hyper: the LSTM encoder's hidden size")
+    hyper_rank: int = at_least(1, 2, "input_mode=hyper: rank of the corrections of the first and last layers' weights")
     affine_samples: int = at_least(10, 3000, "input_mode=affine: samples of each kind (autonomous, input-driven) "
                                    "Psi is learned from")
 
@@ -366,12 +390,18 @@ class KKLConfig(Record):
                     raise ConfigError(f"kkl.{name}: only with kkl.input_mode=filter (got input_mode={self.input_mode})")
         if self.input_mode == "filter":
             kkl = self._with_input_filter(kkl, system)
-        elif self.input_mode == "affine":
+        elif self.input_mode in ("affine", "hyper"):
             if system.n_u == 0:
-                raise ConfigError(f"kkl.input_mode: affine needs a system with inputs; {system.name} has none "
-                                  "(use input_mode=ignore)")
+                raise ConfigError(f"kkl.input_mode: {self.input_mode} needs a system with inputs; {system.name} has "
+                                  "none (use input_mode=ignore)")
+        if self.input_mode == "affine":
             kkl = replace(kkl, affine=GainSettings(tuple(self.affine_hidden), self.affine_steps, self.affine_lr,
                                                    self.affine_samples))
+        elif self.input_mode == "hyper":
+            slowest = float(np.min(np.abs(np.linalg.eigvals(kkl.A).real)))
+            window = 5.0 / slowest if self.hyper_window is None else self.hyper_window
+            stride = max(1, int(round(window / dt / (self.hyper_points - 1))))
+            kkl = replace(kkl, hyper=HyperSettings(self.hyper_points, stride, self.hyper_hidden, self.hyper_rank))
         if kkl.n_zy < 2 * system.n + 1:
             warnings.warn(
                 f"kkl.A: n_z = {kkl.n_z} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "

@@ -35,6 +35,7 @@ import yaml
 from bench.config.registry import options, target_of
 from bench.config.spec import ConfigError, RunSpec, resolve
 from bench.data.simulate import BLOW_UP
+from bench.pipeline.metrics import estimate
 
 MAX_RUN_YAML = 1 << 20  # bytes: a run's resolved config is a few kB
 
@@ -156,7 +157,8 @@ def read_recording(path: Path, outputs: tuple[str, ...], states: tuple[str, ...]
         raise EstimateError(f"{path}: column(s) {', '.join(map(repr, dup))} appear more than once")
     for column in ("time", *outputs, *(c for c in states if c in df)):
         if column not in df:
-            raise EstimateError(f"{path}: no {column!r} column (the run needs time and {', '.join(outputs)})")
+            raise EstimateError(f"{path}: no {column!r} column (the run needs time and {', '.join(outputs)}; "
+                                "a system with inputs also its input columns)")
         if df[column].dtype == bool or df[column].astype(str).isin(["True", "False"]).any():
             raise EstimateError(f"{path}: column {column!r} holds booleans, not numbers")
         if not np.all(np.isfinite(pd.to_numeric(df[column], errors="coerce"))):
@@ -171,8 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m bench.estimate", formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Apply a run's trained observer (any method, any system) to a recording of the output: "
-                    "a CSV with time and the output column(s) in, the estimated states out; with the state "
-                    "columns present, the RMSE of each state after the burn-in is printed.",
+                    "a CSV with time and the output column(s) in (and a system's input columns, u or u1..um "
+                    "as its class names them), the estimated states out; with the state columns present, "
+                    "the RMSE of each state after the burn-in is printed.",
         epilog="""examples:
   python -m bench.estimate outputs/by_id/RUN_ID recording.csv
   python -m bench.estimate outputs/by_id/RUN_ID recording.csv --out estimates.csv
@@ -201,7 +204,7 @@ docs: docs/estimate.md""")
         spec, observer = load_run(run_dir, args.searchpath)
         system = spec.system
         outputs = system.output_names()
-        df = read_recording(path, outputs, system.names())
+        df = read_recording(path, (*outputs, *system.inputs), system.names())
     except EstimateError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -211,8 +214,9 @@ docs: docs/estimate.md""")
     if system.recorded:  # the device's convention -> the system's
         columns = system.from_recording(columns)
     y = np.stack([columns[c] for c in outputs], axis=-1)
+    u = np.stack([df[c].to_numpy(float) for c in system.inputs], axis=-1)[None] if system.inputs else None
     with np.errstate(all="ignore"):
-        x_hat = observer.estimate(t - t[0], (y[:, 0] if len(outputs) == 1 else y)[None])[0]
+        x_hat = estimate(observer, t - t[0], (y[:, 0] if len(outputs) == 1 else y)[None], u)[0]
     with np.errstate(invalid="ignore"):  # beyond the simulations' own blow-up threshold: not a state
         bad = int((~(np.isfinite(x_hat) & (np.abs(x_hat) <= BLOW_UP)).all(axis=1)).sum())
     if bad and not args.allow_nonfinite:

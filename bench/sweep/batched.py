@@ -213,7 +213,7 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     todo: dict[str, RunSpec] = {}
     for spec in pending(s for s in specs if s.cache):
         simulate_parts(spec, workers, prepared)
-        if not isinstance(spec.method, NeuralMethodConfig):
+        if not isinstance(spec.method, NeuralMethodConfig) or spec.kkl.mode == "hyper":  # hyper: trains in its job
             continue
         key = training_id(spec)
         if not fit_path(spec.cache_dir, key).exists():
