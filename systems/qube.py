@@ -12,9 +12,11 @@ Output (``system.output``): ``theta`` (default, the arm encoder), ``alpha`` or `
 The model (``f``): the rotary-pendulum equations of motion of Quanser's QUBE-Servo 2
 documentation with the parameters the recordings' authors identified on this hardware (mr, Lr,
 mp, Lp, rod inertias m L^2 / 12, Rm = 14, km = 0.01, Dr = 5e-4, Dp = -3e-5, g = 9.81), motor
-voltage V = 0, so the motor acts as the back-EMF torque tau = km^2 theta_dot / Rm. Written in the
-upright angle a = alpha + pi. Its Jacobian is taken by complex-step differentiation (exact to
-round-off for this analytic f).
+voltage V the input (the motor torque km (V - km theta_dot) / Rm); the recordings are of free
+motion, V = 0, so the recorded system takes only ``input=zero`` and the motor acts as the back-EMF
+torque. Written in the upright angle a = alpha + pi. Its Jacobian is taken by complex-step
+differentiation (exact to round-off for this analytic f). ``system=qube_model`` is the same model
+as a simulated system driven by V (initial states in the recordings' box).
 """
 
 from __future__ import annotations
@@ -94,13 +96,18 @@ class Qube(MeasuredStates):
         "ekf": {"q": 1e-5, "r_floor": 1e-5}, "ukf": {"q": 1e-6, "r_floor": 1e-5}}
 
     # --- the model ---------------------------------------------------------------------------
-    def _accelerations(self, sin: Any, cos: Any, alpha: Any, thd: Any, ald: Any) -> tuple[Any, Any]:
+    inputs: ClassVar[tuple[str, ...]] = ("V",)
+    input_doc: ClassVar[str] = "the motor voltage V [volt], torque km (V - km theta_dot) / Rm on the arm"
+
+    def _accelerations(self, sin: Any, cos: Any, alpha: Any, thd: Any, ald: Any, V: Any = None) -> tuple[Any, Any]:
         a = alpha + math.pi  # the model's angle: 0 upright
         s, c = sin(a), cos(a)
         s2 = 2.0 * s * c  # sin(2a)
         mp, Lp, Lr = self.mp, self.Lp, self.Lr
         Jr, Jp = self.mr * Lr * Lr / 12.0, mp * Lp * Lp / 12.0
-        tau = self.km * self.km * thd / self.Rm  # -km (V - km theta_dot) / Rm at V = 0
+        tau = self.km * self.km * thd / self.Rm  # -km (V - km theta_dot) / Rm: minus the motor's torque
+        if V is not None:
+            tau = tau - self.km * V / self.Rm
         # Four times the generalized forces on theta (e1) and alpha (e2, times -2), and the
         # determinant of four times the mass matrix (den, negative).
         e1 = 4.0 * self.Dr * thd + Lp * Lp * mp * ald * thd * s2 + 2.0 * Lp * Lr * mp * ald * ald * s - 4.0 * tau
@@ -111,12 +118,14 @@ class Qube(MeasuredStates):
         den = m12 * m12 - m11 * m22
         return (m22 * e1 - 0.5 * m12 * e2) / den, (m12 * e1 - 0.5 * m11 * e2) / den
 
-    def f(self, x: np.ndarray) -> np.ndarray:
+    def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         if x.ndim == 1 and not np.iscomplexobj(x):  # one state: the ODE solver's float path
             _, alpha, thd, ald = x.tolist()
-            thdd, aldd = self._accelerations(math.sin, math.cos, alpha, thd, ald)
+            V = None if u is None else float(np.asarray(u).reshape(-1)[0])
+            thdd, aldd = self._accelerations(math.sin, math.cos, alpha, thd, ald, V)
             return np.array([thd, ald, thdd, aldd])
-        thdd, aldd = self._accelerations(np.sin, np.cos, x[..., 1], x[..., 2], x[..., 3])
+        V = None if u is None else np.asarray(u)[..., 0]
+        thdd, aldd = self._accelerations(np.sin, np.cos, x[..., 1], x[..., 2], x[..., 3], V)
         return np.stack([x[..., 2], x[..., 3], thdd, aldd], axis=-1)
 
     # --- the recordings ----------------------------------------------------------------------
@@ -143,3 +152,17 @@ class Qube(MeasuredStates):
         if "alpha" in out:
             out["alpha"] = device_angle(out["alpha"])
         return out
+
+
+@dataclass(frozen=True)
+class QubeModel(Qube):
+    """The identified Qube model as a simulated system (``system=qube_model``), driven by the motor
+    voltage V (``input=...``; amplitudes in volts): trajectories from initial states uniform in the
+    box the training recordings cover, the test trajectories as long as the training ones."""
+
+    name: str = "qube_model"
+    n_test: int = 3
+    t_test: float = 12.0
+    source: str = "the Qube's identified model (systems/qube.py), simulated; the Qube's filter"
+
+    recorded: ClassVar[bool] = False

@@ -45,12 +45,15 @@ class MeasuredStates(RecordedSystem):
 
     outputs: ClassVar[dict[str, tuple[int, ...]]] = {}
 
-    def jacobian(self, x: np.ndarray) -> np.ndarray:
+    def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """df/dx by complex steps: df/dx_j = Im f(x + i h e_j) / h, h = 1e-30 (no cancellation)."""
         h = 1e-30
         x = np.asarray(x, float)
         probes = x[..., None, :] + 1j * h * np.eye(self.n)  # (..., n_probe j, n)
-        return np.swapaxes(self.f(probes).imag / h, -1, -2)  # (..., i, j) = df_i / dx_j
+        if u is None:
+            return np.swapaxes(self.f(probes).imag / h, -1, -2)  # (..., i, j) = df_i / dx_j
+        u_probes = np.broadcast_to(np.asarray(u, float)[..., None, :], (*probes.shape[:-1], np.shape(u)[-1]))
+        return np.swapaxes(self.f(probes, u_probes).imag / h, -1, -2)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         idx = self.outputs[self.output]

@@ -47,3 +47,16 @@ class Rossler(System):
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 1]
+
+
+@dataclass(frozen=True)
+class RosslerHyperKKL(Rossler):
+    """HyperKKL's Rössler parameters, a = b = 0.1, c = 14 (the input and output as above). Their
+    filter is a dense 7 x 7 A whose entries they do not list; this one keeps the suite's
+    -diag(1..7)."""
+
+    name: str = "rossler_hyperkkl"
+    source: str = "HyperKKL's Rössler parameters; A = -diag(1..7), B = 1 (theirs is a dense 7 x 7 A)"
+    a: float = 0.1
+    b: float = 0.1
+    c: float = 14.0

@@ -355,7 +355,7 @@ def test_the_help_page_lists_every_option_and_examples() -> None:
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     lines = {line.split("=", 1)[0].strip(): line for line in out.stdout.splitlines() if "=" in line}
-    for group in ("system", "method", "train"):
+    for group in ("system", "method", "train", "input"):
         listed = lines[group]
         assert all(option in listed for option in options(group)), (group, listed)
     assert "docs/configuration.md" in out.stdout and "Examples:" in out.stdout

@@ -255,6 +255,9 @@ def build_input(node: dict[str, Any], key: str, system: System) -> tuple[InputCo
     if system.n_u == 0 and not isinstance(record, ZeroInput):
         raise ConfigError(f"{key}: {system.name} has no input; only {key}=zero (systems with inputs: "
                           "their class's inputs, e.g. system=vanderpol)")
+    if system.recorded and not isinstance(record, ZeroInput):
+        raise ConfigError(f"{key}: {system.name}'s recordings have no input ({', '.join(system.inputs)} = 0); "
+                          f"only {key}=zero (a simulated twin driven by its input: e.g. system=qube_model)")
     return record, str(target)
 
 
@@ -290,9 +293,10 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
         raise ConfigError(f"kkl.input_mode: hyper is HyperKKL's decoder, an mlp with input-dependent weights; "
                           f"use method=mlp (got method={method.name})")
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
+    same = not groups["test_input"]  # test_input=same: the training's family and keys
     inputs = {key: build_input(groups[key], key, system) if groups[key] else (ZeroInput(), "bench.data.inputs.ZeroInput")
               for key in ("input", "test_input")}
-    if not groups["test_input"]:  # test_input=same: the training's
+    if same:
         inputs["test_input"] = inputs["input"]
 
     cores = os.cpu_count() or 1

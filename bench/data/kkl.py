@@ -388,6 +388,9 @@ class KKLConfig(Record):
             for name in ("A_u", "B_u"):
                 if getattr(self, name) is not None:
                     raise ConfigError(f"kkl.{name}: only with kkl.input_mode=filter (got input_mode={self.input_mode})")
+        if self.input_mode != "ignore" and system.recorded:
+            raise ConfigError(f"kkl.input_mode: {system.name}'s recordings have no input; use input_mode=ignore "
+                              "(a simulated twin driven by its input: e.g. system=qube_model)")
         if self.input_mode == "filter":
             kkl = self._with_input_filter(kkl, system)
         elif self.input_mode in ("affine", "hyper"):

@@ -7,6 +7,7 @@ footer: |-
   Examples:
     python -m bench.run system=lorenz method=wm gamma=10
     python -m bench.run system=vanderpol method=ekf noise=0.1
+    python -m bench.run system=vanderpol method=mlp input=multisine test_input=chirp kkl.input_mode=filter
     python -m bench.run -m hydra/launcher=batched gamma=1,10,100 seed=0,1,2
     python -m bench.run +experiment=fig3 -m hydra/launcher=batched     (a figure of the paper)
 
@@ -16,9 +17,11 @@ template: |-
   ${hydra.help.header}
 
   Config groups (GROUP=OPTION):
-    system=      lorenz (default), vanderpol, duffing, rossler, qube, double_pendulum (recorded hardware)
+    system=      lorenz (default), vanderpol, duffing, rossler, bioreactor, fitzhugh_nagumo, duffing_hyperkkl, rossler_hyperkkl, qube_model; qube, double_pendulum (recorded)
     method=      wm (default), mlp, pon, sn, orth, aol, ekf, ukf
     train=       adam (default), paper (the paper's SGD)
+    input=       zero (default), constant, sinusoid, square, multisine, steps, chirp (systems with inputs)
+    test_input=  same (default: the training's), or any input= family
     +experiment= fig1, fig2, fig3, fig4 (the paper's figures), qube, pendulum, designs, smoke
     (your own systems and methods: hydra.searchpath=[file://PATH/conf])
 
@@ -32,6 +35,8 @@ template: |-
     train.lr, train.epochs, train.batch_size, train.optimizer
     data.t_end, data.dt, data.m, data.burn_in, data.val_fraction, data.n_test
     kkl.A, kkl.B        the filter (nested lists)
+    kkl.input_mode=ignore   the input: ignore, filter (filtered beside y), affine (learned Psi), hyper (HyperKKL)
+    input.amplitude=1   the input's largest amplitude (input.omega_min, input.omega_max: its band)
     lipschitz.exact=true   the exact Lipschitz constant (networks of up to 32 hidden neurons)
     force=false         redo a run that already has an ok row
 

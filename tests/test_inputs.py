@@ -1,0 +1,234 @@
+"""Systems with inputs: the zero input changes nothing, the input families draw what they say, every
+input mode runs and is read back by bench.estimate, bad keys stop at the boundary."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.config.registry import get_system, options
+from bench.data import inputs as I
+from bench.data import simulate as S
+from bench.data.datasets import DataConfig, Inputs, make_dataset, simulated_part
+from bench.data.input_gain import InputGain
+from bench.data.kkl import KKLConfig
+from bench.pipeline.metrics import smape
+from bench.store.results import load
+from tests.conftest import FAST, ROOT
+
+INPUT_SYSTEMS = [name for name in options("system") if get_system(name).n_u > 0]
+FAMILIES = sorted(set(options("input")) - {"zero"})
+
+
+@pytest.mark.parametrize("name", INPUT_SYSTEMS)
+def test_the_zero_input_is_the_autonomous_system_to_the_bit(name: str) -> None:
+    """f(x, None) is what it was before the input existed, and f(x, 0) equals it bit for bit, on a
+    single state (the solver's float path) and on a batch; so is a simulation driven by u = 0."""
+    system = get_system(name)
+    x = system.sample_x0(np.random.default_rng(0), 6)
+    for xs in (x[0], x):
+        zero = np.zeros((*xs.shape[:-1], system.n_u))
+        assert np.array_equal(system.f(xs), system.f(xs, zero))
+        if system.has_jacobian():
+            assert np.array_equal(system.jacobian(xs), system.jacobian(xs, zero))
+    t = S.time_grid(2.0, system.dt)
+    off = S._integrate(system, x[:2], t)
+    driven = S._integrate(system, x[:2], t, [I.Constant((0.0,) * system.n_u)] * 2)
+    assert np.array_equal(off, driven)
+
+
+@pytest.mark.parametrize("name", INPUT_SYSTEMS)
+def test_a_constant_input_moves_the_trajectory(name: str) -> None:
+    system = get_system(name)
+    x0 = system.sample_x0(np.random.default_rng(1), 1)
+    t = S.time_grid(2.0, system.dt)
+    off = S._integrate(system, x0, t)
+    on = S._integrate(system, x0, t, [I.Constant((0.5,) * system.n_u)])
+    assert np.abs(on - off).max() > 1e-3
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_each_family_draws_within_its_keys_and_per_stream(family: str) -> None:
+    from bench.config.registry import load_target, target_of
+
+    cls = load_target(target_of(options("input")[family]), "input")
+    cfg = cls(amplitude=0.7)
+    t = np.linspace(0, 30, 3001)
+    a = cfg.draw(np.random.default_rng([3, 7]), 2, 30.0).sample(t)
+    b = cfg.draw(np.random.default_rng([3, 7]), 2, 30.0).sample(t)
+    c = cfg.draw(np.random.default_rng([4, 7]), 2, 30.0).sample(t)
+    assert a.shape == (3001, 2) and np.array_equal(a, b) and not np.array_equal(a, c)
+    peak = np.abs(a).max(axis=0)
+    if family == "multisine":  # the power of one sinusoid of amplitude A: rms <= A / sqrt 2
+        assert np.all(np.sqrt(np.mean(a ** 2, axis=0)) <= 0.7 / np.sqrt(2) * 1.3)
+    else:
+        assert np.all(peak <= 0.7 + 1e-12), peak
+    if family == "square":
+        assert np.allclose(np.abs(a), peak)  # only +-A
+    if family == "constant":
+        assert np.all(a == a[0])
+    if family == "steps":  # held for 1 to 5 time units: few changes
+        changes = np.count_nonzero(np.diff(a[:, 0]))
+        assert 30 / 5 - 1 <= changes <= 30 / 1 + 1
+
+
+def test_the_chirp_sweeps_its_band() -> None:
+    """The chirp's zero crossings come faster at the end of the horizon (omega_max) than at its
+    start (omega_min)."""
+    cfg = I.ChirpInput(amplitude=1.0, amplitude_min=1.0, omega_min=0.5, omega_max=3.0)
+    t = np.linspace(0, 60, 60001)
+    u = cfg.draw(np.random.default_rng(0), 1, 60.0).sample(t)[:, 0]
+    crossings = np.flatnonzero(np.diff(np.sign(u)))
+    first, last = np.diff(crossings[:3]).mean(), np.diff(crossings[-3:]).mean()
+    assert last < first / 3  # pi / omega: from about 6 to about 1 time unit
+
+
+def test_smape_is_hyperkkls_definition() -> None:
+    x = np.array([[[3.0, 4.0], [0.0, 0.0]]])
+    x_hat = np.array([[[0.0, 0.0], [0.0, 0.0]]])
+    assert smape(x_hat - x, x_hat, x) == pytest.approx((200.0 + 0.0) / 2)
+    assert smape(np.zeros((1, 1, 2)), x[:, :1], x[:, :1]) == 0.0
+
+
+def test_the_test_input_leaves_the_training_data_alone() -> None:
+    system = get_system("vanderpol")
+    cfg = DataConfig(t_end=60.0, m=300, n_test=2, t_test=40.0).for_system(system)
+    kkl = KKLConfig().filter_for(system, cfg.dt)
+    a = make_dataset(system, kkl, cfg, 0.0, 0.0, 0, Inputs(I.SinusoidInput(), I.SinusoidInput()))
+    b = make_dataset(system, kkl, cfg, 0.0, 0.0, 0, Inputs(I.SinusoidInput(), I.ChirpInput()))
+    assert np.array_equal(a.z_train, b.z_train) and np.array_equal(a.x_train, b.x_train)
+    assert not np.array_equal(a.u_test, b.u_test) and a.u_test.shape == (2, 4001, 1)
+    x_train, u_train = simulated_part(system, cfg, 0, "train", Inputs(I.SinusoidInput()))
+    assert u_train.shape == (*x_train.shape[:2], 1) and np.abs(u_train).max() > 0.05
+
+
+def test_the_input_filter_filters_the_input_beside_y() -> None:
+    """input_mode=filter: z is (z_y, z_u), z_u the output's one-output filter run on u alone."""
+    system = get_system("vanderpol")
+    plain = KKLConfig().filter_for(system, 0.01)
+    both = KKLConfig(input_mode="filter").filter_for(system, 0.01)
+    assert both.n_z == 2 * plain.n_z and both.n_u == 1
+    rng = np.random.default_rng(0)
+    y, u = rng.standard_normal((2, 300)), rng.standard_normal((2, 300, 1))
+    z = both.filter(y, u=u)
+    assert np.allclose(z[..., :plain.n_z], plain.filter(y))
+    assert np.allclose(z[..., plain.n_z:], plain.filter(u[..., 0]))
+
+
+def test_the_kalman_filters_use_the_input(run_cli, tmp_path: Path) -> None:
+    """The EKF told the input tracks the driven Van der Pol; the same filter given u = 0 does not."""
+    from bench.config.spec import resolve
+    from bench.pipeline.data import dataset_for
+    from tests.test_config import composed
+
+    spec = resolve(composed("system=vanderpol", "method=ekf", "input=square", *FAST, f"results_dir={tmp_path}"))
+    data = dataset_for(spec)
+    observer = spec.build_observer()
+    observer.fit(data)
+    k = data.k_burn
+    told = observer.estimate(data.t_test, data.y_test, data.u_test)
+    blind = observer.estimate(data.t_test, data.y_test, np.zeros_like(data.u_test))
+    err_told = np.sqrt(np.mean((told[:, k:] - data.x_test[:, k:]) ** 2))
+    err_blind = np.sqrt(np.mean((blind[:, k:] - data.x_test[:, k:]) ** 2))
+    assert err_told < 0.05 and err_blind > 3 * err_told
+
+
+@pytest.mark.parametrize("override, message", [
+    (["input=sinusoid", "system=qube"], "recordings have no input"),
+    (["kkl.input_mode=filter", "system=qube"], "recordings have no input"),
+    (["kkl.input_mode=affine", "system=double_pendulum"], "recordings have no input"),
+    (["kkl.input_mode=hyper", "method=wm", "system=vanderpol"], "use method=mlp"),
+    (["input=sinusoid", "input.amplitude_min=2", "system=vanderpol"], "input.amplitude_min: must not exceed"),
+    (["input=steps", "input.hold_min=-1", "system=vanderpol"], "input.hold_min"),
+    (["kkl.A_u=[[-1]]", "kkl.B_u=[1]", "system=vanderpol"], "only with kkl.input_mode=filter"),
+    (["input=sinusoid", "+input.freq=2", "system=vanderpol"], "input.freq"),
+    (["input=sinus", "system=vanderpol"], "input: must be one of"),
+])
+def test_bad_input_keys_stop_at_the_boundary(run_cli, tmp_path: Path, capsys, override: list[str],
+                                             message: str) -> None:
+    assert run_cli(*override, f"results_dir={tmp_path / 'res'}") != 0
+    err = capsys.readouterr().err
+    assert message in err, err
+    assert not (tmp_path / "res" / "runs.csv").exists()
+
+
+QUICK = ["system=vanderpol", "data.t_end=60", "data.m=400", "data.n_test=2", "data.t_test=40", "train.epochs=6",
+         "kkl.affine_steps=60", "kkl.affine_samples=400"]
+
+
+def _csv(path: Path, row: pd.Series, family: str) -> None:
+    """A trajectory of the run's system under a fresh draw of ``family``, as bench.estimate reads it."""
+    system = get_system("vanderpol")
+    t = S.time_grid(30.0, 0.01)
+    cls = {"chirp": I.ChirpInput, "sinusoid": I.SinusoidInput}[family]
+    signal = cls().draw(np.random.default_rng(9), 1, 30.0)
+    x = S.simulate(system, np.array([[1.0, -0.5]]), t, [signal])[0]
+    pd.DataFrame({"time": t, "y": system.h(x), "u": signal.sample(t)[:, 0], "x1": x[:, 0],
+                  "x2": x[:, 1]}).to_csv(path, index=False)
+
+
+@pytest.mark.parametrize("mode", ["ignore", "filter", "affine", "hyper"])
+def test_every_input_mode_runs_and_is_read_back_by_estimate(run_cli, tmp_path: Path, capsys, mode: str) -> None:
+    from bench.pipeline.estimate import main as estimate_main
+
+    res = tmp_path / "res"
+    assert run_cli(*QUICK, "method=mlp", "input=sinusoid", "test_input=chirp", f"kkl.input_mode={mode}",
+                   f"results_dir={res}") == 0
+    row = load(res).iloc[-1]
+    assert row.status == "ok" and row["input"] == "sinusoid" and row["test_input"] == "chirp"
+    assert row["kkl.input_mode"] == mode and 0 <= row.test_smape <= 200
+    assert (pd.isna(row.lip_sdp)) == (mode == "hyper")  # hyper's decoder has no fixed weights to certify
+    run_dir = Path(row.run_dir)
+    if mode == "affine":
+        assert (run_dir / "input_gain.npz").exists()
+    path = tmp_path / "rec.csv"
+    _csv(path, row, "chirp")
+    capsys.readouterr()
+    assert estimate_main([str(run_dir), str(path), "--out", str(tmp_path / "est.csv")]) == 0
+    out = capsys.readouterr().out
+    assert "test_rmse=" in out
+    pd.read_csv(path).drop(columns=["u"]).to_csv(tmp_path / "no_u.csv", index=False)
+    assert estimate_main([str(run_dir), str(tmp_path / "no_u.csv")]) == 2
+    assert "no 'u' column" in capsys.readouterr().err
+
+
+def test_a_corrupted_input_gain_is_refused(run_cli, tmp_path: Path, capsys) -> None:
+    from bench.pipeline.estimate import main as estimate_main
+
+    res = tmp_path / "res"
+    assert run_cli(*QUICK, "method=mlp", "input=sinusoid", "kkl.input_mode=affine", f"results_dir={res}") == 0
+    run_dir = Path(load(res).iloc[-1].run_dir)
+    with np.load(run_dir / "input_gain.npz") as f:
+        arrays = dict(f)
+    arrays["W0"] = arrays["W0"][:, :-1]  # a layer that no longer takes n_z inputs
+    np.savez(run_dir / "input_gain.npz", **arrays)
+    path = tmp_path / "rec.csv"
+    _csv(path, None, "sinusoid")
+    assert estimate_main([str(run_dir), str(path)]) == 2
+    assert "input_gain.npz" in capsys.readouterr().err
+    with pytest.raises(ValueError):
+        InputGain.from_arrays({**arrays, "m": np.array(2)}, 5, 1)
+
+
+@pytest.mark.slow
+def test_a_users_system_with_an_input_runs_every_mode_from_its_own_folder(tmp_path: Path) -> None:
+    folder = tmp_path / "mine"
+    shutil.copytree(ROOT / "examples", folder, ignore=shutil.ignore_patterns("__pycache__", "tutorial*"))
+    env = {**os.environ, "PYTHONPATH": str(folder)}
+    for i, mode in enumerate(["ignore", "filter", "affine", "hyper"]):
+        for method in (["mlp", "ekf"] if mode == "ignore" else ["mlp"]):
+            cmd = [sys.executable, "-m", "bench.run", f"hydra.searchpath=[file://{folder / 'conf'}]",
+                   "system=forced_pendulum", f"method={method}", "input=multisine", f"kkl.input_mode={mode}",
+                   *QUICK[1:], f"results_dir={tmp_path / 'res'}", f"hydra.run.dir={tmp_path / f'run{i}{method}'}"]
+            done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+            assert done.returncode == 0, done.stderr[-2000:]
+    table = load(tmp_path / "res")
+    assert set(table["kkl.input_mode"]) == {"ignore", "filter", "affine", "hyper"}
+    assert (table.status == "ok").all() and set(table.system) == {"forced_pendulum"}
