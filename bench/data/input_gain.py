@@ -10,7 +10,8 @@ Morris & Tang 2026). Neither T nor g is known here; both enter through data:
 - on the input-driven trajectories, the residual of the observer's ODE along the data,
   dT_phi/dx(x) x' - A T_phi(x) - B y - Psi(T_phi(x)) u, is driven to zero by Psi, a tanh MLP
   z -> (n_z, m), and T_phi together (x' by central differences of the sampled states, the
-  "state measurements" of their training set; dT_phi/dx x' by a forward-mode derivative).
+  "state measurements" of their training set; dT_phi/dx x' carried through the layers beside
+  the forward pass, d tanh(a) = (1 - tanh(a)^2) da).
 
 Both losses are scaled to be dimensionless (by the spread of z, and the size of A z). The observer
 then runs z_{k+1} = Ad z_k + Bd y_k + Gd Psi(z_k) u_k (the input term held over the step like y,
@@ -117,6 +118,17 @@ def learn_input_gain(x_aut: np.ndarray, z_aut: np.ndarray, x: np.ndarray, xdot: 
     def T(v: torch.Tensor) -> torch.Tensor:  # physical x -> physical z
         return T_net((v - xs) / xc) * zc + zs
 
+    def T_and_rate(v: torch.Tensor, vdot: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """T_phi(v) and dT_phi/dx(v) vdot, the tangent carried through the layers."""
+        h, dh = (v - xs) / xc, vdot / xc
+        linears = [lin for lin in T_net if isinstance(lin, torch.nn.Linear)]
+        for i, lin in enumerate(linears):
+            h, dh = lin(h), dh @ lin.weight.T
+            if i < len(linears) - 1:
+                h = torch.tanh(h)
+                dh = (1.0 - h * h) * dh
+        return h * zc + zs, dh * zc
+
     def psi(z: torch.Tensor) -> torch.Tensor:
         return psi_net((z - zs) / zc).reshape(*z.shape[:-1], n_z, m)
 
@@ -125,7 +137,7 @@ def learn_input_gain(x_aut: np.ndarray, z_aut: np.ndarray, x: np.ndarray, xdot: 
     for _ in range(settings.steps):
         opt.zero_grad()
         fit = (((T(Xa) - Za) / zc) ** 2).sum(-1).mean()
-        z, zdot = torch.func.jvp(T, (X,), (Xd,))
+        z, zdot = T_and_rate(X, Xd)
         residual = zdot - z @ At.T - Y @ Bt.T - (psi(z) @ U[..., None])[..., 0]
         loss = fit + (residual ** 2).sum(-1).mean() / lin_scale
         loss.backward()
