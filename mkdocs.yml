@@ -42,6 +42,7 @@ nav:
       - Van der Pol: systems/vanderpol.md
       - Reversed Duffing: systems/duffing.md
       - Rössler: systems/rossler.md
+      - The bioreactor: systems/bioreactor.md
       - The Qube recordings: systems/qube.md
       - The double pendulum recording: systems/double_pendulum.md
   - Methods:
@@ -53,6 +54,7 @@ nav:
       - Orthogonal (orth): methods/orth.md
       - Almost-orthogonal (aol): methods/aol.md
       - EKF and UKF: methods/kalman.md
+  - Systems with inputs: inputs.md
   - Certificates:
       - LipSDP and the exact constant: certificates.md
       - Theorem 1 and its validity: theorem1.md
@@ -64,6 +66,7 @@ nav:
       - "The Qube REPORT": results/qube/REPORT.md
       - The double pendulum: studies/pendulum.md
       - "The double pendulum REPORT": results/double_pendulum/REPORT.md
+      - Systems with inputs: studies/inputs.md
       - The Lipschitz designs: studies/designs.md
       - "The designs REPORT": results/designs/REPORT.md
   - Extending: extending.md

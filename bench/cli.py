@@ -17,6 +17,7 @@ COMMANDS = {
     "qube": ("bench.studies.qube", "the Qube hardware study into results/qube/"),
     "pendulum": ("bench.studies.pendulum", "the double pendulum study into results/double_pendulum/"),
     "designs": ("bench.studies.designs", "the Lipschitz designs study into results/designs/"),
+    "inputs": ("bench.studies.inputs", "the systems-with-inputs study into results/inputs/"),
     "estimate": ("bench.pipeline.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
     "lipschitz": ("bench.certificates.lipsdp", "certify a saved network (weights.npz)"),
     "plot": ("bench.studies.table_plot", "a figure from any results folder (--paper: the paper's figures)"),

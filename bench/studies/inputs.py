@@ -1,0 +1,354 @@
+"""``python -m bench.inputs``: observers of systems with inputs, from scratch.
+
+Runs ``conf/experiment/inputs.yaml`` (the mlp under every ``kkl.input_mode``: the four simulated
+systems and the bioreactor, five input families at two amplitudes, 5 seeds), ``inputs_zero``
+(the zero input), ``inputs_wm`` (wm at two prior bounds under ignore, filter and affine),
+``inputs_kalman`` (ekf, ukf, their model driven by the input) and ``inputs_unseen`` (trained on
+multisine, tested on chirp and steps), and writes under ``results/inputs/``: ``runs.csv``,
+``fig_amplitude`` (test error against the input's amplitude, per mode), ``fig_chirp`` (an
+estimated trajectory under a chirp never seen in training), ``timings.csv`` and ``REPORT.md``.
+
+Every comparison is paired over seeds (the same data sets for every mode: the training and test
+trajectories of a seed, system and input do not depend on the observer). wm's gamma is chosen per
+cell and mode by the lowest mean validation loss, never by the test.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from bench.studies.plot import save_figure  # noqa: E402
+from bench.studies.stats import paired  # noqa: E402
+from bench.studies.study import run_study  # noqa: E402
+
+EXPERIMENTS = ["inputs", "inputs_zero", "inputs_wm", "inputs_kalman", "inputs_unseen"]
+TAGS = ["inputs", "inputs_unseen"]
+SYSTEMS = ["vanderpol", "duffing", "lorenz", "rossler", "bioreactor"]
+MODES = ["ignore", "filter", "affine", "hyper"]
+AWARE = MODES[1:]
+KALMAN = ("ekf", "ukf")
+TARGET = 0.20  # the issue's bar: input-aware modes at least this much below ignore, on average
+HYPERKKL_REDUCTION = 0.29  # HyperKKL's mean SMAPE reduction over non-zero input regimes
+BUDGET = 300.0  # seconds the study should take on two cores
+# Run apart (--only hyperkkl): HyperKKL's protocol on the suite; every row tagged hyperkkl.
+APART = {"hyperkkl": (["hyperkkl", "hyperkkl_static"], ["hyperkkl"])}
+REGIMES = ["zero", "constant", "sinusoid", "square"]
+# HyperKKL's table as their repository's README gives it (steady-state SMAPE %, zero / constant /
+# sinusoid / square input), by the suite's system names; their obs is a learned correction of the
+# latent dynamics (here: affine), dyn input-conditioned maps (here: hyper).
+HYPERKKL_TABLE = {
+    "duffing_hyperkkl": {"autonomous": (19.3, 74.6, 37.1, 40.7), "obs": (5.6, 21.1, 22.7, 21.3),
+                         "dyn": (8.2, 57.3, 29.7, 30.7)},
+    "vanderpol": {"autonomous": (17.7, 32.6, 20.2, 22.2), "obs": (5.3, 26.0, 15.5, 17.9),
+                  "dyn": (5.0, 32.7, 18.8, 20.8)},
+    "rossler_hyperkkl": {"autonomous": (64.9, 66.9, 64.8, 64.9), "obs": (64.4, 68.0, 66.5, 68.8),
+                         "dyn": (52.7, 55.4, 53.5, 54.0)},
+    "fitzhugh_nagumo": {"autonomous": (9.8, 61.4, 41.3, 45.0), "obs": (9.9, 42.1, 30.9, 32.5),
+                        "dyn": (17.0, 54.6, 40.8, 44.5)},
+}
+THEIRS_OURS = {"autonomous": "ignore", "obs": "affine", "dyn": "hyper"}
+
+
+def main_grid(ok: pd.DataFrame) -> pd.DataFrame:
+    """The rows tested on their training family (``experiment=inputs``), zero input included."""
+    return ok[ok.experiment == "inputs"]
+
+
+def with_labels(d: pd.DataFrame) -> pd.DataFrame:
+    """``d`` with ``observer`` (mlp/wm/ekf/ukf + mode) and ``amp`` (the amplitude; 0 for zero)."""
+    d = d.copy()
+    mode = d["kkl.input_mode"].fillna("ignore")
+    d["observer"] = np.where(d.method.isin(KALMAN), d.method, d.method + " " + mode)
+    d["amp"] = d["input.amplitude"].fillna(0.0).astype(float)
+    return d
+
+
+def best_wm(d: pd.DataFrame) -> pd.DataFrame:
+    """The rows with wm kept at each (system, input, amplitude, mode)'s gamma of least mean
+    validation loss; every other observer's rows as they are."""
+    wm = d[d.method == "wm"]
+    keep = d[d.method != "wm"]
+    if wm.empty:
+        return keep
+    keys = ["system", "input", "amp", "kkl.input_mode"]
+    best = wm.groupby([*keys, "gamma"], dropna=False).val_mse.mean().reset_index()
+    best = best.loc[best.groupby(keys, dropna=False).val_mse.idxmin()][[*keys, "gamma"]]
+    return pd.concat([keep, wm.merge(best, on=[*keys, "gamma"])], ignore_index=True)
+
+
+def cell_means(d: pd.DataFrame, value: str = "test_rmse") -> pd.DataFrame:
+    """Mean of ``value`` over seeds per (system, input, amp) and observer (a wide table)."""
+    return d.pivot_table(index=["system", "input", "amp"], columns="observer", values=value, aggfunc="mean")
+
+
+def reductions(d: pd.DataFrame, base: str, other: str, value: str = "test_rmse") -> pd.DataFrame:
+    """Per cell: the relative reduction 1 - other / base of the mean ``value``, and the paired
+    t-test's verdict over seeds (``lower``: ``other`` below ``base``)."""
+    rows = []
+    for (system, family, amp), c in d.groupby(["system", "input", "amp"]):
+        a = c[c.observer == other].set_index("seed")[value]
+        b = c[c.observer == base].set_index("seed")[value]
+        if a.empty or b.empty:
+            continue
+        _, _, verdict = paired(a, b)
+        rows.append({"system": system, "input": family, "amp": amp, "base": b.mean(), "other": a.mean(),
+                     "reduction": 1.0 - a.mean() / b.mean(), "verdict": verdict})
+    return pd.DataFrame(rows)
+
+
+def best_aware(d: pd.DataFrame, net: str = "mlp") -> pd.DataFrame:
+    """Per cell, the rows of the input-aware mode of ``net`` with the least mean validation loss
+    (labelled ``NET aware``)."""
+    out = []
+    for _, c in d.groupby(["system", "input", "amp"]):
+        aware = c[c.observer.isin([f"{net} {m}" for m in AWARE])]
+        if aware.empty:
+            continue
+        pick = aware.groupby("observer").val_mse.mean().idxmin()
+        out.append(aware[aware.observer == pick].assign(observer=f"{net} aware", picked=pick.split()[-1]))
+    return pd.concat(out, ignore_index=True) if out else d.iloc[:0]
+
+
+def judge_conditioning(d: pd.DataFrame, amp: float) -> tuple[list[str], dict[str, float]]:
+    """The REPORT's lines on whether input conditioning lowers the error against the static map,
+    at amplitude ``amp``, and the mean reductions by mode."""
+    nz = d[(d.amp == amp) & (d.input != "zero")]
+    nz = pd.concat([nz, best_aware(nz)], ignore_index=True)
+    lines, means = [], {}
+    for mode in [*AWARE, "aware"]:
+        r = reductions(nz, "mlp ignore", f"mlp {mode}")
+        s = reductions(nz, "mlp ignore", f"mlp {mode}", "test_smape")
+        if r.empty:
+            continue
+        means[mode] = float(r.reduction.mean())
+        counts = r.verdict.value_counts()
+        label = "the input-aware mode best by validation, per cell" if mode == "aware" else f"`{mode}`"
+        lines.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {100 * s.reduction.mean():+.1f} % | "
+                     f"{counts.get('lower', 0)} / {counts.get('no difference', 0)} / {counts.get('higher', 0)} |")
+    return lines, means
+
+
+def lipschitz_lines(d: pd.DataFrame, zero: pd.DataFrame) -> list[str]:
+    """wm (best gamma) against mlp, per mode: the mean relative difference of test RMSE over
+    cells and the paired tests, beside the same at the zero input."""
+    out = []
+    for label, rows, mode in [("zero input", zero, "ignore"), *[(f"inputs, `{m}`", d, m) for m in MODES[:3]]]:
+        r = reductions(rows, f"mlp {mode}", f"wm {mode}")
+        if r.empty:
+            continue
+        c = r.verdict.value_counts()
+        out.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {c.get('lower', 0)} / "
+                   f"{c.get('no difference', 0)} / {c.get('higher', 0)} |")
+    return out
+
+
+def summary_table(d: pd.DataFrame, amp: float) -> list[str]:
+    means = cell_means(d[d.amp == amp])
+    cols = [c for c in ["mlp ignore", "mlp filter", "mlp affine", "mlp hyper", "wm ignore", "wm filter",
+                        "wm affine", "ekf", "ukf"] if c in means.columns]
+    lines = ["| system | input | " + " | ".join(cols) + " |", "|---|---|" + "---|" * len(cols)]
+    for (system, family, _), row in means.iterrows():
+        lines.append(f"| {system} | {family} | " + " | ".join(f"{row[c]:.3g}" for c in cols) + " |")
+    return lines
+
+
+def unseen_lines(ok: pd.DataFrame, d: pd.DataFrame) -> list[str]:
+    """Trained on multisine (amplitude 1): test RMSE on chirp and steps against the same
+    observers tested on multisine."""
+    u = with_labels(ok[ok.experiment == "inputs_unseen"])
+    if u.empty:
+        return []
+    seen = d[(d.input == "multisine") & (d.amp == 1.0) & (d.method == "mlp")]
+    lines = ["| system | mode | multisine (trained) | chirp | steps |", "|---|---|---|---|---|"]
+    for system in SYSTEMS:
+        for mode in MODES:
+            s = seen[(seen.system == system) & (seen["kkl.input_mode"] == mode)].test_rmse.mean()
+            cells = [u[(u.system == system) & (u["kkl.input_mode"] == mode) & (u.test_input == fam)].test_rmse.mean()
+                     for fam in ("chirp", "steps")]
+            if not all(np.isnan(v) for v in cells):
+                lines.append(f"| {system} | {mode} | {s:.3g} | {cells[0]:.3g} | {cells[1]:.3g} |")
+    return lines
+
+
+def hyperkkl_cells(ok: pd.DataFrame) -> pd.DataFrame:
+    """The suite's mean test SMAPE over seeds per system, regime and mode on HyperKKL's protocol:
+    ``ignore`` the static map trained on the zero input (their "autonomous"), the others trained
+    and tested on the regime."""
+    h = ok[ok.experiment == "hyperkkl"].copy()
+    if h.empty:
+        return pd.DataFrame()
+    h["mode"] = h["kkl.input_mode"].fillna("ignore")
+    h["regime"] = np.where(h["mode"] == "ignore", h.test_input, h["input"])
+    return h.groupby(["system", "regime", "mode"]).test_smape.mean().unstack("mode")
+
+
+def hyperkkl_lines(ok: pd.DataFrame) -> list[str]:
+    """Their table beside the suite's, cell by cell, and where the ordering of the static map,
+    the latent correction (obs / affine) and the conditioned maps (dyn / hyper) agrees."""
+    cells = hyperkkl_cells(ok)
+    if cells.empty:
+        return []
+    lines = ["| system | regime | theirs: autonomous / obs / dyn | suite: ignore / affine / hyper | suite: filter "
+             "| best, theirs | best, suite | same order |", "|---|---|---|---|---|---|---|---|"]
+    agree = total = 0
+    for system, table in HYPERKKL_TABLE.items():
+        for j, regime in enumerate(REGIMES):
+            if (system, regime) not in cells.index:
+                continue
+            ours = cells.loc[(system, regime)]
+            theirs = {k: v[j] for k, v in table.items()}
+            mine = {k: float(ours.get(THEIRS_OURS[k], np.nan)) for k in theirs}
+            order_t = sorted(theirs, key=theirs.get)
+            order_s = sorted(mine, key=lambda k: (np.isnan(mine[k]), mine[k]))
+            same = order_t == order_s
+            agree, total = agree + same, total + 1
+            lines.append(f"| {system} | {regime} | {' / '.join(f'{theirs[k]:.1f}' for k in theirs)} | "
+                         f"{' / '.join(f'{mine[k]:.1f}' for k in mine)} | {float(ours.get('filter', np.nan)):.1f} | "
+                         f"{order_t[0]} | {THEIRS_OURS[order_s[0]]} | {'yes' if same else 'no'} |")
+    lines += ["", f"The ordering of the three agrees in {agree} of {total} cells."]
+    return lines
+
+
+def fig_amplitude(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
+    d = best_wm(with_labels(main_grid(ok)))
+    systems = [s for s in SYSTEMS if s in set(d.system)]
+    if not systems:
+        return []
+    fig, axes = plt.subplots(1, len(systems), figsize=(3.4 * len(systems), 3.4), squeeze=False)
+    for ax, system in zip(axes[0], systems):
+        s = d[(d.system == system) & (d.input != "zero")]
+        for obs, style in [*[(f"mlp {m}", "-") for m in MODES], ("wm filter", "--"), ("ekf", ":")]:
+            g = s[s.observer == obs].groupby("amp").test_rmse.mean()
+            if len(g):
+                ax.plot(g.index, g.values, style, marker="o", label=obs)
+        ax.set(title=system, xlabel="input amplitude", yscale="log")
+    axes[0][0].set(ylabel="test RMSE (mean over families, seeds)")
+    axes[0][-1].legend(fontsize=7)
+    fig.suptitle("systems with inputs: error against the input's amplitude, per observer mode")
+    return save_figure(fig, out_dir, "fig_amplitude")
+
+
+def fig_chirp(ok: pd.DataFrame, out_dir: Path, system: str = "vanderpol") -> list[Path]:
+    """The first test trajectory of seed 0 under a chirp (trained on multisine), each mode's
+    estimate of the unmeasured state (``estimates.npz`` of the runs)."""
+    u = ok[(ok.experiment == "inputs_unseen") & (ok.system == system) & (ok.seed == 0) & (ok.test_input == "chirp")]
+    if u.empty:
+        return []
+    fig, axes = plt.subplots(2, 1, figsize=(11, 5.5), sharex=True)
+    drawn = False
+    for _, row in u.sort_values("kkl.input_mode").iterrows():
+        path = Path(row.run_dir) / "estimates.npz"
+        if not path.exists():
+            continue
+        with np.load(path) as f:
+            t, x, x_hat, k = f["t"], f["x"], f["x_hat"], int(f["k_burn"])
+            inp = f["u"] if "u" in f else None
+        if not drawn:
+            axes[0].plot(t[k:], x[k:, 1], "k", lw=1.4, label="true x2")
+            if inp is not None:
+                axes[1].plot(t[k:], inp[k:, 0], "k", lw=0.8)
+            drawn = True
+        axes[0].plot(t[k:], x_hat[k:, 1], lw=0.9, label=f"mlp {row['kkl.input_mode']}")
+    axes[0].set(ylabel="x2 (not measured)", title=f"{system}: trained on multisine, tested on a chirp")
+    axes[1].set(ylabel="u (chirp)", xlabel="time")
+    axes[0].legend(fontsize=8, ncol=5)
+    return save_figure(fig, out_dir, "fig_chirp")
+
+
+def draw(ok: pd.DataFrame, out_dir: Path) -> None:
+    fig_amplitude(ok, out_dir)
+    fig_chirp(ok, out_dir)
+
+
+def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
+    ok = df[df.status == "ok"]
+    d = best_wm(with_labels(main_grid(ok)))
+    zero = d[d.input == "zero"]
+    amps = sorted(a for a in set(d.amp) if a > 0)
+    high = max(amps) if amps else 1.0
+    lines = ["# Observers of systems with inputs", "",
+             "Written by `python -m bench.inputs` from `runs.csv` (figures beside it). The mlp under every "
+             "`kkl.input_mode`, wm at its gamma of least validation loss per cell, and the EKF and UKF with the "
+             "input in their model, on "
+             f"{', '.join(s for s in SYSTEMS if s in set(d.system))}; input families "
+             f"{', '.join(sorted(set(d.input) - {'zero'}))} at amplitudes {', '.join(f'{a:g}' for a in amps)} "
+             f"and the zero input; {d.seed.nunique()} seeds. Every comparison is paired over seeds on the same "
+             "data sets (paired t-test, level 0.05); the modes are described in docs/inputs.md.", "",
+             f"{len(df)} runs, {len(ok)} ok."]
+    if len(df) > len(ok):
+        bad = df[df.status != "ok"].groupby(["system", "status"]).size()
+        lines.append("Failed: " + ", ".join(f"{s} {st} ({n})" for (s, st), n in bad.items()) + ".")
+    total = timings.get("total")
+    if total is not None:
+        verdict = "within" if total <= BUDGET else "over"
+        lines.append(f"The study took {total:.0f} s on this run's machine, {verdict} the {BUDGET:.0f} s it should "
+                     "take on two cores.")
+    cond, means = judge_conditioning(d, high)
+    lines += ["", f"## Does input conditioning lower the error? (amplitude {high:g}, non-zero families)", "",
+              "Relative reduction of the mean test RMSE (and of SMAPE) against the static map (`mlp ignore`), "
+              "averaged over the systems and families; cells where the mode is lower / no different / higher "
+              "than ignore by the paired test.", "",
+              "| mode | RMSE reduction | SMAPE reduction | cells lower / same / higher |", "|---|---|---|---|", *cond]
+    if means:
+        best_mode = max(means, key=means.get)
+        reached = means[best_mode] >= TARGET
+        lines += ["", f"The largest mean reduction is {100 * means[best_mode]:.1f} % (`{best_mode}`): "
+                  + ("at least" if reached else "below") + f" the {100 * TARGET:.0f} % bar. HyperKKL report a "
+                  f"{100 * HYPERKKL_REDUCTION:.0f} % mean SMAPE reduction over their non-zero regimes (their systems "
+                  "and protocol; `+experiment=hyperkkl` runs theirs)."]
+    lip = lipschitz_lines(d, zero)
+    if lip:
+        lines += ["", "## Does the Lipschitz bound help more or less under inputs?", "",
+                  "wm (gamma by validation) against the mlp: the mean relative reduction of test RMSE (negative: wm "
+                  "is worse) and the paired tests' cells lower / same / higher.", "",
+                  "| setting | reduction | cells |", "|---|---|---|", *lip]
+    kal = []
+    for f in KALMAN:
+        r = reductions(pd.concat([d[(d.amp == high) & (d.input != "zero")],
+                                  best_aware(d[(d.amp == high) & (d.input != "zero")])]), "mlp aware", f)
+        if len(r):
+            kal.append(f"| {f} | {100 * r.reduction.mean():+.1f} % | {(r.verdict == 'lower').sum()} of {len(r)} |")
+    if kal:
+        lines += ["", "## Learned observers against the filters that know the model", "",
+                  "The filter's mean test RMSE relative to the best input-aware mlp per cell (positive: the filter "
+                  "is lower), and the cells where it is significantly lower.", "",
+                  "| filter | reduction | cells lower |", "|---|---|---|", *kal]
+    unseen = unseen_lines(ok, d)
+    if unseen:
+        lines += ["", "## An input family never seen in training", "",
+                  "Trained on multisine at amplitude 1, tested on it and on chirp and steps (test RMSE, mean over "
+                  "seeds).", "", *unseen]
+    peer = hyperkkl_lines(ok)
+    if peer:
+        lines += ["", "## HyperKKL's benchmark on the suite (`python -m bench.inputs --only hyperkkl`)", "",
+                  "Steady-state SMAPE (%, from t = 5, 100 test trajectories, mean over seeds) on their systems, "
+                  "regimes, grid, filter and initial states (conf/experiment/hyperkkl_data.yaml says what differs), "
+                  "beside the table of their repository's README. Their obs (a learned correction of the latent "
+                  "dynamics) is set beside the suite's affine, their dyn beside hyper; the suite's filter has no "
+                  "counterpart there. Their obs is switched off at the zero input, so it should equal their "
+                  "autonomous map in the zero column, and their table does not.", "", *peer]
+    lines += ["", f"## Test RMSE per cell (amplitude {high:g}; mean over seeds)", "", *summary_table(d, high), ""]
+    (out_dir / "REPORT.md").write_text("\n".join(lines))
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_study(
+        "inputs",
+        "Observers of systems with inputs: the mlp under every input mode (ignore, filter, affine, hyper), wm at "
+        "its best prior bound, the EKF and UKF, on four simulated systems and the bioreactor, five input "
+        "families at two amplitudes, and generalization to input families never seen in training.",
+        EXPERIMENTS, TAGS, ["experiment", "system", "input", "input.amplitude", "method", "kkl.input_mode",
+                            "gamma", "test_input", "seed"],
+        draw, report, argv, apart=APART)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
