@@ -16,7 +16,10 @@ from bench.store.results import COLUMNS, is_setting_column
 from systems.checks import assert_f_batches, assert_jacobian_matches
 
 # The simulated ones (the recorded: tests/test_qube.py, tests/test_double_pendulum.py).
-SYSTEMS = sorted(s for s in options("system") if not get_system(s).recorded)
+# The simulated systems on their own defaults (the Qube's model standardizes its states, so its
+# prior bound holds for the standardized map, as the recorded Qube's: tests/test_qube.py).
+SYSTEMS = sorted(s for s in options("system") if not get_system(s).recorded
+                 and not any(d.get("scale_states") for d in get_system(s).method_defaults.values()))
 
 BOUNDED = ("wm", "sn", "orth", "aol")  # a prior bound gamma by construction
 TINY = ["data.t_end=50", "data.m=300", "data.n_test=1", "data.t_test=30", "train.epochs=3",

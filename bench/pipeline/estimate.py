@@ -158,7 +158,7 @@ def read_recording(path: Path, outputs: tuple[str, ...], states: tuple[str, ...]
     for column in ("time", *outputs, *(c for c in states if c in df)):
         if column not in df:
             raise EstimateError(f"{path}: no {column!r} column (the run needs time and {', '.join(outputs)}; "
-                                "a system with inputs also its input columns)")
+                                "a run trained with an input also its input columns)")
         if df[column].dtype == bool or df[column].astype(str).isin(["True", "False"]).any():
             raise EstimateError(f"{path}: column {column!r} holds booleans, not numbers")
         if not np.all(np.isfinite(pd.to_numeric(df[column], errors="coerce"))):
@@ -204,7 +204,10 @@ docs: docs/estimate.md""")
         spec, observer = load_run(run_dir, args.searchpath)
         system = spec.system
         outputs = system.output_names()
-        df = read_recording(path, (*outputs, *system.inputs), system.names())
+        # The input columns: needed by a run trained with an input; for one trained without, read if
+        # present (e.g. the EKF's model driven by them), else the zero input.
+        needed = system.inputs if spec.input.name != "zero" else ()
+        df = read_recording(path, (*outputs, *needed), (*system.names(), *system.inputs))
     except EstimateError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -214,7 +217,8 @@ docs: docs/estimate.md""")
     if system.recorded:  # the device's convention -> the system's
         columns = system.from_recording(columns)
     y = np.stack([columns[c] for c in outputs], axis=-1)
-    u = np.stack([df[c].to_numpy(float) for c in system.inputs], axis=-1)[None] if system.inputs else None
+    present = system.inputs and all(c in df for c in system.inputs)
+    u = np.stack([df[c].to_numpy(float) for c in system.inputs], axis=-1)[None] if present else None
     with np.errstate(all="ignore"):
         x_hat = estimate(observer, t - t[0], (y[:, 0] if len(outputs) == 1 else y)[None], u)[0]
     with np.errstate(invalid="ignore"):  # beyond the simulations' own blow-up threshold: not a state
