@@ -1,0 +1,60 @@
+"""The inputs study's judgements from a table: reductions against the static map with their paired
+tests, wm's gamma chosen by validation, the mode best by validation, and the peer table's ordering."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from bench.studies import inputs as S
+
+
+def _rows(rng: np.random.Generator) -> pd.DataFrame:
+    """Two systems x two families x 5 seeds: filter 30 % below ignore (a little noise per seed),
+    affine equal to ignore, hyper 10 % above; wm at gamma 10 better by validation than at 100."""
+    rows = []
+    for system in ("vanderpol", "lorenz"):
+        for family in ("sinusoid", "steps"):
+            for seed in range(5):
+                base = 1.0 + 0.01 * seed
+                for mode, factor in (("ignore", 1.0), ("filter", 0.7), ("affine", 1.0), ("hyper", 1.1)):
+                    value = base * factor * (1 + 0.005 * rng.standard_normal())
+                    rows.append(dict(experiment="inputs", system=system, input=family, method="mlp",
+                                     gamma=np.nan, seed=seed, test_rmse=value, test_smape=50 * value,
+                                     val_mse=value ** 2, **{"kkl.input_mode": mode, "input.amplitude": 1.0}))
+                for gamma, val in ((10, 0.5), (100, 2.0)):
+                    rows.append(dict(experiment="inputs", system=system, input=family, method="wm", gamma=gamma,
+                                     seed=seed, test_rmse=base * (0.9 if gamma == 10 else 5.0), test_smape=40.0,
+                                     val_mse=val, **{"kkl.input_mode": "ignore", "input.amplitude": 1.0}))
+    return pd.DataFrame(rows).assign(status="ok", test_input=lambda d: d["input"])
+
+
+def test_the_reductions_and_their_tests_say_what_the_table_holds() -> None:
+    d = S.best_wm(S.with_labels(_rows(np.random.default_rng(0))))
+    assert set(d[d.method == "wm"].gamma) == {10}  # the gamma of least validation loss, per cell
+    lines, means = S.judge_conditioning(d, 1.0)
+    assert abs(means["filter"] - 0.30) < 0.01 and abs(means["affine"]) < 0.01 and abs(means["hyper"] + 0.10) < 0.01
+    row = {line.split("|")[1].strip(): line for line in lines}
+    assert row["`filter`"].rstrip(" |").endswith("4 / 0 / 0")  # lower in all four cells
+    assert row["`hyper`"].rstrip(" |").endswith("0 / 0 / 4")
+    assert means["aware"] == means["filter"]  # the mode best by validation is filter in every cell
+    lip = S.lipschitz_lines(d, d.iloc[:0])
+    assert len(lip) == 1 and lip[0].rstrip(" |").endswith("4 / 0 / 0")  # wm at gamma 10: 10 % below the mlp
+    assert abs(float(lip[0].split("|")[2].strip().rstrip(" %")) - 10.0) < 1.0
+
+
+def test_the_peer_table_is_set_beside_theirs_with_the_ordering() -> None:
+    """The suite's SMAPE per regime for vanderpol in their ordering (dyn < obs < autonomous in the
+    zero column, obs < dyn < autonomous otherwise) is reported as agreeing; reversed, as not."""
+    theirs = S.HYPERKKL_TABLE["vanderpol"]
+    rows = []
+    for j, regime in enumerate(S.REGIMES):
+        for key, mode in S.THEIRS_OURS.items():
+            value = theirs[key][j]
+            rows.append(dict(experiment="hyperkkl", system="vanderpol", seed=0, test_smape=value, status="ok",
+                             input="zero" if mode == "ignore" else regime, test_input=regime,
+                             **{"kkl.input_mode": mode}))
+    agree = pd.DataFrame(rows)
+    assert S.hyperkkl_lines(agree)[-1].endswith("agrees in 4 of 4 cells.")
+    flipped = agree.assign(test_smape=300 - agree.test_smape)
+    assert S.hyperkkl_lines(flipped)[-1].endswith("agrees in 0 of 4 cells.")
