@@ -232,3 +232,52 @@ def test_a_users_system_with_an_input_runs_every_mode_from_its_own_folder(tmp_pa
     table = load(tmp_path / "res")
     assert set(table["kkl.input_mode"]) == {"ignore", "filter", "affine", "hyper"}
     assert (table.status == "ok").all() and set(table.system) == {"forced_pendulum"}
+
+
+@pytest.mark.slow
+def test_the_affine_observer_tracks_the_immersion_of_a_linear_oscillator() -> None:
+    """x1' = x2, x2' = -x1 + u, y = x1: T is linear (A T - T F = -B H, a Sylvester equation) and
+    Psi = T G is constant, so z = T(x) is known along every trajectory. Under a multisine the
+    learned input-affine observer stays far closer to T(x) than the linear filter, which ignores u
+    (with ``kkl.affine_noise=0`` it does not: Psi is then unconstrained just off the set T(X))."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from scipy.linalg import solve_sylvester
+
+    from systems.base import System, assemble, components, input_components
+
+    @dataclass(frozen=True)
+    class Oscillator(System):
+        name: str = "oscillator"
+        n: int = 2
+        t_end: float = 60.0
+        burn_in: float = 10.0
+        x0_low: tuple[float, ...] = (-1.0, -1.0)
+        x0_high: tuple[float, ...] = (1.0, 1.0)
+        kkl_A: tuple[tuple[float, ...], ...] = tuple(
+            tuple(-float(k) if i == j else 0.0 for j in range(5)) for i, k in enumerate(range(1, 6)))
+        kkl_B: tuple[float, ...] = (1.0,) * 5
+        n_train: int = 6
+        inputs: ClassVar[tuple[str, ...]] = ("u",)
+
+        def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+            x1, x2 = components(x)
+            return assemble([x2, -x1 if u is None else -x1 + input_components(u, x, 1)[0]], x)
+
+        def h(self, x: np.ndarray) -> np.ndarray:
+            return x[..., 0]
+
+    system = Oscillator()
+    cfg = DataConfig(m=2000).for_system(system)
+    kkl = KKLConfig(input_mode="affine").filter_for(system, cfg.dt)
+    T = solve_sylvester(kkl.A, -np.array([[0.0, 1.0], [-1.0, 0.0]]), -kkl.B[:, None] @ np.array([[1.0, 0.0]]))
+    inputs = Inputs(I.MultisineInput(), I.MultisineInput())
+    data = make_dataset(system, kkl, cfg, 0.0, 0.0, 0, inputs)
+    x, u = simulated_part(system, cfg, 0, "test", inputs)
+    k = int(round(cfg.burn_in / cfg.dt))
+    Tx = x[:, k:] @ T.T
+    y = system.h(x)
+    gap = {name: np.linalg.norm(z[:, k:] - Tx) / np.linalg.norm(Tx)
+           for name, z in (("linear", kkl.filter(y)), ("affine", data.kkl.filter(y, u=u)))}
+    assert gap["affine"] < gap["linear"] / 3, gap

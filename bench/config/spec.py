@@ -169,7 +169,8 @@ class RunSpec:
                        hyper_hidden=h.hidden, hyper_rank=h.rank)
         if self.kkl.affine is not None:
             a = self.kkl.affine
-            out.update(affine_hidden=list(a.hidden), affine_steps=a.steps, affine_lr=a.lr, affine_samples=a.samples)
+            out.update(affine_hidden=list(a.hidden), affine_steps=a.steps, affine_lr=a.lr, affine_samples=a.samples,
+                       affine_noise=a.noise)
         return out
 
     def build_observer(self) -> Observer:

@@ -13,7 +13,12 @@ Morris & Tang 2026). Neither T nor g is known here; both enter through data:
   "state measurements" of their training set; dT_phi/dx x' carried through the layers beside
   the forward pass, d tanh(a) = (1 - tanh(a)^2) da).
 
-Both losses are scaled to be dimensionless (by the spread of z, and the size of A z). The observer
+Both losses are scaled to be dimensionless (by the spread of z, and the size of A z). Psi is
+evaluated at z perturbed by ``noise`` times its spread (a fresh draw per step): it is fitted on the
+n-dimensional set T(X) inside the n_z-dimensional space of z, and the observer's state leaves that
+set by its errors; unperturbed, Psi is unconstrained just off it, and the observer can end farther
+from T(x) than the linear filter that ignores u (``tests/test_inputs.py`` checks a linear
+oscillator, where T and Psi are known). The observer
 then runs z_{k+1} = Ad z_k + Bd y_k + Gd Psi(z_k) u_k (the input term held over the step like y,
 Gd = int_0^dt e^{A s} ds), and the method's own network (any design) learns T_dagger on its states,
 as in the other modes. This is the suite's documented equivalent of their training, which the
@@ -79,6 +84,7 @@ class GainSettings:
     steps: int = 1000
     lr: float = 3e-3
     samples: int = 3000
+    noise: float = 0.05
 
 
 def central_differences(x: np.ndarray, dt: float) -> np.ndarray:
@@ -138,7 +144,8 @@ def learn_input_gain(x_aut: np.ndarray, z_aut: np.ndarray, x: np.ndarray, xdot: 
         opt.zero_grad()
         fit = (((T(Xa) - Za) / zc) ** 2).sum(-1).mean()
         z, zdot = T_and_rate(X, Xd)
-        residual = zdot - z @ At.T - Y @ Bt.T - (psi(z) @ U[..., None])[..., 0]
+        z_near = z + settings.noise * zc * torch.randn(z.shape, generator=gen, dtype=f64)
+        residual = zdot - z @ At.T - Y @ Bt.T - (psi(z_near) @ U[..., None])[..., 0]
         loss = fit + (residual ** 2).sum(-1).mean() / lin_scale
         loss.backward()
         opt.step()

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.linalg import expm, solve_continuous_lyapunov
 
 from bench.data.input_gain import GainSettings, InputGain
-from bench.records import ConfigError, Record, at_least, positive, setting
+from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
 from bench.stages import stage
 
 if TYPE_CHECKING:
@@ -364,6 +364,8 @@ class KKLConfig(Record):
     hyper_points: int = at_least(2, 20, "input_mode=hyper: samples of the input past, evenly spaced over the window")
     hyper_hidden: int = at_least(1, 16, "input_mode=hyper: the LSTM encoder's hidden size")
     hyper_rank: int = at_least(1, 2, "input_mode=hyper: rank of the corrections of the first and last layers' weights")
+    affine_noise: float = nonneg(0.05, "input_mode=affine: Psi is fitted at z perturbed by this share of its "
+                                 "spread (it is otherwise unconstrained off the set T(X) the data cover)")
     affine_samples: int = at_least(10, 3000, "input_mode=affine: samples of each kind (autonomous, input-driven) "
                                    "Psi is learned from")
 
@@ -399,7 +401,7 @@ class KKLConfig(Record):
                                   "none (use input_mode=ignore)")
         if self.input_mode == "affine":
             kkl = replace(kkl, affine=GainSettings(tuple(self.affine_hidden), self.affine_steps, self.affine_lr,
-                                                   self.affine_samples))
+                                                   self.affine_samples, self.affine_noise))
         elif self.input_mode == "hyper":
             slowest = float(np.min(np.abs(np.linalg.eigvals(kkl.A).real)))
             window = 5.0 / slowest if self.hyper_window is None else self.hyper_window
