@@ -113,8 +113,10 @@ class HyperKKLObserver(Observer):
         sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps, eta_min=cfg.lr * cfg.lr_final)
                  if cfg.schedule == "cosine" else None)
         order = torch.Generator().manual_seed(int(stream(self.seed, STREAM_BATCHES).integers(2**62)))
+        from tqdm.auto import tqdm
+
         history: list[float] = []
-        for _ in range(cfg.epochs):
+        for _ in tqdm(range(cfg.epochs), desc="train hyper", disable=None, leave=False, mininterval=0.5):
             perm = torch.randperm(len(Z), generator=order)
             total = 0.0
             for b in range(0, len(Z), cfg.batch_size):

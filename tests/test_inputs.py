@@ -281,3 +281,24 @@ def test_the_affine_observer_tracks_the_immersion_of_a_linear_oscillator() -> No
     gap = {name: np.linalg.norm(z[:, k:] - Tx) / np.linalg.norm(Tx)
            for name, z in (("linear", kkl.filter(y)), ("affine", data.kkl.filter(y, u=u)))}
     assert gap["affine"] < gap["linear"] / 3, gap
+
+
+def test_a_learned_input_gain_is_read_back_only_when_sealed(tmp_path: Path) -> None:
+    """Psi is kept in the cache and read back equal; an entry whose bytes changed, or one of
+    another filter's shape, is not used."""
+    from bench.data.input_gain import GainSettings, learn_input_gain, read_gain, write_gain
+
+    rng = np.random.default_rng(0)
+    args = [rng.standard_normal(s) for s in ((50, 2), (50, 5), (50, 2), (50, 2), (50, 1), (50, 1))]
+    gain = learn_input_gain(*args, -np.diag(np.arange(1.0, 6.0)), np.ones(5), GainSettings(steps=3, samples=50), 0)
+    write_gain(tmp_path, "k", gain)
+    back = read_gain(tmp_path, "k", 5, 1)
+    assert back is not None and all(np.array_equal(a, b) for a, b in zip(back.arrays().values(), gain.arrays().values()))
+    assert read_gain(tmp_path, "other", 5, 1) is None  # another key: not this entry
+    assert read_gain(tmp_path, "k", 4, 1) is None  # not a gain of a filter with n_z = 4
+    path = tmp_path / "gain-k.npz"
+    with np.load(path) as f:
+        arrays = dict(f)
+    arrays["W0"] = arrays["W0"] + 1e-9
+    np.savez(path, **arrays)
+    assert read_gain(tmp_path, "k", 5, 1) is None  # tampered: its seal no longer holds

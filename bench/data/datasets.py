@@ -16,18 +16,21 @@ noise leaves the training data unchanged.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, replace
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
-from bench.data.input_gain import InputGain, central_differences, learn_input_gain
+import bench.data.simulate as simulate_module
+from bench.data.input_gain import InputGain, central_differences, learn_input_gain, read_gain, write_gain
 from bench.data.inputs import InputConfig, ZeroInput, sampled, windows
 from bench.data.kkl import KKLFilter
 from bench.data.simulate import measure, simulate, time_grid
 from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
 from bench.stages import stage
+from bench.store.identity import source_hash, system_source
 from systems.base import RecordedSystem, System
 
 # Independent random streams of one seed (np.random.default_rng([seed, stream])).
@@ -554,11 +557,27 @@ def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: n
         a = a if a.ndim == 3 else a[..., None]
         return a[:, k_burn:-1].reshape(-1, a.shape[-1])
 
+    key = gain_key(system, kkl, cfg, seed, y)
+    cached = read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u)
+    if cached is not None:
+        return cached
     rng = stream(seed, STREAM_GAIN)
     xa, za = samples(x_aut), samples(z_aut)
     xd, xdd, yd, ud = samples(x), samples(central_differences(x, cfg.dt)), samples(y), samples(u)
     ia = rng.choice(len(xa), size=min(settings.samples, len(xa)), replace=False)
     idr = rng.choice(len(xd), size=min(settings.samples, len(xd)), replace=False)
     with stage("input gain"):
-        return learn_input_gain(xa[ia], za[ia], xd[idr], xdd[idr], yd[idr], ud[idr], kkl.A, kkl.B, settings,
+        gain = learn_input_gain(xa[ia], za[ia], xd[idr], xdd[idr], yd[idr], ud[idr], kkl.A, kkl.B, settings,
                                 int(rng.integers(2**62)))
+    write_gain(simulate_module.CACHE_DIR, key, gain)
+    return gain
+
+
+def gain_key(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, y: np.ndarray) -> str:
+    """What a learned Psi depends on: the system and its source, the filter and Psi's settings, the
+    data settings, the seed and the measured outputs it is fitted to (their bytes: the training
+    input and noise are in them), and the source of the learning itself."""
+    digest = hashlib.sha256(repr((system, system_source(system), kkl.key(), cfg, int(seed),
+                                  source_hash(["bench.data.input_gain"]))).encode())
+    digest.update(np.ascontiguousarray(y, dtype=np.float64).tobytes())
+    return digest.hexdigest()[:24]

@@ -28,9 +28,13 @@ paper does not spell out step by step: a physics-informed fit of the forward map
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from bench.store.seal import seal, sealed
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,36 @@ class InputGain:
 
     def key(self) -> tuple:
         return tuple(a.tobytes() for a in self.arrays().values())
+
+
+def read_gain(cache_dir: Path | None, key: str, n_z: int, m: int) -> InputGain | None:
+    """A Psi learned before, from the cache: only if its entry is sealed by this user's runs
+    (:mod:`bench.store.seal`) for this key and it is a gain of this filter (:meth:`InputGain.from_arrays`)."""
+    path = None if cache_dir is None else Path(cache_dir) / f"gain-{key}.npz"
+    if path is None or not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+        tag = str(arrays.pop("seal"))
+        if not sealed(tag, key, *(arrays[k].tobytes() for k in sorted(arrays))):
+            return None
+        return InputGain.from_arrays(arrays, n_z, m)
+    except (OSError, ValueError, KeyError, EOFError):  # torn, foreign or not a gain: learned again
+        return None
+
+
+def write_gain(cache_dir: Path | None, key: str, gain: InputGain) -> None:
+    """Keep a learned Psi in the cache (sealed; written whole or not at all)."""
+    if cache_dir is None:
+        return
+    arrays = gain.arrays()
+    path = Path(cache_dir) / f"gain-{key}.npz"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, **arrays, seal=np.array(seal(key, *(arrays[k].tobytes() for k in sorted(arrays)))))
+    os.replace(tmp, path)
 
 
 @dataclass(frozen=True)
