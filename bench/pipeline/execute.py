@@ -31,9 +31,11 @@ from bench.pipeline.data import dataset_for, validation_trajectory
 from bench.pipeline.fitcache import (
     load_certificate,
     load_fit,
+    load_hyper_fit,
     load_immersion,
     save_certificate,
     save_fit,
+    save_hyper_fit,
     save_immersion,
 )
 from bench.pipeline.metrics import estimate, estimate_calls, evaluate
@@ -42,6 +44,7 @@ from bench.stages import stage
 from bench.store.identity import certificate_key
 from bench.store.version import code_version
 from methods.base import NeuralKKLObserver
+from methods.hyper import HyperKKLObserver
 
 if TYPE_CHECKING:
     from bench.config.spec import RunSpec
@@ -237,14 +240,16 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         observer = spec.build_observer()
         if data.kkl is not None and isinstance(observer, NeuralKKLObserver):
             observer.kkl = data.kkl  # the data set's filter (input_mode=affine: with its learned Psi)
-        cacheable = cache_dir is not None and isinstance(observer, NeuralKKLObserver)
+        hyper = isinstance(observer, HyperKKLObserver)  # kkl.input_mode=hyper: its decoder, cached as a fit
+        cacheable = cache_dir is not None and (isinstance(observer, NeuralKKLObserver) or hyper)
         key = training_id(spec)
-        report = load_fit(cache_dir, key, observer) if cacheable else None
+        load, save = (load_hyper_fit, save_hyper_fit) if hyper else (load_fit, save_fit)
+        report = load(cache_dir, key, observer) if cacheable else None
         info["fit_cached"] = row["fit_cached"] = report is not None
         if report is None:
             report = observer.fit(data)
             if cacheable:
-                save_fit(cache_dir, key, observer, report)
+                save(cache_dir, key, observer, report)
         if report.error is not None:  # trained in a stack of a sweep, and failed there
             raise FloatingPointError(report.error)
         row.update(train_mse=report.train_mse, val_mse=report.val_mse, n_params=report.n_params,

@@ -88,6 +88,54 @@ def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitRepor
     return report
 
 
+def _hyper_path(cache_dir: Path, key: str) -> Path:
+    return cache_dir / f"fit-hyper-{key}.pt"
+
+
+def _hyper_parts(key: str, state: dict, scales: dict, report: dict) -> list[bytes | str]:
+    """What a HyperKKL decoder's seal covers: its key, report, parameters and scales."""
+    parts: list[bytes | str] = [key, json.dumps(report, sort_keys=True, default=str)]
+    for group in (state, scales):
+        parts += [f"{k}:{np.asarray(v).tobytes().hex()}" for k, v in sorted(group.items())]
+    return parts
+
+
+def save_hyper_fit(cache_dir: Path, key: str, observer: object, report: FitReport) -> None:
+    """Keep a trained HyperKKL decoder (``kkl.input_mode=hyper``), sealed like a network's fit."""
+    import torch
+
+    state = {k: v.detach().clone() for k, v in observer.model.state_dict().items()}  # type: ignore[attr-defined]
+    scales = {k: torch.as_tensor(v) for k, v in observer.scales.items()}  # type: ignore[attr-defined]
+    blob = {"state": state, "scales": scales, "report": asdict(report)}
+    blob["seal"] = seal(*_hyper_parts(key, {k: v.numpy() for k, v in state.items()},
+                                      {k: v.numpy() for k, v in scales.items()}, blob["report"]))
+    write_atomically(_hyper_path(cache_dir, key), lambda tmp: torch.save(blob, tmp))
+
+
+def load_hyper_fit(cache_dir: Path, key: str, observer: object) -> FitReport | None:
+    """A HyperKKL decoder trained before, if its entry is sealed, loads into this run's decoder
+    (the same shapes) and holds finite numbers; else None (train again)."""
+    path = _hyper_path(cache_dir, key)
+    if not path.exists():
+        return None
+    try:
+        import torch
+
+        blob = torch.load(path, weights_only=True)
+        state, scales, report = dict(blob["state"]), dict(blob["scales"]), FitReport(**blob["report"])
+        if not sealed(blob.get("seal"), *_hyper_parts(key, {k: v.numpy() for k, v in state.items()},
+                                                       {k: v.numpy() for k, v in scales.items()}, blob["report"])):
+            return None
+        if not all(torch.isfinite(v).all() for v in (*state.values(), *scales.values())):
+            return None
+        model = observer._build()  # type: ignore[attr-defined]
+        model.load_state_dict(state)  # another architecture under this key raises: train again
+    except Exception:  # a torn, foreign or unsafe file: train again
+        return None
+    observer.model, observer.scales = model, {k: v.numpy() for k, v in scales.items()}  # type: ignore[attr-defined]
+    return report
+
+
 def _cert_path(cache_dir: Path, key: str) -> Path:
     return cache_dir / f"cert-{key}.json"
 
