@@ -163,7 +163,7 @@ QUICK = ["system=vanderpol", "data.t_end=60", "data.m=400", "data.n_test=2", "da
          "kkl.affine_steps=60", "kkl.affine_samples=400"]
 
 
-def _csv(path: Path, row: pd.Series, family: str) -> None:
+def _csv(path: Path, family: str) -> None:
     """A trajectory of the run's system under a fresh draw of ``family``, as bench.estimate reads it."""
     system = get_system("vanderpol")
     t = S.time_grid(30.0, 0.01)
@@ -189,7 +189,7 @@ def test_every_input_mode_runs_and_is_read_back_by_estimate(run_cli, tmp_path: P
     if mode == "affine":
         assert (run_dir / "input_gain.npz").exists()
     path = tmp_path / "rec.csv"
-    _csv(path, row, "chirp")
+    _csv(path, "chirp")
     capsys.readouterr()
     assert estimate_main([str(run_dir), str(path), "--out", str(tmp_path / "est.csv")]) == 0
     out = capsys.readouterr().out
@@ -210,7 +210,7 @@ def test_a_corrupted_input_gain_is_refused(run_cli, tmp_path: Path, capsys) -> N
     arrays["W0"] = arrays["W0"][:, :-1]  # a layer that no longer takes n_z inputs
     np.savez(run_dir / "input_gain.npz", **arrays)
     path = tmp_path / "rec.csv"
-    _csv(path, None, "sinusoid")
+    _csv(path, "sinusoid")
     assert estimate_main([str(run_dir), str(path)]) == 2
     assert "input_gain.npz" in capsys.readouterr().err
     with pytest.raises(ValueError):

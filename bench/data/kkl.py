@@ -178,7 +178,7 @@ class KKLFilter:
 
     @property
     def mode(self) -> str:
-        """``kkl.input_mode``: ignore, filter or affine."""
+        """``kkl.input_mode``: ignore, filter, affine or hyper."""
         if self.hyper is not None:
             return "hyper"
         return "filter" if self.A_u is not None else "affine" if self.affine is not None else "ignore"
