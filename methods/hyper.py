@@ -25,6 +25,7 @@ from bench.data.datasets import STREAM_BATCHES, STREAM_INIT, Dataset, stream
 from bench.data.inputs import windows
 from bench.data.kkl import KKLFilter
 from bench.training.config import TrainConfig
+from bench.training.train import make_optimizer
 from methods.base import FitReport, Observer
 from systems.base import System
 
@@ -108,10 +109,9 @@ class HyperKKLObserver(Observer):
                                                              (data.x_train - xs) / xc))
         self.model = self._build()
         cfg = self.train_cfg
-        opt = (torch.optim.Adam if cfg.optimizer == "adam" else torch.optim.SGD)(self.model.parameters(), lr=cfg.lr)
-        steps = cfg.epochs * int(np.ceil(len(Z) / cfg.batch_size))
-        sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps, eta_min=cfg.lr * cfg.lr_final)
-                 if cfg.schedule == "cosine" else None)
+        opt = make_optimizer(list(self.model.parameters()), cfg)
+        sched = (torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs, eta_min=cfg.lr * cfg.lr_final)
+                 if cfg.schedule == "cosine" else None)  # per epoch, as the stacked training's
         order = torch.Generator().manual_seed(int(stream(self.seed, STREAM_BATCHES).integers(2**62)))
         from tqdm.auto import tqdm
 
@@ -125,9 +125,9 @@ class HyperKKLObserver(Observer):
                 loss = ((self.model(Z[idx], W[idx]) - X[idx]) ** 2).sum(-1).mean()
                 loss.backward()
                 opt.step()
-                if sched is not None:
-                    sched.step()
                 total += float(loss.detach()) * len(idx)
+            if sched is not None:
+                sched.step()
             history.append(total / len(Z))
             if not np.isfinite(history[-1]):
                 raise FloatingPointError("input_mode=hyper: the training loss is not finite (lower train.lr)")
@@ -179,10 +179,4 @@ class HyperKKLObserver(Observer):
         self.model = self._build()
         self.model.load_state_dict(saved["state"])
         self.scales = {k: v.numpy() for k, v in saved["scales"].items()}
-
-
-def hyper_observer(system: System, kkl: KKLFilter, seed: int, hidden: list[int], train: TrainConfig,
-                   ) -> HyperKKLObserver:
-    """The observer of ``kkl.input_mode=hyper`` for ``method=mlp``'s widths."""
-    return HyperKKLObserver(system, kkl, seed, hidden, train)
 

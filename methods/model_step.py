@@ -18,22 +18,16 @@ def _per_state(dt: float | np.ndarray, n_sub: int, ndim: int) -> float | np.ndar
     return h if np.ndim(h) == 0 else np.reshape(h, (-1,) + (1,) * (ndim - 1))
 
 
-def _field(system: System, u: np.ndarray | None):  # noqa: ANN202 - x -> f(x, u)
+def _held(fn, u: np.ndarray | None):  # noqa: ANN001, ANN202 - x -> fn(x, u), u broadcast to x's batch
     if u is None:
-        return system.f
-    return lambda x: system.f(x, np.broadcast_to(u, (*x.shape[:-1], u.shape[-1])))
-
-
-def _jac(system: System, u: np.ndarray | None):  # noqa: ANN202 - x -> df/dx(x, u)
-    if u is None:
-        return system.jacobian
-    return lambda x: system.jacobian(x, np.broadcast_to(u, (*x.shape[:-1], u.shape[-1])))
+        return fn
+    return lambda x: fn(x, np.broadcast_to(u, (*x.shape[:-1], u.shape[-1])))
 
 
 def rk4_step(system: System, x: np.ndarray, dt: float | np.ndarray, n_sub: int,
              u: np.ndarray | None = None) -> np.ndarray:
     h = _per_state(dt, n_sub, x.ndim)
-    f = _field(system, u)
+    f = _held(system.f, u)
     for _ in range(n_sub):
         k1 = f(x)
         k2 = f(x + 0.5 * h * k1)
@@ -50,7 +44,7 @@ def rk4_step_jacobian(system: System, x: np.ndarray, dt: float | np.ndarray,
     hJ = _per_state(dt, n_sub, x.ndim + 1)
     eye = np.eye(x.shape[-1])
     Phi = eye
-    f, jac = _field(system, u), _jac(system, u)
+    f, jac = _held(system.f, u), _held(system.jacobian, u)
     for _ in range(n_sub):
         k1 = f(x)
         J1 = jac(x)

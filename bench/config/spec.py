@@ -177,9 +177,9 @@ class RunSpec:
         """The (unfitted) observer: the method record's factory (``kkl.input_mode=hyper``:
         HyperKKL's decoder with the mlp's widths, ``methods.hyper``)."""
         if self.kkl.mode == "hyper":
-            from methods.hyper import hyper_observer
+            from methods.hyper import HyperKKLObserver
 
-            return hyper_observer(self.system, self.kkl, self.seed, self.method.hidden, self.train)  # type: ignore[attr-defined]
+            return HyperKKLObserver(self.system, self.kkl, self.seed, self.method.hidden, self.train)  # type: ignore[attr-defined]
         observer = self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,
                                                   self.test_noise, self.noise))
         if isinstance(self.method, NeuralMethodConfig):

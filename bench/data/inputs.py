@@ -239,7 +239,3 @@ def windows(u: np.ndarray, trajectory: np.ndarray, k: np.ndarray, points: int, s
     out[idx < 0] = 0.0
     return out
 
-
-def zero() -> InputConfig:
-    """The record of ``input=zero``."""
-    return ZeroInput()

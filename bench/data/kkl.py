@@ -28,6 +28,7 @@ from scipy.linalg import expm, solve_continuous_lyapunov
 from bench.data.input_gain import GainSettings, InputGain
 from bench.records import ConfigError, Record, at_least, nonneg, positive, setting
 from bench.stages import stage
+from systems.base import per_output_pair
 
 if TYPE_CHECKING:
     from systems.base import System
@@ -393,13 +394,12 @@ class KKLConfig(Record):
         if self.input_mode != "ignore" and system.recorded:
             raise ConfigError(f"kkl.input_mode: {system.name}'s recordings have no input; use input_mode=ignore "
                               "(a simulated twin driven by its input: e.g. system=qube_model)")
+        if self.input_mode != "ignore" and system.n_u == 0:
+            raise ConfigError(f"kkl.input_mode: {self.input_mode} needs a system with inputs; {system.name} has "
+                              "none (use input_mode=ignore)")
         if self.input_mode == "filter":
             kkl = self._with_input_filter(kkl, system)
-        elif self.input_mode in ("affine", "hyper"):
-            if system.n_u == 0:
-                raise ConfigError(f"kkl.input_mode: {self.input_mode} needs a system with inputs; {system.name} has "
-                                  "none (use input_mode=ignore)")
-        if self.input_mode == "affine":
+        elif self.input_mode == "affine":
             kkl = replace(kkl, affine=GainSettings(tuple(self.affine_hidden), self.affine_steps, self.affine_lr,
                                                    self.affine_samples, self.affine_noise))
         elif self.input_mode == "hyper":
@@ -409,7 +409,7 @@ class KKLConfig(Record):
             kkl = replace(kkl, hyper=HyperSettings(self.hyper_points, stride, self.hyper_hidden, self.hyper_rank))
         if kkl.n_zy < 2 * system.n + 1:
             warnings.warn(
-                f"kkl.A: n_z = {kkl.n_z} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "
+                f"kkl.A: n_z = {kkl.n_zy} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "
                 "(Brivadis et al. 2023); the KKL map may not be injective",
                 NZWarning, stacklevel=2,
             )
@@ -418,9 +418,6 @@ class KKLConfig(Record):
     def _with_input_filter(self, kkl: KKLFilter, system: System) -> KKLFilter:
         """``kkl`` with the input's pair (A_u, B_u) beside it: the keys', or one copy per input of
         the output's one-output pair (for p outputs, of the first output's block)."""
-        if system.n_u == 0:
-            raise ConfigError(f"kkl.input_mode: {self.input_mode} needs a system with inputs; {system.name} has none "
-                              "(use input_mode=ignore)")
         if (self.A_u is None) != (self.B_u is None):
             raise ConfigError("kkl.A_u, kkl.B_u: set both or neither")
         if self.A_u is None:
@@ -428,8 +425,7 @@ class KKLConfig(Record):
             if B1.ndim == 2:  # p outputs: the first output's block
                 rows = np.flatnonzero(B1[:, 0])
                 A1, B1 = A1[np.ix_(rows, rows)], B1[rows, 0]
-            A_u = np.kron(np.eye(system.n_u), A1)
-            B_u = np.kron(np.eye(system.n_u), B1.reshape(-1, 1))
+            A_u, B_u = per_output_pair(A1, B1, system.n_u)
         else:
             A_u, B_u = self.A_u, self.B_u
         try:

@@ -66,9 +66,9 @@ def setting_columns(spec: RunSpec) -> dict[str, Any]:
         del config[key]
     for group in ("system", "method"):
         del config[group]["_target_"]
-    families = {}
-    for group in ("input", "test_input"):  # the family's name as the group's column, its keys dotted
-        families[group] = _family_name(config[group].pop("_target_"))
+    families = {"input": spec.input.name, "test_input": spec.test_input.name}  # the groups' columns
+    for group in families:  # their keys dotted
+        del config[group]["_target_"]
     if not spec.trains:  # no network: no training and no certificate settings
         del config["train"]
         del config["lipschitz"]
@@ -76,13 +76,6 @@ def setting_columns(spec: RunSpec) -> dict[str, Any]:
     if "hidden" in config["method"]:
         cols["method.hidden"] = "-".join(map(str, config["method"]["hidden"]))
     return {LEGACY_COLUMNS.get(k, k): v for k, v in cols.items()}
-
-
-def _family_name(target: str) -> str:
-    """An input family's name (``zero``, ``sinusoid``, ...) from its record's ``_target_``."""
-    from bench.config.registry import load_target
-
-    return getattr(load_target(target, "input"), "name", "") or target.rpartition(".")[2]
 
 
 def base_row(spec: RunSpec, rid: str, run_dir: Path, experiment: str | None = None) -> dict[str, Any]:
