@@ -11,6 +11,9 @@ standardized by the training samples (as ``method.scale_states`` and ``scale_inp
 with the run's ``train.*`` optimizer, learning rate, epochs and batch size (Adam steps on
 minibatches in a seeded order), in its own job. The decoder's weights depend on the input, so it
 has no fixed ``weights.npz`` and no Lipschitz certificate: its rows leave those columns empty.
+Without a certificate to carry, it trains and runs in single precision, as HyperKKL's own code
+(half the time of double precision for the LSTM's small steps); its estimates are returned in
+double.
 """
 
 from __future__ import annotations
@@ -37,24 +40,24 @@ def _decoder_class() -> type:
     class HyperDecoder(torch.nn.Module):
         def __init__(self, widths: list[int], m: int, hidden: int, rank: int, gen: Any) -> None:
             super().__init__()
-            f64 = torch.float64
-            self.layers = torch.nn.ModuleList(torch.nn.Linear(a, b, dtype=f64) for a, b in zip(widths, widths[1:]))
+            real = torch.float32  # single precision: see the module docstring
+            self.layers = torch.nn.ModuleList(torch.nn.Linear(a, b, dtype=real) for a, b in zip(widths, widths[1:]))
             for lin in self.layers:
                 bound = 1.0 / np.sqrt(lin.in_features)
                 with torch.no_grad():
                     lin.weight.uniform_(-bound, bound, generator=gen)
                     lin.bias.uniform_(-bound, bound, generator=gen)
-            self.encoder = torch.nn.LSTM(m, hidden, batch_first=True, dtype=f64)
+            self.encoder = torch.nn.LSTM(m, hidden, batch_first=True, dtype=real)
             with torch.no_grad():
                 for p in self.encoder.parameters():
                     p.uniform_(-1.0 / np.sqrt(hidden), 1.0 / np.sqrt(hidden), generator=gen)
             self.U, self.V = torch.nn.ParameterList(), torch.nn.ParameterList()
             for lin in (self.layers[0], self.layers[-1]):
-                self.U.append(torch.nn.Parameter(torch.randn(lin.out_features, rank, generator=gen, dtype=f64)
+                self.U.append(torch.nn.Parameter(torch.randn(lin.out_features, rank, generator=gen, dtype=real)
                                                  / np.sqrt(rank)))
-                self.V.append(torch.nn.Parameter(torch.randn(rank, lin.in_features, generator=gen, dtype=f64)
+                self.V.append(torch.nn.Parameter(torch.randn(rank, lin.in_features, generator=gen, dtype=real)
                                                  / np.sqrt(lin.in_features)))
-            self.coefficients = torch.nn.Linear(hidden, 2 * rank, dtype=f64)
+            self.coefficients = torch.nn.Linear(hidden, 2 * rank, dtype=real)
             torch.nn.init.zeros_(self.coefficients.weight)
             torch.nn.init.zeros_(self.coefficients.bias)
             self.rank = rank
@@ -100,12 +103,12 @@ class HyperKKLObserver(Observer):
         start = time.perf_counter()
         if data.w_train is None:
             raise ValueError("input_mode=hyper: the data set has no input windows")
-        f64 = torch.float64
+        real = torch.float32
         zs, zc = data.z_train.mean(0), np.where(data.z_train.std(0) > 0, data.z_train.std(0), 1.0)
         xs, xc = data.x_train.mean(0), np.where(data.x_train.std(0) > 0, data.x_train.std(0), 1.0)
         ws, wc = data.w_train.mean((0, 1)), np.where(data.w_train.std((0, 1)) > 0, data.w_train.std((0, 1)), 1.0)
         self.scales = {"z_shift": zs, "z_scale": zc, "x_shift": xs, "x_scale": xc, "w_shift": ws, "w_scale": wc}
-        Z, W, X = (torch.as_tensor(a, dtype=f64) for a in ((data.z_train - zs) / zc, (data.w_train - ws) / wc,
+        Z, W, X = (torch.as_tensor(a, dtype=real) for a in ((data.z_train - zs) / zc, (data.w_train - ws) / wc,
                                                              (data.x_train - xs) / xc))
         self.model = self._build()
         cfg = self.train_cfg
@@ -145,9 +148,9 @@ class HyperKKLObserver(Observer):
         out = np.empty((len(z), self.system.n))
         with torch.no_grad():
             for i in range(0, len(z), chunk):
-                zz = torch.as_tensor((z[i:i + chunk] - s["z_shift"]) / s["z_scale"])
-                ww = torch.as_tensor((w[i:i + chunk] - s["w_shift"]) / s["w_scale"])
-                out[i:i + chunk] = self.model(zz, ww).numpy() * s["x_scale"] + s["x_shift"]
+                zz = torch.as_tensor((z[i:i + chunk] - s["z_shift"]) / s["z_scale"], dtype=torch.float32)
+                ww = torch.as_tensor((w[i:i + chunk] - s["w_shift"]) / s["w_scale"], dtype=torch.float32)
+                out[i:i + chunk] = self.model(zz, ww).double().numpy() * s["x_scale"] + s["x_shift"]
         return out
 
     def estimate(self, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
