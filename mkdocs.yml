@@ -67,6 +67,7 @@ nav:
       - The double pendulum: studies/pendulum.md
       - "The double pendulum REPORT": results/double_pendulum/REPORT.md
       - Systems with inputs: studies/inputs.md
+      - "The inputs REPORT": results/inputs/REPORT.md
       - The Lipschitz designs: studies/designs.md
       - "The designs REPORT": results/designs/REPORT.md
   - Extending: extending.md

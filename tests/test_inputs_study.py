@@ -3,10 +3,17 @@ tests, wm's gamma chosen by validation, the mode best by validation, and the pee
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
+import pytest
 
+from bench.store.results import load
 from bench.studies import inputs as S
+from bench.studies.study import read_timings
+from tests.conftest import ROOT
 
 
 def _rows(rng: np.random.Generator) -> pd.DataFrame:
@@ -32,12 +39,14 @@ def _rows(rng: np.random.Generator) -> pd.DataFrame:
 def test_the_reductions_and_their_tests_say_what_the_table_holds() -> None:
     d = S.best_wm(S.with_labels(_rows(np.random.default_rng(0))))
     assert set(d[d.method == "wm"].gamma) == {10}  # the gamma of least validation loss, per cell
-    lines, means = S.judge_conditioning(d, 1.0)
+    lines, means, by_system = S.judge_conditioning(d, 1.0)
     assert abs(means["filter"] - 0.30) < 0.01 and abs(means["affine"]) < 0.01 and abs(means["hyper"] + 0.10) < 0.01
     row = {line.split("|")[1].strip(): line for line in lines}
     assert row["`filter`"].rstrip(" |").endswith("4 / 0 / 0")  # lower in all four cells
     assert row["`hyper`"].rstrip(" |").endswith("0 / 0 / 4")
     assert means["aware"] == means["filter"]  # the mode best by validation is filter in every cell
+    per = {line.split("|")[1].strip(): line.split("|")[2:-1] for line in by_system[2:]}
+    assert len(per) == len(set(d.system)) and all(abs(float(v[0].strip(" %")) - 30.0) < 1.0 for v in per.values())
     lip = S.lipschitz_lines(d, d.iloc[:0])
     assert len(lip) == 1 and lip[0].rstrip(" |").endswith("4 / 0 / 0")  # wm at gamma 10: 10 % below the mlp
     assert abs(float(lip[0].split("|")[2].strip().rstrip(" %")) - 10.0) < 1.0
@@ -55,6 +64,37 @@ def test_the_peer_table_is_set_beside_theirs_with_the_ordering() -> None:
                              input="zero" if mode == "ignore" else regime, test_input=regime,
                              **{"kkl.input_mode": mode}))
     agree = pd.DataFrame(rows)
-    assert S.hyperkkl_lines(agree)[-1].endswith("agrees in 4 of 4 cells.")
+    last = S.hyperkkl_lines(agree)[-1]
+    assert "agrees in 4 of 4 cells." in last and last.endswith("3 of 3 cells for obs / affine and in 3 of 3 for dyn / hyper.")
     flipped = agree.assign(test_smape=300 - agree.test_smape)
-    assert S.hyperkkl_lines(flipped)[-1].endswith("agrees in 0 of 4 cells.")
+    last = S.hyperkkl_lines(flipped)[-1]
+    assert "agrees in 0 of 4 cells." in last and last.endswith("0 of 3 cells for obs / affine and in 0 of 3 for dyn / hyper.")
+
+
+SHIPPED = ROOT / "results" / "inputs"
+
+
+def test_the_shipped_table_holds_the_whole_grid() -> None:
+    """results/inputs/runs.csv as `python -m bench.inputs` (and `--only hyperkkl`) wrote it: every
+    cell of the grid once per seed, every row ok, every wm network certified within its prior bound."""
+    df = load(SHIPPED / "runs.csv")
+    assert (df.status == "ok").all()
+    main = df[df.experiment == "inputs"]
+    nonzero = main[main.input != "zero"]
+    cells = nonzero.groupby(["system", "input", "input.amplitude"]).size()
+    assert len(cells) == 5 * 5 * 2 and (cells == 5 * (4 + 3 * 2 + 2)).all()  # mlp x 4 modes, wm x 3 x 2 gamma, 2 filters
+    assert len(main[main.input == "zero"]) == 5 * 2 * 5 and main.seed.nunique() == 5
+    assert len(df[df.experiment == "inputs_unseen"]) == 5 * 2 * 4 * 5
+    wm = df[df.method == "wm"]
+    assert (wm.lip_sdp <= wm.gamma * (1 + 1e-6)).all()
+    assert df[df["kkl.input_mode"] == "hyper"].lip_sdp.isna().all()
+    peer = df[df.experiment == "hyperkkl"]
+    assert len(peer) == 4 * 4 * 3 * 5 + 4 * 4 * 5
+
+
+@pytest.mark.slow
+def test_the_report_regenerates_byte_for_byte_from_the_shipped_table(tmp_path: Path) -> None:
+    for name in ("runs.csv", "timings.csv"):
+        shutil.copy(SHIPPED / name, tmp_path / name)
+    S.report(tmp_path, load(tmp_path / "runs.csv"), read_timings(tmp_path))
+    assert (tmp_path / "REPORT.md").read_bytes() == (SHIPPED / "REPORT.md").read_bytes()

@@ -272,7 +272,7 @@ def write_site(sources: list[Path], out: Path) -> list[Path]:
 
 EPILOG = """examples:
   python -m bench.browse outputs --out site            # then open site/index.html
-  python -m bench.browse results/paper results/qube results/double_pendulum results/designs --out site
+  python -m bench.browse results/paper results/qube results/double_pendulum results/designs results/inputs --out site
 
 docs: docs/results-table.md (the columns)
 """

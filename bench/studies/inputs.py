@@ -37,7 +37,6 @@ AWARE = MODES[1:]
 KALMAN = ("ekf", "ukf")
 TARGET = 0.20  # the issue's bar: input-aware modes at least this much below ignore, on average
 HYPERKKL_REDUCTION = 0.29  # HyperKKL's mean SMAPE reduction over non-zero input regimes
-BUDGET = 300.0  # seconds the study should take on two cores
 # Run apart (--only hyperkkl): HyperKKL's protocol on the suite; every row tagged hyperkkl.
 APART = {"hyperkkl": (["hyperkkl", "hyperkkl_static"], ["hyperkkl"])}
 REGIMES = ["zero", "constant", "sinusoid", "square"]
@@ -117,23 +116,29 @@ def best_aware(d: pd.DataFrame, net: str = "mlp") -> pd.DataFrame:
     return pd.concat(out, ignore_index=True) if out else d.iloc[:0]
 
 
-def judge_conditioning(d: pd.DataFrame, amp: float) -> tuple[list[str], dict[str, float]]:
+def judge_conditioning(d: pd.DataFrame, amp: float) -> tuple[list[str], dict[str, float], list[str]]:
     """The REPORT's lines on whether input conditioning lowers the error against the static map,
-    at amplitude ``amp``, and the mean reductions by mode."""
+    at amplitude ``amp``, the mean reductions by mode, and a table of them per system."""
     nz = d[(d.amp == amp) & (d.input != "zero")]
     nz = pd.concat([nz, best_aware(nz)], ignore_index=True)
-    lines, means = [], {}
+    lines, means, per_system = [], {}, {}
     for mode in [*AWARE, "aware"]:
         r = reductions(nz, "mlp ignore", f"mlp {mode}")
         s = reductions(nz, "mlp ignore", f"mlp {mode}", "test_smape")
         if r.empty:
             continue
         means[mode] = float(r.reduction.mean())
+        per_system[mode] = r.groupby("system").reduction.mean()
         counts = r.verdict.value_counts()
         label = "the input-aware mode best by validation, per cell" if mode == "aware" else f"`{mode}`"
         lines.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {100 * s.reduction.mean():+.1f} % | "
                      f"{counts.get('lower', 0)} / {counts.get('no difference', 0)} / {counts.get('higher', 0)} |")
-    return lines, means
+    table = pd.DataFrame(per_system)
+    by_system = ["| system | " + " | ".join("best by validation" if m == "aware" else m for m in table.columns) + " |",
+                 "|---|" + "---|" * len(table.columns)]
+    by_system += [f"| {system} | " + " | ".join(f"{100 * v:+.1f} %" for v in row) + " |"
+                  for system, row in table.reindex([s for s in SYSTEMS if s in table.index]).iterrows()]
+    return lines, means, by_system
 
 
 def lipschitz_lines(d: pd.DataFrame, zero: pd.DataFrame) -> list[str]:
@@ -199,6 +204,7 @@ def hyperkkl_lines(ok: pd.DataFrame) -> list[str]:
     lines = ["| system | regime | theirs: autonomous / obs / dyn | suite: ignore / affine / hyper | suite: filter "
              "| best, theirs | best, suite | same order |", "|---|---|---|---|---|---|---|---|"]
     agree = total = 0
+    below = {k: [0, 0] for k in ("obs", "dyn")}  # non-zero cells where theirs and the suite's agree on "below the static map"
     for system, table in HYPERKKL_TABLE.items():
         for j, regime in enumerate(REGIMES):
             if (system, regime) not in cells.index:
@@ -210,10 +216,17 @@ def hyperkkl_lines(ok: pd.DataFrame) -> list[str]:
             order_s = sorted(mine, key=lambda k: (np.isnan(mine[k]), mine[k]))
             same = order_t == order_s
             agree, total = agree + same, total + 1
+            for k in below if regime != "zero" else ():
+                below[k][0] += (theirs[k] < theirs["autonomous"]) == (mine[k] < mine["autonomous"])
+                below[k][1] += 1
             lines.append(f"| {system} | {regime} | {' / '.join(f'{theirs[k]:.1f}' for k in theirs)} | "
                          f"{' / '.join(f'{mine[k]:.1f}' for k in mine)} | {float(ours.get('filter', np.nan)):.1f} | "
                          f"{order_t[0]} | {THEIRS_OURS[order_s[0]]} | {'yes' if same else 'no'} |")
     lines += ["", f"The ordering of the three agrees in {agree} of {total} cells."]
+    if below["obs"][1]:
+        lines[-1] += (" Whether a conditioned design is below the static map in a non-zero regime agrees in "
+                      f"{below['obs'][0]} of {below['obs'][1]} cells for obs / affine and in {below['dyn'][0]} of "
+                      f"{below['dyn'][1]} for dyn / hyper.")
     return lines
 
 
@@ -232,7 +245,7 @@ def fig_amplitude(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
         ax.set(title=system, xlabel="input amplitude", yscale="log")
     axes[0][0].set(ylabel="test RMSE (mean over families, seeds)")
     axes[0][-1].legend(fontsize=7)
-    fig.suptitle("systems with inputs: error against the input's amplitude, per observer mode")
+    fig.suptitle("systems with inputs: error against the input's amplitude, per observer mode", y=1.04)
     return save_figure(fig, out_dir, "fig_amplitude")
 
 
@@ -288,22 +301,22 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
         lines.append("Failed: " + ", ".join(f"{s} {st} ({n})" for (s, st), n in bad.items()) + ".")
     total = timings.get("total")
     if total is not None:
-        verdict = "within" if total <= BUDGET else "over"
-        lines.append(f"The study took {total:.0f} s on this run's machine, {verdict} the {BUDGET:.0f} s it should "
-                     "take on two cores.")
-    cond, means = judge_conditioning(d, high)
+        apart = f"; HyperKKL's benchmark, run apart, {timings['hyperkkl']:.0f} s" if "hyperkkl" in timings else ""
+        lines.append(f"The study took {total:.0f} s from an empty work directory{apart} (`timings.csv`).")
+    cond, means, by_system = judge_conditioning(d, high)
     lines += ["", f"## Does input conditioning lower the error? (amplitude {high:g}, non-zero families)", "",
               "Relative reduction of the mean test RMSE (and of SMAPE) against the static map (`mlp ignore`), "
               "averaged over the systems and families; cells where the mode is lower / no different / higher "
               "than ignore by the paired test.", "",
-              "| mode | RMSE reduction | SMAPE reduction | cells lower / same / higher |", "|---|---|---|---|", *cond]
+              "| mode | RMSE reduction | SMAPE reduction | cells lower / same / higher |", "|---|---|---|---|", *cond,
+              "", "The RMSE reduction per system (mean over its families):", "", *by_system]
     if means:
         best_mode = max(means, key=means.get)
         reached = means[best_mode] >= TARGET
         lines += ["", f"The largest mean reduction is {100 * means[best_mode]:.1f} % (`{best_mode}`): "
                   + ("at least" if reached else "below") + f" the {100 * TARGET:.0f} % bar. HyperKKL report a "
                   f"{100 * HYPERKKL_REDUCTION:.0f} % mean SMAPE reduction over their non-zero regimes (their systems "
-                  "and protocol; `+experiment=hyperkkl` runs theirs)."]
+                  "and protocol; `python -m bench.inputs --only hyperkkl` runs theirs on the suite)."]
     lip = lipschitz_lines(d, zero)
     if lip:
         lines += ["", "## Does the Lipschitz bound help more or less under inputs?", "",
