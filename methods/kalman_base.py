@@ -128,9 +128,10 @@ class KalmanObserver(Observer):
         return FitReport()
 
     def divergence(self, x_hat: np.ndarray) -> str:
-        """Why the last :meth:`estimate` diverged, or "" if it did not: an estimate that leaves
-        the ball around the initial guess with DIVERGED_RANGE times the radius of P0's spread,
-        or a covariance whose trace grew beyond DIVERGED_TRACE times P0's (or is not finite)."""
+        """Why the last :meth:`estimate` diverged, or "" if it did not: an estimate ``x_hat`` (the
+        scored samples, after the burn-in, as the training spread is) that leaves the ball around
+        the initial guess with DIVERGED_RANGE times the radius of P0's spread, or a covariance
+        whose trace grew beyond DIVERGED_TRACE times P0's (or is not finite)."""
         assert self.x0 is not None and self.P0 is not None
         radius = float(np.sqrt(np.trace(self.P0) / self.p0))  # the training states' rms spread
         far = float(np.max(np.linalg.norm(x_hat - self.x0, axis=-1))) if np.all(np.isfinite(x_hat)) else np.inf

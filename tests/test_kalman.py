@@ -104,6 +104,24 @@ def test_a_diverged_filter_says_so(tmp_path) -> None:
     assert "covariance trace" in obs.divergence(x_hat)
 
 
+def test_a_transient_inside_the_burn_in_is_not_a_divergence(tmp_path) -> None:
+    """The bioreactor under a sinusoid: the test trajectory starts far from the states the
+    training visits after its burn-in, so the whole estimate leaves the ball of 20 training
+    spreads; after the burn-in the filter tracks, and the row is not flagged."""
+    from bench.pipeline.metrics import evaluate
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = resolve(compose(config_name="config", overrides=[
+            "+experiment=inputs_kalman", "system=bioreactor", "method=ekf", "input=sinusoid",
+            "input.amplitude=0.5", "seed=2", "data.n_train=2", f"results_dir={tmp_path}"]))
+    data = dataset_for(spec)
+    obs = spec.build_observer()
+    obs.fit(data)
+    out = evaluate(obs, data, generalized=False)
+    assert "from the initial guess" in obs.divergence(obs.estimate(data.t_test, data.y_test, data.u_test))
+    assert out["diverged"] is False and out["test_rmse"] < 0.1 * out["trivial_rmse"]
+
+
 def test_the_tuning_picks_the_lowest_mean_loss_among_q_that_never_diverged() -> None:
     import pandas as pd
 

@@ -90,7 +90,10 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
         per_step = observer.ahead_seconds_per_step
     x_hat = x_all[:len(data.y_test)]
     k, k1 = data.k_burn, data.k_end
-    diverged = observer.divergence(x_all)  # the Kalman filters': "" or why; None: not checked
+    # The Kalman filters' check ("" or why; None: not checked), on the scored window: the training
+    # spread it compares with is that of the states after the burn-in, and a test trajectory's
+    # transient from its initial state (inside the burn-in) is not a divergence.
+    diverged = observer.divergence(x_hat[:, k:k1])
     if not np.all(np.isfinite(x_all[:, k:k1])):  # a failed row (that says why), never a number
         raise FloatingPointError("estimate: non-finite state estimates" + (f" ({diverged})" if diverged else ""))
     x_test = data.x_test[:, k:k1]

@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.studies.plot import save_figure  # noqa: E402
+from bench.studies.plot import save_figure, usable  # noqa: E402
 from bench.studies.stats import paired  # noqa: E402
 from bench.studies.study import run_study  # noqa: E402
 
@@ -277,12 +277,13 @@ def fig_chirp(ok: pd.DataFrame, out_dir: Path, system: str = "vanderpol") -> lis
 
 
 def draw(ok: pd.DataFrame, out_dir: Path) -> None:
+    ok = usable(ok)  # a filter flagged diverged is counted in the REPORT, never averaged
     fig_amplitude(ok, out_dir)
     fig_chirp(ok, out_dir)
 
 
 def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
-    ok = df[df.status == "ok"]
+    ok = usable(df)  # a filter flagged diverged is counted below, never averaged
     d = best_wm(with_labels(main_grid(ok)))
     zero = d[d.input == "zero"]
     amps = sorted(a for a in set(d.amp) if a > 0)
@@ -295,10 +296,15 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
              f"{', '.join(sorted(set(d.input) - {'zero'}))} at amplitudes {', '.join(f'{a:g}' for a in amps)} "
              f"and the zero input; {d.seed.nunique()} seeds. Every comparison is paired over seeds on the same "
              "data sets (paired t-test, level 0.05); the modes are described in docs/inputs.md.", "",
-             f"{len(df)} runs, {len(ok)} ok."]
-    if len(df) > len(ok):
+             f"{len(df)} runs, {int((df.status == 'ok').sum())} ok."]
+    if (df.status != "ok").any():
         bad = df[df.status != "ok"].groupby(["system", "status"]).size()
         lines.append("Failed: " + ", ".join(f"{s} {st} ({n})" for (s, st), n in bad.items()) + ".")
+    lost = df[(df.status == "ok") & ~df.index.isin(ok.index)]
+    if len(lost):
+        lines.append(f"{len(lost)} filter runs flagged diverged (the `diverged` column; why in their metrics.json), "
+                     "left out of every mean: " + ", ".join(f"{s} {m} ({n})" for (s, m), n in
+                                                           lost.groupby(["system", "method"]).size().items()) + ".")
     total = timings.get("total")
     if total is not None:
         apart = f"; HyperKKL's benchmark, run apart, {timings['hyperkkl']:.0f} s" if "hyperkkl" in timings else ""
