@@ -35,6 +35,7 @@ SYSTEMS = ["vanderpol", "duffing", "lorenz", "rossler", "bioreactor"]
 MODES = ["ignore", "filter", "affine", "hyper"]
 AWARE = MODES[1:]
 KALMAN = ("ekf", "ukf")
+BEST_AWARE = "the input-aware mode best by validation"  # the REPORT's name of the pseudo-mode "aware"
 HYPERKKL_REDUCTION = 0.29  # HyperKKL's mean SMAPE reduction over non-zero input regimes
 # Run apart (--only hyperkkl): HyperKKL's protocol on the suite; every row tagged hyperkkl.
 APART = {"hyperkkl": (["hyperkkl", "hyperkkl_static"], ["hyperkkl"])}
@@ -129,7 +130,7 @@ def judge_conditioning(d: pd.DataFrame, amp: float) -> tuple[list[str], dict[str
         means[mode] = float(r.reduction.mean())
         per_system[mode] = r.groupby("system").reduction.mean()
         counts = r.verdict.value_counts()
-        label = "the input-aware mode best by validation, per cell" if mode == "aware" else f"`{mode}`"
+        label = f"{BEST_AWARE}, per cell" if mode == "aware" else f"`{mode}`"
         lines.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {100 * s.reduction.mean():+.1f} % | "
                      f"{counts.get('lower', 0)} / {counts.get('no difference', 0)} / {counts.get('higher', 0)} |")
     table = pd.DataFrame(per_system)
@@ -317,7 +318,7 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
               "", "The RMSE reduction per system (mean over its families):", "", *by_system]
     if means:
         best_mode = max(means, key=means.get)
-        name = "the input-aware mode best by validation" if best_mode == "aware" else f"`{best_mode}`"
+        name = BEST_AWARE if best_mode == "aware" else f"`{best_mode}`"
         lines += ["", f"The largest mean reduction is {100 * means[best_mode]:.1f} % ({name}). HyperKKL report a "
                   f"{100 * HYPERKKL_REDUCTION:.0f} % mean SMAPE reduction over their non-zero regimes (their systems "
                   "and protocol; `python -m bench.inputs --only hyperkkl` runs theirs on the suite)."]
