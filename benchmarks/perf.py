@@ -16,7 +16,9 @@ alternately.
 8. appending a row to a table of 10 000 rows against one of 100;
 9. (``--only steps``, not in the CSV) one training step per method and stack size;
 10. batching the simulation and the networks' estimates, measured against the suite's way;
-11. a run's source hash without and with the digest cache.
+11. a run's source hash without and with the digest cache;
+12. Hydra's own cost per job (compose and ``run_job``, a task that does nothing) on a config of one
+    key and on the suite's, and what it alone takes of each study's jobs on two processes.
 """
 
 from __future__ import annotations
@@ -515,6 +517,78 @@ def bench_paper() -> None:
            f"(Adam only, no lip_exact on Fig. 2){split}")
 
 
+# A Hydra app whose task does nothing, run as a sweep by Hydra's basic sweeper and launcher: what
+# Hydra itself costs a job (compose the job's config, run_job: its directory, .hydra/*.yaml).
+# argv: CONFIG_DIR N RESULTS_DIR [suite]; the suite's app registers its structured-config schema.
+_NOOP_APP = """
+import sys
+config_dir, n, out, suite = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4:] == ["suite"]
+if suite:
+    import bench.config  # noqa: F401 - the suite's structured-config schema
+import hydra
+
+@hydra.main(config_path=config_dir, config_name="config", version_base="1.3")
+def task(cfg):
+    return None
+
+key = "seed" if suite else "a"
+sys.argv = ["noop", "-m", "hydra/sweeper=basic", "hydra/launcher=basic", f"{key}=range(0,{n})",
+            f"hydra.sweep.dir={out}/multirun"] + ([f"results_dir={out}"] if suite else [])
+task()
+"""
+
+# Each study's module (its EXPERIMENTS: the jobs of its default run) and its results folder.
+STUDIES = {"paper": ("bench.studies.paper", "paper"), "qube": ("bench.studies.qube", "qube"),
+           "pendulum": ("bench.studies.pendulum", "double_pendulum"), "designs": ("bench.studies.designs", "designs"),
+           "inputs": ("bench.studies.inputs", "inputs")}
+
+
+def _noop_sweep_seconds(config_dir: str, n: int, suite: bool) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-c", _NOOP_APP, config_dir, str(n), tmp, *(["suite"] if suite else [])],
+                             cwd=tmp, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise RuntimeError(f"the no-op sweep failed: {out.stderr.strip().splitlines()[-1:]}")
+        return time.perf_counter() - t0
+
+
+def bench_hydra(n_small: int = 10, n_large: int = 110) -> None:
+    """Hydra's cost per job: a sweep of a no-op task by Hydra's basic sweeper and launcher, at two
+    sizes (the difference over the extra jobs: the process start cancels), on a config of one key
+    (with the suite's logging off) and on the suite's ``conf/``, alternated; then each study's
+    jobs times the suite's cost per job over 2 processes, against the study's shipped sweep time
+    (``results/*/timings.csv``): the part of a study's time that Hydra's compose and run_job alone
+    would take, however fast everything else were."""
+    import importlib
+    import statistics
+
+    from bench.config.registry import CONF_DIR
+    from bench.studies.study import experiment_jobs, read_timings
+
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "config.yaml").write_text(
+            "defaults:\n  - _self_\n  - override hydra/job_logging: none\n  - override hydra/hydra_logging: none\na: 0\n")
+        per_job: dict[str, list[float]] = {"one key": [], "suite": []}
+        for _ in range(2):
+            for name, config_dir, suite in (("one key", tmp, False), ("suite", str(CONF_DIR), True)):
+                small = _noop_sweep_seconds(config_dir, n_small, suite)
+                large = _noop_sweep_seconds(config_dir, n_large, suite)
+                per_job[name].append((large - small) / (n_large - n_small))
+    one, ours = statistics.median(per_job["one key"]), statistics.median(per_job["suite"])
+    record("hydra", "a job of a one-key config (Hydra's basic launcher, a no-op task)", one, None,
+           f"compose + run_job per job, from sweeps of {n_small} and {n_large} jobs; median of 2")
+    record("hydra", "a job of the suite's config (the same)", ours, ours / one,
+           "ratio = the suite's / the one-key config's")
+    for study, (module, folder) in STUDIES.items():
+        n = sum(len(experiment_jobs(e, [])) for e in importlib.import_module(module).EXPERIMENTS)
+        sweep = read_timings(ROOT / "results" / folder).get("sweep")
+        floor = n * ours / 2
+        record("hydra", f"Hydra's part of bench.{study}: {n} jobs x the suite's cost per job / 2 processes", floor,
+               floor / sweep if sweep else None,
+               f"ratio = this / the study's sweep ({sweep:.0f} s, results/{folder}/timings.csv)" if sweep else "")
+
+
 def _exact_times(table: Path):  # noqa: ANN202 - a pandas Series or None
     """lip_exact's seconds per network in a sweep's table (None if it has none)."""
     import pandas as pd
@@ -598,12 +672,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout of another version (git worktree add DIR COMMIT): its 35-run "
                              "sweep timed alternately with this code's")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity"],
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity", "hydra"],
                         help="run one benchmark only (no CSV)")
     args = parser.parse_args(argv)
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "batching": bench_batching, "identity": bench_identity}[args.only]()
+         "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra}[args.only]()
         return 0
     bench_sweep()
     if args.reference is not None:
@@ -615,6 +689,7 @@ def main(argv: list[str] | None = None) -> int:
     bench_data()
     bench_batching()
     bench_identity()
+    bench_hydra()
     if not args.skip_run:
         bench_run()
     record("memory", "peak RSS of this process", 0.0, None,

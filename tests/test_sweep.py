@@ -168,6 +168,28 @@ def test_stacks_are_split_to_share_the_processes() -> None:
     assert sizes({"wm": (35, 1.0)}, n_jobs=1) == [35]
 
 
+def test_a_batched_command_line_starts_its_workers_before_hydra_does(monkeypatch) -> None:
+    """``python -m bench.run -m hydra/launcher=batched ...`` starts its workers as it starts (the
+    launcher takes them); any other command line starts none, and a launcher with another
+    number of processes makes its own."""
+    from bench.sweep import pool
+
+    started: list[int] = []
+    monkeypatch.setattr(pool.Workers, "start_soon", lambda self: started.append(self.n_jobs))
+    for argv in (["gamma=1,10"], ["-m", "gamma=1,10"], ["hydra/launcher=batched"],
+                 ["-m", "hydra/launcher=batched", "hydra.launcher.executor=submitit"],
+                 ["-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=two"]):
+        pool.start_early(argv)
+        assert pool.take_early(2) is None, argv
+    assert started == []
+    pool.start_early(["-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=3", "seed=0,1"])
+    assert started == [3]
+    assert pool.take_early(2) is None  # not the launcher's number: closed, not used
+    pool.start_early(["--multirun", "seed=0,1", "hydra/launcher=batched"])
+    workers = pool.take_early(2)
+    assert workers is not None and workers.n_jobs == 2 and pool.take_early(2) is None
+
+
 def _sweep(tmp_path, *args: str, env: dict | None = None, timeout: int = 600) -> subprocess.CompletedProcess:
     import os
 

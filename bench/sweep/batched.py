@@ -71,10 +71,11 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> list[int]:
     return [i for i, rep in zip(index, reports) if rep.error is None]
 
 
-def _certify(specs: list[RunSpec], keys: list[str]) -> None:
+def _certify(specs: list[RunSpec], keys: list[str], lip_T: list[bool] | None = None) -> None:
     """Certify trained networks from the fit cache into the certificate cache (once per
-    network, not once per run that shares it), and their training sets' lip_T; a failure is
-    left to the jobs, which certify again and record it."""
+    network, not once per run that shares it), and the lip_T of the training sets marked in
+    ``lip_T`` (default: every one; a sweep marks each training set once); a failure is left to
+    the jobs, which certify again and record it."""
     from threadpoolctl import threadpool_limits
 
     from bench.pipeline.execute import immersion_constant, network_certificates
@@ -91,8 +92,9 @@ def _certify(specs: list[RunSpec], keys: list[str]) -> None:
         with threadpool_limits(1):
             network_certificates(specs, [o.weights for o in observers], datasets,
                                  [o.lipsdp_log_multipliers() for o in observers])
-            for spec, data in zip(specs, datasets):
-                immersion_constant(spec, data)
+            for spec, data, wanted in zip(specs, datasets, lip_T or [True] * len(specs)):
+                if wanted:
+                    immersion_constant(spec, data)
     except Exception:  # noqa: BLE001
         pass
 
@@ -239,12 +241,18 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
                              f"stack {i + 1}/{len(chunks)} ({len(chunk)} nets)"): chunk
               for i, chunk in enumerate(chunks)}
     certs = []
+    lip_T_done: set[str] = set()  # the training sets whose lip_T a certificate task computes (once each)
     for f in as_completed(trains):
         chunk = trains[f]
         trained = [chunk[i] for i in f.result()]
         for i in range(0, len(trained), CERTIFY_GROUP):
             part = trained[i:i + CERTIFY_GROUP]
-            certs.append(workers.submit(_certify, [todo[k] for k in part], part))
+            firsts = []
+            for k in part:  # a training set: the data set and the filter that made z from it
+                training_set = f"{data_key(todo[k])}{todo[k].kkl!r}"
+                firsts.append(training_set not in lip_T_done)
+                lip_T_done.add(training_set)
+            certs.append(workers.submit(_certify, [todo[k] for k in part], part, firsts))
     for f in certs:
         f.result()
     seconds = time.perf_counter() - start

@@ -3,9 +3,9 @@
 The workers are forked by multiprocessing's *forkserver*: a fresh single-threaded server process,
 started once, that imports the modules a sweep's tasks use (:data:`PRELOAD`) and forks each
 worker from itself. The launcher's own process may have threads (BLAS pools, a progress bar's
-monitor, a user's plugin); the server has none, because it starts with every BLAS and OpenMP
-pool limited to one thread (the workers are the parallelism), so no fork ever copies a process
-with other threads alive. With ``KKL_FORK_LOG=PATH`` set, every fork in the server appends its
+monitor, a user's plugin); the server has none, because the first module it imports
+(:mod:`bench.sweep.one_thread`) limits every BLAS and OpenMP pool to one thread (the workers
+are the parallelism), so no fork ever copies a process with other threads alive. With ``KKL_FORK_LOG=PATH`` set, every fork in the server appends its
 thread count to PATH (what the tests check).
 
 Each worker watches its parent (``multiprocessing.parent_process()``): when the launcher dies,
@@ -27,9 +27,8 @@ from typing import Any
 # What the server imports before it forks a worker: the workers start with them imported.
 PRELOAD = ["bench.sweep.preload"]
 
-# One thread per BLAS / OpenMP pool in the server and the workers (set for the server at its start).
-_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")}
+# What the server imports first, before any preload: one thread per BLAS / OpenMP pool.
+ONE_THREAD_MODULE = "bench.sweep.one_thread"
 
 
 def can_fork() -> bool:
@@ -55,9 +54,9 @@ def log_fork() -> None:
 
 def _context(preload: list[str]) -> Any:
     """The forkserver context; its server (one per process, started by the first pool) imports
-    ``preload`` before it forks a worker."""
+    :data:`ONE_THREAD_MODULE`, then ``preload``, before it forks a worker."""
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(preload)
+    ctx.set_forkserver_preload([ONE_THREAD_MODULE, *preload])
     return ctx
 
 
@@ -106,18 +105,9 @@ class Workers:
     def start(self) -> None:
         """Start the workers now (the server imports :data:`PRELOAD` meanwhile, on another core)."""
         if self.n_jobs > 1 and self._executor is None:
-            saved = {k: os.environ.get(k) for k in _ONE_THREAD}
-            os.environ.update(_ONE_THREAD)  # the server's environment, taken at its start
-            try:
-                self._executor = ProcessPoolExecutor(self.n_jobs, mp_context=_context(self.preload),
-                                                     initializer=_init_worker)
-                self._executor.submit(int).result()  # the server and the workers exist from here
-            finally:
-                for k, v in saved.items():
-                    if v is None:
-                        os.environ.pop(k, None)
-                    else:
-                        os.environ[k] = v
+            self._executor = ProcessPoolExecutor(self.n_jobs, mp_context=_context(self.preload),
+                                                 initializer=_init_worker)
+            self._executor.submit(int).result()  # the server and the workers exist from here
 
     def start_soon(self) -> None:
         """:meth:`start` in a thread: this process goes on while the server imports (the
@@ -158,6 +148,43 @@ class Workers:
         if self._executor is not None:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
+
+
+_EARLY: Workers | None = None
+
+
+def start_early(argv: Sequence[str]) -> None:
+    """Start the workers of a batched sweep from its command line, before the launcher's process
+    has imported and composed anything: the server imports :data:`PRELOAD` on the other core
+    meanwhile, and the launcher takes these workers (:func:`take_early`). Only for a command line
+    that names the batched launcher with local workers (``-m hydra/launcher=batched``, and
+    ``hydra.launcher.n_jobs=N`` if given); anything else starts nothing."""
+    global _EARLY
+    args = list(argv)
+    if _EARLY is not None or not ({"-m", "--multirun"} & set(args)) or "hydra/launcher=batched" not in args:
+        return
+    values = dict(a.split("=", 1) for a in args if a.startswith("hydra.launcher.") and "=" in a)
+    if values.get("hydra.launcher.executor", "local") != "local":
+        return
+    try:
+        n_jobs = int(values.get("hydra.launcher.n_jobs", 2))
+    except ValueError:  # the launcher's config check says so
+        return
+    workers = Workers(n_jobs)
+    if workers.n_jobs > 1:
+        _EARLY = workers
+        workers.start_soon()
+
+
+def take_early(n_jobs: int) -> Workers | None:
+    """The workers :func:`start_early` started, if there are ``n_jobs`` of them (else closed,
+    and None); each is taken once."""
+    global _EARLY
+    workers, _EARLY = _EARLY, None
+    if workers is not None and workers.n_jobs != max(1, int(n_jobs)):
+        workers.close()
+        return None
+    return workers
 
 
 class SubmititWorkers:

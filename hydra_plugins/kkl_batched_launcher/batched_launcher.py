@@ -55,10 +55,11 @@ class BatchedLauncher(Launcher):
     def setup(self, *, hydra_context: Any, task_function: Any, config: DictConfig) -> None:
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
         self.workers: Any = None
-        if self.executor == "local":  # the workers' server starts now, importing while the sweep is composed
-            from bench.sweep.pool import Workers
+        if self.executor == "local":  # the workers' server starts now (or did, from the command line:
+            # bench.run), importing while the sweep is composed
+            from bench.sweep.pool import Workers, take_early
 
-            self.workers = Workers(self.n_jobs)
+            self.workers = take_early(self.n_jobs) or Workers(self.n_jobs)
             self.workers.start_soon()
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
