@@ -13,7 +13,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-if __name__ == "__main__":  # a batched sweep's workers start importing now, beside this process's imports
+if __name__ == "__main__":  # a batched sweep's workers' server starts importing now, beside this process's imports
     from bench.sweep.pool import start_early
 
     start_early(sys.argv[1:])

@@ -640,7 +640,7 @@ runpy.run_module("bench.run", run_name="__main__", alter_sys=True)
 """
 
 
-def bench_reference(reference: Path, rounds: int = 3) -> None:
+def bench_reference(reference: Path, rounds: int = 5) -> None:
     """The 35-run sweep by this code and by the checkout ``reference`` (another version of the
     suite), alternated ``rounds`` times from empty results folders: each one's median wall time
     and the ratio this / reference."""

@@ -168,26 +168,33 @@ def test_stacks_are_split_to_share_the_processes() -> None:
     assert sizes({"wm": (35, 1.0)}, n_jobs=1) == [35]
 
 
-def test_a_batched_command_line_starts_its_workers_before_hydra_does(monkeypatch) -> None:
-    """``python -m bench.run -m hydra/launcher=batched ...`` starts its workers as it starts (the
-    launcher takes them); any other command line starts none, and a launcher with another
-    number of processes makes its own."""
+def test_a_batched_command_line_starts_its_workers_server_before_hydra_does(monkeypatch) -> None:
+    """``python -m bench.run -m hydra/launcher=batched ...`` starts its workers' server as it
+    starts; any other command line (no sweep, another launcher or executor, one process) starts
+    none."""
+    import threading
+
     from bench.sweep import pool
 
-    started: list[int] = []
-    monkeypatch.setattr(pool.Workers, "start_soon", lambda self: started.append(self.n_jobs))
+    started = threading.Semaphore(0)
+    monkeypatch.setattr(pool, "_start_server", started.release)
     for argv in (["gamma=1,10"], ["-m", "gamma=1,10"], ["hydra/launcher=batched"],
                  ["-m", "hydra/launcher=batched", "hydra.launcher.executor=submitit"],
-                 ["-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=two"]):
+                 ["-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=1"]):
         pool.start_early(argv)
-        assert pool.take_early(2) is None, argv
-    assert started == []
-    pool.start_early(["-m", "hydra/launcher=batched", "hydra.launcher.n_jobs=3", "seed=0,1"])
-    assert started == [3]
-    assert pool.take_early(2) is None  # not the launcher's number: closed, not used
-    pool.start_early(["--multirun", "seed=0,1", "hydra/launcher=batched"])
-    workers = pool.take_early(2)
-    assert workers is not None and workers.n_jobs == 2 and pool.take_early(2) is None
+        assert not started.acquire(timeout=0.2), argv
+    pool.start_early(["--multirun", "seed=0,1", "hydra/launcher=batched", "hydra.launcher.n_jobs=3"])
+    assert started.acquire(timeout=5)
+
+
+def test_a_bad_key_of_a_batched_command_line_is_one_line_with_the_server_started(tmp_path) -> None:
+    """A batched command line that stops at a bad key, while the server it started early is still
+    importing: exit 2 and one line on stderr, read to its end (the server, and anything it
+    forked, would hold stderr open and write there: nothing does)."""
+    out = _sweep(tmp_path, "gama=1,10")
+    assert out.returncode == 2 and "did you mean gamma" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert not (tmp_path / "res" / "runs.csv").exists()
 
 
 def _sweep(tmp_path, *args: str, env: dict | None = None, timeout: int = 600) -> subprocess.CompletedProcess:

@@ -493,7 +493,6 @@ def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, DictConfig, RunSp
     task's return value or the job's exception) for each."""
     import pickle
 
-    from hydra.core.hydra_config import HydraConfig
     from hydra.core.utils import run_job
 
     from bench.pipeline.execute import estimate_ahead
@@ -509,8 +508,7 @@ def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, DictConfig, RunSp
         estimate_ahead(todo)
     out = []
     for idx, cfg, _spec in jobs:
-        with stage("hydra"):
-            HydraConfig.instance().set_config(cfg)
+        with stage("hydra"):  # run_job sets the job's HydraConfig itself, as under Hydra's basic launcher
             ret = run_job(hydra_context=ctx.hydra_context, task_function=task, config=cfg,
                           job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
         try:

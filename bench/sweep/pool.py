@@ -150,41 +150,28 @@ class Workers:
             self._executor = None
 
 
-_EARLY: Workers | None = None
-
-
 def start_early(argv: Sequence[str]) -> None:
-    """Start the workers of a batched sweep from its command line, before the launcher's process
-    has imported and composed anything: the server imports :data:`PRELOAD` on the other core
-    meanwhile, and the launcher takes these workers (:func:`take_early`). Only for a command line
-    that names the batched launcher with local workers (``-m hydra/launcher=batched``, and
-    ``hydra.launcher.n_jobs=N`` if given); anything else starts nothing."""
-    global _EARLY
+    """Start the workers' server from a batched sweep's command line, before the launcher's
+    process has imported and composed anything: the server imports :data:`PRELOAD` on the other
+    core meanwhile, and the launcher's :class:`Workers` are forked from it (one server per
+    process). Only for a command line that names the batched launcher with local workers (``-m
+    hydra/launcher=batched``, more than one process); anything else starts nothing. A command
+    that ends first (a bad input, ``--help``) leaves nothing behind: the server ends with it."""
     args = list(argv)
-    if _EARLY is not None or not ({"-m", "--multirun"} & set(args)) or "hydra/launcher=batched" not in args:
+    if not ({"-m", "--multirun"} & set(args)) or "hydra/launcher=batched" not in args or not can_fork():
         return
     values = dict(a.split("=", 1) for a in args if a.startswith("hydra.launcher.") and "=" in a)
-    if values.get("hydra.launcher.executor", "local") != "local":
+    if values.get("hydra.launcher.executor", "local") != "local" or values.get("hydra.launcher.n_jobs") in ("0", "1"):
         return
-    try:
-        n_jobs = int(values.get("hydra.launcher.n_jobs", 2))
-    except ValueError:  # the launcher's config check says so
-        return
-    workers = Workers(n_jobs)
-    if workers.n_jobs > 1:
-        _EARLY = workers
-        workers.start_soon()
+    threading.Thread(target=_start_server, name="server-start", daemon=True).start()
 
 
-def take_early(n_jobs: int) -> Workers | None:
-    """The workers :func:`start_early` started, if there are ``n_jobs`` of them (else closed,
-    and None); each is taken once."""
-    global _EARLY
-    workers, _EARLY = _EARLY, None
-    if workers is not None and workers.n_jobs != max(1, int(n_jobs)):
-        workers.close()
-        return None
-    return workers
+def _start_server() -> None:
+    """Start the forkserver of :data:`PRELOAD` (if it is not running) by making one process that
+    does nothing: the server is started, imports its preload and forks that process."""
+    process = _context(PRELOAD).Process(target=int, daemon=True)
+    process.start()
+    process.join()
 
 
 class SubmititWorkers:

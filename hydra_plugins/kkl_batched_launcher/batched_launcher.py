@@ -56,10 +56,10 @@ class BatchedLauncher(Launcher):
         self.config, self.task_function, self.hydra_context = config, task_function, hydra_context
         self.workers: Any = None
         if self.executor == "local":  # the workers' server starts now (or did, from the command line:
-            # bench.run), importing while the sweep is composed
-            from bench.sweep.pool import Workers, take_early
+            # bench.sweep.pool.start_early), importing while the sweep is composed
+            from bench.sweep.pool import Workers
 
-            self.workers = take_early(self.n_jobs) or Workers(self.n_jobs)
+            self.workers = Workers(self.n_jobs)
             self.workers.start_soon()
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
