@@ -168,8 +168,8 @@ def record_unwritten(run_dir: Path, row: dict[str, Any], why: str) -> None:
 
 def write_yaml(config: dict[str, Any], path: Path) -> None:
     """A run's resolved config as YAML (tuples as lists), by PyYAML's safe emitter (libyaml's
-    where PyYAML has it): the text ``OmegaConf.save`` writes for the same plain data, in a
-    tenth of the time."""
+    where PyYAML has it): the text ``OmegaConf.save`` writes for the same plain data, without
+    building an OmegaConf tree."""
     import yaml
 
     def plain(v: Any) -> Any:

@@ -553,7 +553,7 @@ def _noop_sweep_seconds(config_dir: str, n: int, suite: bool) -> float:
         return time.perf_counter() - t0
 
 
-def bench_hydra(n_small: int = 10, n_large: int = 110) -> None:
+def bench_hydra(n_small: int = 10, n_large: int = 110, rounds: int = 2) -> None:
     """Hydra's cost per job: a sweep of a no-op task by Hydra's basic sweeper and launcher, at two
     sizes (the difference over the extra jobs: the process start cancels), on a config of one key
     (with the suite's logging off) and on the suite's ``conf/``, alternated; then each study's
@@ -570,14 +570,14 @@ def bench_hydra(n_small: int = 10, n_large: int = 110) -> None:
         (Path(tmp) / "config.yaml").write_text(
             "defaults:\n  - _self_\n  - override hydra/job_logging: none\n  - override hydra/hydra_logging: none\na: 0\n")
         per_job: dict[str, list[float]] = {"one key": [], "suite": []}
-        for _ in range(2):
+        for _ in range(rounds):
             for name, config_dir, suite in (("one key", tmp, False), ("suite", str(CONF_DIR), True)):
                 small = _noop_sweep_seconds(config_dir, n_small, suite)
                 large = _noop_sweep_seconds(config_dir, n_large, suite)
                 per_job[name].append((large - small) / (n_large - n_small))
     one, ours = statistics.median(per_job["one key"]), statistics.median(per_job["suite"])
     record("hydra", "a job of a one-key config (Hydra's basic launcher, a no-op task)", one, None,
-           f"compose + run_job per job, from sweeps of {n_small} and {n_large} jobs; median of 2")
+           f"compose + run_job per job, from sweeps of {n_small} and {n_large} jobs; median of {rounds}")
     record("hydra", "a job of the suite's config (the same)", ours, ours / one,
            "ratio = the suite's / the one-key config's")
     for study, (module, folder) in STUDIES.items():

@@ -71,11 +71,11 @@ def _train_chunk(specs: list[RunSpec], keys: list[str], desc: str) -> list[int]:
     return [i for i, rep in zip(index, reports) if rep.error is None]
 
 
-def _certify(specs: list[RunSpec], keys: list[str], lip_T: list[bool] | None = None) -> None:
+def _certify(specs: list[RunSpec], keys: list[str], lip_T: list[bool]) -> None:
     """Certify trained networks from the fit cache into the certificate cache (once per
     network, not once per run that shares it), and the lip_T of the training sets marked in
-    ``lip_T`` (default: every one; a sweep marks each training set once); a failure is left to
-    the jobs, which certify again and record it."""
+    ``lip_T`` (a sweep marks each training set once); a failure is left to the jobs, which
+    certify again and record it."""
     from threadpoolctl import threadpool_limits
 
     from bench.pipeline.execute import immersion_constant, network_certificates
@@ -92,7 +92,7 @@ def _certify(specs: list[RunSpec], keys: list[str], lip_T: list[bool] | None = N
         with threadpool_limits(1):
             network_certificates(specs, [o.weights for o in observers], datasets,
                                  [o.lipsdp_log_multipliers() for o in observers])
-            for spec, data, wanted in zip(specs, datasets, lip_T or [True] * len(specs)):
+            for spec, data, wanted in zip(specs, datasets, lip_T):
                 if wanted:
                     immersion_constant(spec, data)
     except Exception:  # noqa: BLE001

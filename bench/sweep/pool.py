@@ -5,8 +5,9 @@ started once, that imports the modules a sweep's tasks use (:data:`PRELOAD`) and
 worker from itself. The launcher's own process may have threads (BLAS pools, a progress bar's
 monitor, a user's plugin); the server has none, because the first module it imports
 (:mod:`bench.sweep.one_thread`) limits every BLAS and OpenMP pool to one thread (the workers
-are the parallelism), so no fork ever copies a process with other threads alive. With ``KKL_FORK_LOG=PATH`` set, every fork in the server appends its
-thread count to PATH (what the tests check).
+are the parallelism), so no fork ever copies a process with other threads alive. With
+``KKL_FORK_LOG=PATH`` set, every fork in the server appends its thread count to PATH (what the
+tests check).
 
 Each worker watches its parent (``multiprocessing.parent_process()``): when the launcher dies,
 even by ``kill -9``, the worker kills itself at once, so no worker appends a row after its
