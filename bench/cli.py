@@ -18,14 +18,14 @@ COMMANDS = {
     "pendulum": ("bench.studies.pendulum", "the double pendulum study into results/double_pendulum/"),
     "designs": ("bench.studies.designs", "the Lipschitz designs study into results/designs/"),
     "inputs": ("bench.studies.inputs", "the systems-with-inputs study into results/inputs/"),
-    "estimate": ("bench.pipeline.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
-    "lipschitz": ("bench.certificates.lipsdp", "certify a saved network (weights.npz)"),
+    "estimate": ("bench.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
+    "lipschitz": ("bench.lipschitz", "certify a saved network (weights.npz)"),
     "plot": ("bench.studies.table_plot", "a figure from any results folder (--paper: the paper's figures)"),
     "browse": ("bench.studies.browse", "a static results browser of results folders"),
     "report": ("bench.studies.report", "write a reproduction's REPORT.md from its tables"),
     "results": ("bench.results", "summarize a runs.csv, its best row per method (--best), or compact it"),
     "checks": ("bench.checks", "check systems' Jacobians and batched f (yours too)"),
-    "configdoc": ("bench.config.reference", "write the configuration reference"),
+    "configdoc": ("bench.configdoc", "write the configuration reference"),
     "tune-kalman": ("bench.studies.tune_kalman", "tune the Kalman filters' process noise"),
 }
 

@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.config.reference import main
+from bench.commands.configdoc import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.pipeline.estimate import main
+from bench.commands.estimate import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.certificates.lipsdp import main
+from bench.commands.lipschitz import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.store.results import main
+from bench.commands.results import main
 
 if __name__ == "__main__":
     sys.exit(main())

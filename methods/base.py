@@ -66,11 +66,16 @@ class MethodConfig(Record):
     :meth:`build` is its factory. ``conf/method/NAME.yaml`` names it by ``_target_``.
 
     ``name`` is the method's name in the table; ``trains`` says whether the ``train.*`` keys
-    apply (and so belong to the run's identity and row); ``neural`` whether the observer is a
-    ReLU network with certificates (``weights``)."""
+    apply (and so belong to the run's identity and row); ``stacks`` whether a batched sweep
+    trains its networks in stacks (``fit_together``); ``lockstep`` whether a sweep's observers of
+    it estimate together (:meth:`Observer.estimate_together`); ``validates_on_trajectory``
+    whether it is scored on a validation trajectory of its own (it has no validation samples)."""
 
     name: ClassVar[str] = ""
     trains: ClassVar[bool] = False
+    stacks: ClassVar[bool] = False
+    lockstep: ClassVar[bool] = False
+    validates_on_trajectory: ClassVar[bool] = False
 
     def build(self, ctx: BuildContext) -> Observer:  # pragma: no cover - interface
         raise NotImplementedError
@@ -89,6 +94,7 @@ class NeuralMethodConfig(MethodConfig):
     """The record of a KKL method whose T_dagger is a ReLU network trained on (z_i, x_i)."""
 
     trains: ClassVar[bool] = True
+    stacks: ClassVar[bool] = True
     hidden: list[int] = setting([8, 8], ge=1, doc="hidden widths")
     scale_states: bool = setting(False, doc="train on the states standardized by the training samples' "
                                  "mean and standard deviation (per state; the saved network maps back to "
@@ -109,6 +115,9 @@ class Observer(ABC):
     # The cost per step and trajectory of the last estimate when it was computed ahead, with other
     # runs' (the Kalman filters' lockstep); None: the estimate call itself is timed.
     ahead_seconds_per_step: float | None = None
+    # How a trained observer is kept between runs (``bench.pipeline.fitcache.FIT_CACHES``):
+    # "network" (a ReLU network's weights), "hyper" (HyperKKL's decoder), or None (not kept).
+    fit_cache: ClassVar[str | None] = None
 
     def __init__(self, system: System, kkl: KKLFilter, seed: int) -> None:
         self.system, self.kkl, self.seed = system, kkl, int(seed)
@@ -126,6 +135,22 @@ class Observer(ABC):
             from bench.training.relu_net import save_weights
 
             save_weights(run_dir / "weights.npz", self.weights)
+
+    def use_filter(self, kkl: KKLFilter) -> None:
+        """Take the data set's KKL filter (``kkl.input_mode=affine``: with its learned Psi) as the
+        one to estimate with; default: keep the observer's own."""
+        return None
+
+    def lockstep_key(self) -> tuple | None:
+        """What observers must share to estimate in one lockstep (:meth:`estimate_together`), or
+        None (the default) for one that estimates alone."""
+        return None
+
+    @classmethod
+    def estimate_together(cls, calls: list[tuple]) -> list[np.ndarray]:
+        """Several observers' estimates (``(observer, t, y, u)`` each, all with one
+        :meth:`lockstep_key`) in one lockstep; only for observers with a lockstep key."""
+        raise NotImplementedError(f"{cls.__name__} estimates alone")
 
     def lipsdp_log_multipliers(self) -> list[np.ndarray] | None:
         """The logarithms of multipliers T_l (one vector per hidden layer) that the trained
@@ -155,6 +180,11 @@ class NeuralKKLObserver(Observer):
 
     Subclasses build the stacked torch model (:meth:`build_stack`) and may add a regularizer.
     """
+
+    fit_cache: ClassVar[str | None] = "network"
+
+    def use_filter(self, kkl: KKLFilter) -> None:
+        self.kkl = kkl
 
     def __init__(
         self, system: System, kkl: KKLFilter, seed: int, hidden: list[int], train: TrainConfig

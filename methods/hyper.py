@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -80,6 +80,8 @@ def _decoder_class() -> type:
 
 class HyperKKLObserver(Observer):
     """The KKL filter of y and HyperKKL's input-conditioned decoder (see the module docstring)."""
+
+    fit_cache: ClassVar[str | None] = "hyper"
 
     name = "mlp"
 

@@ -37,6 +37,9 @@ from systems.base import System
 class KalmanConfig(MethodConfig):
     """The keys the EKF and the UKF share (see the module docstring)."""
 
+    lockstep: ClassVar[bool] = True
+    validates_on_trajectory: ClassVar[bool] = True
+
     q: float | None = nonneg(None, "process noise Q = q I per step (null: the tuned table's, "
                              "conf/tuning/kalman.yaml, else fallback_q)")
     p0: float = positive(1.0, "P0 = p0 diag(var x) of the training trajectory")
@@ -182,6 +185,10 @@ class KalmanObserver(Observer):
         finite = np.all(np.isfinite(traces), axis=0)
         self.trace_max = np.where(finite, np.max(traces, axis=0), np.inf)
         self.max_trace = float(np.max(self.trace_max)) if len(self.trace_max) else 0.0
+
+    @classmethod
+    def estimate_together(cls, calls: list[tuple]) -> list[np.ndarray]:
+        return estimate_together(calls)
 
     def lockstep_key(self) -> tuple:
         """What filters must share to run in one lockstep (:func:`estimate_together`): the

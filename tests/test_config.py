@@ -188,7 +188,7 @@ def test_batched_launcher_reports_a_jobs_own_failure(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_run_directories_are_found_from_the_run_id(run_cli, fast_overrides, tmp_path, capsys) -> None:
-    from bench.certificates.lipsdp import main as lipschitz_main
+    from bench.commands.lipschitz import main as lipschitz_main
 
     assert run_cli(*fast_overrides) == 0
     row = load(tmp_path / "res").iloc[0]

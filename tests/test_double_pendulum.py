@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 from scipy.integrate import odeint
 
+from bench.commands.estimate import main as estimate_main
 from bench.data.datasets import DataConfig, model_trajectories, recording_runs, validation_mask
-from bench.pipeline.estimate import main as estimate_main
 from bench.store.results import load
 from systems.checks import jacobian_error
 from systems.double_pendulum import DoublePendulum

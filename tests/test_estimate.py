@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.pipeline.estimate import main
+from bench.commands.estimate import main
 from bench.store.results import load
 from tests.conftest import FAST
 

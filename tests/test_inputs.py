@@ -176,7 +176,7 @@ def _csv(path: Path, family: str) -> None:
 
 @pytest.mark.parametrize("mode", ["ignore", "filter", "affine", "hyper"])
 def test_every_input_mode_runs_and_is_read_back_by_estimate(run_cli, tmp_path: Path, capsys, mode: str) -> None:
-    from bench.pipeline.estimate import main as estimate_main
+    from bench.commands.estimate import main as estimate_main
 
     res = tmp_path / "res"
     assert run_cli(*QUICK, "method=mlp", "input=sinusoid", "test_input=chirp", f"kkl.input_mode={mode}",
@@ -200,7 +200,7 @@ def test_every_input_mode_runs_and_is_read_back_by_estimate(run_cli, tmp_path: P
 
 
 def test_a_corrupted_input_gain_is_refused(run_cli, tmp_path: Path, capsys) -> None:
-    from bench.pipeline.estimate import main as estimate_main
+    from bench.commands.estimate import main as estimate_main
 
     res = tmp_path / "res"
     assert run_cli(*QUICK, "method=mlp", "input=sinusoid", "kkl.input_mode=affine", f"results_dir={res}") == 0

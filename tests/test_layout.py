@@ -58,4 +58,4 @@ def test_the_layering_contract_holds() -> None:
 
     out = subprocess.run([shutil.which("lint-imports") or "lint-imports"], cwd=ROOT, capture_output=True,
                          text=True, timeout=300)
-    assert out.returncode == 0 and "1 kept, 0 broken" in out.stdout, out.stdout[-3000:] + out.stderr[-2000:]
+    assert out.returncode == 0 and "3 kept, 0 broken" in out.stdout, out.stdout[-3000:] + out.stderr[-2000:]

@@ -125,7 +125,7 @@ def test_immersion_lipschitz_and_bound_terms() -> None:
 def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
     weights = random_net([4, 8, 8, 3], 11)
     save_weights(tmp_path / "weights.npz", weights)
-    out = subprocess.run([sys.executable, "-m", "bench.certificates.lipsdp", str(tmp_path / "weights.npz")],
+    out = subprocess.run([sys.executable, "-m", "bench.lipschitz", str(tmp_path / "weights.npz")],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "lip_pon=" in out.stdout and "lip_sdp=" in out.stdout and "lip_lower=" in out.stdout
@@ -133,7 +133,7 @@ def test_cli_prints_the_three_constants_and_rejects_bad_files(tmp_path) -> None:
     (tmp_path / "bad.npz").write_text("not a zip")
     np.savez(tmp_path / "partial.npz", W0=np.ones((2, 2)))
     for name in ("missing.npz", "bad.npz", "partial.npz"):
-        bad = subprocess.run([sys.executable, "-m", "bench.certificates.lipsdp", str(tmp_path / name)],
+        bad = subprocess.run([sys.executable, "-m", "bench.lipschitz", str(tmp_path / name)],
                              cwd=ROOT, capture_output=True, text=True, timeout=120)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
         assert bad.stderr.startswith("error:")

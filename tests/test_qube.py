@@ -14,11 +14,11 @@ import pytest
 from hydra import compose, initialize_config_dir
 from scipy.integrate import odeint
 
+from bench.commands.estimate import main as estimate_main
 from bench.config.registry import CONF_DIR
 from bench.config.spec import resolve
 from bench.data.kkl import KKLFilter
 from bench.pipeline.data import dataset_for
-from bench.pipeline.estimate import main as estimate_main
 from bench.store.results import load
 from systems.checks import jacobian_error
 from systems.qube import COLUMNS, RECORDINGS, Qube

@@ -29,8 +29,13 @@ def config_identity(spec: RunSpec) -> dict[str, Any]:
     return ident
 
 
+# What a run of a method that trains no network never executes: the certificates.
+CERTIFICATES = ("bench.certificates",)
+
+
 def _sources(spec: RunSpec, stages: tuple[str, ...]) -> str:
-    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)), *stages])
+    return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)),
+                        *spec.observer_modules(), *stages], skip=() if spec.trains else CERTIFICATES)
 
 
 def run_source(spec: RunSpec) -> str:

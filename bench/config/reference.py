@@ -5,7 +5,6 @@ a test checks that the shipped page is what this writes)."""
 from __future__ import annotations
 
 import dataclasses
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -108,27 +107,3 @@ def page() -> str:
         cls: Any = load_target(target_of(path), "method")
         out += [f"### `{name}` (`{cls.__module__}.{cls.__name__}`)", "", *record_table(cls, "method."), ""]
     return "\n".join(out).rstrip() + "\n"
-
-
-def main(argv: list[str] | None = None) -> int:
-    from bench.help import command_parser
-
-    parser = command_parser(
-        "python -m bench.configdoc",
-        "Write the configuration reference: every config key with its type, default, allowed "
-        "range and meaning, generated from the records that check them.",
-        """examples:
-  python -m bench.configdoc                   # docs/configuration.md under the current folder
-  python -m bench.configdoc /tmp/keys.md
-
-docs: docs/configuration-guide.md""")
-    parser.add_argument("path", nargs="?", default=str(OUT), help=f"where (default {OUT})")
-    path = Path(parser.parse_args(sys.argv[1:] if argv is None else argv).path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(page())
-    print(f"wrote {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

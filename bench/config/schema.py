@@ -26,28 +26,17 @@ from bench.records import schema_of
 from bench.training.config import TrainConfig
 
 
-def _module_level(cls: type) -> type:
-    """``cls`` as an attribute of this module, named so: a composed config (whose nodes refer to
-    their schema classes) then pickles by reference, as the sweep's workers receive it."""
-    cls.__module__ = __name__
-    cls.__qualname__ = cls.__name__
-    globals()[cls.__name__] = cls
-    return cls
-
-
 def config_schema():  # noqa: ANN201 - an OmegaConf DictConfig
-    top = _module_level(schema_of(RunConfig, "RunSchema"))
+    top = schema_of(RunConfig, "RunSchema")
     fixed = {"train": schema_of(TrainConfig, "TrainSchema"), "data": schema_of(DataConfig, "DataSchema"),
              "kkl": schema_of(KKLConfig, "KKLSchema"), "lipschitz": schema_of(LipschitzConfig, "LipschitzSchema")}
-    for cls in fixed.values():
-        _module_level(cls)
-    root = _module_level(make_dataclass("ConfigSchema", [
+    root = make_dataclass("ConfigSchema", [
         *[(name, cls, field(default_factory=cls)) for name, cls in fixed.items()],
         ("system", dict, field(default_factory=dict)),
         ("method", dict, field(default_factory=dict)),
         ("input", dict, field(default_factory=dict)),
         ("test_input", dict, field(default_factory=dict)),
-    ], bases=(top,)))
+    ], bases=(top,))
     node = OmegaConf.structured(root)
     for group in ("system", "method", "input", "test_input"):
         OmegaConf.set_struct(node[group], False)

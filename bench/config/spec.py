@@ -15,6 +15,7 @@ passes.
 
 from __future__ import annotations
 
+import importlib
 import os
 import typing
 from dataclasses import dataclass
@@ -66,6 +67,9 @@ class RunConfig(Record):
     alpha: float = setting(0.05, gt=0, lt=1, doc="confidence level of Theorem 1's bound")
     threads: int = at_least(1, 1, "torch threads per run (at most 4 per core)")
 
+
+# The module of the observer ``kkl.input_mode=hyper`` builds (whatever the method record).
+HYPER_OBSERVER = "methods.hyper"
 
 MAX_THREADS_PER_CORE = 4  # threads beyond a few per core only slow a run down (or exhaust memory)
 
@@ -173,11 +177,16 @@ class RunSpec:
                        affine_noise=a.noise)
         return out
 
+    def observer_modules(self) -> list[str]:
+        """The modules of the observer class :meth:`build_observer` makes beyond the method
+        record's own (``kkl.input_mode=hyper``: HyperKKL's decoder): part of the run's identity."""
+        return [HYPER_OBSERVER] if self.kkl.mode == "hyper" else []
+
     def build_observer(self) -> Observer:
         """The (unfitted) observer: the method record's factory (``kkl.input_mode=hyper``:
         HyperKKL's decoder with the mlp's widths, ``methods.hyper``)."""
         if self.kkl.mode == "hyper":
-            from methods.hyper import HyperKKLObserver
+            HyperKKLObserver = importlib.import_module(HYPER_OBSERVER).HyperKKLObserver
 
             return HyperKKLObserver(self.system, self.kkl, self.seed, self.method.hidden, self.train)  # type: ignore[attr-defined]
         observer = self.method.build(BuildContext(self.system, self.kkl, self.seed, self.train,

@@ -29,13 +29,10 @@ from bench.data.datasets import Dataset
 from bench.data.kkl import h2_norm
 from bench.pipeline.data import dataset_for, validation_trajectory
 from bench.pipeline.fitcache import (
+    FIT_CACHES,
     load_certificate,
-    load_fit,
-    load_hyper_fit,
     load_immersion,
     save_certificate,
-    save_fit,
-    save_hyper_fit,
     save_immersion,
 )
 from bench.pipeline.metrics import estimate, estimate_calls, evaluate
@@ -43,8 +40,6 @@ from bench.records import flatten
 from bench.stages import stage
 from bench.store.identity import certificate_key
 from bench.store.version import code_version
-from methods.base import NeuralKKLObserver
-from methods.hyper import HyperKKLObserver
 
 if TYPE_CHECKING:
     from bench.config.spec import RunSpec
@@ -158,13 +153,11 @@ def estimate_ahead(specs: list[RunSpec]) -> None:
     grid, every trajectory of every run one filter of it), so that each run's own estimate is
     then served from memory, at the lockstep's cost per step. A run whose data or filter fails
     here is left to its job, which fails the same way and records it."""
-    from methods.kalman_base import KalmanObserver, estimate_together
-
     groups: dict[tuple, list[tuple[Any, Any, Any]]] = {}
     for spec in specs:
         try:
             observer = spec.build_observer()
-            if not isinstance(observer, KalmanObserver):
+            if observer.lockstep_key() is None:
                 continue
             data = dataset_for(spec)
             observer.fit(data)
@@ -178,7 +171,7 @@ def estimate_ahead(specs: list[RunSpec]) -> None:
         if len(calls) > 1:
             try:
                 with stage("evaluation"):
-                    estimate_together(calls)
+                    type(calls[0][0]).estimate_together(calls)
             except Exception:  # noqa: BLE001 - each run estimates alone, and records what fails
                 continue
 
@@ -231,12 +224,11 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         data = dataset_for(spec)
         stage = "fit"
         observer = spec.build_observer()
-        if data.kkl is not None and isinstance(observer, NeuralKKLObserver):
-            observer.kkl = data.kkl  # the data set's filter (input_mode=affine: with its learned Psi)
-        hyper = isinstance(observer, HyperKKLObserver)  # kkl.input_mode=hyper: its decoder, cached as a fit
-        cacheable = cache_dir is not None and (isinstance(observer, NeuralKKLObserver) or hyper)
+        if data.kkl is not None:
+            observer.use_filter(data.kkl)  # the data set's filter (input_mode=affine: with its learned Psi)
+        cacheable = cache_dir is not None and observer.fit_cache is not None
         key = training_id(spec)
-        load, save = (load_hyper_fit, save_hyper_fit) if hyper else (load_fit, save_fit)
+        load, save = FIT_CACHES[observer.fit_cache] if cacheable else (None, None)
         report = load(cache_dir, key, observer) if cacheable else None
         info["fit_cached"] = row["fit_cached"] = report is not None
         if report is None:

@@ -185,3 +185,10 @@ def load_immersion(cache_dir: Path, key: str) -> float | None:
     except (OSError, ValueError, TypeError, KeyError):  # torn or foreign: compute again
         return None
     return value if sealed(entry.get("seal"), key, repr(value)) and value >= 0 else None
+
+
+# An observer's ``fit_cache`` kind -> how its fit is read back and kept.
+FIT_CACHES: dict[str, tuple[Callable[..., FitReport | None], Callable[..., None]]] = {
+    "network": (load_fit, save_fit),
+    "hyper": (load_hyper_fit, save_hyper_fit),
+}

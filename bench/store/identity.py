@@ -1,21 +1,31 @@
-"""What a result is: hashes of the resolved config and of the source code that produced it.
+"""What a result is: hashes of the resolved config and of the source code that computes it.
 
 A run's identity is its resolved records (paths and bookkeeping keys left out), the versions of
 the libraries that shape its numbers (:data:`NUMERIC_LIBRARIES`), and the hash of the source
-files that define its system, its method and the pipeline: each module's own file and every
-module it imports (found by reading their ``import`` statements) that belongs to this suite, to
-the package of a system or method class, or to a user's folder, wherever the code lives (a
-checkout, an editable install or a wheel in site-packages). The standard library and the other
-installed packages are the environment, recorded by their version columns. Files are hashed by their syntax tree less docstrings: a README edit,
-a commit, a comment or a docstring changes nothing; an edit of a system's ``f``, committed or
-not, changes the ids of that system's runs and the keys of their caches.
+files that compute its numbers: its system's, its method's and observer's, and the pipeline's
+stages, each module's own file and every module it imports (found by reading their ``import``
+statements) that belongs to this suite, to the package of a system or method class, or to a
+user's folder, wherever the code lives (a checkout, an editable install or a wheel in
+site-packages). The standard library and the other installed packages are the environment,
+recorded by their version columns.
+
+Two things keep the identity to what computes the numbers:
+
+- The modules in :data:`NOT_NUMERIC` are neither hashed nor followed: the config layer (a run's
+  resolved config is hashed by value instead), the store's bookkeeping (the table, paths,
+  seals, these hashes), timings, the commands, the studies and the sweep's scheduling.
+- Files are hashed by their syntax tree less what cannot change a number: docstrings, the
+  messages of ``raise`` and ``assert``, and the arguments of ``print`` and ``warnings.warn``.
+  A README edit, a commit, a comment, a docstring, a help text or an error message changes
+  nothing; an edit of a system's ``f``, committed or not, changes the ids of that system's runs
+  and the keys of their caches.
 
 Each cache entry is keyed by exactly what produced it:
 
 - a trajectory: the system (class, parameters), its source, the simulation's source, the
   initial conditions and the grid (:func:`bench.data.simulate.simulate`);
-- a fit: the training identity (:func:`training_id`: the run's identity less its test
-  environment) with the sources of the system, the data pipeline and the method;
+- a fit: the training identity (``bench.config.identity.training_id``: the run's identity
+  less its test environment) with the sources of the system, the data pipeline and the method;
 - a certificate: the weights' bytes, the points of the lower bound and the certificate's source.
 """
 
@@ -41,6 +51,18 @@ CERTIFICATE_MODULES = ("bench.certificates.lipsdp", "bench.certificates.exact")
 
 # The suite's own top-level packages: hashed wherever they are installed.
 PROJECT_PACKAGES = frozenset({"bench", "methods", "systems"})
+
+# The suite's modules (and packages, with everything under them) that compute no number of a
+# run: a run imports them, but its identity neither hashes nor follows them. The config layer
+# turns the command line into records, whose resolved values are hashed instead.
+NOT_NUMERIC = ("bench.config", "bench.records", "bench.store", "bench.stages", "bench.help",
+               "bench.commands", "bench.studies", "bench.sweep", "bench.cli", "bench.run")
+
+
+def numeric(module: str, skip: tuple[str, ...] = ()) -> bool:
+    """Whether ``module`` may compute a run's numbers: not in :data:`NOT_NUMERIC` nor in
+    ``skip`` (stages a run does not execute, as the certificates of a model-based filter)."""
+    return not any(module == m or module.startswith(m + ".") for m in (*NOT_NUMERIC, *skip))
 
 # The libraries whose versions are part of every training's, certificate's and run's identity.
 NUMERIC_LIBRARIES = ("torch", "numpy", "scipy", "cvxpy", "filterpy")
@@ -204,15 +226,16 @@ def _parse_imports(text: str, path: Path, module: str) -> set[str]:
 
 
 @functools.cache
-def _closure(module: str) -> frozenset[tuple[str, Path]]:
+def _closure(module: str, skip: tuple[str, ...] = ()) -> frozenset[tuple[str, Path]]:
     """``module`` and every module it imports, transitively, of this suite, of ``module``'s own
-    top-level package (a user's plugin package, installed or not) or of a user's folder."""
+    top-level package (a user's plugin package, installed or not) or of a user's folder, less
+    the modules that compute no number (:func:`numeric`)."""
     hashed = PROJECT_PACKAGES | {module.split(".")[0]}
     seen: dict[str, Path] = {}
     todo = [module]
     while todo:
         name = todo.pop()
-        if name in seen:
+        if name in seen or not numeric(name, skip):
             continue
         path = _module_file(name, hashed)
         if path is None:
@@ -227,8 +250,9 @@ def _closure(module: str) -> frozenset[tuple[str, Path]]:
 
 @functools.cache
 def _file_digest(path: Path) -> str:
-    """The hash of a file's code: its syntax tree without docstrings, so that editing a comment,
-    a docstring or the layout changes no identity, while any change of what runs does."""
+    """The hash of a file's code: its syntax tree without docstrings and messages
+    (:func:`_without_messages`), so that editing a comment, a docstring, a message or the layout
+    changes no identity, while any change of what computes does."""
     text, digest = _source(path)
     return _cached(f"code:{_KEY}:{digest}", lambda: _code_digest(text, path))
 
@@ -241,21 +265,38 @@ def _code_digest(text: str, path: Path) -> str:
                 and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
                 and isinstance(body[0].value.value, str)):
             node.body = body[1:] or [ast.Pass()]
+        _without_messages(node)
     return hashlib.sha256(ast.dump(tree, include_attributes=False).encode()).hexdigest()
 
 
-def source_hash(modules: Iterable[str]) -> str:
+# Calls whose arguments are text for a person, never a number of a run.
+_MESSAGE_CALLS = frozenset({"print", "warn", "warnings.warn"})
+
+
+def _without_messages(node: ast.AST) -> None:
+    """Drop a node's message in place: the arguments of the exception a ``raise`` makes (its
+    type stays), an ``assert``'s message, and the arguments of ``print`` and ``warnings.warn``."""
+    if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call):
+        node.exc.args, node.exc.keywords = [], []
+    elif isinstance(node, ast.Assert):
+        node.msg = None
+    elif isinstance(node, ast.Call) and ast.unparse(node.func) in _MESSAGE_CALLS:
+        node.args, node.keywords = [], []
+
+
+def source_hash(modules: Iterable[str], skip: Iterable[str] = ()) -> str:
     """A hash of the source files of ``modules`` and everything of the suite's or the user's
-    they import (file contents, by module name: moving a checkout changes nothing). Once per
-    process and list of modules, as each file's digest is (a run's id needs it several times)."""
-    return _source_hash(tuple(modules))
+    they import (file contents, by module name: moving a checkout changes nothing), less the
+    modules (and packages) in ``skip``. Once per process and list of modules, as each file's
+    digest is (a run's id needs it several times)."""
+    return _source_hash(tuple(modules), tuple(skip))
 
 
 @functools.cache
-def _source_hash(modules: tuple[str, ...]) -> str:
+def _source_hash(modules: tuple[str, ...], skip: tuple[str, ...] = ()) -> str:
     files: dict[str, str] = {}
     for module in modules:
-        for name, path in _closure(module):
+        for name, path in _closure(module, skip):
             files[name] = _file_digest(path)
     _write_cache()
     return hashlib.sha256(json.dumps(sorted(files.items())).encode()).hexdigest()[:16]

@@ -1,14 +1,15 @@
 """The batched sweep, a Python API on Hydra's public interfaces: compose every job, check them
 all, train the sweep's networks in stacks, certify them, then run the jobs.
 
-A sweep's jobs are composed by Hydra (``ConfigLoader.load_sweep_config``, as Hydra's own joblib
-launcher does) and each job's config is the one it runs and the one its ``.hydra/config.yaml``
-records; all of them are checked (``bench.config.spec.resolve``) before anything runs, so a bad
-value anywhere stops the sweep with one line and exit code 2. Every network the sweep needs and
+A sweep's jobs are composed as Hydra composes them (``ConfigLoader.load_sweep_config``, as
+Hydra's own joblib launcher does, once per group selection: :mod:`bench.sweep.compose`) and
+each job's config is the one it runs and the one its ``.hydra/config.yaml`` records; all of them
+are checked (``bench.config.spec.resolve``) before anything runs, so a bad value anywhere stops
+the sweep with one line and exit code 2. Every network the sweep needs and
 the fit cache lacks is then trained in stacks of one architecture (``methods.base.fit_together``),
 each member with its own data, initialization and minibatch order, and written to the fit
-cache; the jobs then only evaluate, each run by Hydra's ``run_job`` in a worker process
-(:mod:`bench.sweep.pool`). The launcher plugin ``hydra/launcher=batched`` is a thin adapter over
+cache; the jobs then only evaluate, each composed from its overrides and run by Hydra's
+``run_job`` in a worker process (:mod:`bench.sweep.pool`). The launcher plugin ``hydra/launcher=batched`` is a thin adapter over
 :func:`run_batched`.
 """
 
@@ -21,7 +22,7 @@ import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,9 +33,8 @@ from bench.data.datasets import SIMULATED_PARTS, simulated_part
 from bench.pipeline.data import dataset_for, inputs_of
 from bench.pipeline.fitcache import fit_path, save_fit
 from bench.store.results import TABLE_NAME, ok_run_ids
+from bench.sweep.compose import Composer
 from bench.sweep.pool import Workers
-from methods.base import NeuralMethodConfig
-from methods.kalman_base import KalmanConfig
 
 
 def spec_of(job_config: DictConfig) -> RunSpec:
@@ -193,7 +193,7 @@ def _parts(spec: RunSpec) -> list[tuple[str, str]]:
     """The simulated parts a run needs, by data set (the validation trajectory is the
     model-based filters' only)."""
     data = data_key(spec)
-    return [(data, part) for part in SIMULATED_PARTS if part != "val" or isinstance(spec.method, KalmanConfig)]
+    return [(data, part) for part in SIMULATED_PARTS if part != "val" or spec.method.validates_on_trajectory]
 
 
 def simulate_parts(spec: RunSpec, workers: Workers, prepared: dict[tuple[str, str], Any]) -> None:
@@ -215,7 +215,7 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     todo: dict[str, RunSpec] = {}
     for spec in pending(s for s in specs if s.cache):
         simulate_parts(spec, workers, prepared)
-        if not isinstance(spec.method, NeuralMethodConfig) or spec.kkl.mode == "hyper":  # hyper: trains in its job
+        if not spec.method.stacks or spec.kkl.mode == "hyper":  # hyper: trains in its job
             continue
         key = training_id(spec)
         if not fit_path(spec.cache_dir, key).exists():
@@ -286,13 +286,14 @@ class SweepContext:
     """What a worker needs to compose and run a sweep's jobs: Hydra's context and global state
     (handed to the workers as Hydra's joblib launcher hands them, by cloudpickle: Hydra's plugin
     scan defines its classes anew, which plain pickle refuses), the sweep's config and the task,
-    named by module and name."""
+    named by module and name. Each process composes its jobs itself (:meth:`compose`)."""
 
     hydra_context: Any
     master: DictConfig
     task_module: str
     task_name: str
     singleton_state: Any
+    composer: Composer | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def of(cls, hydra_context: Any, master: DictConfig, task_function: Any) -> SweepContext:
@@ -303,6 +304,15 @@ class SweepContext:
             spec = getattr(sys.modules["__main__"], "__spec__", None)
             module = spec.name if spec is not None else module
         return cls(hydra_context, master, module, task_function.__qualname__, Singleton.get_state())
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "composer": None}  # each process composes its own
+
+    def compose(self, overrides: Sequence[str]) -> DictConfig:
+        """A job's config, as ``load_sweep_config`` composes it (:class:`Composer`)."""
+        if self.composer is None:
+            self.composer = Composer(self.hydra_context.config_loader, self.master)
+        return self.composer.compose(overrides)
 
     def packed(self) -> bytes:
         """This context as bytes for the workers (made once per sweep, unpacked once per worker)."""
@@ -336,22 +346,15 @@ def unpacked(ctx: SweepContext | bytes) -> SweepContext:
 
 
 def compose_job(ctx: SweepContext, overrides: Sequence[str], idx: int) -> DictConfig:
-    """One job's config, composed by Hydra, with its id and number set as Hydra's launchers set
-    them."""
+    """One job's config, as Hydra composes it (:meth:`SweepContext.compose`), with its id and
+    number set as Hydra's launchers set them."""
     from omegaconf import open_dict
 
-    cfg = ctx.hydra_context.config_loader.load_sweep_config(ctx.master, list(overrides))
+    cfg = ctx.compose(overrides)
     with open_dict(cfg):
         cfg.hydra.job.id = f"{cfg.hydra.job.name}_{idx}"
         cfg.hydra.job.num = idx
     return cfg
-
-
-def _compose_chunk(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> bytes:
-    """Compose and check some jobs: (index, config, spec or the error's message) of each, packed."""
-    import cloudpickle
-
-    return cloudpickle.dumps(_composed(ctx, jobs))
 
 
 def _composed(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> list[tuple[int, Any, Any]]:
@@ -376,36 +379,38 @@ def _composed(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> l
     return out
 
 
-# Jobs per composition task and per job task.
-COMPOSE_CHUNK = 4
+# Jobs per job task.
 JOBS_PER_TASK = 4
 
 
 def compose_all(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
                 workers: Workers, prepared: dict[tuple[str, str], Any] | None = None,
                 ) -> tuple[list[DictConfig], list[RunSpec]]:
-    """Every job's config and checked spec. Hydra's composition is the slow part of a large
-    sweep, so this process composes chunks of jobs from the start while the workers, whenever
-    one is free, take chunks from the end, and simulate: each checked job's trajectories are
-    submitted as soon as it is known (into ``prepared``, as :func:`simulate_parts` does), ahead of
-    any chunk still to compose. A bad input raises :class:`ConfigError` naming the job (only
+    """Every job's config and checked spec, composed here (once per group selection:
+    :class:`bench.sweep.compose.Composer`) while the workers simulate: each checked job's
+    trajectories are submitted as soon as it is known (into ``prepared``, as
+    :func:`simulate_parts` does). A bad input raises :class:`ConfigError` naming the job (only
     trajectory cache entries exist by then: no row)."""
-    import pickle
     from collections import deque
-    from concurrent.futures import FIRST_COMPLETED, wait
 
     jobs = [(initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
-    chunks = [jobs[a:a + COMPOSE_CHUNK] for a in range(0, len(jobs), COMPOSE_CHUNK)]
     parallel = workers.n_jobs > 1
-    packed = ctx.packed() if parallel and len(chunks) > 1 and not getattr(workers, "composes_locally", False) else b""
     prepared = {} if prepared is None else prepared
     results: list[tuple[int, Any, Any]] = []
     sims: deque[tuple[RunSpec, str, tuple[str, str]]] = deque()
     done_ids: dict[Path, dict[str, float]] = {}
-    front, back = 0, len(chunks) - 1
-    running: dict[Any, str] = {}  # future -> "sim" or "compose"
+    running: set[Any] = set()
 
-    def found(part: list[tuple[int, Any, Any]]) -> None:
+    def fill() -> None:
+        for f in [f for f in running if f.done()]:
+            running.discard(f)
+        while sims and len(running) < workers.n_jobs:
+            spec, part, key = sims.popleft()
+            prepared[key] = f = workers.submit(simulate_part, spec, part)
+            running.add(f)
+
+    for a in range(0, len(jobs), JOBS_PER_TASK):
+        part = _composed(ctx, jobs[a:a + JOBS_PER_TASK])
         results.extend(part)
         for _idx, _cfg, spec in part:
             if isinstance(spec, str) or not spec.cache or not parallel or not _is_pending(spec, done_ids):
@@ -414,42 +419,14 @@ def compose_all(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
                 if key not in prepared:
                     prepared[key] = None  # (queued)
                     sims.append((spec, key[1], key))
-
-    def fill() -> None:
-        nonlocal back
-        while len(running) < workers.n_jobs:
-            if sims:
-                spec, part, key = sims.popleft()
-                prepared[key] = f = workers.submit(simulate_part, spec, part)
-                running[f] = "sim"
-            elif packed and back > front:
-                f = workers.submit(_compose_chunk, packed, chunks[back])
-                running[f] = "compose"
-                back -= 1
-            else:
-                return
-
-    while front <= back or running or sims:
         if parallel and workers.ready():
             fill()
-        if front <= back:
-            found(_composed(ctx, chunks[front]))
-            front += 1
-        elif sims and not workers.ready():  # the workers are still starting: simulate here
-            spec, part, key = sims.popleft()
-            simulate_part(spec, part)
-            prepared[key] = _done()
-        elif running:
-            wait(list(running), return_when=FIRST_COMPLETED)
-        elif sims:
-            fill()
-        for f in [f for f in running if f.done()]:
-            if running.pop(f) == "compose":
-                found(pickle.loads(f.result()))
-    results.sort(key=lambda r: r[0])
     for idx, _cfg, spec in results:
         if isinstance(spec, str):
             raise ConfigError(f"{spec} ({job_label(idx, job_overrides, initial_job_idx)})")
+    while sims:  # the rest, queued for the workers (they simulate while the networks are planned)
+        spec, part, key = sims.popleft()
+        prepared[key] = workers.submit(simulate_part, spec, part)
     return [r[1] for r in results], [r[2] for r in results]
 
 
@@ -461,15 +438,6 @@ def job_label(idx: int, job_overrides: Sequence[Sequence[str]], initial_job_idx:
             counts[o.split("=", 1)[0]].add(o)
     own = [o for o in job_overrides[idx - initial_job_idx] if len(counts[o.split("=", 1)[0]]) > 1]
     return f"job {idx}: {' '.join(own)}" if own else f"job {idx}"
-
-
-def _done() -> Any:
-    """A future that is done (a simulation this process ran itself)."""
-    from concurrent.futures import Future
-
-    f: Future = Future()
-    f.set_result(None)
-    return f
 
 
 def _is_pending(spec: RunSpec, done: dict[Path, dict[str, float]]) -> bool:
@@ -486,13 +454,11 @@ class JobFailed(RuntimeError):
     """A job's exception, carried back from a worker process with its own type and message."""
 
 
-def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, DictConfig, RunSpec]] | bytes,
-              ) -> list[tuple[int, bool, Any]]:
-    """Run some jobs as Hydra's launchers run a job (``hydra.core.utils.run_job``), the
+def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> list[tuple[int, bool, Any]]:
+    """Run some jobs, given by their overrides: each composed here (as the launcher composed it
+    to check it) and run as Hydra's launchers run a job (``hydra.core.utils.run_job``), the
     model-based filters among them estimated first in one lockstep; (index, completed, the
     task's return value or the job's exception) for each."""
-    import pickle
-
     from hydra.core.utils import run_job
 
     from bench.pipeline.execute import estimate_ahead
@@ -501,13 +467,14 @@ def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, DictConfig, RunSp
 
     ctx = unpacked(ctx)
     task = ctx.enter()
-    if isinstance(jobs, bytes):
-        jobs = pickle.loads(jobs)
-    todo = list(pending(s for _, _, s in jobs if isinstance(s.method, KalmanConfig)))
+    with stage("compose"):
+        composed = [(idx, compose_job(ctx, overrides, idx)) for idx, overrides in jobs]
+        specs = [spec_of(cfg) for _, cfg in composed]
+    todo = list(pending(s for s in specs if s.method.lockstep))
     if len(todo) > 1:
         estimate_ahead(todo)
     out = []
-    for idx, cfg, _spec in jobs:
+    for idx, cfg in composed:
         with stage("hydra"):  # run_job sets the job's HydraConfig itself, as under Hydra's basic launcher
             ret = run_job(hydra_context=ctx.hydra_context, task_function=task, config=cfg,
                           job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
@@ -526,7 +493,7 @@ def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[list[int]]:
     lockstep: dict[tuple, list[int]] = {}
     others: list[int] = []
     for i, spec in enumerate(specs):
-        if isinstance(spec.method, KalmanConfig):
+        if spec.method.lockstep:
             lockstep.setdefault((type(spec.method), spec.system.name), []).append(i)
         else:
             others.append(i)
@@ -557,13 +524,9 @@ def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
             configs, specs = compose_all(ctx, job_overrides, initial_job_idx, workers, prepared)
         prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
         tasks = job_tasks(specs, workers.n_jobs)
-        import cloudpickle
-
         packed = ctx.packed() if workers.n_jobs > 1 else ctx
-        pack = cloudpickle.dumps if workers.n_jobs > 1 else (lambda jobs: jobs)
         bar = tqdm(total=len(specs), desc="jobs", unit="run", disable=None, leave=False, mininterval=0.5)
-        futures = [workers.submit(_run_jobs, packed, pack([(initial_job_idx + i, configs[i], specs[i])
-                                                           for i in task]))
+        futures = [workers.submit(_run_jobs, packed, [(initial_job_idx + i, list(job_overrides[i])) for i in task])
                    for task in tasks]
         results = []
         for f in as_completed(futures):

@@ -1,0 +1,31 @@
+"""The shipped studies: each one's command, its results folder and the experiments its sweeps
+run (the default run's and the parts run apart), for the command that regenerates every
+shipped result (:mod:`bench.studies.all`) and for the tests that compose every job."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str  # the study's module under bench.studies, and its command ``python -m bench.NAME``
+    folder: str  # its folder under results/
+    experiments: list[str]  # the default run's sweeps
+    parts: dict[str, list[str]] = field(default_factory=dict)  # --only PART: its sweeps, run apart
+
+    def all_experiments(self) -> list[str]:
+        return [*self.experiments, *(e for part in self.parts.values() for e in part)]
+
+
+def studies() -> list[Study]:
+    """Every shipped study, in the order the regenerating command runs them."""
+    from bench.studies import designs, inputs, paper, pendulum, qube
+
+    return [
+        Study("paper", "paper", list(paper.EXPERIMENTS), {e: [e] for e in paper.EXTRA_EXPERIMENTS}),
+        Study("qube", "qube", list(qube.EXPERIMENTS)),
+        Study("pendulum", "double_pendulum", list(pendulum.EXPERIMENTS)),
+        Study("designs", "designs", list(designs.EXPERIMENTS)),
+        Study("inputs", "inputs", list(inputs.EXPERIMENTS), {k: v[0] for k, v in inputs.APART.items()}),
+    ]
