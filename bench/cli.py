@@ -27,6 +27,7 @@ COMMANDS = {
     "checks": ("bench.checks", "check systems' Jacobians and batched f (yours too)"),
     "configdoc": ("bench.configdoc", "write the configuration reference"),
     "tune-kalman": ("bench.studies.tune_kalman", "tune the Kalman filters' process noise"),
+    "regenerate": ("bench.studies.all", "regenerate every shipped result and compare it with results/"),
 }
 
 
