@@ -18,7 +18,9 @@ alternately.
 10. batching the simulation and the networks' estimates, measured against the suite's way;
 11. a run's source hash without and with the digest cache;
 12. Hydra's own cost per job (compose and ``run_job``, a task that does nothing) on a config of one
-    key and on the suite's, and what it alone takes of each study's jobs on two processes.
+    key and on the suite's under Hydra's basic sweeper; the batched launcher's full composition
+    against its composition once per group selection; what Hydra alone takes of each study's jobs
+    on two processes.
 """
 
 from __future__ import annotations
@@ -537,12 +539,6 @@ sys.argv = ["noop", "-m", "hydra/sweeper=basic", "hydra/launcher=basic", f"{key}
 task()
 """
 
-# Each study's module (its EXPERIMENTS: the jobs of its default run) and its results folder.
-STUDIES = {"paper": ("bench.studies.paper", "paper"), "qube": ("bench.studies.qube", "qube"),
-           "pendulum": ("bench.studies.pendulum", "double_pendulum"), "designs": ("bench.studies.designs", "designs"),
-           "inputs": ("bench.studies.inputs", "inputs")}
-
-
 def _noop_sweep_seconds(config_dir: str, n: int, suite: bool) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -554,16 +550,20 @@ def _noop_sweep_seconds(config_dir: str, n: int, suite: bool) -> float:
 
 
 def bench_hydra(n_small: int = 10, n_large: int = 110, rounds: int = 2) -> None:
-    """Hydra's cost per job: a sweep of a no-op task by Hydra's basic sweeper and launcher, at two
-    sizes (the difference over the extra jobs: the process start cancels), on a config of one key
-    (with the suite's logging off) and on the suite's ``conf/``, alternated; then each study's
-    jobs times the suite's cost per job over 2 processes, against the study's shipped sweep time
-    (``results/*/timings.csv``): the part of a study's time that Hydra's compose and run_job alone
-    would take, however fast everything else were."""
-    import importlib
+    """Hydra's cost per job. First a sweep of a no-op task by Hydra's basic sweeper and launcher,
+    at two sizes (the difference over the extra jobs: the process start cancels), on a config of
+    one key and on the suite's ``conf/``, alternated: that path composes each job twice (the
+    basic sweeper's ``validate_batch_is_legal``, then the launcher) and runs it. Then, in this
+    process, the batched launcher's path on a slice of the paper's jobs: one full composition a
+    job (``load_sweep_config``) against the suite's, once per group selection
+    (:class:`bench.sweep.compose.Composer`; a job composed in the launcher and again in its
+    worker), each with Hydra's ``run_job`` of a no-op task; then each study's jobs times the
+    suite's cost per job over 2 processes, against the study's sweep time
+    (``results/*/timings.csv``)."""
     import statistics
 
     from bench.config.registry import CONF_DIR
+    from bench.studies.registry import studies
     from bench.studies.study import experiment_jobs, read_timings
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -575,18 +575,81 @@ def bench_hydra(n_small: int = 10, n_large: int = 110, rounds: int = 2) -> None:
                 small = _noop_sweep_seconds(config_dir, n_small, suite)
                 large = _noop_sweep_seconds(config_dir, n_large, suite)
                 per_job[name].append((large - small) / (n_large - n_small))
-    one, ours = statistics.median(per_job["one key"]), statistics.median(per_job["suite"])
-    record("hydra", "a job of a one-key config (Hydra's basic launcher, a no-op task)", one, None,
-           f"compose + run_job per job, from sweeps of {n_small} and {n_large} jobs; median of {rounds}")
-    record("hydra", "a job of the suite's config (the same)", ours, ours / one,
+    one, basic = statistics.median(per_job["one key"]), statistics.median(per_job["suite"])
+    record("hydra", "a job of a one-key config (Hydra's basic sweeper and launcher, a no-op task)", one, None,
+           f"two compositions + run_job per job, from sweeps of {n_small} and {n_large} jobs; median of {rounds}")
+    record("hydra", "a job of the suite's config (the same)", basic, basic / one,
            "ratio = the suite's / the one-key config's")
-    for study, (module, folder) in STUDIES.items():
-        n = sum(len(experiment_jobs(e, [])) for e in importlib.import_module(module).EXPERIMENTS)
-        sweep = read_timings(ROOT / "results" / folder).get("sweep")
-        floor = n * ours / 2
-        record("hydra", f"Hydra's part of bench.{study}: {n} jobs x the suite's cost per job / 2 processes", floor,
-               floor / sweep if sweep else None,
-               f"ratio = this / the study's sweep ({sweep:.0f} s, results/{folder}/timings.csv)" if sweep else "")
+    full, cached, run = _launcher_costs()
+    before, after = full + run, 2 * cached + run
+    record("hydra", "compose a job in full (load_sweep_config), the paper's jobs", full, None,
+           "the batched launcher's composition before it composed once per group selection")
+    record("hydra", "compose a job from its group selection's config (Composer)", cached, cached / full,
+           "ratio = this / the full composition; the group selections' own compositions included")
+    record("hydra", "run_job of a job (its .hydra/ files, a no-op task)", run, None, "the same on both paths")
+    record("hydra", "a batched job, one full composition + run_job (before)", before, None, "")
+    record("hydra", "a batched job, two cached compositions + run_job (now)", after, after / before,
+           "ratio = now / before (the launcher and the worker each compose)")
+    for study in studies():
+        n = sum(len(experiment_jobs(e, [])) for e in study.experiments)
+        sweep = read_timings(ROOT / "results" / study.folder).get("sweep")
+        floor = n * after / 2
+        record("hydra", f"Hydra's part of bench.{study.name}: {n} jobs x the batched cost per job / 2 processes",
+               floor, floor / sweep if sweep else None,
+               f"ratio = this / the study's sweep ({sweep:.0f} s, results/{study.folder}/timings.csv)" if sweep else "")
+
+
+def _launcher_costs(every: int = 10, runs: int = 40) -> tuple[float, float, float]:
+    """Seconds per job of the paper's jobs (every ``every``-th for the full composition): a full
+    composition, a cached one (the bases' compositions spread over all jobs), and ``run_job`` of
+    a no-op task (on ``runs`` jobs)."""
+    import warnings
+
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.utils import run_job, setup_globals
+    from hydra.types import HydraContext, RunMode
+    from omegaconf import open_dict
+
+    import bench.config.schema  # noqa: F401 - the suite's structured-config schema
+    from bench.config.registry import CONF_DIR
+    from bench.studies.registry import studies
+    from bench.studies.study import experiment_jobs
+    from bench.sweep.batched import expand
+    from bench.sweep.compose import Composer
+
+    class NoCallbacks:
+        def on_job_start(self, **_: object) -> None: ...
+        def on_job_end(self, **_: object) -> None: ...
+
+    paper = studies()[0]
+    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        listed = [j for e in paper.experiments for j in experiment_jobs(e, [])]
+        jobs = [job for one in listed for job in expand([*one, f"results_dir={tmp}"])]
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="run"):
+            loader = GlobalHydra.instance().config_loader()
+            master = loader.load_configuration("config", ["hydra/launcher=batched", f"hydra.sweep.dir={tmp}/sweep",
+                                                          f"results_dir={tmp}"], run_mode=RunMode.MULTIRUN)
+            t0 = time.perf_counter()
+            for job in jobs[::every]:
+                loader.load_sweep_config(master, job)
+            full = (time.perf_counter() - t0) / len(jobs[::every])
+            composer = Composer(loader, master)
+            t0 = time.perf_counter()
+            configs = [composer.compose(job) for job in jobs]
+            cached = (time.perf_counter() - t0) / len(jobs)
+            setup_globals()
+            context = HydraContext(config_loader=loader, callbacks=NoCallbacks())  # type: ignore[arg-type]
+            for i, cfg in enumerate(configs[:runs]):
+                with open_dict(cfg):
+                    cfg.hydra.job.id, cfg.hydra.job.num = f"run_{i}", i
+            t0 = time.perf_counter()
+            for cfg in configs[:runs]:
+                run_job(hydra_context=context, task_function=lambda _cfg: None, config=cfg,
+                        job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+            run = (time.perf_counter() - t0) / runs
+    return full, cached, run
 
 
 def _exact_times(table: Path):  # noqa: ANN202 - a pandas Series or None

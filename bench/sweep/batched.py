@@ -454,11 +454,12 @@ class JobFailed(RuntimeError):
     """A job's exception, carried back from a worker process with its own type and message."""
 
 
-def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> list[tuple[int, bool, Any]]:
+def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]], lockstep: bool = False,
+              ) -> list[tuple[int, bool, Any]]:
     """Run some jobs, given by their overrides: each composed here (as the launcher composed it
-    to check it) and run as Hydra's launchers run a job (``hydra.core.utils.run_job``), the
-    model-based filters among them estimated first in one lockstep; (index, completed, the
-    task's return value or the job's exception) for each."""
+    to check it) and run as Hydra's launchers run a job (``hydra.core.utils.run_job``); with
+    ``lockstep`` (the model-based filters' tasks) their estimates are first computed in one
+    lockstep. (index, completed, the task's return value or the job's exception) for each."""
     from hydra.core.utils import run_job
 
     from bench.pipeline.execute import estimate_ahead
@@ -469,10 +470,10 @@ def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> l
     task = ctx.enter()
     with stage("compose"):
         composed = [(idx, compose_job(ctx, overrides, idx)) for idx, overrides in jobs]
-        specs = [spec_of(cfg) for _, cfg in composed]
-    todo = list(pending(s for s in specs if s.method.lockstep))
-    if len(todo) > 1:
-        estimate_ahead(todo)
+    if lockstep:  # (the other jobs' configs are resolved once, by the task)
+        todo = list(pending(s for s in (spec_of(cfg) for _, cfg in composed) if s.method.lockstep))
+        if len(todo) > 1:
+            estimate_ahead(todo)
     out = []
     for idx, cfg in composed:
         with stage("hydra"):  # run_job sets the job's HydraConfig itself, as under Hydra's basic launcher
@@ -486,10 +487,11 @@ def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]]) -> l
     return out
 
 
-def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[list[int]]:
-    """The job phase's tasks (lists of job positions): the model-based filters' jobs of one method
-    and system in ``n_jobs`` shares (each share estimated in one lockstep), longest first; every
-    other job in tasks of :data:`JOBS_PER_TASK`."""
+def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[tuple[list[int], bool]]:
+    """The job phase's tasks (lists of job positions, and whether they estimate in lockstep):
+    the model-based filters' jobs of one method and system in ``n_jobs`` shares (each share
+    estimated in one lockstep), longest first; every other job in tasks of
+    :data:`JOBS_PER_TASK`."""
     lockstep: dict[tuple, list[int]] = {}
     others: list[int] = []
     for i, spec in enumerate(specs):
@@ -502,7 +504,8 @@ def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[list[int]]:
         size = max(-(-len(idx) // n_jobs), 1)
         tasks += [idx[a:a + size] for a in range(0, len(idx), size)]
     tasks.sort(key=len, reverse=True)
-    return tasks + [others[a:a + JOBS_PER_TASK] for a in range(0, len(others), JOBS_PER_TASK)]
+    return [(task, True) for task in tasks] + [(others[a:a + JOBS_PER_TASK], False)
+                                               for a in range(0, len(others), JOBS_PER_TASK)]
 
 
 def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0,
@@ -526,8 +529,8 @@ def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
         tasks = job_tasks(specs, workers.n_jobs)
         packed = ctx.packed() if workers.n_jobs > 1 else ctx
         bar = tqdm(total=len(specs), desc="jobs", unit="run", disable=None, leave=False, mininterval=0.5)
-        futures = [workers.submit(_run_jobs, packed, [(initial_job_idx + i, list(job_overrides[i])) for i in task])
-                   for task in tasks]
+        futures = [workers.submit(_run_jobs, packed, [(initial_job_idx + i, list(job_overrides[i])) for i in task],
+                                  lockstep) for task, lockstep in tasks]
         results = []
         for f in as_completed(futures):
             part = f.result()

@@ -8,9 +8,10 @@ override cannot change it (the defaults list interpolates group choices only). S
 config is its group selection's config, composed once by ``load_sweep_config``, with the
 job's value overrides applied as Hydra applies them (``OmegaConf.update``, in struct mode;
 ``+``, ``++`` and ``~`` as Hydra treats them) and the per-job Hydra fields set as Hydra sets
-them (``hydra.overrides.task``, ``hydra.job.override_dirname``, ``hydra.runtime.choices``, the
-resolver cache). A key is a group choice exactly when Hydra's ``get_group_options`` knows it
-and its value is not a dict, as Hydra's defaults list decides. Anything else (a package
+them (``hydra.overrides.task``, ``hydra.job.override_dirname``, the resolver cache;
+``hydra.runtime.choices`` stay the group selection's, as no value override here touches
+``hydra.*``). A key is a group choice exactly when Hydra's ``get_group_options`` knows it and
+its value is not a dict, as Hydra's defaults list decides. Anything else (a package
 override, a ``hydra.*`` key, an override that fails) is composed in full by Hydra, so its
 errors are Hydra's own. Equal configs, the whole tree with its flags and types, are tested
 job by job against ``load_sweep_config`` for every study.
@@ -18,11 +19,12 @@ job by job against ``load_sweep_config`` for every study.
 
 from __future__ import annotations
 
-import copy
+import pickle
 import re
 from collections.abc import Sequence
 from typing import Any
 
+import cloudpickle
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 
@@ -34,15 +36,16 @@ class Composer:
 
         self.loader, self.master = config_loader, master
         self.parser = OverridesParser.create()
-        self.bases: dict[tuple[str, ...], DictConfig] = {}
+        self.bases: dict[tuple[str, ...], bytes] = {}  # a group selection -> its config, pickled
         self._is_group: dict[str, bool] = {}
+        self._parsed: dict[str, Any] = {}  # an override's text -> Hydra's parse of it (a sweep repeats them)
         self.full = 0  # jobs composed in full (the fallback), for the benchmark
 
     def compose(self, overrides: Sequence[str]) -> DictConfig:
         """One job's config, as ``load_sweep_config(master, overrides)`` returns it."""
         overrides = list(overrides)
         try:
-            parsed = self.parser.parse_overrides(overrides)
+            parsed = self._parse(overrides)
             split = self._split(parsed)
         except Exception:  # noqa: BLE001 - Hydra says what is wrong with it
             split = None
@@ -53,6 +56,12 @@ class Composer:
                 pass
         self.full += 1
         return self.loader.load_sweep_config(self.master, overrides)
+
+    def _parse(self, overrides: list[str]) -> list[Any]:
+        for o in overrides:
+            if o not in self._parsed:
+                self._parsed[o] = self.parser.parse_overrides([o])[0]
+        return [self._parsed[o] for o in overrides]
 
     def _split(self, parsed: list[Any]) -> tuple[tuple[str, ...], list[Any]] | None:
         """The job's group overrides (the base's key) and its value overrides, or None for a job
@@ -75,16 +84,14 @@ class Composer:
         return self._is_group[key]
 
     def _from_base(self, parsed: list[Any], groups: tuple[str, ...], values: list[Any]) -> DictConfig:
-        if groups not in self.bases:
-            self.bases[groups] = self.loader.load_sweep_config(self.master, list(groups))
-        base = self.bases[groups]
-        cfg = copy.deepcopy(base)
+        if groups not in self.bases:  # kept pickled: a copy by unpickling costs half a deepcopy
+            self.bases[groups] = cloudpickle.dumps(self.loader.load_sweep_config(self.master, list(groups)))
+        cfg = pickle.loads(self.bases[groups])
         for o in values:
             apply_override(cfg, o)
         app = [o.input_line for o in parsed]
-        with open_dict(cfg.hydra):
+        with open_dict(cfg.hydra):  # (hydra.runtime.choices: the base's; no value override here touches hydra.*)
             cfg.hydra.overrides.task = app
-            cfg.hydra.runtime.choices = copy.deepcopy(base.hydra.runtime.choices)
             dirname = cfg.hydra.job.config.override_dirname
             cfg.hydra.job.override_dirname = override_dirname(parsed, list(dirname.exclude_keys),
                                                               dirname.item_sep, dirname.kv_sep)
