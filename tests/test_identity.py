@@ -4,7 +4,8 @@ id or certificate key; edits of a system's f, the KKL filter, the data pipeline,
 forward or training, the certificate or the metrics move them.
 
 Each case edits a copy of the suite's packages and computes the ids of a wm, an mlp and an ekf
-run (the default Lorenz config) in a fresh interpreter that imports the copy.
+run (the default Lorenz config), and of an mlp run with a learned input gain, in a fresh
+interpreter that imports the copy.
 """
 
 from __future__ import annotations
@@ -32,11 +33,13 @@ from bench.config.identity import run_id, training_id
 from bench.store.identity import CERTIFICATE_MODULES, source_hash
 import bench
 out = {"where": bench.__file__, "certificate": source_hash(CERTIFICATE_MODULES)}
+RUNS = {"wm": ["method=wm"], "mlp": ["method=mlp"], "ekf": ["method=ekf"],
+        "affine": ["method=mlp", "system=vanderpol", "input=multisine", "kkl.input_mode=affine"]}
 with initialize_config_module("conf", version_base=None):
-    for m in ("wm", "mlp", "ekf"):
-        spec = resolve(compose("config", overrides=[f"method={m}"]))
-        out[m] = run_id(spec)
-        out[m + "_training"] = training_id(spec) if spec.trains else None
+    for name, overrides in RUNS.items():
+        spec = resolve(compose("config", overrides=overrides))
+        out[name] = run_id(spec)
+        out[name + "_training"] = training_id(spec) if spec.trains else None
 print(json.dumps(out))
 """
 
@@ -91,18 +94,20 @@ TEXT_EDITS = [
     ("bench/config/reference.py", r"\ndef page\(", "\ndef _edited() -> None:\n    pass\n\n\ndef page("),
 ]
 
-# Edits of numeric code -> the runs whose ids must move (all three unless named).
-ALL = ("wm", "mlp", "ekf")
+# Edits of numeric code -> the runs whose ids must move.
+ALL = ("wm", "mlp", "ekf", "affine")
 NUMERIC_EDITS = {
-    "systems/lorenz.py": ALL,  # the system's f
+    "systems/lorenz.py": ("wm", "mlp", "ekf"),  # the system's f
+    "systems/vanderpol.py": ("affine",),
     "bench/data/kkl.py": ALL,  # the KKL filter
     "bench/data/datasets.py": ALL,  # the data pipeline
     "bench/data/simulate.py": ALL,
+    "bench/data/input_gain.py": ("affine",),  # the input gain Psi
     "methods/lbdn.py": ("wm",),  # wm's forward
-    "methods/mlp_stack.py": ("mlp",),
+    "methods/mlp_stack.py": ("mlp", "affine"),
     "methods/ekf.py": ("ekf",),
-    "bench/training/train.py": ("wm", "mlp"),  # the training
-    "bench/certificates/lipsdp.py": ("wm", "mlp", "certificate"),  # the certificate
+    "bench/training/train.py": ("wm", "mlp", "affine"),  # the training
+    "bench/certificates/lipsdp.py": ("wm", "mlp", "affine", "certificate"),  # the certificate
     "bench/pipeline/metrics.py": ALL,  # the metrics
 }
 
@@ -143,9 +148,9 @@ def _check_numeric(path: str, tmp_path: Path, baseline: tuple[dict, Path]) -> No
     for run in ALL:
         if run in moved:
             assert new[run] != ids[run], f"{path}: the {run} run's id did not move"
-            if ids[run + "_training"] is not None and path != "bench/certificates/lipsdp.py" \
-                    and "metrics" not in path:
+            if ids[run + "_training"] is not None and path not in ("bench/certificates/lipsdp.py",
+                                                                    "bench/pipeline/metrics.py"):
                 assert new[run + "_training"] != ids[run + "_training"], f"{path}: {run}'s training id"
-        elif run != "ekf" or path != "bench/training/train.py":  # (methods.base, the ekf's base, imports it)
+        else:
             assert new[run] == ids[run], f"{path}: the {run} run's id moved"
     assert (new["certificate"] != ids["certificate"]) == ("certificate" in moved)

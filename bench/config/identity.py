@@ -29,13 +29,20 @@ def config_identity(spec: RunSpec) -> dict[str, Any]:
     return ident
 
 
-# What a run of a method that trains no network never executes: the certificates.
-CERTIFICATES = ("bench.certificates",)
+# Stages that some runs never execute: a method that trains no network (the model-based filters)
+# neither trains nor certifies; only kkl.input_mode=affine learns an input gain.
+NOT_TRAINED = ("bench.training", "bench.certificates")
+NOT_AFFINE = ("bench.data.input_gain",)
+
+
+def unexecuted(spec: RunSpec) -> tuple[str, ...]:
+    """The stages (modules and packages) a run never executes: left out of its identity."""
+    return (*(() if spec.trains else NOT_TRAINED), *(() if spec.kkl.mode == "affine" else NOT_AFFINE))
 
 
 def _sources(spec: RunSpec, stages: tuple[str, ...]) -> str:
     return source_hash([*class_modules(type(spec.system)), *class_modules(type(spec.method)),
-                        *spec.observer_modules(), *stages], skip=() if spec.trains else CERTIFICATES)
+                        *spec.observer_modules(), *stages], skip=unexecuted(spec))
 
 
 def run_source(spec: RunSpec) -> str:
