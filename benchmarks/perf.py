@@ -1,7 +1,7 @@
 """``python benchmarks/perf.py``: side-by-side timings in one process, printed as ratios and
 written to ``results/perf.csv`` (machines are shared and noisy: read the ratios, not the seconds).
-With ``--reference DIR`` (a checkout of another version) the 35-run sweep of both is timed
-alternately.
+With ``--reference DIR`` (a checkout of another version) the 35-run sweep of both, and a fixed
+slice of the paper, designs and inputs studies (:data:`STUDY_SLICES`), are timed alternately.
 
 1. Training a 35-network sweep (7 gammas x 5 seeds): one stack versus one network at a time
    (this suite's loop with K = 1), and versus a per-network model in the style of the authors'
@@ -727,6 +727,50 @@ def bench_reference(reference: Path, rounds: int = 5) -> None:
            f"median of {rounds} ({shown(times['this'])} s); ratio = this / the reference")
 
 
+# Fixed slices of the studies, timed alternately against a reference checkout: the command, its
+# arguments, and what the slice is.
+STUDY_SLICES = {
+    "paper": (["--only", *PAPER_CONTENT], f"--only {' '.join(PAPER_CONTENT)} (Adam only)"),
+    "designs": (["seed=0"], "seed=0: one seed of its 5"),
+    "inputs": (["system=vanderpol", "seed=0"], "system=vanderpol seed=0: one system and seed of its 5 x 5"),
+}
+
+
+def _study_seconds(study: str, args: list[str], code: Path) -> float:
+    """One study slice from empty folders, with the suite of ``code`` first on the path (its
+    subprocesses too): the command's wall seconds (NaN if it failed)."""
+    import os
+
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "PYTHONPATH": str(code)}
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", f"bench.studies.{study}", "--results-dir", f"{tmp}/res",
+                              "--work-dir", f"{tmp}/work", *args], cwd=tmp, env=env, capture_output=True, text=True)
+        seconds = time.perf_counter() - t0
+    if out.returncode not in (0, 1):
+        print(f"{study} ({code}): exit {out.returncode}: {out.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+        return math.nan
+    return seconds
+
+
+def bench_reference_studies(reference: Path, rounds: int = 2, only: tuple[str, ...] = tuple(STUDY_SLICES)) -> None:
+    """Each study's slice (:data:`STUDY_SLICES`) by this code and by the checkout ``reference``,
+    alternated ``rounds`` times from empty folders: the median wall times and the ratio."""
+    import statistics
+
+    for study in only:
+        args, what = STUDY_SLICES[study]
+        times: dict[str, list[float]] = {"this": [], "reference": []}
+        for _ in range(rounds):
+            for name, code in (("reference", reference), ("this", ROOT)):
+                times[name].append(_study_seconds(study, args, code))
+        this, ref = statistics.median(times["this"]), statistics.median(times["reference"])
+        record("reference", f"bench.{study} {what}, the reference {reference.name}", ref, None,
+               f"median of {rounds}")
+        record("reference", f"bench.{study} {what}, this code", this, this / ref,
+               f"median of {rounds}, alternated; ratio = this / the reference")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python benchmarks/perf.py", description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
@@ -735,9 +779,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout of another version (git worktree add DIR COMMIT): its 35-run "
                              "sweep timed alternately with this code's")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity", "hydra"],
-                        help="run one benchmark only (no CSV)")
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity", "hydra",
+                                           "reference"],
+                        help="run one benchmark only (no CSV; reference: the sweep and the study slices "
+                             "against --reference)")
     args = parser.parse_args(argv)
+    if args.only == "reference":
+        if args.reference is None:
+            parser.error("--only reference needs --reference DIR")
+        bench_reference(args.reference)
+        bench_reference_studies(args.reference)
+        return 0
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
          "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra}[args.only]()
@@ -745,6 +797,7 @@ def main(argv: list[str] | None = None) -> int:
     bench_sweep()
     if args.reference is not None:
         bench_reference(args.reference)
+        bench_reference_studies(args.reference)
     bench_paper()
     bench_table()
     bench_training(args.epochs)
