@@ -21,11 +21,29 @@ def on_files(files: Files, config) -> Files:  # noqa: ANN001 - MkDocs' config ob
 PERF_MARKER = "<!-- perf-table -->"
 # The command of each benchmark group (``python benchmarks/perf.py --only GROUP``, or the whole run).
 PERF_COMMANDS = {"sweep": "--only sweep", "table": "--only table", "paper": "--only paper",
-                 "batching": "--only batching", "identity": "--only identity", "reference": "--reference DIR"}
+                 "batching": "--only batching", "identity": "--only identity", "hydra": "--only hydra",
+                 "reference": "--only reference --reference DIR"}
+
+
+STUDY_MARKER = "<!-- study-times -->"
+
+
+def study_times() -> str:
+    """Each shipped study's ``timings.csv`` as one table (seconds per sweep, part and total)."""
+    import csv
+
+    lines = ["| study | part | seconds |", "|---|---|---|"]
+    for path in sorted((ROOT / "results").glob("*/timings.csv")):
+        for r in csv.DictReader(path.open()):
+            lines.append(f"| {path.parent.name} | {r['sweep']} | {float(r['seconds']):.0f} |")
+    return "\n".join(lines) if len(lines) > 2 else "(no results/*/timings.csv yet)"
 
 
 def on_page_markdown(markdown: str, page, config, files) -> str:  # noqa: ANN001 - MkDocs' objects
-    """The performance page's table: ``results/perf.csv`` as written by ``benchmarks/perf.py``."""
+    """The performance page's tables: ``results/perf.csv`` as written by ``benchmarks/perf.py``,
+    and the studies' ``timings.csv``."""
+    if STUDY_MARKER in markdown:
+        markdown = markdown.replace(STUDY_MARKER, study_times())
     if PERF_MARKER not in markdown:
         return markdown
     import csv
