@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.browse import main
+from bench.commands.browse import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.designs import main
+from bench.commands.designs import main
 
 if __name__ == "__main__":
     sys.exit(main())

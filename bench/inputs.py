@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.inputs import main
+from bench.commands.inputs import main
 
 if __name__ == "__main__":
     sys.exit(main())

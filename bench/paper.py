@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.paper import main
+from bench.commands.paper import main
 
 if __name__ == "__main__":
     sys.exit(main())

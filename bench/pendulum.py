@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.pendulum import main
+from bench.commands.pendulum import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -3,7 +3,7 @@
 
 import sys
 
-from bench.studies.table_plot import main
+from bench.commands.plot import main
 
 if __name__ == "__main__":
     sys.exit(main())

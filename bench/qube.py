@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.qube import main
+from bench.commands.qube import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -2,7 +2,7 @@
 
 import sys
 
-from bench.studies.tune_kalman import main
+from bench.commands.tune_kalman import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -333,7 +333,7 @@ def bench_sweep(author_epochs: int = 300) -> None:
         stages = read(str(profile)) if profile.exists() else {}
         exact = _exact_times(Path(tmp) / "res" / "runs.csv")
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import bench.run, bench.pipeline.execute, bench.sweep.batched, methods.wm"],
+        subprocess.run([sys.executable, "-c", "import bench.commands.run, bench.pipeline.execute, bench.sweep.batched, methods.wm"],
                        cwd=ROOT, check=True)
         start = time.perf_counter() - t0
     status = "ok" if out.returncode == 0 else f"exit {out.returncode}"
@@ -347,9 +347,9 @@ def bench_sweep(author_epochs: int = 300) -> None:
     # on 2 of them at the paper's epochs and extrapolated), on the paper's data of seed 0.
     from hydra import compose, initialize_config_dir
 
+    from bench.commands.run import CONF_DIR
     from bench.config.spec import resolve
     from bench.pipeline.data import dataset_for
-    from bench.run import CONF_DIR
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"), tempfile.TemporaryDirectory() as tmp:
         spec = resolve(compose(config_name="config", overrides=[f"results_dir={tmp}"]))
@@ -366,7 +366,7 @@ def bench_sweep(author_epochs: int = 300) -> None:
     record("sweep", "the same, lipschitz.exact=false", wall_plain, author / wall_plain,
            f"{'ok' if plain.returncode == 0 else f'exit {plain.returncode}'}; the certificates of the "
            "sweep without the exact constant")
-    record("sweep", "process start (imports)", start, None, "one python -c 'import bench.run, ...'")
+    record("sweep", "process start (imports)", start, None, "one python -c 'import bench.commands.run, ...'")
     if exact is not None:
         record("lip_exact", "2x8 networks of the sweep, median per network", float(exact.median()), None,
                f"max {exact.max():.2f} s over {len(exact)} networks (wm, the paper's data and epochs, "
@@ -480,7 +480,7 @@ def bench_identity() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "XDG_CACHE_HOME": tmp}
         for name in ("cold", "warm"):
-            code = ("import bench.run, methods.wm, systems.lorenz, bench.store.identity as identity, time; "
+            code = ("import bench.commands.run, methods.wm, systems.lorenz, bench.store.identity as identity, time; "
                     "t = time.perf_counter(); "
                     "identity.source_hash([*identity.class_modules(systems.lorenz.Lorenz), "
                     "*identity.class_modules(methods.wm.WMConfig), *identity.RUN_MODULES]); "
@@ -504,7 +504,7 @@ def bench_paper() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        out = subprocess.run([sys.executable, "-m", "bench.studies.paper", "--work-dir", f"{tmp}/work",
+        out = subprocess.run([sys.executable, "-m", "bench.paper", "--work-dir", f"{tmp}/work",
                               "--results-dir", f"{tmp}/res", "--only", *PAPER_CONTENT], cwd=ROOT,
                              capture_output=True, text=True)
         wall = time.perf_counter() - t0
@@ -514,7 +514,7 @@ def bench_paper() -> None:
     split = ""
     if timings is not None and len(timings):
         split = f"; as it reports itself: {float(timings.seconds.iloc[0]):.1f} s training and jobs"
-    record("paper", f"bench.studies.paper --only {' '.join(PAPER_CONTENT)}", wall, None,
+    record("paper", f"bench.paper --only {' '.join(PAPER_CONTENT)}", wall, None,
            f"{status}; {rows} rows from an empty work directory, tables, figures and REPORT.md "
            f"(Adam only, no lip_exact on Fig. 2){split}")
 
@@ -744,7 +744,7 @@ def _study_seconds(study: str, args: list[str], code: Path) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "PYTHONPATH": str(code)}
         t0 = time.perf_counter()
-        out = subprocess.run([sys.executable, "-m", f"bench.studies.{study}", "--results-dir", f"{tmp}/res",
+        out = subprocess.run([sys.executable, "-m", f"bench.{study}", "--results-dir", f"{tmp}/res",
                               "--work-dir", f"{tmp}/work", *args], cwd=tmp, env=env, capture_output=True, text=True)
         seconds = time.perf_counter() - t0
     if out.returncode not in (0, 1):

@@ -28,4 +28,4 @@ hydra:
     chdir: false
   callbacks:
     failures:
-      _target_: bench.run.SweepFailureReport
+      _target_: bench.commands.run.SweepFailureReport

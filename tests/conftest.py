@@ -25,7 +25,7 @@ def fast_overrides(tmp_path: Path) -> list[str]:
 @pytest.fixture
 def run_cli(monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
     """Run ``python -m bench.run ARGS`` in-process; returns the exit code (0 when it returns)."""
-    from bench.run import cli
+    from bench.commands.run import cli
 
     calls = [0]
 

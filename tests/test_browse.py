@@ -74,7 +74,7 @@ def _count(browser) -> int:  # noqa: ANN001
 def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which) -> None:
     from selenium.webdriver.support.ui import Select
 
-    from bench.studies.browse import main
+    from bench.commands.browse import main
 
     source = own_sweep if which == "own sweep" else ROOT / "results" / "paper"
     site = tmp_path / "site"
@@ -118,7 +118,7 @@ def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which
 
 
 def test_an_empty_or_missing_table_is_one_line(tmp_path, capsys) -> None:
-    from bench.studies.browse import main
+    from bench.commands.browse import main
 
     assert main([str(tmp_path / "nothing"), "--out", str(tmp_path / "site")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -267,7 +267,7 @@ def test_run_yaml_is_what_omegaconf_writes(tmp_path, overrides) -> None:
     """run.yaml is written without building an OmegaConf tree, byte for byte OmegaConf.save's."""
     from omegaconf import OmegaConf
 
-    from bench.run import write_yaml
+    from bench.commands.run import write_yaml
 
     spec = resolve(composed(*overrides, f"results_dir={tmp_path}"))
     OmegaConf.save(OmegaConf.create(spec.resolved()), tmp_path / "a.yaml")
@@ -327,7 +327,7 @@ def test_a_runs_config_is_checked_without_importing_torch() -> None:
     stacks' workers then inherit."""
     script = (
         "import sys, warnings\n"
-        "import bench.run\n"
+        "import bench.commands.run\n"
         "from hydra import compose, initialize_config_dir\n"
         "from bench.config.spec import resolve\n"
         "from bench.config.registry import CONF_DIR, options\n"

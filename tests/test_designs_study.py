@@ -61,7 +61,7 @@ def test_the_budget_front_takes_the_best_network_within_the_budget() -> None:
 def test_the_command_runs_a_small_study(tmp_path: Path) -> None:
     small = ["gamma=1,100", "seed=0,1", "data.t_end=60", "data.m=300", "data.n_test=1", "data.t_test=30",
              "train.epochs=3"]  # these replace the experiments' own sweep lists of gamma and seed
-    res = subprocess.run([sys.executable, "-m", "bench.studies.designs", "--results-dir", str(tmp_path / "out"),
+    res = subprocess.run([sys.executable, "-m", "bench.designs", "--results-dir", str(tmp_path / "out"),
                           "--work-dir", str(tmp_path / "work"), *small],
                          cwd=ROOT, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]

@@ -90,7 +90,7 @@ def test_cluster_launcher_runs_a_sweep(tmp_path: Path, launcher: str) -> None:
 @pytest.mark.parametrize("args", [["gamma=-1", "--only", "fig1"], ["--only", "fig9"]])
 def test_paper_stops_at_a_bad_input(tmp_path: Path, args: list[str]) -> None:
     """A bad override or experiment: a one-line error, exit code 2, no row and no report."""
-    out = subprocess.run([sys.executable, "-m", "bench.studies.paper", "--work-dir", str(tmp_path / "work"),
+    out = subprocess.run([sys.executable, "-m", "bench.paper", "--work-dir", str(tmp_path / "work"),
                           "--results-dir", str(tmp_path / "res"), *args], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2, out.stderr
@@ -177,7 +177,7 @@ def _shipped_copy(dest: Path) -> bytes:
 def test_a_partial_run_does_not_touch_a_studys_table(tmp_path: Path, args: list[str]) -> None:
     """Before any work: exit 2 with one line, nothing ran (no work folder) and the table, its
     report and timings are as they were."""
-    from bench.studies.paper import main
+    from bench.commands.paper import main
 
     out, work = tmp_path / "results", tmp_path / "work"
     before = _shipped_copy(out)
@@ -192,7 +192,7 @@ def test_collecting_fewer_rows_than_the_table_holds_is_refused(tmp_path: Path, c
     """``--skip-runs`` over a work folder with fewer rows than the table: not written (exit 2,
     one line naming the experiments and counts); with ``--overwrite`` written; ``--skip-runs``
     over an empty work folder: one line, exit 2."""
-    from bench.studies.paper import main
+    from bench.commands.paper import main
 
     out, work = tmp_path / "results", tmp_path / "work"
     before = _shipped_copy(out)
@@ -226,7 +226,7 @@ def test_an_added_experiment_keeps_the_others_rows(tmp_path: Path) -> None:
 def test_a_study_with_changed_settings_leaves_its_table(tmp_path: Path) -> None:
     """The qube and designs studies: changed settings into a folder holding a table: exit 2
     before any work, the table as it was."""
-    from bench.studies.qube import main
+    from bench.commands.qube import main
 
     out, work = tmp_path / "results", tmp_path / "work"
     out.mkdir()
@@ -237,7 +237,7 @@ def test_a_study_with_changed_settings_leaves_its_table(tmp_path: Path) -> None:
 
 
 def test_skip_runs_over_a_malformed_table_is_one_line(tmp_path: Path, capsys) -> None:
-    from bench.studies.paper import main
+    from bench.commands.paper import main
 
     out, work = tmp_path / "results", tmp_path / "work"
     before = _shipped_copy(out)

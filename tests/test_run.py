@@ -161,7 +161,7 @@ def test_bad_input_stops_with_one_line(run_cli, fast_overrides, tmp_path, capsys
 
 
 def test_an_unwritable_run_dir_is_one_line(tmp_path: Path, capsys) -> None:
-    from bench.run import check_output_dirs
+    from bench.commands.run import check_output_dirs
 
     with pytest.raises(SystemExit) as exc:
         check_output_dirs(["hydra.run.dir=/proc/nope"])

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from bench.commands.plot import main
 from bench.store.results import append_row
-from bench.studies.table_plot import default_x, main, select
+from bench.studies.table_plot import default_x, select
 
 
 def _sweep(table: Path) -> None:

@@ -117,7 +117,7 @@ def run_study(study: Study, scratch: Path) -> tuple[int, float]:
     for folder in (results, work):
         if folder.exists():
             shutil.rmtree(folder)
-    base = [sys.executable, "-m", f"bench.studies.{study.name}", "--results-dir", str(results),
+    base = [sys.executable, "-m", f"bench.{study.name}", "--results-dir", str(results),
             "--work-dir", str(work)]
     start = time.perf_counter()
     codes = [subprocess.run(base).returncode]

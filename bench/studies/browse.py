@@ -23,13 +23,11 @@ from __future__ import annotations
 import html
 import json
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from bench.help import command_parser
 from bench.store.results import load
 from bench.studies.table_plot import METRICS, PlotError, default_x, settings, spans_a_decade
 
@@ -276,22 +274,3 @@ EPILOG = """examples:
 
 docs: docs/results-table.md (the columns)
 """
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = command_parser("python -m bench.browse", "Write a static results browser (open SITE/index.html from disk): per table, its runs "
-                    "sortable and filterable, interactive plots, the study's REPORT and each run's config.", EPILOG)
-    parser.add_argument("dirs", nargs="+", help="results folders (or runs.csv files)")
-    parser.add_argument("--out", default="site", help="the site's folder (default: site)")
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    try:
-        pages = write_site([Path(d) for d in args.dirs], Path(args.out))
-    except (FileNotFoundError, PlotError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"wrote {Path(args.out) / 'index.html'} ({len(pages)} table pages)")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

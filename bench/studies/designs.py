@@ -21,7 +21,6 @@ the seeds; a difference it does not find is reported as "no difference within th
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -32,7 +31,6 @@ import pandas as pd  # noqa: E402
 
 from bench.studies.plot import band, save_figure  # noqa: E402
 from bench.studies.stats import LEVEL, paired  # noqa: E402
-from bench.studies.study import run_study  # noqa: E402
 
 EXPERIMENTS = ["designs", "designs_fig3"]
 DESIGNS = ["wm", "sn", "orth", "aol"]
@@ -281,12 +279,3 @@ def draw(ok: pd.DataFrame, out_dir: Path) -> None:
     for figure in (fig_val_vs_gamma, fig_front, fig_tightness):
         figure(fig2, out_dir)
     fig_noisy_environments(fig3, out_dir)
-
-
-def main(argv: list[str] | None = None) -> int:
-    return run_study("designs", __doc__.splitlines()[0], EXPERIMENTS, EXPERIMENTS,
-                     ["experiment", "method", "noise", "test_noise", "gamma", "seed"], draw, write_report, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -15,7 +15,6 @@ cell and mode by the lowest mean validation loss, never by the test.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -27,7 +26,6 @@ import pandas as pd  # noqa: E402
 
 from bench.studies.plot import save_figure, usable  # noqa: E402
 from bench.studies.stats import paired  # noqa: E402
-from bench.studies.study import run_study  # noqa: E402
 
 EXPERIMENTS = ["inputs", "inputs_zero", "inputs_wm", "inputs_kalman", "inputs_unseen"]
 TAGS = ["inputs", "inputs_unseen"]
@@ -355,18 +353,3 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
                   "autonomous map in the zero column, and their table does not.", "", *peer]
     lines += ["", f"## Test RMSE per cell (amplitude {high:g}; mean over seeds)", "", *summary_table(d, high), ""]
     (out_dir / "REPORT.md").write_text("\n".join(lines))
-
-
-def main(argv: list[str] | None = None) -> int:
-    return run_study(
-        "inputs",
-        "Observers of systems with inputs: the mlp under every input mode (ignore, filter, affine, hyper), wm at "
-        "its best prior bound, the EKF and UKF, on four simulated systems and the bioreactor, five input "
-        "families at two amplitudes, and generalization to input families never seen in training.",
-        EXPERIMENTS, TAGS, ["experiment", "system", "input", "input.amplitude", "method", "kkl.input_mode",
-                            "gamma", "test_input", "seed"],
-        draw, report, argv, apart=APART)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -18,7 +18,6 @@ pieces' mean state), whatever the observer was trained on.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -31,7 +30,6 @@ from scipy import stats  # noqa: E402
 
 from bench.studies.plot import band, example_runs, save_figure  # noqa: E402
 from bench.studies.stats import paired, val_test_agreement  # noqa: E402
-from bench.studies.study import run_study  # noqa: E402
 
 EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy"]
 STATES = ("phi1", "phi2", "dphi1", "dphi2")
@@ -383,13 +381,3 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     lines += ["", "## Cost", "", "Each sweep's seconds and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]
     (out_dir / "REPORT.md").write_text("\n".join(lines) + "\n")
-
-
-def main(argv: list[str] | None = None) -> int:
-    return run_study("pendulum", __doc__.splitlines()[0], EXPERIMENTS, ["pendulum", "pendulum_energy"],
-                     ["experiment", "method", "data.train_on", "gamma", "seed"], draw, write_report, argv,
-                     folder="double_pendulum")
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -6,7 +6,6 @@ dashed horizontal lines."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
@@ -285,26 +284,3 @@ def plot_all(out_dir: str | Path, n_jobs: int = 2) -> list[Path]:
     with Workers(min(n_jobs, len(tasks)) if len(tasks) > 1 else 1, preload=["matplotlib.pyplot", "pandas", __name__]) as workers:
         futures = [workers.submit(t[0], *t[1:]) for t in tasks]
         return [p for f in futures for p in f.result()]
-
-
-def main(argv: list[str] | None = None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m bench.plot --paper", description=(
-        "Draw the paper's figures (PNG and PDF) from the CSVs of a results folder: runs.csv, "
-        "sample.csv, trajectories.csv."))
-    parser.add_argument("dir", nargs="?", default=str(Path("results") / "paper"),
-                        help="the folder with the CSVs, where the figures are written (default: results/paper)")
-    out_dir = Path(parser.parse_args(sys.argv[1:] if argv is None else argv).dir)
-    try:
-        paths = plot_all(out_dir)
-    except (FileNotFoundError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    for p in paths:
-        print(p)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -13,7 +13,6 @@ test recording 8 for the best wm, the mlp and the EKF), ``timings.csv`` and ``RE
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -25,7 +24,6 @@ import pandas as pd  # noqa: E402
 
 from bench.studies.plot import band, example_runs, save_figure  # noqa: E402
 from bench.studies.stats import val_test_agreement  # noqa: E402
-from bench.studies.study import run_study  # noqa: E402
 
 EXPERIMENTS = ["qube", "qube_nets", "qube_kalman"]
 STATES = ("theta", "alpha", "theta_dot", "alpha_dot")
@@ -206,12 +204,3 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
 def draw(ok: pd.DataFrame, out_dir: Path) -> None:
     fig_rmse(ok, out_dir)
     fig_recording(ok, out_dir)
-
-
-def main(argv: list[str] | None = None) -> int:
-    return run_study("qube", __doc__.splitlines()[0], EXPERIMENTS, ["qube"],
-                     ["method", "data.train_on", "gamma", "seed"], draw, write_report, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

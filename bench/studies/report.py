@@ -3,16 +3,12 @@ the paper says, what this suite measured (from ``runs.csv``) and a verdict by a 
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from bench.help import command_parser
-from bench.store.results import load
 from bench.studies.plot import PROTOCOLS
-from bench.studies.study import read_timings
 
 
 def _fmt(v: float) -> str:
@@ -538,20 +534,3 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
               "result; the n_z = 7 row above measures what the filter dimension changes. The bound is "
               "far above the measured loss, as the paper's Remark 1 anticipates."]
     return lines
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = command_parser("python -m bench.report", "Write REPORT.md of the paper's reproduction from its folder's tables alone (runs.csv, "
-                    "timings.csv, sample.csv): each claim of the paper, the number measured, a verdict.", """examples:
-  python -m bench.report                  # results/paper/REPORT.md
-  python -m bench.report /tmp/try         # another reproduction's folder
-
-docs: docs/studies/paper.md""")
-    parser.add_argument("dir", nargs="?", default=str(Path("results") / "paper"))
-    out_dir = Path(parser.parse_args(argv).dir)
-    print(write_report(out_dir, load(out_dir / "runs.csv"), read_timings(out_dir)))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -8,13 +8,11 @@ other setting that varies, the mean over seeds with a band from the lowest to th
 from __future__ import annotations
 
 import difflib
-import sys
 from pathlib import Path
 
 import pandas as pd
 
-from bench.help import command_parser
-from bench.store.results import COLUMNS, PER_STATE_PREFIX, TRIVIAL_PREFIX, is_setting_column, load
+from bench.store.results import COLUMNS, PER_STATE_PREFIX, TRIVIAL_PREFIX, is_setting_column
 
 # The columns a sweep varies (besides the setting columns, ``train.lr`` and the like).
 SWEPT = ["system", "method", "gamma", "weight", "noise", "test_noise", "experiment", "hidden", "optimizer",
@@ -129,37 +127,4 @@ docs: docs/studies/paper.md (the paper's figures), docs/results-table.md (the co
 """
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = command_parser("python -m bench.plot", "Draw a figure (PNG and PDF) from any results folder: a metric against a swept key, "
-                    "one line per method and per other varying setting, the mean over seeds with a band.", EPILOG)
-    parser.add_argument("dir", help="a results folder (its runs.csv) or a runs.csv")
-    parser.add_argument("--metric", default="test_rmse", help=f"the y axis (default test_rmse; one of {', '.join(METRICS)})")
-    parser.add_argument("--x", help="the x axis: a numeric setting column (default: the one that takes most values)")
-    parser.add_argument("--where", action="append", default=[], metavar="KEY=VALUE",
-                        help="only the rows with this value (repeatable), e.g. --where noise=1")
-    parser.add_argument("--out", help="where the figures go (default: the results folder)")
-    parser.add_argument("--paper", action="store_true",
-                        help="draw the paper's figures from a study folder (runs.csv, sample.csv, trajectories.csv)")
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    source = Path(args.dir)
-    if args.paper:
-        from bench.studies.plot import main as paper_main
-
-        return paper_main([str(source)])
-    out = Path(args.out) if args.out else (source if source.is_dir() else source.parent)
-    try:
-        df = select(load(source), args.where)
-        paths = plot_table(df, out, args.metric, args.x)
-    except (FileNotFoundError, PlotError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    for p in paths:
-        print(p)
-    return 0
-
-
-__all__ = ["COLUMNS", "PlotError", "default_x", "main", "plot_table", "select", "settings", "spans_a_decade"]
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+__all__ = ["COLUMNS", "PlotError", "default_x", "plot_table", "select", "settings", "spans_a_decade"]
