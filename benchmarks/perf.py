@@ -1,6 +1,7 @@
 """``python benchmarks/perf.py``: side-by-side timings in one process, printed as ratios and
 written to ``results/perf.csv`` (machines are shared and noisy: read the ratios, not the seconds).
-With ``--reference DIR`` (a checkout of another version) the 35-run sweep of both, and a fixed
+With ``--reference DIR`` (a checkout of another version, first on the path of every process it
+starts) the 35-run sweep of both, and a fixed
 slice of the paper, designs and inputs studies (:data:`STUDY_SLICES`), are timed alternately.
 
 1. Training a 35-network sweep (7 gammas x 5 seeds): one stack versus one network at a time
@@ -690,34 +691,21 @@ def bench_table() -> None:
            "ratio = 10 001st / 101st (1 = O(1) in the table's size)")
 
 
-# Runs ``python -m bench.run ARGV`` from the checkout in ARGV[0] instead of the installed suite:
-# the installed package's import hooks are removed and the checkout put first on the path.
-_FROM_CHECKOUT = """import runpy, sys
-root = sys.argv[1]
-sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in repr(f).lower()]
-sys.path_hooks[:] = [h for h in sys.path_hooks if "editable" not in repr(h).lower()]
-sys.path[:] = [root] + [p for p in sys.path if "__editable__" not in p and p not in ("", root)]
-sys.path_importer_cache.clear()
-sys.argv = ["bench.run", *sys.argv[2:]]
-runpy.run_module("bench.run", run_name="__main__", alter_sys=True)
-"""
-
-
 def bench_reference(reference: Path, rounds: int = 5) -> None:
     """The 35-run sweep by this code and by the checkout ``reference`` (another version of the
     suite), alternated ``rounds`` times from empty results folders: each one's median wall time
     and the ratio this / reference."""
+    import os
     import statistics
 
     times: dict[str, list[float]] = {"this": [], "reference": []}
     for _ in range(rounds):
-        for name in ("reference", "this"):
+        for name, code in (("reference", reference), ("this", ROOT)):
             with tempfile.TemporaryDirectory() as tmp:
                 args = ["-m", "hydra/launcher=batched", *SWEEP, f"results_dir={tmp}/res", f"hydra.sweep.dir={tmp}/sweep"]
-                cmd = ([sys.executable, "-m", "bench.run", *args] if name == "this"
-                       else [sys.executable, "-c", _FROM_CHECKOUT, str(reference), *args])
-                t0 = time.perf_counter()
-                out = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+                t0 = time.perf_counter()  # the checkout first on the path, of the sweep's workers too
+                out = subprocess.run([sys.executable, "-m", "bench.run", *args], cwd=tmp, capture_output=True, text=True,
+                                     env={**os.environ, "PYTHONPATH": str(code)})
                 times[name].append(time.perf_counter() - t0 if out.returncode == 0 else math.nan)
     this, ref = statistics.median(times["this"]), statistics.median(times["reference"])
     shown = lambda v: ", ".join(f"{t:.1f}" for t in v)  # noqa: E731
