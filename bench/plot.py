@@ -1,4 +1,4 @@
-"""``python -m bench.plot``: figures from any results folder (:mod:`bench.studies.table_plot`;
+"""``python -m bench.plot``: figures from any results folder (:mod:`bench.commands.plot`;
 ``--paper``: the paper's figures, :mod:`bench.studies.plot`)."""
 
 import sys

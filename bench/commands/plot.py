@@ -1,4 +1,4 @@
-"""The command of :mod:`bench.studies.table_plot`."""
+"""The command of :mod:`bench.studies.table_plot` (``--paper``: :mod:`bench.studies.plot`'s figures)."""
 
 from __future__ import annotations
 
@@ -23,14 +23,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="draw the paper's figures from a study folder (runs.csv, sample.csv, trajectories.csv)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     source = Path(args.dir)
-    if args.paper:
-        from bench.commands.paper_plot import main as paper_main
-
-        return paper_main([str(source)])
     out = Path(args.out) if args.out else (source if source.is_dir() else source.parent)
     try:
-        df = select(load(source), args.where)
-        paths = plot_table(df, out, args.metric, args.x)
+        if args.paper:  # the paper's figures, into the study folder
+            from bench.studies.plot import plot_all
+
+            paths = plot_all(source)
+        else:
+            paths = plot_table(select(load(source), args.where), out, args.metric, args.x)
     except (FileNotFoundError, PlotError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
