@@ -399,15 +399,11 @@ def compose_all(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
     results: list[tuple[int, Any, Any]] = []
     sims: deque[tuple[RunSpec, str, tuple[str, str]]] = deque()
     done_ids: dict[Path, dict[str, float]] = {}
-    running: set[Any] = set()
 
-    def fill() -> None:
-        for f in [f for f in running if f.done()]:
-            running.discard(f)
-        while sims and len(running) < workers.n_jobs:
+    def submit_queued() -> None:  # (in the order found; the workers' pool keeps that order)
+        while sims:
             spec, part, key = sims.popleft()
-            prepared[key] = f = workers.submit(simulate_part, spec, part)
-            running.add(f)
+            prepared[key] = workers.submit(simulate_part, spec, part)
 
     for a in range(0, len(jobs), JOBS_PER_TASK):
         part = _composed(ctx, jobs[a:a + JOBS_PER_TASK])
@@ -419,14 +415,12 @@ def compose_all(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
                 if key not in prepared:
                     prepared[key] = None  # (queued)
                     sims.append((spec, key[1], key))
-        if parallel and workers.ready():
-            fill()
+        if parallel and workers.ready():  # (queued until the workers have started: composing goes on)
+            submit_queued()
     for idx, _cfg, spec in results:
         if isinstance(spec, str):
             raise ConfigError(f"{spec} ({job_label(idx, job_overrides, initial_job_idx)})")
-    while sims:  # the rest, queued for the workers (they simulate while the networks are planned)
-        spec, part, key = sims.popleft()
-        prepared[key] = workers.submit(simulate_part, spec, part)
+    submit_queued()  # the rest (the workers simulate while the networks are planned)
     return [r[1] for r in results], [r[2] for r in results]
 
 

@@ -39,7 +39,7 @@ class Composer:
         self.bases: dict[tuple[str, ...], bytes] = {}  # a group selection -> its config, pickled
         self._is_group: dict[str, bool] = {}
         self._parsed: dict[str, Any] = {}  # an override's text -> Hydra's parse of it (a sweep repeats them)
-        self.full = 0  # jobs composed in full (the fallback), for the benchmark
+        self.full = 0  # jobs composed in full (the fallback)
 
     def compose(self, overrides: Sequence[str]) -> DictConfig:
         """One job's config, as ``load_sweep_config(master, overrides)`` returns it."""

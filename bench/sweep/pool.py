@@ -181,9 +181,6 @@ class SubmititWorkers:
     ``cluster="local"``). ``params`` go to ``update_parameters`` (e.g. ``timeout_min``,
     ``slurm_partition``). Each job's result is delivered through a :class:`Future`."""
 
-    # a cluster job starts a fresh interpreter: a sweep's configs are composed in the launcher
-    composes_locally = True
-
     def __init__(self, folder: str, cluster: str = "local", n_jobs: int = 2, params: dict | None = None) -> None:
         import submitit
 
