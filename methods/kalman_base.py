@@ -123,6 +123,7 @@ class KalmanObserver(Observer):
         self.P0: np.ndarray | None = None
         self.max_trace = 0.0  # the largest trace(P) of the last estimate, over trajectories and steps
         self.trace_max = np.zeros(0)  # and per trajectory
+        self.lengths: np.ndarray | None = None  # each filter's own steps in a padded lockstep
 
     def fit(self, data: Dataset) -> FitReport:
         """Nothing is learned: the initial guess and P0 come from the training trajectory."""
@@ -181,7 +182,10 @@ class KalmanObserver(Observer):
                 np.full(batch, self.q), np.full(batch, self.R))
 
     def set_traces(self, traces: np.ndarray) -> None:
-        """Keep the largest trace(P) of an estimate (``traces (T, B)``), overall and per filter."""
+        """Keep the largest trace(P) of an estimate (``traces (T, B)``), overall and per filter
+        (over each filter's own steps when a lockstep padded the shorter ones: ``lengths``)."""
+        if self.lengths is not None:  # a trace is >= 0: the padding's steps count as 0
+            traces = np.where(np.arange(len(traces))[:, None] < self.lengths[None], traces, 0.0)
         finite = np.all(np.isfinite(traces), axis=0)
         self.trace_max = np.where(finite, np.max(traces, axis=0), np.inf)
         self.max_trace = float(np.max(self.trace_max)) if len(self.trace_max) else 0.0
@@ -275,8 +279,9 @@ def estimate_together(calls: list[tuple]) -> list[np.ndarray]:
     """Several filters' estimates (``(observer, t, y)`` or ``(observer, t, y, u)`` each, as
     :meth:`KalmanObserver.estimate` takes them) advanced in one lockstep: every trajectory of every call is one filter of one
     batch, with its own x0, P0, q and R, so that the per-step cost of the numpy calls is paid
-    once for all of them. The observers must share :meth:`KalmanObserver.lockstep_key` and the
-    number of time steps; each estimate equals the observer's own (tested) and each observer
+    once for all of them. The observers must share :meth:`KalmanObserver.lockstep_key`; calls
+    of different lengths are padded to the longest (one run's test and validation recordings
+    share one lockstep, not two loops in turn); each estimate equals the observer's own (tested) and each observer
     gets the max_trace of its own trajectories. The answers are also kept for the observers'
     next :meth:`~KalmanObserver.estimate` of the same inputs (the run's own call), with the
     lockstep's seconds per step and trajectory."""
@@ -293,26 +298,46 @@ def estimate_together(calls: list[tuple]) -> list[np.ndarray]:
         us.append(obs._inputs(u, yy))
         steps.append(obs._steps(t, yy.shape[0], yy.shape[1]))
         params.append(obs.filter_params(yy.shape[0]))
-    if (len({y.shape[1:] for y in ys}) != 1 or len({s is None for s in steps}) != 1
-            or len({u is None for u in us}) != 1):
-        raise ValueError("estimate_together: the calls differ in their number of steps or time grid")
+    if len({y.shape[2:] for y in ys}) != 1 or len({u is None for u in us}) != 1:
+        raise ValueError("estimate_together: the calls differ in their outputs or inputs")
+    if any(s is not None for s in steps):  # time stamps beside the grid: the grid's steps spelled out
+        steps = [np.full((y.shape[0], y.shape[1] - 1), first.dt) if s is None else s for s, y in zip(steps, ys)]
+    # Calls of different lengths (a recording's test and validation pieces): the shorter ones
+    # padded at their end, by their last sample and steps of dt; a filter is causal, so its
+    # estimates up to its own end are those it makes alone, and the padding's are dropped.
+    T = max(y.shape[1] for y in ys)
+    lengths = np.concatenate([np.full(y.shape[0], y.shape[1]) for y in ys])
     start = time.perf_counter()
-    Y = np.concatenate(ys)
-    S = None if steps[0] is None else np.concatenate(steps)
+    Y = np.concatenate([_padded(y, T) for y in ys])
+    S = None if steps[0] is None else np.concatenate([_padded(s, T - 1, first.dt) for s in steps])
     P = tuple(np.concatenate([pp[i] for pp in params]) for i in range(4))
-    U = None if us[0] is None else np.concatenate(us)
-    x_all = first.run_batched(Y, S, P, u=U)  # type: ignore[arg-type]
-    per_step = (time.perf_counter() - start) / (Y.shape[0] * Y.shape[1])
+    U = None if us[0] is None else np.concatenate([_padded(u, T) for u in us])
+    first.lengths = lengths if np.any(lengths < T) else None
+    try:
+        with np.errstate(all="ignore"):  # the padding may take a filter anywhere
+            x_all = first.run_batched(Y, S, P, u=U)  # type: ignore[arg-type]
+    finally:
+        first.lengths = None
+    per_step = (time.perf_counter() - start) / float(lengths.sum())
     traces, out, at = first.trace_max, [], 0
     for (obs, t, y, u), yy in zip(calls, ys, strict=True):
         b = yy.shape[0]
-        x_hat = x_all[at:at + b]
+        x_hat = x_all[at:at + b, :yy.shape[1]]
         own = traces[at:at + b]
         max_trace = float(np.max(own)) if len(own) else 0.0
         at += b
         _AHEAD[obs.input_key(t, y, u)] = (x_hat, max_trace, per_step)
         out.append(x_hat)
     return out
+
+
+def _padded(a: np.ndarray, T: int, value: float | None = None) -> np.ndarray:
+    """``a (batch, T_a, ...)`` to T along its second axis: its last entry repeated, or ``value``."""
+    if a.shape[1] == T:
+        return a
+    tail = np.repeat(a[:, -1:], T - a.shape[1], axis=1) if value is None else \
+        np.full((a.shape[0], T - a.shape[1], *a.shape[2:]), value)
+    return np.concatenate([a, tail], axis=1)
 
 
 def forget_ahead() -> None:

@@ -302,3 +302,30 @@ def test_a_learned_input_gain_is_read_back_only_when_sealed(tmp_path: Path) -> N
     arrays["W0"] = arrays["W0"] + 1e-9
     np.savez(path, **arrays)
     assert read_gain(tmp_path, "k", 5, 1) is None  # tampered: its seal no longer holds
+
+
+def test_input_gains_learned_in_one_stack_equal_each_learned_alone() -> None:
+    """learn_input_gains: each member of a stack (its own data, seed and filter) gets the gain
+    it gets alone, to round-off; a member whose training diverges is an error in its place
+    and leaves the others as they are; problems of other shapes are refused."""
+    from bench.data.input_gain import GainProblem, GainSettings, learn_input_gains
+
+    def problem(seed: int, scale: float = 1.0) -> GainProblem:
+        rng = np.random.default_rng(seed)
+        arrays = [rng.standard_normal(s) for s in ((60, 2), (60, 5), (60, 2), (60, 2), (60, 1), (60, 2))]
+        arrays[3] = arrays[3] * scale
+        return GainProblem(*arrays, -np.diag(np.arange(1.0, 6.0)) * (1 + seed), np.ones(5), seed)
+
+    settings = GainSettings(steps=20, samples=60)
+    problems = [problem(0), problem(1), problem(2, scale=1e300)]  # the last one's residual overflows
+    together = learn_input_gains(problems, settings)
+    for p, gain in zip(problems[:2], together[:2], strict=True):
+        alone = learn_input_gains([p], settings)[0]
+        assert not isinstance(gain, Exception) and not isinstance(alone, Exception)
+        for a, b in zip(gain.arrays().values(), alone.arrays().values(), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+    assert isinstance(together[2], FloatingPointError)
+    assert gain.weights[-1][0].shape == (5 * 2, 32)  # Psi(z) is (n_z, m) = (5, 2)
+    other = GainProblem(*[a[:30] for a in list(vars(problems[0]).values())[:6]], problems[0].A, problems[0].B, 0)
+    with pytest.raises(ValueError, match="share their shapes"):
+        learn_input_gains([problems[0], other], settings)

@@ -65,6 +65,41 @@ def test_filters_in_lockstep_equal_each_run_alone(tmp_path, method: str) -> None
     forget_ahead()
 
 
+@pytest.mark.parametrize("method", ["ekf", "ukf"])
+def test_calls_of_other_lengths_and_grids_in_one_lockstep_equal_each_alone(tmp_path, method: str) -> None:
+    """A run's test and validation recordings differ in length and grid: estimate_together pads
+    the shorter to the longer and drops the padding; each call's estimate and covariance trace
+    are those it gets alone (a trace that blows up past a short call's end does not count)."""
+    from methods.kalman_base import _AHEAD, estimate_together, forget_ahead
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        spec = resolve(compose(config_name="config", overrides=[
+            f"method={method}", "system=vanderpol", "data.t_end=20", "data.m=100", "data.burn_in=5",
+            "data.n_test=2", "data.t_test=6", f"results_dir={tmp_path}"]))
+    data = dataset_for(spec)
+    obs = spec.build_observer()
+    obs.fit(data)
+    T = data.y_test.shape[1]
+    t_stamps = np.cumsum(np.full((2, T // 2), spec.data.dt * 1.5), axis=1) - spec.data.dt * 1.5  # off the grid
+    calls = [(data.t_test, data.y_test), (data.t_test[: T // 3], data.y_test[:1, : T // 3]),
+             (t_stamps, data.y_test[:, : T // 2])]
+    alone = []
+    for t, y in calls:
+        alone.append((obs.estimate(t, y), obs.max_trace))
+    together = estimate_together([(obs, t, y) for t, y in calls])
+    for (x_alone, _), x in zip(alone, together, strict=True):
+        assert x.shape == x_alone.shape
+        np.testing.assert_allclose(x, x_alone, rtol=1e-12, atol=1e-12)
+    for (t, y), (_, trace) in zip(calls, alone, strict=True):
+        obs.estimate(t, y)
+        assert obs.max_trace == pytest.approx(trace, rel=1e-12)
+    assert not _AHEAD
+    forget_ahead()
+    obs.lengths = np.array([3, 1])  # the padding's traces (the steps past each filter's end) count as 0
+    obs.set_traces(np.array([[1.0, 2.0], [5.0, 9.0], [4.0, np.inf], [7.0, 1.0]]))
+    assert obs.trace_max.tolist() == [5.0, 2.0] and obs.max_trace == 5.0
+
+
 def test_the_tuned_q_is_the_nearest_tabulated_sigmas(tmp_path, monkeypatch) -> None:
     import methods.kalman_base as kb
 

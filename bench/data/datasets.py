@@ -24,7 +24,14 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 import bench.data.simulate as simulate_module
-from bench.data.input_gain import InputGain, central_differences, learn_input_gain, read_gain, write_gain
+from bench.data.input_gain import (
+    GainProblem,
+    InputGain,
+    central_differences,
+    learn_input_gains,
+    read_gain,
+    write_gain,
+)
 from bench.data.inputs import InputConfig, ZeroInput, sampled, windows
 from bench.data.kkl import KKLFilter
 from bench.data.simulate import measure, simulate, time_grid
@@ -500,8 +507,11 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
         if kkl.mode == "affine" and u is not None:  # Psi first: the observer's states depend on it
             kkl = kkl.with_gain(_input_gain(system, kkl, cfg, seed, x, y, u))
-        z = kkl.filter(y, u=u)
-        z_clean = kkl.filter(y_clean, u=u) if noise > 0 else z
+        if noise > 0:  # the measured and the clean outputs in one batch (one time loop of Psi's filter)
+            both = kkl.filter(np.concatenate([y, y_clean]), u=None if u is None else np.concatenate([u, u]))
+            z, z_clean = both[:len(y)], both[len(y):]
+        else:
+            z = z_clean = kkl.filter(y, u=u)
         z_apart = kkl.filter(y_clean, z0=z_clean[:, -1], u=u)
         # The (trajectory, grid point) pairs after the burn-in, trajectory-major: with one
         # trajectory a draw among them is the paper's protocol, draw for draw.
@@ -544,10 +554,27 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
 
 def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: np.ndarray, y: np.ndarray,
                 u: np.ndarray) -> InputGain:
-    """Psi of ``kkl.input_mode=affine`` (:mod:`bench.data.input_gain`) from the training
-    trajectories ``x, y, u`` and the same initial states run again with the input off (the
-    autonomous data on which the linear filter's state after the burn-in is T(x)); each kind
-    subsampled to ``kkl.affine_samples`` points after the burn-in, from the seed's own stream."""
+    """Psi of ``kkl.input_mode=affine`` (:mod:`bench.data.input_gain`): from the cache if learned
+    before (by :func:`learn_input_gains_of` in a sweep's stacks, or by an earlier run), else
+    learned here, alone, as a stack of one."""
+    key = gain_key(system, kkl, cfg, seed, y)
+    cached = read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u)
+    if cached is not None:
+        return cached
+    with stage("input gain"):
+        gain = learn_input_gains([gain_problem(system, kkl, cfg, seed, x, y, u)], kkl.affine)[0]
+    if isinstance(gain, Exception):
+        raise gain
+    write_gain(simulate_module.CACHE_DIR, key, gain)
+    return gain
+
+
+def gain_problem(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: np.ndarray, y: np.ndarray,
+                 u: np.ndarray) -> GainProblem:
+    """What Psi is fitted to, from the training trajectories ``x, y, u`` and the same initial
+    states run again with the input off (the autonomous data on which the linear filter's state
+    after the burn-in is T(x)); each kind subsampled to ``kkl.affine_samples`` points after the
+    burn-in, from the seed's own stream."""
     settings = kkl.affine
     k_burn = int(round(cfg.burn_in / cfg.dt))
     x_aut, _ = simulated_part(system, cfg, seed, "train")
@@ -557,20 +584,43 @@ def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: n
         a = a if a.ndim == 3 else a[..., None]
         return a[:, k_burn:-1].reshape(-1, a.shape[-1])
 
-    key = gain_key(system, kkl, cfg, seed, y)
-    cached = read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u)
-    if cached is not None:
-        return cached
     rng = stream(seed, STREAM_GAIN)
     xa, za = samples(x_aut), samples(z_aut)
     xd, xdd, yd, ud = samples(x), samples(central_differences(x, cfg.dt)), samples(y), samples(u)
     ia = rng.choice(len(xa), size=min(settings.samples, len(xa)), replace=False)
     idr = rng.choice(len(xd), size=min(settings.samples, len(xd)), replace=False)
-    with stage("input gain"):
-        gain = learn_input_gain(xa[ia], za[ia], xd[idr], xdd[idr], yd[idr], ud[idr], kkl.A, kkl.B, settings,
-                                int(rng.integers(2**62)))
-    write_gain(simulate_module.CACHE_DIR, key, gain)
-    return gain
+    return GainProblem(xa[ia], za[ia], xd[idr], xdd[idr], yd[idr], ud[idr], kkl.A, kkl.B, int(rng.integers(2**62)))
+
+
+def learn_input_gains_of(runs: list[tuple[System, KKLFilter, DataConfig, float, int, Inputs]]) -> int:
+    """Learn, in stacks, the Psi of each affine run ``(system, kkl, data settings, noise, seed,
+    inputs)`` not in the cache yet, into the cache, where :func:`make_dataset` reads them: a
+    stack per set of problems of one shape and one ``kkl.affine_*``. A run whose trajectories or
+    gain fail is left to its job, which records the failure. Returns how many were learned."""
+    problems: dict[str, tuple[KKLFilter, GainProblem]] = {}
+    for system, kkl, cfg, noise, seed, inputs in runs:
+        try:
+            if None in (cfg.t_end, cfg.burn_in, cfg.n_train):
+                cfg = cfg.for_system(system)
+            x, u = simulated_part(system, cfg, seed, "train", inputs)
+            if kkl.mode != "affine" or u is None:
+                continue
+            y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))  # as _training_part measures
+            key = gain_key(system, kkl, cfg, seed, y)
+            if key not in problems and read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u) is None:
+                problems[key] = (kkl, gain_problem(system, kkl, cfg, seed, x, y, u))
+        except Exception:  # noqa: BLE001 - its job meets it again and records it
+            continue
+    stacks: dict[tuple, list[str]] = {}
+    for key, (kkl, problem) in problems.items():
+        stacks.setdefault((kkl.affine, problem.shape()), []).append(key)
+    for (settings, _), keys in stacks.items():
+        with stage("input gain"):
+            gains = learn_input_gains([problems[k][1] for k in keys], settings)
+        for key, gain in zip(keys, gains):
+            if not isinstance(gain, Exception):
+                write_gain(simulate_module.CACHE_DIR, key, gain)
+    return len(problems)
 
 
 def gain_key(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, y: np.ndarray) -> str:

@@ -126,65 +126,124 @@ def central_differences(x: np.ndarray, dt: float) -> np.ndarray:
     return np.gradient(x, dt, axis=1)
 
 
+@dataclass(frozen=True)
+class GainProblem:
+    """What one Psi is fitted to (:func:`learn_input_gains`): autonomous pairs ``x_aut (N1, n)``,
+    ``z_aut (N1, n_z)``; input-driven samples ``x, xdot (N2, n)``, ``y (N2, p)``, ``u (N2, m)``;
+    the filter's ``A (n_z, n_z)`` and ``B``; the seed of its initial weights and perturbations."""
+
+    x_aut: np.ndarray
+    z_aut: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    seed: int
+
+    def shape(self) -> tuple[int, ...]:
+        """What problems must share to be learned in one stack."""
+        return (*self.x_aut.shape, *self.z_aut.shape, *self.x.shape, *self.y.shape, *self.u.shape)
+
+
 def learn_input_gain(x_aut: np.ndarray, z_aut: np.ndarray, x: np.ndarray, xdot: np.ndarray, y: np.ndarray,
                      u: np.ndarray, A: np.ndarray, B: np.ndarray, settings: GainSettings, seed: int) -> InputGain:
-    """Psi from samples: autonomous pairs ``(x_aut, z_aut)`` (N1, n), (N1, n_z); input-driven
-    samples ``x, xdot (N2, n)``, ``y (N2, p)``, ``u (N2, m)``. Full-batch Adam, float64, seeded."""
+    """Psi from samples (see :class:`GainProblem`): a stack of one."""
+    gain = learn_input_gains([GainProblem(x_aut, z_aut, x, xdot, y, u, A, B, seed)], settings)[0]
+    if isinstance(gain, Exception):
+        raise gain
+    return gain
+
+
+def learn_input_gains(problems: list[GainProblem], settings: GainSettings) -> list[InputGain | Exception]:
+    """Psi for each of ``problems`` (of one :meth:`GainProblem.shape`), trained together as one
+    stack: every member's layers are one slice of stacked weights, each member draws its initial
+    weights and perturbations from its own seeded generator, and the loss is the members' sum, so
+    each member's gradient and Adam step are its own (full-batch Adam, float64). A member whose
+    training diverged is a ``FloatingPointError`` in its place."""
     import torch
 
+    if len({p.shape() for p in problems}) != 1:
+        raise ValueError("learn_input_gains: the problems of one stack must share their shapes")
     f64 = torch.float64
-    gen = torch.Generator().manual_seed(int(seed))
-    n, n_z, m = x.shape[1], z_aut.shape[1], u.shape[1]
-    x_shift, x_scale = x_aut.mean(0), np.where(x_aut.std(0) > 0, x_aut.std(0), 1.0)
-    z_shift, z_scale = z_aut.mean(0), np.where(z_aut.std(0) > 0, z_aut.std(0), 1.0)
-    tensors = [torch.as_tensor(a, dtype=f64) for a in (x_aut, z_aut, x, xdot, y, u, A, B.reshape(n_z, -1),
-                                                       x_shift, x_scale, z_shift, z_scale)]
-    Xa, Za, X, Xd, Y, U, At, Bt, xs, xc, zs, zc = tensors
+    K = len(problems)
+    gens = [torch.Generator().manual_seed(int(p.seed)) for p in problems]
+    n, n_z, m = problems[0].x.shape[1], problems[0].z_aut.shape[1], problems[0].u.shape[1]
 
-    def mlp(widths: list[int]) -> torch.nn.Sequential:
-        layers: list[torch.nn.Module] = []
+    def spread(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return a.mean(0), np.where(a.std(0) > 0, a.std(0), 1.0)
+
+    def stacked(arrays: list[np.ndarray]) -> torch.Tensor:
+        return torch.as_tensor(np.stack(arrays), dtype=f64)
+
+    x_spread, z_spread = [spread(p.x_aut) for p in problems], [spread(p.z_aut) for p in problems]
+    Xa, Za, X, Xd, Y, U = (stacked([getattr(p, k) for p in problems]) for k in ("x_aut", "z_aut", "x", "xdot", "y", "u"))
+    At = stacked([p.A for p in problems])
+    Bt = stacked([p.B.reshape(n_z, -1) for p in problems])
+    xs, xc = (stacked([s[j] for s in x_spread])[:, None] for j in (0, 1))
+    zs, zc = (stacked([s[j] for s in z_spread])[:, None] for j in (0, 1))
+
+    def mlp(widths: list[int]) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """Stacked layers ``(W (K, out, in), b (K, 1, out))``, each member initialized as
+        ``torch.nn.Linear`` is, by its own generator (weight, then bias, layer by layer)."""
+        layers = []
         for i in range(len(widths) - 1):
-            lin = torch.nn.Linear(widths[i], widths[i + 1], dtype=f64)
+            W = torch.empty(K, widths[i + 1], widths[i], dtype=f64)
+            b = torch.empty(K, 1, widths[i + 1], dtype=f64)
             bound = 1.0 / np.sqrt(widths[i])
-            with torch.no_grad():
-                lin.weight.uniform_(-bound, bound, generator=gen)
-                lin.bias.uniform_(-bound, bound, generator=gen)
-            layers += [lin, torch.nn.Tanh()]
-        return torch.nn.Sequential(*layers[:-1])
+            for k, gen in enumerate(gens):
+                W[k].uniform_(-bound, bound, generator=gen)
+                b[k].uniform_(-bound, bound, generator=gen)
+            layers.append((W.requires_grad_(), b.requires_grad_()))
+        return layers
 
     T_net = mlp([n, *settings.hidden, n_z])
     psi_net = mlp([n_z, *settings.hidden, n_z * m])
 
+    def forward(layers: list[tuple[torch.Tensor, torch.Tensor]], h: torch.Tensor) -> torch.Tensor:
+        for i, (W, b) in enumerate(layers):
+            h = torch.baddbmm(b, h, W.transpose(1, 2))
+            if i < len(layers) - 1:
+                h = torch.tanh(h)
+        return h
+
     def T(v: torch.Tensor) -> torch.Tensor:  # physical x -> physical z
-        return T_net((v - xs) / xc) * zc + zs
+        return forward(T_net, (v - xs) / xc) * zc + zs
 
     def T_and_rate(v: torch.Tensor, vdot: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """T_phi(v) and dT_phi/dx(v) vdot, the tangent carried through the layers."""
         h, dh = (v - xs) / xc, vdot / xc
-        linears = [lin for lin in T_net if isinstance(lin, torch.nn.Linear)]
-        for i, lin in enumerate(linears):
-            h, dh = lin(h), dh @ lin.weight.T
-            if i < len(linears) - 1:
+        for i, (W, b) in enumerate(T_net):
+            h, dh = torch.baddbmm(b, h, W.transpose(1, 2)), torch.bmm(dh, W.transpose(1, 2))
+            if i < len(T_net) - 1:
                 h = torch.tanh(h)
                 dh = (1.0 - h * h) * dh
         return h * zc + zs, dh * zc
 
     def psi(z: torch.Tensor) -> torch.Tensor:
-        return psi_net((z - zs) / zc).reshape(*z.shape[:-1], n_z, m)
+        return forward(psi_net, (z - zs) / zc).reshape(*z.shape[:-1], n_z, m)
 
-    lin_scale = float(((Za @ At.T) ** 2).sum(-1).mean().clamp_min(1e-12))  # the size of z' (A z)
-    opt = torch.optim.Adam([*T_net.parameters(), *psi_net.parameters()], lr=settings.lr)
+    lin_scale = ((torch.bmm(Za, At.transpose(1, 2)) ** 2).sum(-1).mean(-1).clamp_min(1e-12))  # the size of z' (A z)
+    params = [t for layer in (*T_net, *psi_net) for t in layer]
+    opt = torch.optim.Adam(params, lr=settings.lr)
     for _ in range(settings.steps):
         opt.zero_grad()
-        fit = (((T(Xa) - Za) / zc) ** 2).sum(-1).mean()
+        fit = (((T(Xa) - Za) / zc) ** 2).sum(-1).mean(-1)
         z, zdot = T_and_rate(X, Xd)
-        z_near = z + settings.noise * zc * torch.randn(z.shape, generator=gen, dtype=f64)
-        residual = zdot - z @ At.T - Y @ Bt.T - (psi(z_near) @ U[..., None])[..., 0]
-        loss = fit + (residual ** 2).sum(-1).mean() / lin_scale
-        loss.backward()
+        draws = torch.stack([torch.randn(z.shape[1:], generator=gen, dtype=f64) for gen in gens])
+        z_near = z + settings.noise * zc * draws
+        residual = (zdot - torch.bmm(z, At.transpose(1, 2)) - torch.bmm(Y, Bt.transpose(1, 2))
+                    - (psi(z_near) * U[..., None, :]).sum(-1))  # Psi(z) u, sample by sample
+        loss = fit + (residual ** 2).sum(-1).mean(-1) / lin_scale
+        loss.sum().backward()
         opt.step()
-    weights = tuple((lin.weight.detach().numpy().copy(), lin.bias.detach().numpy().copy())
-                    for lin in psi_net if isinstance(lin, torch.nn.Linear))
-    if not all(np.all(np.isfinite(a)) for W, b in weights for a in (W, b)):
-        raise FloatingPointError("kkl.input_mode=affine: the input gain's training diverged (lower kkl.affine_lr)")
-    return InputGain(weights, z_shift, z_scale, m)
+    out: list[InputGain | Exception] = []
+    for k in range(K):
+        weights = tuple((W[k].detach().numpy().copy(), b[k, 0].detach().numpy().copy()) for W, b in psi_net)
+        if all(np.all(np.isfinite(a)) for W, b in weights for a in (W, b)):
+            out.append(InputGain(weights, z_spread[k][0], z_spread[k][1], m))
+        else:
+            out.append(FloatingPointError("kkl.input_mode=affine: the input gain's training diverged "
+                                          "(lower kkl.affine_lr)"))
+    return out

@@ -165,7 +165,7 @@ def estimate_ahead(specs: list[RunSpec]) -> None:
         except Exception:  # noqa: BLE001 - its job records the failure
             continue
         for t, y, u in calls:
-            key = (observer.lockstep_key(), np.shape(y)[1:], np.ndim(t) == 1, u is None)
+            key = (observer.lockstep_key(), np.shape(y)[2:], u is None)  # any lengths and grids
             groups.setdefault(key, []).append((observer, t, y, u))
     for calls in groups.values():
         if len(calls) > 1:

@@ -29,7 +29,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from bench.config.spec import ConfigError, RunSpec, resolve
-from bench.data.datasets import SIMULATED_PARTS, simulated_part
+from bench.data.datasets import SIMULATED_PARTS, learn_input_gains_of, simulated_part
 from bench.pipeline.data import dataset_for, inputs_of
 from bench.pipeline.fitcache import fit_path, save_fit
 from bench.store.results import TABLE_NAME, ok_run_ids
@@ -113,6 +113,41 @@ def simulate_part(spec: RunSpec, part: str) -> None:
         simulated_part(spec.system, spec.data, spec.seed, part, inputs_of(spec))
     except Exception:  # noqa: BLE001
         pass
+
+
+def learn_gains(specs: list[RunSpec]) -> None:
+    """Learn the input gains Psi of affine runs in stacks into the trajectory cache
+    (:func:`bench.data.datasets.learn_input_gains_of`), where their data sets read them."""
+    import torch
+
+    import bench.data.simulate as simulate_module
+
+    torch.set_num_threads(1)
+    simulate_module.CACHE_DIR = specs[0].cache_dir
+    try:
+        learn_input_gains_of([(s.system, s.kkl, s.data, s.noise, s.seed, inputs_of(s)) for s in specs])
+    except Exception:  # noqa: BLE001 - each job learns its gain again and records a failure
+        pass
+
+
+# Input gains per task: enough to share a stack's fixed costs, few enough that the processes
+# share the gains evenly (a gain's step is mostly arithmetic, so larger stacks gain little).
+GAIN_STACK = 8
+
+
+def gain_chunks(specs: Iterable[RunSpec], n_jobs: int) -> list[list[RunSpec]]:
+    """The affine runs' distinct input gains (one run of each training set that learns one), in
+    tasks of at most :data:`GAIN_STACK`, ordered by system so that a task's gains share a shape,
+    and split into at least one task per process."""
+    distinct: dict[str, RunSpec] = {}
+    for spec in specs:
+        if spec.kkl.mode == "affine" and spec.cache:
+            distinct.setdefault(f"{data_key(spec)}{spec.kkl!r}{spec.noise!r}", spec)
+    runs = sorted(distinct.values(), key=lambda s: repr((s.system, s.kkl, s.data)))
+    if not runs:
+        return []
+    size = min(GAIN_STACK, -(-len(runs) // max(n_jobs, 1)))
+    return [runs[i:i + size] for i in range(0, len(runs), size)]
 
 
 def data_key(spec: RunSpec) -> str:
@@ -213,7 +248,9 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     # soon as it is found, so that the workers simulate while this process works out what to
     # train.
     todo: dict[str, RunSpec] = {}
+    runs = []
     for spec in pending(s for s in specs if s.cache):
+        runs.append(spec)
         simulate_parts(spec, workers, prepared)
         if not spec.method.stacks or spec.kkl.mode == "hyper":  # hyper: trains in its job
             continue
@@ -229,6 +266,10 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     chunks = stack_chunks({a: (keys, _train_cost(todo[keys[0]])) for a, keys in groups.items()},
                           workers.n_jobs, max_stack)
     for f in prepared.values():
+        f.result()
+    # The input gains next, in stacks on every process: the data sets of the networks' stacks
+    # (and of the jobs) read them from the cache.
+    for f in [workers.submit(learn_gains, chunk) for chunk in gain_chunks(runs, workers.n_jobs)]:
         f.result()
     if not chunks:
         return {"trained": 0, "stacks": 0, "seconds": time.perf_counter() - start}
