@@ -565,7 +565,7 @@ def bench_hydra(n_small: int = 10, n_large: int = 110, rounds: int = 2) -> None:
 
     from bench.config.registry import CONF_DIR
     from bench.studies.registry import studies
-    from bench.studies.study import experiment_jobs, read_timings
+    from bench.studies.study import read_timings
 
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "config.yaml").write_text(
@@ -592,7 +592,7 @@ def bench_hydra(n_small: int = 10, n_large: int = 110, rounds: int = 2) -> None:
     record("hydra", "a batched job, two cached compositions + run_job (now)", after, after / before,
            "ratio = now / before (the launcher and the worker each compose)")
     for study in studies():
-        n = sum(len(experiment_jobs(e, [])) for e in study.experiments)
+        n = len(study.jobs(parts=False))
         sweep = read_timings(ROOT / "results" / study.folder).get("sweep")
         floor = n * after / 2
         record("hydra", f"Hydra's part of bench.{study.name}: {n} jobs x the batched cost per job / 2 processes",
@@ -615,8 +615,6 @@ def _launcher_costs(every: int = 10, runs: int = 40) -> tuple[float, float, floa
     import bench.config.schema  # noqa: F401 - the suite's structured-config schema
     from bench.config.registry import CONF_DIR
     from bench.studies.registry import studies
-    from bench.studies.study import experiment_jobs
-    from bench.sweep.batched import expand
     from bench.sweep.compose import Composer
 
     class NoCallbacks:
@@ -626,8 +624,7 @@ def _launcher_costs(every: int = 10, runs: int = 40) -> tuple[float, float, floa
     paper = studies()[0]
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        listed = [j for e in paper.experiments for j in experiment_jobs(e, [])]
-        jobs = [job for one in listed for job in expand([*one, f"results_dir={tmp}"])]
+        jobs = paper.jobs([f"results_dir={tmp}"], parts=False)
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="run"):
             loader = GlobalHydra.instance().config_loader()
             master = loader.load_configuration("config", ["hydra/launcher=batched", f"hydra.sweep.dir={tmp}/sweep",

@@ -41,16 +41,13 @@ def compare_study_jobs(name: str, tmp_path: Path, limit: int | None = None) -> i
 
     import bench.config.schema  # noqa: F401
     from bench.config.registry import CONF_DIR
-    from bench.studies.study import experiment_jobs
-    from bench.sweep.batched import expand
     from bench.sweep.compose import Composer
 
     study = next(s for s in studies() if s.name == name)
-    listed = [job for e in study.all_experiments() for job in experiment_jobs(e, [])]
     task = [f"results_dir={tmp_path}"]
     hydra_args = ["hydra/launcher=batched", f"hydra.sweep.dir={tmp_path}/multirun",
                   "hydra.sweep.subdir=${experiment}/${hydra.job.num}"]
-    jobs = [job for one in listed for job in expand([*one, *task])][:limit]
+    jobs = study.jobs(task)[:limit]
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="run"):
         loader = GlobalHydra.instance().config_loader()
         master = loader.load_configuration("config", [*hydra_args, *task], run_mode=RunMode.MULTIRUN)

@@ -4,6 +4,7 @@ shipped result (:mod:`bench.studies.all`) and for the tests that compose every j
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 
@@ -16,6 +17,15 @@ class Study:
 
     def all_experiments(self) -> list[str]:
         return [*self.experiments, *(e for part in self.parts.values() for e in part)]
+
+    def jobs(self, extra: Sequence[str] = (), parts: bool = True) -> list[list[str]]:
+        """Every job's overrides, as the study's command expands its sweeps, each with ``extra``
+        appended (``results_dir=...``): the default run's sweeps, and with ``parts`` the parts'."""
+        from bench.studies.study import experiment_jobs
+        from bench.sweep.batched import expand
+
+        names = self.all_experiments() if parts else self.experiments
+        return [job for e in names for one in experiment_jobs(e, []) for job in expand([*one, *extra])]
 
 
 def studies() -> list[Study]:
