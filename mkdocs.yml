@@ -58,6 +58,7 @@ nav:
   - Certificates:
       - LipSDP and the exact constant: certificates.md
       - Theorem 1 and its validity: theorem1.md
+  - Statistics in the REPORTs: statistics.md
   - Applying an observer to a recording: estimate.md
   - Studies:
       - The paper's case study: studies/paper.md

@@ -14,7 +14,8 @@ import pandas as pd
 import pytest
 
 from bench.store.results import load
-from bench.studies.designs import DESIGNS, budget_front, paired, write_report
+from bench.studies.designs import DESIGNS, budget_front, write_report
+from bench.studies.stats import paired
 from bench.studies.study import read_timings
 from tests.conftest import ROOT
 

@@ -16,7 +16,8 @@ the figures below, ``timings.csv`` and ``REPORT.md``.
 
 The verdicts' rule (REPORT.md states it too): two designs are compared on the same seeds (a seed
 fixes the data, so the comparison is paired) by a two-sided paired t-test at the 5 % level over
-the seeds; a difference it does not find is reported as "no difference within the seeds' spread".
+the seeds, after Holm's correction over every cell of a table; a difference it does not find is
+reported as "no difference within the seeds' spread".
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from bench.studies.plot import band, save_figure  # noqa: E402
-from bench.studies.stats import LEVEL, paired  # noqa: E402
+from bench.studies.stats import LEVEL, Paired, family_verdicts, paired_test  # noqa: E402
 
 EXPERIMENTS = ["designs", "designs_fig3"]
 DESIGNS = ["wm", "sn", "orth", "aol"]
@@ -108,10 +109,27 @@ def fig_noisy_environments(d: pd.DataFrame, out_dir: Path) -> list[Path]:
 
 # --- the report --------------------------------------------------------------------------------
 
-def _verdict_counts(verdicts: list[str]) -> str:
+def _verdict_counts(verdicts: list[str], raw: list[str]) -> str:
+    """Counts of a design's verdicts after Holm's correction (and uncorrected, where they differ)."""
     n = len(verdicts)
     lower, higher = verdicts.count("lower"), verdicts.count("higher")
-    return f"wm lower at {lower}/{n}, higher at {higher}/{n}, no difference at {n - lower - higher}/{n}"
+    text = f"wm lower at {lower}/{n}, higher at {higher}/{n}, no difference at {n - lower - higher}/{n}"
+    return text if verdicts == raw else text + f" (uncorrected: lower at {raw.count('lower')}, higher at {raw.count('higher')})"
+
+
+def _table_cells(tests: dict[tuple[float, str], Paired]) -> tuple[dict[tuple[float, str], str], dict[str, tuple[list[str], list[str]]]]:
+    """The cells of one table (a test per row and design), their verdicts after Holm's correction
+    over the whole table, and each design's corrected and uncorrected verdicts in row order."""
+    keys = list(tests)
+    corrected, raw = family_verdicts([tests[k] for k in keys])
+    cells, per_design = {}, {}
+    for k, v, r in zip(keys, corrected, raw):
+        t = tests[k]
+        cells[k] = _cell(t.mean, t.se, v)
+        per_design.setdefault(k[1], ([], []))
+        per_design[k[1]][0].append(v)
+        per_design[k[1]][1].append(r)
+    return cells, per_design
 
 
 def _cell(mean: float, se: float, verdict: str) -> str:
@@ -130,17 +148,13 @@ def comparison_tables(d: pd.DataFrame, col: str, group: str) -> tuple[list[str],
         lines += [f"σ = {sigma:g}:", "", "| γ | " + " | ".join(f"wm − {m}" for m in DESIGNS[1:]) + " |",
                   "|---|" + "---|" * (len(DESIGNS) - 1)]
         wm = by_seed(ds, "wm", col)
-        per_design: dict[str, list[str]] = {m: [] for m in DESIGNS[1:]}
+        cells, per_design = _table_cells({(g, m): paired_test(wm.loc[g], by_seed(ds, m, col).loc[g])
+                                          for g in gammas for m in DESIGNS[1:]})
         for g in gammas:
-            cells = []
-            for m in DESIGNS[1:]:
-                mean, se, v = paired(wm.loc[g], by_seed(ds, m, col).loc[g])
-                per_design[m].append(v)
-                cells.append(_cell(mean, se, v))
-            lines.append(f"| {g:g} | " + " | ".join(cells) + " |")
+            lines.append(f"| {g:g} | " + " | ".join(cells[g, m] for m in DESIGNS[1:]) + " |")
         lines.append("")
-        for m, vs in per_design.items():
-            summary.append(f"- σ = {sigma:g}, wm against {m}: {_verdict_counts(vs)} of the γ values.")
+        for m, (vs, raw) in per_design.items():
+            summary.append(f"- σ = {sigma:g}, wm against {m}: {_verdict_counts(vs, raw)} of the γ values.")
     return lines, summary
 
 
@@ -154,18 +168,14 @@ def front_tables(d: pd.DataFrame) -> tuple[list[str], list[str]]:
         fronts = {m: budget_front(ds, m, budgets) for m in DESIGNS}
         lines += [f"σ = {sigma:g}:", "", "| budget L | " + " | ".join(f"{m}" for m in DESIGNS) + " | "
                   + " | ".join(f"wm − {m}" for m in DESIGNS[1:]) + " |", "|---|" + "---|" * (2 * len(DESIGNS) - 1)]
-        per_design: dict[str, list[str]] = {m: [] for m in DESIGNS[1:]}
+        cells, per_design = _table_cells({(L, m): paired_test(fronts["wm"].loc[L], fronts[m].loc[L])
+                                          for L in budgets for m in DESIGNS[1:]})
         for L in budgets:
             means = [f"{fronts[m].loc[L].mean():.3g}" for m in DESIGNS]
-            cells = []
-            for m in DESIGNS[1:]:
-                mean, se, v = paired(fronts["wm"].loc[L], fronts[m].loc[L])
-                per_design[m].append(v)
-                cells.append(_cell(mean, se, v))
-            lines.append(f"| {L:g} | " + " | ".join(means) + " | " + " | ".join(cells) + " |")
+            lines.append(f"| {L:g} | " + " | ".join(means) + " | " + " | ".join(cells[L, m] for m in DESIGNS[1:]) + " |")
         lines.append("")
-        for m, vs in per_design.items():
-            summary.append(f"- σ = {sigma:g}, wm against {m} at equal certified budget: {_verdict_counts(vs)} budgets.")
+        for m, (vs, raw) in per_design.items():
+            summary.append(f"- σ = {sigma:g}, wm against {m} at equal certified budget: {_verdict_counts(vs, raw)} budgets.")
     return lines, summary
 
 
@@ -182,8 +192,10 @@ def best_designs(d: pd.DataFrame) -> list[str]:
             best[m] = (float(means.idxmin()), float(means.min()))
         top = min(DESIGNS, key=lambda m: best[m][1])
         top_seeds = by_seed(ds, top, "val_mse").loc[best[top][0]]
-        tied = [m for m in DESIGNS if m != top
-                and paired(by_seed(ds, m, "val_mse").loc[best[m][0]], top_seeds)[2] == "no difference"]
+        others = [m for m in DESIGNS if m != top]
+        verdicts = family_verdicts([paired_test(by_seed(ds, m, "val_mse").loc[best[m][0]], top_seeds)
+                                    for m in others])[0]  # Holm over the designs set against the best
+        tied = [m for m, v in zip(others, verdicts) if v == "no difference"]
         cells = [f"{best[m][1]:.4g} ({best[m][0]:g})" for m in DESIGNS]
         lines.append(f"| {sigma:g} | " + " | ".join(cells) + f" | {top} | {', '.join(tied) or 'none'} |")
     return lines
@@ -197,7 +209,7 @@ def agreement_rows(fig2: pd.DataFrame) -> list[str]:
     for sigma, d in fig2.groupby("noise"):
         cells = []
         for m in DESIGNS:
-            rho, n = val_test_agreement(d[d.method == m])
+            rho, _, n = val_test_agreement(d[d.method == m])
             cells.append(f"{rho:.2f}" if n >= 3 else "-")
         rows.append(f"| {sigma:g} | " + " | ".join(cells) + " |")
     return rows
@@ -225,9 +237,11 @@ def write_report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> 
         f"{{{', '.join(f'{s:g}' for s in sorted(fig3.test_noise.unique()))}}}.",
         "",
         "**The rule.** Two designs are compared on the same seeds (a seed fixes the data, so the "
-        f"comparison is paired) by a two-sided paired t-test at the {LEVEL:.0%} level over the seeds. A cell "
-        "gives the mean difference wm − design ± its standard error; it says \"wm lower\" or \"wm higher\" only "
-        "where the test finds a difference, and otherwise there is no difference within the seeds' spread.",
+        f"comparison is paired) by a two-sided paired t-test at the {LEVEL:.0%} level over the seeds, after Holm's "
+        "correction over every cell of its table (the uncorrected counts beside the summaries where they differ). "
+        "A cell gives the mean difference wm − design ± its standard error; it says \"wm lower\" or \"wm higher\" "
+        "only where the corrected test finds a difference, and otherwise there is no difference within the seeds' "
+        "spread.",
         "",
         "## Certificates", "",
         f"Every row: lip_lower ≤ lip_sdp ≤ γ·(1 + {TOLERANCE:g}): {len(over)} rows above γ·(1 + {TOLERANCE:g}), "

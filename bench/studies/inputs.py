@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from bench.studies.plot import save_figure, usable  # noqa: E402
-from bench.studies.stats import paired  # noqa: E402
+from bench.studies.stats import counts, family_verdicts, loso_range, paired_test  # noqa: E402
 
 EXPERIMENTS = ["inputs", "inputs_zero", "inputs_wm", "inputs_kalman", "inputs_unseen"]
 TAGS = ["inputs", "inputs_unseen"]
@@ -87,18 +87,30 @@ def cell_means(d: pd.DataFrame, value: str = "test_rmse") -> pd.DataFrame:
 
 
 def reductions(d: pd.DataFrame, base: str, other: str, value: str = "test_rmse") -> pd.DataFrame:
-    """Per cell: the relative reduction 1 - other / base of the mean ``value``, and the paired
-    t-test's verdict over seeds (``lower``: ``other`` below ``base``)."""
+    """Per cell: the relative reduction 1 - other / base of the mean ``value``, the paired t-test
+    over seeds (``test``, :class:`~bench.studies.stats.Paired`) and its verdicts (``lower``:
+    ``other`` below ``base``) after Holm's correction over the cells (``verdict``) and alone
+    (``verdict_raw``)."""
     rows = []
     for (system, family, amp), c in d.groupby(["system", "input", "amp"]):
         a = c[c.observer == other].set_index("seed")[value]
         b = c[c.observer == base].set_index("seed")[value]
         if a.empty or b.empty:
             continue
-        _, _, verdict = paired(a, b)
         rows.append({"system": system, "input": family, "amp": amp, "base": b.mean(), "other": a.mean(),
-                     "reduction": 1.0 - a.mean() / b.mean(), "verdict": verdict})
-    return pd.DataFrame(rows)
+                     "reduction": 1.0 - a.mean() / b.mean(), "test": paired_test(a, b)})
+    out = pd.DataFrame(rows)
+    if len(out):
+        out["verdict"], out["verdict_raw"] = family_verdicts(list(out.test))
+    return out
+
+
+def mean_text(r: pd.DataFrame, col: str = "reduction") -> str:
+    """A mean relative change over cells, with its median and, over several systems, the range of
+    the mean with each system left out: ``+12.3 % (median +8.0 %; leaving one system out +5.1 to +16.0 %)``."""
+    lo, hi = loso_range(r[col], r.system)
+    out = f"{100 * r[col].mean():+.1f} % (median {100 * r[col].median():+.1f} %"
+    return out + (f"; leaving one system out {100 * lo:+.1f} to {100 * hi:+.1f} %)" if np.isfinite(lo) else ")")
 
 
 def best_aware(d: pd.DataFrame, net: str = "mlp") -> pd.DataFrame:
@@ -127,10 +139,8 @@ def judge_conditioning(d: pd.DataFrame, amp: float) -> tuple[list[str], dict[str
             continue
         means[mode] = float(r.reduction.mean())
         per_system[mode] = r.groupby("system").reduction.mean()
-        counts = r.verdict.value_counts()
         label = f"{BEST_AWARE}, per cell" if mode == "aware" else f"`{mode}`"
-        lines.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {100 * s.reduction.mean():+.1f} % | "
-                     f"{counts.get('lower', 0)} / {counts.get('no difference', 0)} / {counts.get('higher', 0)} |")
+        lines.append(f"| {label} | {mean_text(r)} | {100 * s.reduction.mean():+.1f} % | {counts(list(r.test))} |")
     table = pd.DataFrame(per_system)
     by_system = ["| system | " + " | ".join("best by validation" if m == "aware" else m for m in table.columns) + " |",
                  "|---|" + "---|" * len(table.columns)]
@@ -147,9 +157,7 @@ def lipschitz_lines(d: pd.DataFrame, zero: pd.DataFrame) -> list[str]:
         r = reductions(rows, f"mlp {mode}", f"wm {mode}")
         if r.empty:
             continue
-        c = r.verdict.value_counts()
-        out.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {c.get('lower', 0)} / "
-                   f"{c.get('no difference', 0)} / {c.get('higher', 0)} |")
+        out.append(f"| {label} | {100 * r.reduction.mean():+.1f} % | {counts(list(r.test))} |")
     return out
 
 
@@ -293,7 +301,9 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
              f"{', '.join(s for s in SYSTEMS if s in set(d.system))}; input families "
              f"{', '.join(sorted(set(d.input) - {'zero'}))} at amplitudes {', '.join(f'{a:g}' for a in amps)} "
              f"and the zero input; {d.seed.nunique()} seeds. Every comparison is paired over seeds on the same "
-             "data sets (paired t-test, level 0.05); the modes are described in docs/inputs.md.", "",
+             "data sets (paired t-test, level 0.05); a count of cells lower / same / higher is decided after Holm's "
+             "correction over that line's cells (the uncorrected counts beside it where they differ); the modes are "
+             "described in docs/inputs.md.", "",
              f"{len(df)} runs, {int((df.status == 'ok').sum())} ok."]
     if (df.status != "ok").any():
         bad = df[df.status != "ok"].groupby(["system", "status"]).size()
@@ -310,8 +320,9 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
     cond, means, by_system = judge_conditioning(d, high)
     lines += ["", f"## Does input conditioning lower the error? (amplitude {high:g}, non-zero families)", "",
               "Relative reduction of the mean test RMSE (and of SMAPE) against the static map (`mlp ignore`), "
-              "averaged over the systems and families; cells where the mode is lower / no different / higher "
-              "than ignore by the paired test.", "",
+              "averaged over the cells of every system and family (with the median over cells and the range of the "
+              "mean when each system in turn is left out); cells where the mode is lower / no different / higher "
+              "than ignore by the paired test, after Holm's correction over the line's cells.", "",
               "| mode | RMSE reduction | SMAPE reduction | cells lower / same / higher |", "|---|---|---|---|", *cond,
               "", "The RMSE reduction per system (mean over its families):", "", *by_system]
     if means:
@@ -331,11 +342,12 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
         r = reductions(pd.concat([d[(d.amp == high) & (d.input != "zero")],
                                   best_aware(d[(d.amp == high) & (d.input != "zero")])]), "mlp aware", f)
         if len(r):
-            kal.append(f"| {f} | {100 * r.reduction.mean():+.1f} % | {(r.verdict == 'lower').sum()} of {len(r)} |")
+            kal.append(f"| {f} | {100 * r.reduction.mean():+.1f} % | {(r.verdict == 'lower').sum()} of {len(r)} "
+                       f"(uncorrected {(r.verdict_raw == 'lower').sum()}) |")
     if kal:
         lines += ["", "## Learned observers against the filters that know the model", "",
                   "The filter's mean test RMSE relative to the best input-aware mlp per cell (positive: the filter "
-                  "is lower), and the cells where it is significantly lower.", "",
+                  "is lower), and the cells where it is significantly lower after Holm's correction over the cells.", "",
                   "| filter | reduction | cells lower |", "|---|---|---|", *kal]
     unseen = unseen_lines(ok, d)
     if unseen:

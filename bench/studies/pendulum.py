@@ -26,10 +26,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from scipy import stats  # noqa: E402
 
 from bench.studies.plot import band, example_runs, save_figure  # noqa: E402
-from bench.studies.stats import paired, val_test_agreement  # noqa: E402
+from bench.studies.stats import family_verdicts, paired_test, rank_correlation, val_test_agreement  # noqa: E402
 
 EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy"]
 STATES = ("phi1", "phi2", "dphi1", "dphi2")
@@ -142,14 +141,12 @@ def energy_trend(table: pd.DataFrame, method: str, prefix: str = "") -> tuple[fl
     pieces (means over seeds)."""
     cols = [prefix + s for s in ESTIMATED]
     d = table[table.method == method].groupby("piece")[[*cols, "energy"]].mean()
-    if len(d) < 3:
-        return float("nan"), float("nan")
-    rho, p = stats.spearmanr(d.energy, d[cols].mean(axis=1))
-    return float(rho), float(p)
+    return rank_correlation(d.energy.to_numpy(), d[cols].mean(axis=1).to_numpy())
 
 
-def validation_agreement(ok: pd.DataFrame, train_on: str) -> tuple[float, int]:
-    """Spearman's rank correlation across gamma between wm's mean validation and test loss."""
+def validation_agreement(ok: pd.DataFrame, train_on: str) -> tuple[float, float, int]:
+    """Spearman's rank correlation across gamma between wm's mean validation and test loss, its
+    exact p-value and the number of gammas."""
     wm = main_split(ok)
     return val_test_agreement(wm[(wm.method == "wm") & (wm["data.train_on"] == train_on)])
 
@@ -329,23 +326,27 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     if len(mlp) and g_best is not None:
         wm_best = wm[(wm.gamma == g_best) & (wm["data.train_on"] == "recordings")]
         lines += ["", "Each design against the unconstrained mlp, paired over seeds (test loss difference ± its "
-                  "standard error; paired t-test, 5 %), with its mean certified constant (LipSDP, physical units):", "",
-                  "| design | test loss − mlp's | verdict | lip |", "|---|---|---|---|"]
+                  "standard error; paired t-test, 5 %, the verdict after Holm's correction over the designs, the "
+                  "uncorrected p beside it), with its mean certified constant (LipSDP, physical units):", "",
+                  "| design | test loss − mlp's | p | verdict | lip |", "|---|---|---|---|---|"]
         designs = [(f"wm (gamma={g_best:g})", wm_best)] + [
             (name, m[(m.method == name) & (m["data.train_on"] == "recordings")]) for name in ("pon", "sn", "orth", "aol")]
+        shown = []
         for name, d in designs:
             if len(d) and d.gamma.notna().any() and not name.startswith("wm"):
                 name = f"{name} (gamma={d.gamma.iloc[0]:g})"
             if len(d):
-                mean, se, verdict = paired(d.set_index("seed").test_mse, mlp.set_index("seed").test_mse)
-                lines.append(f"| {name} | {mean:.3g} ± {se:.2g} | {verdict} | {d.lip_sdp.mean():.3g} |")
-        lines += [f"| mlp | 0 | - | {mlp.lip_sdp.mean():.3g} |", ""]
+                shown.append((name, d, paired_test(d.set_index("seed").test_mse, mlp.set_index("seed").test_mse)))
+        for (name, d, t), verdict in zip(shown, family_verdicts([t for *_, t in shown])[0]):
+            lines.append(f"| {name} | {t.mean:.3g} ± {t.se:.2g} | {t.p:.2g} | {verdict} | {d.lip_sdp.mean():.3g} |")
+        lines += [f"| mlp | 0 | - | - | {mlp.lip_sdp.mean():.3g} |", ""]
     for train_on in ("recordings", "model"):
-        rho, n = validation_agreement(ok, train_on)
+        rho, p, n = validation_agreement(ok, train_on)
         if n < 3:
             continue
         lines.append(f"- Validation against test (wm trained on the {train_on}): Spearman's rank correlation across "
-                     f"the {n} gammas between mean val_mse and mean test_mse: {rho:.2f} (held-out time blocks).")
+                     f"the {n} gammas between mean val_mse and mean test_mse: {rho:.2f} (exact p = {p:.2g}; "
+                     "held-out time blocks).")
 
     energy_path = out_dir / "energy.csv"
     lines += ["", "## Is the error larger on low- or high-energy pieces?", ""]
@@ -375,8 +376,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
                 if p < 0.05:
                     trend = "larger on high-energy pieces" if rho > 0 else "larger on low-energy pieces"
                 else:
-                    trend = "no trend five pieces can show"
-                parts.append(f"its {what} {rho:.2f} (p = {p:.2g}: {trend})")
+                    trend = f"no trend {len(energy.piece.unique())} pieces can show"
+                parts.append(f"its {what} {rho:.2f} (exact p = {p:.2g}: {trend})")
             lines.append(f"- {method}: Spearman's rank correlation with the piece's energy, " + "; ".join(parts) + ".")
     lines += ["", "## Cost", "", "Each sweep's seconds and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]

@@ -55,6 +55,14 @@ def _worse(a: pd.Series, b: pd.Series) -> bool:
     return paired(a, b)[2] == "higher"
 
 
+def _worse_each(pairs: list[tuple[pd.Series, pd.Series]]) -> list[bool]:
+    """For each ``(a, b)`` of a family, whether a paired t-test over seeds finds a above b after
+    Holm's correction over the family (5 %)."""
+    from bench.studies.stats import family_verdicts, paired_test
+
+    return [v == "higher" for v in family_verdicts([paired_test(a, b) for a, b in pairs])[0]]
+
+
 def _by_seed(d: pd.DataFrame, gamma: float, col: str) -> pd.Series:
     return d[d.gamma == gamma].set_index("seed")[col]
 
@@ -83,11 +91,14 @@ def fig2_claims(f2: pd.DataFrame, failed: pd.DataFrame) -> list[tuple[str, str, 
     for s, d in f2.groupby("noise"):
         m = _means(d, "gamma", "lip_sdp")
         gammas = list(m.index)
-        falls = [g for g0, g in zip(gammas, gammas[1:]) if _worse(_by_seed(d, g0, "lip_sdp"), _by_seed(d, g, "lip_sdp"))]
+        steps = list(zip(gammas, gammas[1:]))
+        found = _worse_each([(_by_seed(d, g0, "lip_sdp"), _by_seed(d, g, "lip_sdp")) for g0, g in steps])
+        falls = [g for (_, g), fell in zip(steps, found) if fell]
         mono.append((s, not falls))
         texts.append(f"σ={s:g}: " + ", ".join(f"{g:g}→{_fmt(v)}" for g, v in m.items()))
     rows.append(("The posterior constant increases with the prior bound", "L_S rises with gamma",
-                 "mean lip_sdp by gamma (a fall counts only if a paired t-test finds it): " + "; ".join(texts),
+                 "mean lip_sdp by gamma (a fall counts only if a paired t-test finds it, after Holm's correction over "
+                 "the steps of its σ): " + "; ".join(texts),
                  _over_sigma(mono)))
     top = f2[f2.gamma == f2.gamma.max()]
     mx, mean = top.lip_sdp.max(), top.lip_sdp.mean()
@@ -279,19 +290,23 @@ def claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
 def filter_dimension(f2: pd.DataFrame, nz7: pd.DataFrame) -> tuple[str, str, str, str]:
     """n_z = 7 against the paper's 4 on the Fig. 2 protocol: the paired validation-loss
     difference per (sigma, gamma) over seeds, and the medians of lip_T and of the bounds."""
-    from bench.studies.stats import paired
+    from bench.studies.stats import family_verdicts, paired_test
 
-    verdicts = []
+    tests = []
     for (s, g), d7 in nz7.groupby(["noise", "gamma"]):
         d4 = f2[(f2.noise == s) & (f2.gamma == g)].set_index("seed").val_mse
-        verdicts.append(paired(d7.set_index("seed").val_mse, d4)[2])
+        tests.append(paired_test(d7.set_index("seed").val_mse, d4))
+    verdicts, raw = family_verdicts(tests)  # Holm over the (σ, γ) cells
     lower, higher = verdicts.count("lower"), verdicts.count("higher")
+    uncorrected = ("" if verdicts == raw else
+                   f" (uncorrected: lower at {raw.count('lower')}, higher at {raw.count('higher')})")
     best4 = f2.groupby(["noise", "gamma"]).val_mse.mean().groupby("noise").min()
     best7 = nz7.groupby(["noise", "gamma"]).val_mse.mean().groupby("noise").min()
     med = {k: (float(f2[k].median()), float(nz7[k].median())) for k in ("lip_T", "bound", "bound_corrected")
            if k in f2 and k in nz7}
-    measured = (f"val loss, n_z = 7 against 4 at equal (σ, γ) (paired t-test over seeds, 5 %): lower at {lower}, "
-                f"higher at {higher}, no difference at {len(verdicts) - lower - higher} of {len(verdicts)}; best mean "
+    measured = (f"val loss, n_z = 7 against 4 at equal (σ, γ) (paired t-test over seeds, 5 %, Holm over the cells): "
+                f"lower at {lower}, higher at {higher}, no difference at {len(verdicts) - lower - higher} of "
+                f"{len(verdicts)}{uncorrected}; best mean "
                 "val loss per σ 4 → 7: " + ", ".join(f"σ={s:g}: {_fmt(best4[s])} → {_fmt(best7.get(s, np.nan))}"
                                                       for s in best4.index)
                 + "; medians 4 → 7: " + ", ".join(f"{k} {_fmt(a)} → {_fmt(b)}" for k, (a, b) in med.items()))
@@ -352,7 +367,7 @@ def validation_agreement(df: pd.DataFrame) -> list[str]:
     for exp in ("fig2", "fig2_sgd", "fig3", "fig3_sgd"):
         d = ok[(ok.experiment == exp) & (ok.method == "wm")]
         for s, ds in d.groupby("test_noise"):
-            rho, n = val_test_agreement(ds)
+            rho, _, n = val_test_agreement(ds)
             if n >= 3:
                 lines.append(f"| {exp} | {s:g} | {rho:.2f} |")
     return lines
@@ -508,7 +523,9 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
     for c, p, m, v in shared_claims(df):
         lines.append(f"| {c} | {p} | {m} | {v} |")
     lines += ["", "Rules. Every comparison between two γ (or two settings) is a paired t-test over the seeds "
-              "(which share their data) at 5 %: a loss *rises* or *falls* only when the test says so. The best-γ "
+              "(which share their data) at 5 %: a loss *rises* or *falls* only when the test says so. Where a claim "
+              "counts several such tests (the falls of lip_sdp along the γ grid of one σ, the cells of n_z = 7 "
+              "against 4), the tests are corrected by Holm's method over that family. The best-γ "
               "claim: per σ, the set of γ whose mean validation loss is within one standard error of the best γ's "
               "(the paired difference) is what the data cannot tell from the best; the paper's γ is *reproduced* "
               "if it is in that set, *not reproduced* if the paired t-test finds it worse than the best, "
