@@ -329,3 +329,31 @@ def test_input_gains_learned_in_one_stack_equal_each_learned_alone() -> None:
     other = GainProblem(*[a[:30] for a in list(vars(problems[0]).values())[:6]], problems[0].A, problems[0].B, 0)
     with pytest.raises(ValueError, match="share their shapes"):
         learn_input_gains([problems[0], other], settings)
+
+
+@pytest.mark.parametrize("split", ["blocks", "trajectories", "instants"])
+def test_the_input_gain_is_fitted_on_the_training_side_of_the_split_only(split: str) -> None:
+    """The samples Psi and T_phi are fitted to never include a validation sample's instant (nor,
+    under blocks or trajectories, any instant of a held-out block or trajectory), and a data set's
+    split is the one its network trains and validates on."""
+    from bench.data.datasets import gain_problem, held_out, sample_split
+
+    system = get_system("vanderpol")
+    cfg = DataConfig(t_end=30.0, m=300, n_train=3, val_split=split).for_system(system)
+    kkl = KKLConfig(input_mode="affine", affine_samples=10_000).filter_for(system, cfg.dt)
+    inputs = Inputs(I.MultisineInput(), I.MultisineInput())
+    x, u = simulated_part(system, cfg, 0, "train", inputs)
+    k = int(round(cfg.burn_in / cfg.dt))
+    units = [[x.shape[1] - k]] * x.shape[0]
+    train, val, _ = sample_split(cfg, 0, units)
+    held = held_out(cfg, units, val)
+    assert held[val].all() and not held[train].any()
+    problem = gain_problem(system, kkl, cfg, 0, x, system.h(x), u, held.reshape(x.shape[0], -1))
+    x_s = x[:, k:].reshape(-1, system.n)
+    forbidden = {tuple(r) for r in x_s[held]}
+    allowed = {tuple(r) for r in x_s[~held]}
+    used = {tuple(r) for r in problem.x}
+    assert used and used <= allowed and not used & forbidden
+    assert len(problem.x) == min(10_000, int((~held.reshape(x.shape[0], -1)[:, :-1]).sum()))
+    data = make_dataset(system, kkl, cfg, 0.0, 0.0, 0, inputs)
+    assert {tuple(r) for r in data.x_val} <= {tuple(r) for r in x_s[val]}  # the split the gain avoided

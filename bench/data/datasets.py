@@ -473,6 +473,39 @@ def _make_dataset(
     )
 
 
+def sample_split(cfg: DataConfig, seed: int, units: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The training and validation samples among the post-burn-in candidates (flat indices,
+    trajectory-major; ``units`` as :func:`validation_mask` takes them), drawn from the seed's
+    sample stream: ``(train, val, both)``. ``instants`` (the paper's): m instants, then a random
+    fifth of them validates; ``blocks`` and ``trajectories``: each side drawn from its own
+    candidates (:func:`validation_mask`)."""
+    n_samples = sum(int(v) for u in units for v in u)
+    if cfg.m > n_samples:
+        raise ValueError(f"data.m: {cfg.m} exceeds the {n_samples} samples after burn-in")
+    rng = stream(seed, STREAM_SAMPLE)
+    n_val = int(round(cfg.val_fraction * cfg.m))
+    if cfg.val_split == "instants":
+        flat = rng.choice(n_samples, size=cfg.m, replace=False)
+        perm = rng.permutation(cfg.m)
+        return flat[perm[n_val:]], flat[perm[:n_val]], flat
+    held = validation_mask(cfg, units)
+    pool_train, pool_val = np.flatnonzero(~held), np.flatnonzero(held)
+    train = pool_train[rng.choice(len(pool_train), size=cfg.m - n_val, replace=False)]
+    val = pool_val[rng.choice(len(pool_val), size=n_val, replace=False)]
+    return train, val, np.concatenate([train, val])
+
+
+def held_out(cfg: DataConfig, units: list[list[int]], val: np.ndarray) -> np.ndarray:
+    """Which post-burn-in candidates belong to validation (flat, as :func:`sample_split`'s):
+    the validation instants themselves under ``instants``, the whole held-out blocks or
+    trajectories otherwise. What a run learns besides its network (the input gain) stays off them."""
+    if cfg.val_split == "instants":
+        mask = np.zeros(sum(int(v) for u in units for v in u), dtype=bool)
+        mask[val] = True
+        return mask
+    return validation_mask(cfg, units)
+
+
 def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float, seed: int,
                    inputs: Inputs = NO_INPUTS) -> dict[str, Any]:
     """The training and validation samples of a data set, with z_train_clean, eps and x_mean
@@ -480,7 +513,7 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
     recordings', whatever the observer trains on, so every row scored on the recordings has one
     yardstick)."""
     k_burn = int(round(cfg.burn_in / cfg.dt))
-    x_recorded = None
+    x_recorded, split = None, None
     if system.recorded:
         runs = recording_runs(system, cfg.train_files, k_burn)
         x_recorded = np.concatenate([r.x[k_burn:] for r in runs])
@@ -505,8 +538,11 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
             x = _wrap_like(x, x_recorded.mean(axis=0), tuple(system.angle_states))
         y_clean = system.h(x)
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
-        if kkl.mode == "affine" and u is not None:  # Psi first: the observer's states depend on it
-            kkl = kkl.with_gain(_input_gain(system, kkl, cfg, seed, x, y, u))
+        units = [[x.shape[1] - k_burn]] * x.shape[0]
+        if kkl.mode == "affine" and u is not None:  # Psi first (the observer's states depend on it),
+            split = sample_split(cfg, seed, units)  # on the training side of the split only
+            held = held_out(cfg, units, split[1]).reshape(x.shape[0], -1)
+            kkl = kkl.with_gain(_input_gain(system, kkl, cfg, seed, x, y, u, held))
         if noise > 0:  # the measured and the clean outputs in one batch (one time loop of Psi's filter)
             both = kkl.filter(np.concatenate([y, y_clean]), u=None if u is None else np.concatenate([u, u]))
             z, z_clean = both[:len(y)], both[len(y):]
@@ -516,23 +552,11 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         # The (trajectory, grid point) pairs after the burn-in, trajectory-major: with one
         # trajectory a draw among them is the paper's protocol, draw for draw.
         x_s, z_s, zc_s, za_s = (a[:, k_burn:].reshape(-1, a.shape[-1]) for a in (x, z, z_clean, z_apart))
-        units = [[x.shape[1] - k_burn]] * x.shape[0]
         u_all = u if u is not None else np.zeros((*x.shape[:2], system.n_u))
 
-    if cfg.m > len(x_s):
-        raise ValueError(f"data.m: {cfg.m} exceeds the {len(x_s)} samples after burn-in")
-    rng = stream(seed, STREAM_SAMPLE)
-    n_val = int(round(cfg.val_fraction * cfg.m))
-    if cfg.val_split == "instants":  # the paper's: m instants, then a random split of them
-        flat = rng.choice(len(x_s), size=cfg.m, replace=False)
-        perm = rng.permutation(cfg.m)
-        train, val = flat[perm[n_val:]], flat[perm[:n_val]]
-    else:  # held-out blocks or trajectories: each side drawn from its own candidates
-        held = validation_mask(cfg, units)
-        pool_train, pool_val = np.flatnonzero(~held), np.flatnonzero(held)
-        train = pool_train[rng.choice(len(pool_train), size=cfg.m - n_val, replace=False)]
-        val = pool_val[rng.choice(len(pool_val), size=n_val, replace=False)]
-        flat = np.concatenate([train, val])
+    if split is None:
+        split = sample_split(cfg, seed, units)
+    train, val, flat = split
     windows_of = {}
     if kkl.mode == "hyper":  # each sample's input past (trajectory-major samples of equal length)
         per = len(x_s) // len(units)
@@ -553,7 +577,7 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
 
 
 def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: np.ndarray, y: np.ndarray,
-                u: np.ndarray) -> InputGain:
+                u: np.ndarray, held: np.ndarray) -> InputGain:
     """Psi of ``kkl.input_mode=affine`` (:mod:`bench.data.input_gain`): from the cache if learned
     before (by :func:`learn_input_gains_of` in a sweep's stacks, or by an earlier run), else
     learned here, alone, as a stack of one."""
@@ -562,7 +586,7 @@ def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: n
     if cached is not None:
         return cached
     with stage("input gain"):
-        gain = learn_input_gains([gain_problem(system, kkl, cfg, seed, x, y, u)], kkl.affine)[0]
+        gain = learn_input_gains([gain_problem(system, kkl, cfg, seed, x, y, u, held)], kkl.affine)[0]
     if isinstance(gain, Exception):
         raise gain
     write_gain(simulate_module.CACHE_DIR, key, gain)
@@ -570,11 +594,13 @@ def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: n
 
 
 def gain_problem(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: np.ndarray, y: np.ndarray,
-                 u: np.ndarray) -> GainProblem:
+                 u: np.ndarray, held: np.ndarray) -> GainProblem:
     """What Psi is fitted to, from the training trajectories ``x, y, u`` and the same initial
     states run again with the input off (the autonomous data on which the linear filter's state
     after the burn-in is T(x)); each kind subsampled to ``kkl.affine_samples`` points after the
-    burn-in, from the seed's own stream."""
+    burn-in, from the seed's own stream, among the instants the validation split leaves to
+    training (``held (k, T - k_burn)``: the validation side, :func:`held_out`), so that the
+    validation loss a run is selected by is of samples none of its parts was fitted to."""
     settings = kkl.affine
     k_burn = int(round(cfg.burn_in / cfg.dt))
     x_aut, _ = simulated_part(system, cfg, seed, "train")
@@ -585,8 +611,9 @@ def gain_problem(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: 
         return a[:, k_burn:-1].reshape(-1, a.shape[-1])
 
     rng = stream(seed, STREAM_GAIN)
-    xa, za = samples(x_aut), samples(z_aut)
-    xd, xdd, yd, ud = samples(x), samples(central_differences(x, cfg.dt)), samples(y), samples(u)
+    kept = np.flatnonzero(~held[:, :-1].reshape(-1))  # the training side, in samples()'s order
+    xa, za = samples(x_aut)[kept], samples(z_aut)[kept]
+    xd, xdd, yd, ud = (samples(a)[kept] for a in (x, central_differences(x, cfg.dt), y, u))
     ia = rng.choice(len(xa), size=min(settings.samples, len(xa)), replace=False)
     idr = rng.choice(len(xd), size=min(settings.samples, len(xd)), replace=False)
     return GainProblem(xa[ia], za[ia], xd[idr], xdd[idr], yd[idr], ud[idr], kkl.A, kkl.B, int(rng.integers(2**62)))
@@ -608,7 +635,9 @@ def learn_input_gains_of(runs: list[tuple[System, KKLFilter, DataConfig, float, 
             y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))  # as _training_part measures
             key = gain_key(system, kkl, cfg, seed, y)
             if key not in problems and read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u) is None:
-                problems[key] = (kkl, gain_problem(system, kkl, cfg, seed, x, y, u))
+                units = [[x.shape[1] - int(round(cfg.burn_in / cfg.dt))]] * x.shape[0]
+                held = held_out(cfg, units, sample_split(cfg, seed, units)[1]).reshape(x.shape[0], -1)
+                problems[key] = (kkl, gain_problem(system, kkl, cfg, seed, x, y, u, held))
         except Exception:  # noqa: BLE001 - its job meets it again and records it
             continue
     stacks: dict[tuple, list[str]] = {}
@@ -626,8 +655,9 @@ def learn_input_gains_of(runs: list[tuple[System, KKLFilter, DataConfig, float, 
 def gain_key(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, y: np.ndarray) -> str:
     """What a learned Psi depends on: the system and its source, the filter and Psi's settings, the
     data settings, the seed and the measured outputs it is fitted to (their bytes: the training
-    input and noise are in them), and the source of the learning itself."""
+    input and noise are in them), and the source of the learning itself and of the sampling
+    that feeds it."""
     digest = hashlib.sha256(repr((system, system_source(system), kkl.key(), cfg, int(seed),
-                                  source_hash(["bench.data.input_gain"]))).encode())
+                                  source_hash(["bench.data.input_gain", "bench.data.datasets"]))).encode())
     digest.update(np.ascontiguousarray(y, dtype=np.float64).tobytes())
     return digest.hexdigest()[:24]
