@@ -171,7 +171,7 @@ def build(cls: type[R], key: str, values: Mapping[str, Any] | None, *, owner: st
     """A checked ``cls`` from the mapping of config group ``key`` (defaults for missing keys);
     ``owner`` names the record in the unknown-key message (e.g. the method's name)."""
     values = dict(values or {})
-    hints = _type_hints(cls)
+    hints = type_hints(cls)
     known = {f.name: f for f in fields(cls) if f.init}
     unknown = [k for k in values if k not in known]
     if unknown:
@@ -191,7 +191,8 @@ def build(cls: type[R], key: str, values: Mapping[str, Any] | None, *, owner: st
 
 
 @functools.cache
-def _type_hints(cls: type) -> dict[str, Any]:
+def type_hints(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints(cls)``, once per class (a sweep checks thousands of configs)."""
     return get_type_hints(cls)
 
 

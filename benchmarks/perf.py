@@ -21,7 +21,11 @@ slice of the paper, designs and inputs studies (:data:`STUDY_SLICES`), are timed
 12. Hydra's own cost per job (compose and ``run_job``, a task that does nothing) on a config of one
     key and on the suite's under Hydra's basic sweeper; the batched launcher's full composition
     against its composition once per group selection; what Hydra alone takes of each study's jobs
-    on two processes.
+    on two processes;
+13. (``--only stacking`` and in the full run) the inputs study's own training: the input gains
+    Psi of 8 data sets in one stack against one at a time, and HyperKKL's LSTM encoder for 8
+    decoders as 8 ``torch.nn.LSTM`` calls, as one block-diagonal ``torch.nn.LSTM`` and as a
+    written-out stacked LSTM (a forward and backward pass at the decoder's sizes).
 """
 
 from __future__ import annotations
@@ -756,6 +760,83 @@ def bench_reference_studies(reference: Path, rounds: int = 2, only: tuple[str, .
                f"median of {rounds}, alternated; ratio = this / the reference")
 
 
+def bench_stacking(rounds: int = 3, K: int = 8) -> None:
+    """The inputs study's own training stacked or not (see the module docstring, item 13), one
+    thread, alternated ``rounds`` times; medians per member."""
+    import statistics
+
+    from bench.data.input_gain import GainProblem, GainSettings, learn_input_gains
+
+    torch.set_num_threads(1)
+    n, n_z, m, N = 2, 5, 1, 1000  # the inputs study's Van der Pol: kkl.affine_samples = 1000, 300 steps
+
+    def problem(seed: int) -> GainProblem:
+        rng = np.random.default_rng(seed)
+        arrays = [rng.standard_normal(shape) for shape in ((N, n), (N, n_z), (N, n), (N, n), (N, 1), (N, m))]
+        return GainProblem(*arrays, -np.diag(np.arange(1.0, n_z + 1)), np.ones(n_z), seed)
+
+    settings = GainSettings(steps=300, samples=N)
+    problems = [problem(s) for s in range(K)]
+    learn_input_gains(problems[:1], GainSettings(steps=5, samples=N))  # warm up
+    alone, stacked = [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for p in problems:
+            learn_input_gains([p], settings)
+        alone.append((time.perf_counter() - t0) / K)
+        t0 = time.perf_counter()
+        learn_input_gains(problems, settings)
+        stacked.append((time.perf_counter() - t0) / K)
+    a, b = statistics.median(alone), statistics.median(stacked)
+    record("stacking", "an input gain Psi alone (per gain)", a, None, f"{N} samples, 300 full-batch Adam steps, float64")
+    record("stacking", f"an input gain Psi in a stack of {K} (per gain)", b, b / a, f"ratio = stacked / alone; median of {rounds}")
+
+    B, P, H = 128, 20, 16  # a minibatch, kkl.hyper_points, kkl.hyper_hidden
+    lstms = [torch.nn.LSTM(m, H, batch_first=True) for _ in range(K)]
+    xs = [torch.randn(B, P, m) for _ in range(K)]
+    block = torch.nn.LSTM(K * m, K * H, batch_first=True)
+    xb = torch.randn(B, P, K * m)
+    W_ih = torch.randn(K, 4 * H, m, requires_grad=True)
+    W_hh = torch.randn(K, 4 * H, H, requires_grad=True)
+    b_ih = torch.randn(K, 1, 4 * H, requires_grad=True)
+    b_hh = torch.randn(K, 1, 4 * H, requires_grad=True)
+    xk = torch.randn(K, B, P, m)
+
+    def separate() -> None:
+        for lstm, x in zip(lstms, xs):
+            lstm(x)[1][0].sum().backward()
+
+    def block_diagonal() -> None:
+        block(xb)[1][0].sum().backward()
+
+    def written_out() -> None:
+        h, c = torch.zeros(K, B, H), torch.zeros(K, B, H)
+        gates_in = torch.baddbmm(b_ih, xk.reshape(K, B * P, m), W_ih.transpose(1, 2)).reshape(K, B, P, 4 * H)
+        for step in range(P):
+            i, f, g, o = (gates_in[:, :, step] + torch.baddbmm(b_hh, h, W_hh.transpose(1, 2))).chunk(4, -1)
+            c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+            h = torch.sigmoid(o) * torch.tanh(c)
+        h.sum().backward()
+
+    times: dict[str, list[float]] = {"separate": [], "block": [], "written": []}
+    for _ in range(rounds):
+        for name, fn in (("separate", separate), ("block", block_diagonal), ("written", written_out)):
+            fn()
+            t0 = time.perf_counter()
+            for _ in range(20):
+                fn()
+            times[name].append((time.perf_counter() - t0) / 20)
+    base = statistics.median(times["separate"])
+    record("stacking", f"HyperKKL's LSTM encoder, {K} decoders: {K} torch.nn.LSTM calls", base, None,
+           f"forward and backward, minibatch {B}, window {P}, hidden {H}")
+    record("stacking", f"the same as one block-diagonal torch.nn.LSTM (hidden {K * H})",
+           statistics.median(times["block"]), statistics.median(times["block"]) / base,
+           "ratio = this / the separate calls; the off-diagonal blocks are arithmetic the stack pays for")
+    record("stacking", "the same as a written-out LSTM stacked over the decoders",
+           statistics.median(times["written"]), statistics.median(times["written"]) / base,
+           f"ratio = this / the separate calls; {P} steps of small kernels instead of the fused one")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python benchmarks/perf.py", description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
@@ -765,7 +846,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="a checkout of another version (git worktree add DIR COMMIT): its 35-run "
                              "sweep timed alternately with this code's")
     parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity", "hydra",
-                                           "reference"],
+                                           "stacking", "reference"],
                         help="run one benchmark only (no CSV; reference: the sweep and the study slices "
                              "against --reference)")
     args = parser.parse_args(argv)
@@ -777,7 +858,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra}[args.only]()
+         "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
+         "stacking": bench_stacking}[args.only]()
         return 0
     bench_sweep()
     if args.reference is not None:
@@ -791,6 +873,7 @@ def main(argv: list[str] | None = None) -> int:
     bench_batching()
     bench_identity()
     bench_hydra()
+    bench_stacking()
     if not args.skip_run:
         bench_run()
     record("memory", "peak RSS of this process", 0.0, None,

@@ -53,22 +53,33 @@ def test_the_reductions_and_their_tests_say_what_the_table_holds() -> None:
 
 
 def test_the_peer_table_is_set_beside_theirs_with_the_ordering() -> None:
-    """The suite's SMAPE per regime for vanderpol in their ordering (dyn < obs < autonomous in the
-    zero column, obs < dyn < autonomous otherwise) is reported as agreeing; reversed, as not."""
+    """The suite's SMAPE per regime for vanderpol in their ordering, over 5 seeds with a little
+    spread (their closest pair is 0.3 % apart), is reported as agreeing in every cell; reversed,
+    as contradicted; with the two conditioned designs equal up to the seeds' noise, as ties."""
     theirs = S.HYPERKKL_TABLE["vanderpol"]
-    rows = []
-    for j, regime in enumerate(S.REGIMES):
-        for key, mode in S.THEIRS_OURS.items():
-            value = theirs[key][j]
-            rows.append(dict(experiment="hyperkkl", system="vanderpol", seed=0, test_smape=value, status="ok",
-                             input="zero" if mode == "ignore" else regime, test_input=regime,
-                             **{"kkl.input_mode": mode}))
-    agree = pd.DataFrame(rows)
-    last = S.hyperkkl_lines(agree)[-1]
-    assert "agrees in 4 of 4 cells." in last and last.endswith("3 of 3 cells for obs / affine and in 3 of 3 for dyn / hyper.")
-    flipped = agree.assign(test_smape=300 - agree.test_smape)
-    last = S.hyperkkl_lines(flipped)[-1]
-    assert "agrees in 0 of 4 cells." in last and last.endswith("0 of 3 cells for obs / affine and in 0 of 3 for dyn / hyper.")
+    rng = np.random.default_rng(0)
+
+    def table(value_of) -> pd.DataFrame:
+        rows = []
+        for j, regime in enumerate(S.REGIMES):
+            for key, mode in S.THEIRS_OURS.items():
+                for seed in range(5):
+                    rows.append(dict(experiment="hyperkkl", system="vanderpol", seed=seed, status="ok",
+                                     test_smape=value_of(key, j) * (1 + 0.0005 * rng.standard_normal()),
+                                     input="zero" if mode == "ignore" else regime, test_input=regime,
+                                     **{"kkl.input_mode": mode}))
+        return pd.DataFrame(rows)
+
+    last = S.hyperkkl_lines(table(lambda k, j: theirs[k][j]))[-1]
+    assert "agrees in 4 of 4 cells, is contradicted by a paired test in 0, and is a tie" in last
+    assert last.endswith("3 of 3 cells for obs / affine and in 3 of 3 for dyn / hyper.")
+    last = S.hyperkkl_lines(table(lambda k, j: 300 - theirs[k][j]))[-1]
+    assert "agrees in 0 of 4 cells, is contradicted by a paired test in 4," in last
+    # obs and dyn equal, both below the static map: a tie wherever theirs has the static map
+    # highest, contradicted in their constant regime (their static map 32.6, dyn 32.7)
+    tied = S.hyperkkl_lines(table(lambda k, j: 50.0 if k != "autonomous" else 80.0))
+    assert "contradicted by a paired test in 1, and is a tie (some pair not told apart over the seeds) in 3" in tied[-1]
+    assert any("≈" in line for line in tied[2:-2])
 
 
 SHIPPED = ROOT / "results" / "inputs"

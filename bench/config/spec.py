@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,6 +39,7 @@ from bench.records import (
     nonneg,
     positive,
     setting,
+    type_hints,
 )
 from bench.store.paths import ensure_writable_folder
 from bench.store.results import TableNotWritable, check_writable
@@ -236,7 +236,7 @@ def build_system(node: dict[str, Any]) -> tuple[System, str]:
     params = node.pop("params", None) or {}
     if not isinstance(params, dict):
         raise ConfigError(f"system.params: must be a mapping of model parameters, got {params!r}")
-    hints = typing.get_type_hints(cls)
+    hints = type_hints(cls)
     options = {}
     for k in list(node):
         if k in cls.options:

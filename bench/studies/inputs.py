@@ -153,7 +153,8 @@ def lipschitz_lines(d: pd.DataFrame, zero: pd.DataFrame) -> list[str]:
     """wm (best gamma) against mlp, per mode: the mean relative difference of test RMSE over
     cells and the paired tests, beside the same at the zero input."""
     out = []
-    for label, rows, mode in [("zero input", zero, "ignore"), *[(f"inputs, `{m}`", d, m) for m in MODES[:3]]]:
+    driven = d[d.input != "zero"]  # the input cells only: the zero input has its own row
+    for label, rows, mode in [("zero input", zero, "ignore"), *[(f"inputs, `{m}`", driven, m) for m in MODES[:3]]]:
         r = reductions(rows, f"mlp {mode}", f"wm {mode}")
         if r.empty:
             continue
@@ -189,27 +190,60 @@ def unseen_lines(ok: pd.DataFrame, d: pd.DataFrame) -> list[str]:
     return lines
 
 
-def hyperkkl_cells(ok: pd.DataFrame) -> pd.DataFrame:
-    """The suite's mean test SMAPE over seeds per system, regime and mode on HyperKKL's protocol:
-    ``ignore`` the static map trained on the zero input (their "autonomous"), the others trained
-    and tested on the regime."""
+def hyperkkl_rows(ok: pd.DataFrame) -> pd.DataFrame:
+    """The suite's rows on HyperKKL's protocol with ``mode`` and ``regime``: ``ignore`` is the
+    static map trained on the zero input (their "autonomous"), the others trained and tested on
+    the regime."""
     h = ok[ok.experiment == "hyperkkl"].copy()
     if h.empty:
-        return pd.DataFrame()
+        return h
     h["mode"] = h["kkl.input_mode"].fillna("ignore")
     h["regime"] = np.where(h["mode"] == "ignore", h.test_input, h["input"])
+    return h
+
+
+def hyperkkl_cells(ok: pd.DataFrame) -> pd.DataFrame:
+    """The suite's mean test SMAPE over seeds per system, regime and mode on HyperKKL's protocol."""
+    h = hyperkkl_rows(ok)
+    if h.empty:
+        return pd.DataFrame()
     return h.groupby(["system", "regime", "mode"]).test_smape.mean().unstack("mode")
 
 
+def _order(means: dict[str, float], apart: dict[frozenset, str]) -> str:
+    """Three designs by their mean, lowest first, joined by ``<`` where the paired test tells the
+    neighbours apart and by ``≈`` where it does not."""
+    keys = sorted(means, key=lambda k: (np.isnan(means[k]), means[k]))
+    out = keys[0]
+    for a, b in zip(keys, keys[1:]):
+        out += (" < " if apart.get(frozenset((a, b))) else " ≈ ") + b
+    return out
+
+
 def hyperkkl_lines(ok: pd.DataFrame) -> list[str]:
-    """Their table beside the suite's, cell by cell, and where the ordering of the static map,
-    the latent correction (obs / affine) and the conditioned maps (dyn / hyper) agrees."""
-    cells = hyperkkl_cells(ok)
-    if cells.empty:
+    """Their table beside the suite's, cell by cell, and whether the ordering of the static map,
+    the latent correction (obs / affine) and the conditioned maps (dyn / hyper) agrees. Theirs is
+    an ordering of means (their table has no seeds); the suite's is decided by paired tests over
+    seeds, Holm-corrected over every pair of every cell: a cell agrees when every pair the tests
+    tell apart is in their order, and is a tie where some pair is not told apart."""
+    h = hyperkkl_rows(ok)
+    if h.empty:
         return []
+    cells = hyperkkl_cells(ok)
+    pairs, tests = [], []
+    for system in HYPERKKL_TABLE:
+        for regime in REGIMES:
+            c = h[(h.system == system) & (h.regime == regime)]
+            for a, b in (("autonomous", "obs"), ("autonomous", "dyn"), ("obs", "dyn")):
+                sa = c[c["mode"] == THEIRS_OURS[a]].set_index("seed").test_smape
+                sb = c[c["mode"] == THEIRS_OURS[b]].set_index("seed").test_smape
+                if len(sa) and len(sb):
+                    pairs.append((system, regime, a, b))
+                    tests.append(paired_test(sa, sb))
+    verdicts = dict(zip(pairs, family_verdicts(tests)[0]))
     lines = ["| system | regime | theirs: autonomous / obs / dyn | suite: ignore / affine / hyper | suite: filter "
-             "| best, theirs | best, suite | same order |", "|---|---|---|---|---|---|---|---|"]
-    agree = total = 0
+             "| order, theirs | order, suite (paired tests) | agrees |", "|---|---|---|---|---|---|---|---|"]
+    tally = {"yes": 0, "tie": 0, "no": 0}
     below = {k: [0, 0] for k in ("obs", "dyn")}  # non-zero cells where theirs and the suite's agree on "below the static map"
     for system, table in HYPERKKL_TABLE.items():
         for j, regime in enumerate(REGIMES):
@@ -218,19 +252,28 @@ def hyperkkl_lines(ok: pd.DataFrame) -> list[str]:
             ours = cells.loc[(system, regime)]
             theirs = {k: v[j] for k, v in table.items()}
             mine = {k: float(ours.get(THEIRS_OURS[k], np.nan)) for k in theirs}
-            order_t = sorted(theirs, key=theirs.get)
-            order_s = sorted(mine, key=lambda k: (np.isnan(mine[k]), mine[k]))
-            same = order_t == order_s
-            agree, total = agree + same, total + 1
+            apart, agree = {}, "yes"
+            for (sy, rg, a, b), v in verdicts.items():
+                if (sy, rg) != (system, regime):
+                    continue
+                apart[frozenset((a, b))] = v != "no difference"
+                if v == "no difference":
+                    agree = "tie" if agree == "yes" else agree
+                elif (v == "lower") != (theirs[a] < theirs[b]):
+                    agree = "no"
+            tally[agree] += 1
             for k in below if regime != "zero" else ():
                 below[k][0] += (theirs[k] < theirs["autonomous"]) == (mine[k] < mine["autonomous"])
                 below[k][1] += 1
             lines.append(f"| {system} | {regime} | {' / '.join(f'{theirs[k]:.1f}' for k in theirs)} | "
                          f"{' / '.join(f'{mine[k]:.1f}' for k in mine)} | {float(ours.get('filter', np.nan)):.1f} | "
-                         f"{order_t[0]} | {THEIRS_OURS[order_s[0]]} | {'yes' if same else 'no'} |")
-    lines += ["", f"The ordering of the three agrees in {agree} of {total} cells."]
+                         f"{' < '.join(sorted(theirs, key=theirs.get))} | {_order(mine, apart)} | {agree} |")
+    total = sum(tally.values())
+    lines += ["", f"The ordering of the three agrees in {tally['yes']} of {total} cells, is contradicted by a "
+                  f"paired test in {tally['no']}, and is a tie (some pair not told apart over the seeds) in "
+                  f"{tally['tie']} (suite's names: autonomous = ignore, obs = affine, dyn = hyper)."]
     if below["obs"][1]:
-        lines[-1] += (" Whether a conditioned design is below the static map in a non-zero regime agrees in "
+        lines[-1] += (" Whether a conditioned design's mean is below the static map's in a non-zero regime agrees in "
                       f"{below['obs'][0]} of {below['obs'][1]} cells for obs / affine and in {below['dyn'][0]} of "
                       f"{below['dyn'][1]} for dyn / hyper.")
     return lines
@@ -362,6 +405,8 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
                   "beside the table of their repository's README. Their obs (a learned correction of the latent "
                   "dynamics) is set beside the suite's affine, their dyn beside hyper; the suite's filter has no "
                   "counterpart there. Their obs is switched off at the zero input, so it should equal their "
-                  "autonomous map in the zero column, and their table does not.", "", *peer]
+                  "autonomous map in the zero column, and their table does not. Their order is of their means (their "
+                  "table has no seeds); the suite's is decided by paired tests over seeds, Holm-corrected over every "
+                  "pair of every cell (≈: a pair the tests cannot tell apart).", "", *peer]
     lines += ["", f"## Test RMSE per cell (amplitude {high:g}; mean over seeds)", "", *summary_table(d, high), ""]
     (out_dir / "REPORT.md").write_text("\n".join(lines))
