@@ -49,10 +49,8 @@ PAPER_BEST = {1.0: 100.0, 5.0: 30.0, 10.0: 10.0}
 
 
 def _worse(a: pd.Series, b: pd.Series) -> bool:
-    """A paired t-test over seeds (5 %) finds a above b."""
-    from bench.studies.stats import paired
-
-    return paired(a, b)[2] == "higher"
+    """A paired t-test over seeds (5 %) finds a above b (a family of one: no correction)."""
+    return _worse_each([(a, b)])[0]
 
 
 def _worse_each(pairs: list[tuple[pd.Series, pd.Series]]) -> list[bool]:

@@ -105,8 +105,15 @@ def rank_correlation(x: Sequence[float], y: Sequence[float]) -> tuple[float, flo
         return rho, float(stats.spearmanr(x, y)[1])
     if not np.isfinite(rho):
         return rho, float("nan")
-    res = stats.permutation_test((y,), lambda yy: stats.spearmanr(x, yy)[0], permutation_type="pairings",
-                                 alternative="two-sided", n_resamples=np.inf)
+    rx = stats.rankdata(x) - (len(x) + 1) / 2.0
+
+    def spearman(yy: np.ndarray, axis: int = -1) -> np.ndarray:  # every ordering at once (n! of them)
+        ry = stats.rankdata(yy, axis=axis)
+        ry = ry - ry.mean(axis=axis, keepdims=True)
+        return (rx * ry).sum(axis) / np.sqrt((rx * rx).sum() * (ry * ry).sum(axis))
+
+    res = stats.permutation_test((y,), spearman, permutation_type="pairings", alternative="two-sided",
+                                 n_resamples=np.inf, vectorized=True)
     return rho, float(res.pvalue)
 
 
