@@ -357,3 +357,33 @@ def test_the_input_gain_is_fitted_on_the_training_side_of_the_split_only(split: 
     assert len(problem.x) == min(10_000, int((~held.reshape(x.shape[0], -1)[:, :-1]).sum()))
     data = make_dataset(system, kkl, cfg, 0.0, 0.0, 0, inputs)
     assert {tuple(r) for r in data.x_val} <= {tuple(r) for r in x_s[val]}  # the split the gain avoided
+
+
+@pytest.mark.parametrize("family", [I.ConstantInput(), I.SinusoidInput(), I.SquareInput(), I.MultisineInput(),
+                                    I.StepsInput(), I.ChirpInput()], ids=lambda f: f.name)
+def test_a_signal_sampled_on_a_grid_is_its_value_at_every_time(family: I.InputConfig) -> None:
+    """The vectorized ``sample`` of each family gives the same numbers as ``value`` point by point
+    (what the solver sees), the square wave's signs and the steps' switching times included."""
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 40.0, 4001)
+    for m in (1, 2):
+        for _ in range(3):
+            signal = family.draw(rng, m, 40.0)
+            grid = signal.sample(t)
+            assert grid.shape == (len(t), m)
+            assert np.array_equal(grid, np.array([signal.value(float(tk)) for tk in t]))
+
+
+@pytest.mark.parametrize("m", [1, 2])
+def test_the_affine_filter_s_input_term_is_gd_psi_u(m: int) -> None:
+    """``InputGain.driven(G)`` (standardization and, for one input, G folded into the layers)
+    is G Psi(z) u to round-off."""
+    rng = np.random.default_rng(0)
+    n_z = 4
+    layers = ((rng.normal(size=(8, n_z)), rng.normal(size=8)), (rng.normal(size=(n_z * m, 8)), rng.normal(size=n_z * m)))
+    gain = InputGain(layers, rng.normal(size=n_z), rng.uniform(0.5, 2.0, n_z), m)
+    G = rng.normal(size=(n_z, n_z))
+    z, u = rng.normal(size=(6, n_z)), rng.normal(size=(6, m))
+    direct = np.einsum("bij,bj->bi", gain(z), u) @ G.T
+    assert np.allclose(gain.driven(G)(z, u), direct, rtol=1e-12, atol=1e-12)
+    assert not np.allclose(gain.driven(2 * G)(z, u), direct)

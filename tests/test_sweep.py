@@ -386,3 +386,22 @@ def test_a_sweep_killed_twenty_times_at_random_points_ends_with_every_run_once(t
     ok = [r["run_id"] for r in rows if r["status"] == "ok"]
     assert sorted(ok) == sorted(final.run_id), "an ok run was run (and written) twice"
     assert not (res / "runs.csv.rejected").exists()
+
+
+def test_run_tasks_keep_a_group_selection_together_and_parses_are_shared() -> None:
+    """The job phase's tasks hold jobs of one group selection (at most JOBS_PER_RUN_TASK), the
+    model-based filters apart; ``expand`` gives the same jobs with a shared parse cache."""
+    from types import SimpleNamespace
+
+    from bench.sweep.batched import JOBS_PER_RUN_TASK, expand, job_tasks
+
+    specs = [SimpleNamespace(method=SimpleNamespace(lockstep=False)) for _ in range(80)]
+    selections = [("system=a",) if i % 3 else ("system=b",) for i in range(80)]
+    tasks = job_tasks(specs, 2, selections)
+    assert sorted(i for task, _ in tasks for i in task) == list(range(80))
+    assert all(len({selections[i] for i in task}) == 1 and len(task) <= JOBS_PER_RUN_TASK for task, _ in tasks)
+    assert [len(task) for task, _ in tasks] == sorted((len(task) for task, _ in tasks), reverse=True)
+    cache: dict = {}
+    lines = ["gamma=1,10", "seed=0,1,2", "system=vanderpol"]
+    assert expand(lines, cache) == expand(lines) == expand(lines, cache)
+    assert len(expand(lines)) == 6 and set(cache) == set(lines)

@@ -29,6 +29,7 @@ paper does not spell out step by step: a physics-informed fit of the forward map
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,6 +54,30 @@ class InputGain:
             if i < len(self.weights) - 1:
                 h = np.tanh(h)
         return h.reshape(*h.shape[:-1], -1, self.m)
+
+    def driven(self, G: np.ndarray) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+        """``(z, u) -> G Psi(z) u`` for batches ``(b, n_z)``, ``(b, m)``: the input term of the
+        observer's step, with the standardization folded into the first layer and, for one input,
+        ``G`` into the last (the same map to round-off, with fewer products a step)."""
+        (W0, b0), *rest = self.weights
+        W0s = W0 / self.z_scale
+        layers = [(W0s.T.copy(), b0 - W0s @ self.z_shift)] + [(W.T.copy(), b) for W, b in rest]
+        n_z = G.shape[1]
+        if self.m == 1:
+            W_last, b_last = layers[-1]
+            layers[-1] = ((W_last @ G.T).copy(), G @ b_last)
+
+        def term(z: np.ndarray, u: np.ndarray) -> np.ndarray:
+            h = z
+            for W, b in layers[:-1]:
+                h = np.tanh(h @ W + b)
+            W, b = layers[-1]
+            h = h @ W + b
+            if self.m == 1:
+                return h * u
+            return np.einsum("bij,bj->bi", h.reshape(len(h), n_z, self.m), u) @ G.T
+
+        return term
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The arrays ``save`` writes (``input_gain.npz``): W0, b0, ..., z_shift, z_scale, m."""

@@ -45,6 +45,7 @@ class Signal:
         return np.array(self.value(float(t)))
 
     def sample(self, t: np.ndarray) -> np.ndarray:
+        """``(T, m)``: u at every time of ``t``, the same numbers as :meth:`value` at each."""
         return np.array([self.value(float(tk)) for tk in np.asarray(t, float)]).reshape(len(t), -1)
 
 
@@ -54,6 +55,9 @@ class Constant(Signal):
 
     def value(self, t: float) -> list[float]:
         return list(self.levels)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        return np.tile(np.array(self.levels, float), (len(t), 1))
 
 
 @dataclass(frozen=True)
@@ -73,6 +77,16 @@ class SineSum(Signal):
             out.append(math.copysign(a[0], s) if self.square else s)
         return out
 
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        out = np.empty((len(t), len(self.amplitudes)))
+        for i, (a, w, p) in enumerate(zip(self.amplitudes, self.omegas, self.phases)):
+            s = np.zeros(len(t))
+            for ak, wk, pk in zip(a, w, p):  # (summed in value's order)
+                s += ak * np.sin(wk * t + pk)
+            out[:, i] = np.copysign(a[0], s) if self.square else s
+        return out
+
 
 @dataclass(frozen=True)
 class Steps(Signal):
@@ -87,6 +101,11 @@ class Steps(Signal):
             out.append(lv[max(bisect.bisect_right(s, t) - 1, 0)])
         return out
 
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        return np.stack([np.asarray(lv, float)[np.maximum(np.searchsorted(np.asarray(s, float), t, side="right") - 1, 0)]
+                         for s, lv in zip(self.starts, self.levels)], axis=-1).reshape(len(t), -1)
+
 
 @dataclass(frozen=True)
 class Chirp(Signal):
@@ -99,6 +118,11 @@ class Chirp(Signal):
     def value(self, t: float) -> list[float]:
         arg = self.omega0 * t + (self.omega1 - self.omega0) * t * t / (2.0 * self.horizon)
         return [a * math.sin(p + arg) for a, p in zip(self.amplitudes, self.phases)]
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        arg = self.omega0 * t + (self.omega1 - self.omega0) * t * t / (2.0 * self.horizon)
+        return np.stack([a * np.sin(p + arg) for a, p in zip(self.amplitudes, self.phases)], axis=-1).reshape(len(t), -1)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -250,9 +250,9 @@ class KKLFilter:
             z = np.empty((batch, T, self.n_zy))
             z[:, 0] = 0.0 if z0 is None else z0
             drive = np.einsum("ip,bkp->bki", Bd.reshape(self.n_zy, -1), y2)
+            term, AdT = self.gain.driven(Gd), Ad.T.copy()
             for k in range(T - 1):
-                psi_u = np.einsum("bij,bj->bi", self.gain(z[:, k]), u2[:, k])
-                z[:, k + 1] = z[:, k] @ Ad.T + drive[:, k] + psi_u @ Gd.T
+                z[:, k + 1] = z[:, k] @ AdT + drive[:, k] + term(z[:, k], u2[:, k])
             return z[0] if single else z
 
     def _output_filter(self, y: np.ndarray, z0: np.ndarray | None, t: np.ndarray | None) -> np.ndarray:

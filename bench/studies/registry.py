@@ -25,7 +25,8 @@ class Study:
         from bench.sweep.batched import expand
 
         names = self.all_experiments() if parts else self.experiments
-        return [job for e in names for one in experiment_jobs(e, []) for job in expand([*one, *extra])]
+        parsed: dict = {}
+        return [job for e in names for one in experiment_jobs(e, []) for job in expand([*one, *extra], parsed)]
 
 
 def studies() -> list[Study]:

@@ -301,16 +301,22 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}
 
 
-def expand(overrides: Sequence[str]) -> list[list[str]]:
+def expand(overrides: Sequence[str], parsed: dict[str, Any] | None = None) -> list[list[str]]:
     """The jobs of a sweep: every combination of its sweeping overrides (``gamma=1,10``), in
     Hydra's basic sweeper's order (a later override of a key replaces an earlier one; the
-    experiment's ``hydra.sweeper.params`` come first). Parsed by Hydra's public override parser."""
+    experiment's ``hydra.sweeper.params`` come first). Parsed by Hydra's public override parser;
+    ``parsed`` (an override's text -> its parse) is a cache shared by the calls of one sweep,
+    whose jobs repeat the same overrides."""
     import itertools
 
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
+    parsed = {} if parsed is None else parsed
+    missing = [o for o in dict.fromkeys(overrides) if o not in parsed]
+    if missing:
+        parsed.update(zip(missing, OverridesParser.create().parse_overrides(missing)))
     lists: dict[str, list[str]] = {}
-    for o in OverridesParser.create().parse_overrides(list(overrides)):
+    for o in (parsed[text] for text in overrides):
         key = o.get_key_element()
         if o.is_sweep_override():
             if not o.is_discrete_sweep():
@@ -354,6 +360,12 @@ class SweepContext:
         if self.composer is None:
             self.composer = Composer(self.hydra_context.config_loader, self.master)
         return self.composer.compose(overrides)
+
+    def selection(self, overrides: Sequence[str]) -> Any:
+        """A job's group selection (:meth:`Composer.selection`)."""
+        if self.composer is None:
+            self.composer = Composer(self.hydra_context.config_loader, self.master)
+        return self.composer.selection(overrides)
 
     def packed(self) -> bytes:
         """This context as bytes for the workers (made once per sweep, unpacked once per worker)."""
@@ -522,25 +534,33 @@ def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]], lock
     return out
 
 
-def job_tasks(specs: list[RunSpec], n_jobs: int) -> list[tuple[list[int], bool]]:
+# Jobs per job task, at most (a task holds jobs of one group selection).
+JOBS_PER_RUN_TASK = 32
+
+
+def job_tasks(specs: list[RunSpec], n_jobs: int, selections: Sequence[Any] | None = None,
+              ) -> list[tuple[list[int], bool]]:
     """The job phase's tasks (lists of job positions, and whether they estimate in lockstep):
     the model-based filters' jobs of one method and system in ``n_jobs`` shares (each share
-    estimated in one lockstep), longest first; every other job in tasks of
-    :data:`JOBS_PER_TASK`."""
+    estimated in one lockstep); every other job in tasks of one group selection
+    (``selections[i]``, job i's; a worker composes each selection it meets once, so a selection
+    kept to one task is composed by one worker) of at most :data:`JOBS_PER_RUN_TASK`; longest
+    first."""
     lockstep: dict[tuple, list[int]] = {}
-    others: list[int] = []
+    others: dict[Any, list[int]] = {}
     for i, spec in enumerate(specs):
         if spec.method.lockstep:
             lockstep.setdefault((type(spec.method), spec.system.name), []).append(i)
         else:
-            others.append(i)
+            others.setdefault(None if selections is None else selections[i], []).append(i)
     tasks = []
     for idx in lockstep.values():
         size = max(-(-len(idx) // n_jobs), 1)
         tasks += [idx[a:a + size] for a in range(0, len(idx), size)]
     tasks.sort(key=len, reverse=True)
-    return [(task, True) for task in tasks] + [(others[a:a + JOBS_PER_TASK], False)
-                                               for a in range(0, len(others), JOBS_PER_TASK)]
+    rest = [idx[a:a + JOBS_PER_RUN_TASK] for idx in others.values() for a in range(0, len(idx), JOBS_PER_RUN_TASK)]
+    rest.sort(key=len, reverse=True)
+    return [(task, True) for task in tasks] + [(task, False) for task in rest]
 
 
 def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0,
@@ -561,7 +581,7 @@ def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
         with stage("compose"):
             configs, specs = compose_all(ctx, job_overrides, initial_job_idx, workers, prepared)
         prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
-        tasks = job_tasks(specs, workers.n_jobs)
+        tasks = job_tasks(specs, workers.n_jobs, [ctx.selection(o) for o in job_overrides])
         packed = ctx.packed() if workers.n_jobs > 1 else ctx
         bar = tqdm(total=len(specs), desc="jobs", unit="run", disable=None, leave=False, mininterval=0.5)
         futures = [workers.submit(_run_jobs, packed, [(initial_job_idx + i, list(job_overrides[i])) for i in task],

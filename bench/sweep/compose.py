@@ -57,6 +57,14 @@ class Composer:
         self.full += 1
         return self.loader.load_sweep_config(self.master, overrides)
 
+    def selection(self, overrides: Sequence[str]) -> tuple[str, ...] | None:
+        """The group overrides a job's config is composed from (None: one composed in full)."""
+        try:
+            split = self._split(self._parse(list(overrides)))
+        except Exception:  # noqa: BLE001 - (composed in full, by Hydra)
+            return None
+        return None if split is None else split[0]
+
     def _parse(self, overrides: list[str]) -> list[Any]:
         for o in overrides:
             if o not in self._parsed:

@@ -73,7 +73,9 @@ class KKLSweeper(Sweeper):
             if self.jobs_file is not None:
                 # the command line's value of a key replaces a listed job's: listed jobs that
                 # then coincide run once
-                combined = (job for listed in read_jobs_file(str(self.jobs_file)) for job in expand([*listed, *arguments]))
+                parsed: dict[str, Any] = {}
+                combined = (job for listed in read_jobs_file(str(self.jobs_file))
+                            for job in expand([*listed, *arguments], parsed))
                 jobs = list({tuple(job): job for job in combined}.values())
             else:
                 jobs = expand([*(f"{k}={v}" for k, v in self.params.items()), *arguments])
