@@ -540,8 +540,7 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))
         units = [[x.shape[1] - k_burn]] * x.shape[0]
         if kkl.mode == "affine" and u is not None:  # Psi first (the observer's states depend on it),
-            split = sample_split(cfg, seed, units)  # on the training side of the split only
-            held = held_out(cfg, units, split[1]).reshape(x.shape[0], -1)
+            split, held = _split_and_held(cfg, seed, units)  # on the training side of the split only
             kkl = kkl.with_gain(_input_gain(system, kkl, cfg, seed, x, y, u, held))
         if noise > 0:  # the measured and the clean outputs in one batch (one time loop of Psi's filter)
             both = kkl.filter(np.concatenate([y, y_clean]), u=None if u is None else np.concatenate([u, u]))
@@ -576,13 +575,27 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
     )
 
 
+def _split_and_held(cfg: DataConfig, seed: int, units: list[list[int]],
+                    ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """The data set's sample split of simulated trajectories (``units``: one per trajectory), and
+    its validation side as ``(k, T - k_burn)`` (:func:`held_out`): what Psi is kept off."""
+    split = sample_split(cfg, seed, units)
+    return split, held_out(cfg, units, split[1]).reshape(len(units), -1)
+
+
+def _cached_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, y: np.ndarray,
+                 ) -> tuple[str, InputGain | None]:
+    """A run's Psi cache key (:func:`gain_key`) and the gain cached under it, checked (or None)."""
+    key = gain_key(system, kkl, cfg, seed, y)
+    return key, read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u)
+
+
 def _input_gain(system: System, kkl: KKLFilter, cfg: DataConfig, seed: int, x: np.ndarray, y: np.ndarray,
                 u: np.ndarray, held: np.ndarray) -> InputGain:
     """Psi of ``kkl.input_mode=affine`` (:mod:`bench.data.input_gain`): from the cache if learned
     before (by :func:`learn_input_gains_of` in a sweep's stacks, or by an earlier run), else
     learned here, alone, as a stack of one."""
-    key = gain_key(system, kkl, cfg, seed, y)
-    cached = read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u)
+    key, cached = _cached_gain(system, kkl, cfg, seed, y)
     if cached is not None:
         return cached
     with stage("input gain"):
@@ -633,10 +646,9 @@ def learn_input_gains_of(runs: list[tuple[System, KKLFilter, DataConfig, float, 
             if kkl.mode != "affine" or u is None:
                 continue
             y = measure(system, x, noise, stream(seed, STREAM_TRAIN_NOISE))  # as _training_part measures
-            key = gain_key(system, kkl, cfg, seed, y)
-            if key not in problems and read_gain(simulate_module.CACHE_DIR, key, kkl.n_zy, system.n_u) is None:
-                units = [[x.shape[1] - int(round(cfg.burn_in / cfg.dt))]] * x.shape[0]
-                held = held_out(cfg, units, sample_split(cfg, seed, units)[1]).reshape(x.shape[0], -1)
+            key, cached = _cached_gain(system, kkl, cfg, seed, y)
+            if key not in problems and cached is None:
+                _, held = _split_and_held(cfg, seed, [[x.shape[1] - int(round(cfg.burn_in / cfg.dt))]] * x.shape[0])
                 problems[key] = (kkl, gain_problem(system, kkl, cfg, seed, x, y, u, held))
         except Exception:  # noqa: BLE001 - its job meets it again and records it
             continue
