@@ -68,13 +68,18 @@ def _check_range(key: str, v: float, meta: Mapping[str, Any], what: str) -> None
     what = f"{what} " if what else ""
     gt, ge, le, lt = (meta.get(k) for k in ("gt", "ge", "le", "lt"))
     if gt is not None and not v > gt:
-        raise ConfigError(f"{key}: must be {what}> {gt:g}, got {v!r}")
+        raise ConfigError(f"{key}: must be {what}> {_bound(gt)}, got {v!r}")
     if ge is not None and not v >= ge:
-        raise ConfigError(f"{key}: must be {what}>= {ge:g}, got {v!r}")
+        raise ConfigError(f"{key}: must be {what}>= {_bound(ge)}, got {v!r}")
     if lt is not None and not v < lt:
-        raise ConfigError(f"{key}: must be {what}< {lt:g}, got {v!r}")
+        raise ConfigError(f"{key}: must be {what}< {_bound(lt)}, got {v!r}")
     if le is not None and not v <= le:
-        raise ConfigError(f"{key}: must be {what}<= {le:g}, got {v!r}")
+        raise ConfigError(f"{key}: must be {what}<= {_bound(le)}, got {v!r}")
+
+
+def _bound(v: float) -> str:
+    """A range's bound as written: an integer's every digit, a float's short form."""
+    return str(v) if isinstance(v, int) else f"{v:g}"
 
 
 def check_value(key: str, value: Any, tp: Any, meta: Mapping[str, Any] | None = None) -> Any:

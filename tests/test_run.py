@@ -218,6 +218,27 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
     assert len(err) == 1 and f"did you mean {suggestion}?" in err[0] and "allowed" in err[0], err
 
 
+@pytest.mark.parametrize("args, line", [
+    (["method=wmm"], "error: method: must be one of aol, ekf, mlp, orth, pon, sn, ukf, wm; got 'wmm' (did you mean wm?)"),
+    (["seed=99999999999999999999999"], "error: seed: must be an integer <= 4294967295, got 99999999999999999999999"),
+    (["-m", "seed=0,1", "hydra/launcher=batched", "hydra.launcher.n_jobs=abc"],
+     "error: hydra.launcher.n_jobs: Value 'abc' of type 'str' could not be converted to Integer"),
+    (["-m", "seed=0,1", "hydra.sweeper.max_batch_size=abc"],
+     "error: hydra.sweeper.max_batch_size: Value 'abc' of type 'str' could not be converted to Integer"),
+    (["-m", "seed=0,1", "--cfg", "job"], "error: -m and --cfg: one mode at a time (--cfg and --info print the "
+                                         "config of one run and run nothing: drop -m to see the first job's)"),
+])
+def test_bad_values_modes_and_plugin_settings_stop_in_one_line(run_cli, fast_overrides, tmp_path, capsys,
+                                                               args, line) -> None:
+    """A mistyped group value gets a "did you mean", a seed that no table column holds is refused,
+    the launcher's and sweeper's settings are checked before Hydra runs, and two modes at once are one
+    line (each was Hydra's multi-line message or a traceback)."""
+    assert run_cli(*fast_overrides, *args) == 2
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if not ln.startswith("warning:")]
+    assert err == [line]
+    assert not (tmp_path / "res" / "runs.csv").exists()
+
+
 def test_a_cached_training_says_fit_cached_and_a_key_that_does_not_apply_says_so(
         run_cli, fast_overrides, tmp_path, capsys) -> None:
     assert run_cli(*fast_overrides, "lipschitz.exact=false") == 0

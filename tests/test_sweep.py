@@ -405,3 +405,10 @@ def test_run_tasks_keep_a_group_selection_together_and_parses_are_shared() -> No
     lines = ["gamma=1,10", "seed=0,1,2", "system=vanderpol"]
     assert expand(lines, cache) == expand(lines) == expand(lines, cache)
     assert len(expand(lines)) == 6 and set(cache) == set(lines)
+
+
+def test_the_prefit_counts_in_words() -> None:
+    from bench.sweep.batched import counted
+
+    assert [counted(1, "stack"), counted(2, "stack"), counted(1, "process", "processes"),
+            counted(2, "process", "processes")] == ["1 stack", "2 stacks", "1 process", "2 processes"]

@@ -24,6 +24,7 @@ import bench.config.schema  # noqa: F401 - registers the structured-config schem
 from bench.config.identity import run_id
 from bench.config.registry import CONF_DIR, options, searchpath_from_argv
 from bench.config.spec import ConfigError, RunSpec, hydra_error_line, resolve
+from bench.records import did_you_mean
 from bench.stages import stage
 from bench.store.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
 
@@ -209,6 +210,14 @@ def sweep_keys(hc: Any) -> list[str]:
     return _SWEEP_KEYS[sweep_dir]
 
 
+# Hydra's flags of which one at a time (the flag -> its mode).
+MODE_FLAGS = {"-m": "-m", "--multirun": "-m", "--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--info"}
+
+# Hydra's keys composed before a run starts (groups, the search path, the launcher's and the
+# sweeper's settings), for one-line errors; the others are Hydra's run-time keys.
+HYDRA_CHECKED = ("hydra.searchpath", "hydra/", "hydra.launcher.", "hydra.sweeper.")
+
+
 def check_group_choices(argv: list[str]) -> None:
     """One-line errors for an unknown config-group choice (Hydra's own message spans lines),
     naming every allowed value, those of ``hydra.searchpath`` folders too."""
@@ -222,8 +231,8 @@ def check_group_choices(argv: list[str]) -> None:
             allowed = sorted(options(key, searchpath))
             for choice in value.split(","):
                 if choice and choice not in allowed:
-                    print(f"error: {key}: must be one of {', '.join(allowed)}; got {choice!r}",
-                          file=sys.stderr)
+                    print(f"error: {key}: must be one of {', '.join(allowed)}; got {choice!r}"
+                          f"{did_you_mean(choice, allowed)}", file=sys.stderr)
                     sys.exit(2)
 
 
@@ -253,6 +262,11 @@ def validate_argv(argv: list[str]) -> None:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    modes = [a for a in argv if a in MODE_FLAGS]
+    if len({MODE_FLAGS[a] for a in modes}) > 1:
+        print(f"error: {' and '.join(dict.fromkeys(modes))}: one mode at a time (--cfg and --info print the "
+              "config of one run and run nothing: drop -m to see the first job's)", file=sys.stderr)
+        sys.exit(2)
     if any(a in ("--cfg", "-c", "--help", "-h", "--hydra-help", "--info", "-i", "--shell-completion",
                  "-sc", "--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn",
                  "--experimental-rerun") for a in argv):
@@ -272,8 +286,8 @@ def validate_argv(argv: list[str]) -> None:
             print(f"error: {o.get_key_element()}: several values ({o.input_line.split('=', 1)[1]}) "
                   "sweep only in a multirun (-m)", file=sys.stderr)
             sys.exit(2)
-        if o.key_or_group.startswith("hydra") and not o.key_or_group.startswith(("hydra.searchpath", "hydra/")):
-            continue  # Hydra's own keys; its groups (hydra/launcher=...) are composed, for their errors
+        if o.key_or_group.startswith("hydra") and not o.key_or_group.startswith(HYDRA_CHECKED):
+            continue  # Hydra's own run-time keys; its groups and plugins' keys are composed, for their errors
         if o.is_sweep_override():
             values = list(o.sweep_string_iterator()) if o.is_discrete_sweep() else []
             if values:
@@ -283,7 +297,7 @@ def validate_argv(argv: list[str]) -> None:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:
             cfg = compose(config_name="config", overrides=first,
-                          return_hydra_config=any(o.startswith("hydra/") for o in first))
+                          return_hydra_config=any(o.lstrip("+~").startswith(HYDRA_CHECKED[1:]) for o in first))  # (not the search path)
         except (HydraException, OmegaConfBaseException) as exc:
             print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
             sys.exit(2)

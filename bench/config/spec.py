@@ -57,7 +57,7 @@ class RunConfig(Record):
     gamma: float = positive(10.0, "prior Lipschitz bound (methods whose YAML reads ${gamma})")
     noise: float = nonneg(0.0, "sigma of the training data's measurement noise, per sample at dt")
     test_noise: float | None = nonneg(None, "sigma of the test environment (null: = noise)")
-    seed: int = at_least(0, 0, "every random draw")
+    seed: int = setting(0, ge=0, le=2**32 - 1, doc="every random draw (an unsigned 32-bit integer)")
     results_dir: str = setting("outputs", doc="runs.csv, run directories and caches")
     experiment: str = setting("", doc="a tag written into the row")
     save_estimates: bool = setting(False, doc="keep the first test trajectory and its estimate")

@@ -273,8 +273,8 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
         f.result()
     if not chunks:
         return {"trained": 0, "stacks": 0, "seconds": time.perf_counter() - start}
-    print(f"[prefit] training {len(todo)} networks in {len(chunks)} stacks on "
-          f"{min(workers.n_jobs, len(chunks))} processes", file=sys.stderr)
+    print(f"[prefit] training {counted(len(todo), 'network')} in {counted(len(chunks), 'stack')} on "
+          f"{counted(min(workers.n_jobs, len(chunks)), 'process', 'processes')}", file=sys.stderr)
     # Longest first (:func:`stack_seconds`): the processes take the stacks in turn, and a long one
     # last would keep one process busy while the other idles.
     chunks.sort(key=lambda c: -stack_seconds(len(c), _train_cost(todo[c[0]])))
@@ -299,6 +299,11 @@ def _prefit(specs: list[RunSpec], max_stack: int, workers: Workers,
     seconds = time.perf_counter() - start
     print(f"[prefit] done in {seconds:.1f} s", file=sys.stderr)
     return {"trained": len(todo), "stacks": len(chunks), "seconds": seconds}
+
+
+def counted(n: int, noun: str, plural: str | None = None) -> str:
+    """``1 stack``, ``2 stacks``: a count and its noun."""
+    return f"{n} {noun if n == 1 else plural or noun + 's'}"
 
 
 def expand(overrides: Sequence[str], parsed: dict[str, Any] | None = None) -> list[list[str]]:

@@ -9,7 +9,7 @@ batched one) is handed them unchecked."""
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
 from hydra.core.plugins import Plugins
@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 @dataclass
 class KKLSweeperConf:
     _target_: str = "hydra_plugins.kkl_batched_launcher.kkl_sweeper.KKLSweeper"
-    max_batch_size: Any = None
+    max_batch_size: Optional[int] = None  # noqa: UP045 - OmegaConf's structured configs read Optional
     params: Any = field(default_factory=dict)
     # a YAML file listing the sweep's jobs (each a list of overrides), instead of the combinations
     # of params: what a study runs as one sweep (each job combined with the command line's)
