@@ -207,3 +207,35 @@ def test_out_into_a_missing_folder_or_onto_a_folder(runs, tmp_path, capsys, wher
     _, run_dir, csv, _ = runs["wm"]
     assert main([str(run_dir), str(csv), "--out", str(tmp_path / where)]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_a_recordings_header_is_read_as_written(tmp_path: Path) -> None:
+    """A byte-order mark does not hide a duplicated first column; a header of 300 000 columns is
+    checked at once (the duplicate check counts once); a device is refused, not read forever."""
+    import time
+
+    from bench.pipeline.estimate import EstimateError, read_recording
+
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes("\ufefftime,y,time\n0,1,0\n1,2,1\n".encode())
+    with pytest.raises(EstimateError, match="'time' appear more than once"):
+        read_recording(bom, ("y",))
+    plain = tmp_path / "plain.csv"
+    plain.write_bytes("\ufefftime,y\n0,1\n1,2\n".encode())
+    assert list(read_recording(plain, ("y",)).columns) == ["time", "y"]
+    wide = tmp_path / "wide.csv"
+    wide.write_text(",".join(["time", "y", *(f"c{i}" for i in range(300_000))]) + "\n" + ",".join(["0"] * 300_002) + "\n")
+    start = time.perf_counter()
+    with pytest.raises(EstimateError, match="time must increase"):
+        read_recording(wide, ("y",))
+    assert time.perf_counter() - start < 60
+    with pytest.raises(EstimateError, match="not a regular file"):
+        read_recording(Path("/dev/zero"), ("y",))
+
+
+def test_the_estimates_never_overwrite_the_recording(tmp_path: Path, capsys) -> None:
+    rec = tmp_path / "rec.csv"
+    rec.write_text("time,y\n0,1\n1,2\n")
+    assert main([str(tmp_path / "no-run"), str(rec), "--out", str(tmp_path / "." / "rec.csv")]) == 2
+    assert capsys.readouterr().err.strip().endswith("the recording itself; give another file name")
+    assert rec.read_text() == "time,y\n0,1\n1,2\n"

@@ -45,6 +45,8 @@ docs: docs/estimate.md""")
             raise EstimateError(f"--out {out}: a folder; give a file name")
         if not out.parent.is_dir():
             raise EstimateError(f"--out {out}: its folder {out.parent} does not exist")
+        if out.exists() and path.exists() and out.samefile(path):
+            raise EstimateError(f"--out {out}: the recording itself; give another file name")
         if args.burn_in is not None and not (np.isfinite(args.burn_in) and args.burn_in >= 0):
             raise EstimateError(f"--burn-in: must be a finite number of seconds >= 0, got {args.burn_in}")
         spec, observer = load_run(run_dir, args.searchpath)

@@ -135,11 +135,14 @@ def read_recording(path: Path, outputs: tuple[str, ...], states: tuple[str, ...]
     """The recording's table, checked: the time and output columns present once each, every
     value of them (and of any state column) a finite number, not a boolean."""
     import csv
+    from collections import Counter
 
-    try:
-        with open(path, newline="", encoding="utf-8") as fh:
+    if Path(path).exists() and not Path(path).is_dir() and not Path(path).is_file():
+        raise EstimateError(f"{path}: not a regular file (a device or a pipe has no end to read to)")
+    try:  # (utf-8-sig: a byte-order mark is not part of the first column's name)
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             header = next(csv.reader(fh), [])
-        df = pd.read_csv(path, encoding="utf-8")
+        df = pd.read_csv(path, encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise EstimateError(f"{path}: not UTF-8 text") from None
     except IsADirectoryError:
@@ -148,7 +151,7 @@ def read_recording(path: Path, outputs: tuple[str, ...], states: tuple[str, ...]
         raise EstimateError(f"{path}: cannot read a table ({' '.join(str(exc).split())})") from None
     if df.empty:
         raise EstimateError(f"{path}: no rows")
-    dup = sorted({c for c in header if header.count(c) > 1})
+    dup = sorted(c for c, n in Counter(header).items() if n > 1)
     if dup:
         raise EstimateError(f"{path}: column(s) {', '.join(map(repr, dup))} appear more than once")
     for column in ("time", *outputs, *(c for c in states if c in df)):
