@@ -239,3 +239,31 @@ def test_the_estimates_never_overwrite_the_recording(tmp_path: Path, capsys) -> 
     assert main([str(tmp_path / "no-run"), str(rec), "--out", str(tmp_path / "." / "rec.csv")]) == 2
     assert capsys.readouterr().err.strip().endswith("the recording itself; give another file name")
     assert rec.read_text() == "time,y\n0,1\n1,2\n"
+
+
+def test_a_run_directorys_archives_are_checked_before_they_are_unpacked(tmp_path: Path) -> None:
+    """An archive that unpacks to gigabytes (a small compressed file of zeros) is refused from its
+    directory, without unpacking; a complex or object array is refused, not cast."""
+    import zipfile
+
+    from bench.pipeline.estimate import MAX_ARCHIVE, EstimateError, check_archives
+
+    run = tmp_path / "run"
+    run.mkdir()
+    np.savez(run / "weights.npz", W0=np.ones((2, 3)), b0=np.zeros(2))
+    check_archives(run)
+    with zipfile.ZipFile(run / "kalman.npz", "w", compression=zipfile.ZIP_DEFLATED) as z:
+        with z.open("x0.npy", "w", force_zip64=True) as member:
+            chunk = bytes(1 << 20)
+            for _ in range(MAX_ARCHIVE // len(chunk) + 1):
+                member.write(chunk)
+    assert (run / "kalman.npz").stat().st_size < MAX_ARCHIVE // 100
+    with pytest.raises(EstimateError, match="kalman.npz: unpacks to"):
+        check_archives(run)
+    (run / "kalman.npz").unlink()
+    np.savez(run / "input_gain.npz", W0=np.ones((2, 3)) * (1 + 1j))
+    with pytest.raises(EstimateError, match="input_gain.npz: array\\(s\\) W0 are not real numbers"):
+        check_archives(run)
+    (run / "input_gain.npz").write_bytes(b"not a zip")
+    with pytest.raises(EstimateError, match="not a readable archive"):
+        check_archives(run)

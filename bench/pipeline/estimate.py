@@ -34,6 +34,7 @@ from bench.config.registry import options, target_of
 from bench.config.spec import ConfigError, RunSpec, resolve
 
 MAX_RUN_YAML = 1 << 20  # bytes: a run's resolved config is a few kB
+MAX_ARCHIVE = 256 << 20  # bytes, unpacked: a trained observer's arrays (the largest network is ~1 MB)
 
 
 class EstimateError(ValueError):
@@ -99,12 +100,42 @@ def load_run(run_dir: Path, searchpath: list[str] | None = None) -> tuple[RunSpe
         except (TypeError, ValueError, AttributeError) as exc:
             raise EstimateError(f"{path}: not a run's config ({' '.join(str(exc).split())})") from None
     observer = spec.build_observer()
+    check_archives(run_dir)
     try:
         observer.load(run_dir)
     except (OSError, ValueError, KeyError) as exc:
         raise EstimateError(f"{run_dir}: the trained observer does not load ({exc})") from None
     check_shapes(spec, observer, run_dir)
     return spec, observer
+
+
+def check_archives(run_dir: Path) -> None:
+    """The run's archives (``*.npz``, ``model.pt``: zip files) before anything unpacks them: at
+    most :data:`MAX_ARCHIVE` bytes unpacked, as their directory declares (a reader stops there),
+    and every ``.npz`` array real numbers (no complex part dropped, no object)."""
+    import zipfile
+
+    for path in sorted([*run_dir.glob("*.npz"), run_dir / "model.pt"]):
+        if not path.is_file():
+            continue
+        try:
+            with zipfile.ZipFile(path) as archive:
+                size = sum(info.file_size for info in archive.infolist())
+        except (zipfile.BadZipFile, OSError, ValueError):
+            raise EstimateError(f"{path}: not a readable archive") from None
+        if size > MAX_ARCHIVE:
+            raise EstimateError(f"{path}: unpacks to {size} bytes, more than the {MAX_ARCHIVE} a trained "
+                                "observer takes; not read")
+        if path.suffix != ".npz":
+            continue
+        try:
+            with np.load(path, allow_pickle=False) as arrays:
+                kinds = {name: arrays[name].dtype.kind for name in arrays.files}
+        except Exception as exc:  # noqa: BLE001 - numpy raises several types for a bad member
+            raise EstimateError(f"{path}: not a readable .npz file ({type(exc).__name__})") from None
+        bad = sorted(name for name, kind in kinds.items() if kind not in "biuf")
+        if bad:
+            raise EstimateError(f"{path}: array(s) {', '.join(bad)} are not real numbers")
 
 
 def check_shapes(spec: RunSpec, observer: object, run_dir: Path) -> None:
