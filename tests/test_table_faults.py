@@ -150,3 +150,25 @@ def test_an_unwritable_table_is_refused_before_any_work(run_cli, tmp_path: Path,
     assert len(err) == 1 and err[0].startswith("error: results_dir:"), err
     assert sorted(p.name for p in res.rglob("*")) == before  # nothing trained, nothing written
     assert not list(tmp_path.glob("hydra-run-*/metrics.json"))
+
+
+@pytest.mark.parametrize("tail, message", [(b"zz\xff\xfe,ok\n", "not UTF-8 text"),
+                                           (b"x" * 140_000 + b",ok\n", "field larger than field limit")])
+def test_a_table_that_is_not_ours_is_one_error_for_readers_and_writers(tmp_path: Path, tail: bytes,
+                                                                       message: str) -> None:
+    """A byte that is not UTF-8 or a field past the csv module's limit: the run refuses to append
+    (ResultsFormatError, one line at the command line), the readers say which file."""
+    from bench.store.results import ResultsFormatError, ok_run_ids
+
+    table = tmp_path / "runs.csv"
+    _two_rows(table)
+    with open(table, "ab") as fh:
+        fh.write(tail)
+    with pytest.raises(ResultsFormatError, match=message):
+        ok_run_ids(table)
+    with pytest.raises(ResultsFormatError, match="runs.csv"):
+        load(table)
+    header = table.read_bytes().split(b"\n", 1)
+    table.write_bytes(header[0][:4] + b"\xff" + header[0][4:] + b"\n" + header[1])
+    with pytest.raises(ResultsFormatError, match="not UTF-8 text"):
+        load(table)

@@ -151,11 +151,30 @@ def _line(header: list[str], row: dict[str, Any]) -> str:
     return buf.getvalue()
 
 
+def _csv_lines(table: Path, text: str) -> list[list[str]]:
+    """The CSV lines of a table's text; a field beyond the csv module's limit (no row of this
+    suite's has one) is :class:`ResultsFormatError`."""
+    try:
+        return list(csv.reader(io.StringIO(text)))
+    except csv.Error as exc:
+        raise ResultsFormatError(f"{table}: not a kkl-bench table ({exc})") from None
+
+
+def _first_line(table: Path) -> list[str] | None:
+    """A table's header (None for an empty file), read as UTF-8 CSV, or :class:`ResultsFormatError`."""
+    try:
+        with open(table, newline="", encoding="utf-8") as fh:
+            return next(csv.reader(fh), None)
+    except UnicodeDecodeError:
+        raise ResultsFormatError(f"{table}: not a kkl-bench table (not UTF-8 text)") from None
+    except csv.Error as exc:
+        raise ResultsFormatError(f"{table}: not a kkl-bench table ({exc})") from None
+
+
 def _read_header(table: Path) -> list[str] | None:
     if not table.exists() or table.stat().st_size == 0:
         return None
-    with open(table, newline="") as fh:
-        header = next(csv.reader(fh), None)
+    header = _first_line(table)
     if header is None:
         return None
     if header[:len(COLUMNS)] != COLUMNS or not all(is_setting_column(c) for c in header[len(COLUMNS):]):
@@ -189,7 +208,10 @@ def _mend_tail(table: Path, header: list[str]) -> None:
         data = fh.read()
         start = data.rfind(b"\n") + 1
         tail = data[start:].decode(errors="replace")
-        fields = next(csv.reader(io.StringIO(tail)), [])
+        try:
+            fields = next(csv.reader(io.StringIO(tail)), [])
+        except csv.Error:  # (a field beyond the csv module's limit: no row of this suite's)
+            fields = []
         problem = _row_problem(header, fields)
         if problem is None:
             fh.write(b"\n")
@@ -252,8 +274,8 @@ def _raw_rows(table: Path, strict: bool, set_aside_bad: bool = False) -> tuple[l
     ``strict=False`` is left out and counted (and with ``set_aside_bad`` copied to the sidecar
     file: the caller is about to rewrite the table). A last line without its newline that
     parses is a complete row; one that does not is an append being written, left out."""
-    text = table.read_text(errors="replace")
-    lines = list(csv.reader(io.StringIO(text)))
+    text = table.read_text(encoding="utf-8", errors="replace")
+    lines = _csv_lines(table, text)
     if not lines:
         return [], 0
     rows, bad = _parse_rows(table, lines[0], lines[1:], not text.endswith("\n"), strict, first=2)
@@ -327,8 +349,7 @@ def load(path: str | Path, strict: bool = True) -> pd.DataFrame:
     path = _table_path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no results table")
-    with open(path, newline="") as fh:
-        header = next(csv.reader(fh), [])
+    header = _first_line(path) or []
     missing = [c for c in CONTRACT_COLUMNS if c not in header]
     unknown = [c for c in header if c not in COLUMNS and not is_setting_column(c)]
     if missing or unknown:
@@ -395,8 +416,12 @@ def ok_run_ids(table: Path) -> dict[str, float]:
     with open(table, "rb") as fh:
         fh.seek(offset)
         raw = fh.read()
-    text = raw.decode()
-    lines = list(csv.reader(io.StringIO(text)))
+    try:
+        text = raw.decode()
+    except UnicodeDecodeError:
+        raise ResultsFormatError(f"{table}: not a kkl-bench table (not UTF-8 text); "
+                                 "write to another results_dir") from None
+    lines = _csv_lines(table, text)
     complete = not text or text.endswith("\n")
     rows, _ = _parse_rows(table, header, lines, not complete, True, first=line)
     done = dict(done)
