@@ -129,3 +129,23 @@ def test_table_data_cannot_end_the_script_element() -> None:
     from bench.studies.browse import _json
 
     assert "</script>" not in _json({"run_dir": "</script><script>alert(1)</script>"})
+
+
+def test_the_site_goes_only_where_the_browser_may_write(tmp_path, capsys) -> None:
+    """--out onto a file, or into a folder of something else (a docs build's site/), is one line
+    and leaves it alone; the browser's own folder is rewritten."""
+    from bench.commands.browse import main
+
+    source = ROOT / "results" / "qube"
+    (tmp_path / "file").write_text("x")
+    docs = tmp_path / "docs-site"
+    docs.mkdir()
+    (docs / "index.html").write_text("the docs")
+    for out, message in ((tmp_path / "file", "a file"), (docs, "a folder the browser did not write")):
+        assert main([str(source), "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    assert (tmp_path / "file").read_text() == "x" and (docs / "index.html").read_text() == "the docs"
+    site = tmp_path / "site"
+    assert main([str(source), "--out", str(site)]) == 0
+    assert main([str(source), "--out", str(site)]) == 0

@@ -243,12 +243,28 @@ def table_page(name: str, df: pd.DataFrame, source: Path) -> str:
     return _page(name, body, f"<script src='plotly.min.js'></script>{data}<script>{TABLE_JS}</script>")
 
 
+# The file that marks a folder as a browser's site (the browser rewrites only such folders).
+SITE_MARK = ".kkl-browse"
+
+
+def check_site_folder(out: Path) -> None:
+    """``--out`` must be a new or empty folder, or one the browser wrote before (with its
+    :data:`SITE_MARK`): never a file, nor a folder of something else (a docs build's ``site/``)."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: a file; give a folder for the site")
+    if out.is_dir() and any(out.iterdir()) and not (out / SITE_MARK).is_file():
+        raise ValueError(f"--out {out}: a folder the browser did not write (no {SITE_MARK}); "
+                         "give a new or empty folder")
+
+
 def write_site(sources: list[Path], out: Path) -> list[Path]:
     """Write the site for ``sources`` (results folders or runs.csv files) into ``out``; returns
     the table pages."""
     from plotly.offline import get_plotlyjs
 
+    check_site_folder(out)
     out.mkdir(parents=True, exist_ok=True)
+    (out / SITE_MARK).write_text("written by python -m bench.browse: it rewrites this folder\n")
     (out / "runs").mkdir(exist_ok=True)
     (out / "plotly.min.js").write_text(get_plotlyjs())
     pages, links = [], []
@@ -269,8 +285,8 @@ def write_site(sources: list[Path], out: Path) -> list[Path]:
 
 
 EPILOG = """examples:
-  python -m bench.browse outputs --out site            # then open site/index.html
-  python -m bench.browse results/paper results/qube results/double_pendulum results/designs results/inputs --out site
+  python -m bench.browse outputs                       # then open outputs/site/index.html
+  python -m bench.browse results/paper results/qube results/double_pendulum results/designs results/inputs --out /tmp/results-site
 
 docs: docs/results-table.md (the columns)
 """
