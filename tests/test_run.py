@@ -225,6 +225,8 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
      "error: hydra.launcher.n_jobs: Value 'abc' of type 'str' could not be converted to Integer"),
     (["-m", "seed=0,1", "hydra.sweeper.max_batch_size=abc"],
      "error: hydra.sweeper.max_batch_size: Value 'abc' of type 'str' could not be converted to Integer"),
+    (["hydra.run.dir=BLOCKED"], "error: hydra.run.dir: BLOCKED/run.yaml is a folder, where the run writes its "
+                                "file run.yaml; give another folder"),
     (["-m", "seed=0,1", "--cfg", "job"], "error: -m and --cfg: one mode at a time (--cfg and --info print the "
                                          "config of one run and run nothing: drop -m to see the first job's)"),
 ])
@@ -233,9 +235,12 @@ def test_bad_values_modes_and_plugin_settings_stop_in_one_line(run_cli, fast_ove
     """A mistyped group value gets a "did you mean", a seed that no table column holds is refused,
     the launcher's and sweeper's settings are checked before Hydra runs, and two modes at once are one
     line (each was Hydra's multi-line message or a traceback)."""
+    blocked = tmp_path / "blocked"
+    (blocked / "run.yaml").mkdir(parents=True)
+    args = [a.replace("BLOCKED", str(blocked)) for a in args]
     assert run_cli(*fast_overrides, *args) == 2
     err = [ln for ln in capsys.readouterr().err.strip().splitlines() if not ln.startswith("warning:")]
-    assert err == [line]
+    assert err == [line.replace("BLOCKED", str(blocked))]
     assert not (tmp_path / "res" / "runs.csv").exists()
 
 

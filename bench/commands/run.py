@@ -210,6 +210,9 @@ def sweep_keys(hc: Any) -> list[str]:
     return _SWEEP_KEYS[sweep_dir]
 
 
+# The files a run writes into its folder (hydra.run.dir).
+RUN_FILES = ("run.yaml", "metrics.json", "weights.npz", "model.pt", "kalman.npz", "input_gain.npz")
+
 # Hydra's flags of which one at a time (the flag -> its mode).
 MODE_FLAGS = {"-m": "-m", "--multirun": "-m", "--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--info"}
 
@@ -249,6 +252,11 @@ def check_output_dirs(args: list[str]) -> None:
             ensure_writable_folder(value)
         except OSError as exc:
             print(f"error: {key}: must be a writable folder, got {value!r} ({exc.strerror})", file=sys.stderr)
+            sys.exit(2)
+        blocked = [name for name in RUN_FILES if (Path(value) / name).is_dir()]
+        if key == "hydra.run.dir" and blocked:
+            print(f"error: {key}: {value}/{blocked[0]} is a folder, where the run writes its file "
+                  f"{blocked[0]}; give another folder", file=sys.stderr)
             sys.exit(2)
 
 
