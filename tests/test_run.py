@@ -227,6 +227,9 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
      "error: hydra.sweeper.max_batch_size: Value 'abc' of type 'str' could not be converted to Integer"),
     (["hydra.run.dir=BLOCKED"], "error: hydra.run.dir: BLOCKED/run.yaml is a folder, where the run writes its "
                                 "file run.yaml; give another folder"),
+    (["test_input.amplitude=3"], "error: test_input.amplitude: test_input=same tests on the training's input, "
+                                 "keys and all; choose a family to set its keys (test_input=sinusoid "
+                                 "test_input.amplitude=...)"),
     (["-m", "seed=0,1", "--cfg", "job"], "error: -m and --cfg: one mode at a time (--cfg and --info print the "
                                          "config of one run and run nothing: drop -m to see the first job's)"),
 ])

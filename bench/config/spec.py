@@ -304,6 +304,10 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
                           f"use method=mlp (got method={method.name})")
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
     same = not groups["test_input"]  # test_input=same: the training's family and keys
+    if groups["test_input"] and "_target_" not in groups["test_input"]:
+        key = next(iter(groups["test_input"]))
+        raise ConfigError(f"test_input.{key}: test_input=same tests on the training's input, keys and all; choose "
+                          f"a family to set its keys (test_input=sinusoid test_input.{key}=...)")
     inputs = {key: build_input(groups[key], key, system) if groups[key] else (ZeroInput(), "bench.data.inputs.ZeroInput")
               for key in ("input", "test_input")}
     if same:
