@@ -59,3 +59,15 @@ def test_an_empty_or_missing_table_is_one_line(tmp_path: Path, capsys) -> None:
     append_row(tmp_path / "runs.csv", {"run_id": "a", "status": "failed:fit", "method": "wm"})
     assert main([str(tmp_path)]) == 2
     assert "no ok rows" in capsys.readouterr().err
+
+
+def test_names_with_dollar_signs_are_drawn_as_written(tmp_path: Path, capsys) -> None:
+    """A method or system named with ``$`` (``$\\foo{$``) is text, not a mathtext error."""
+    table = tmp_path / "runs.csv"
+    for gamma in (1.0, 10.0):
+        append_row(table, {"run_id": f"m{gamma}", "status": "ok", "system": "my$sys", "method": "$\\foo{$",
+                           "gamma": gamma, "seed": 0, "test_rmse": 1.0 / gamma})
+        append_row(table, {"run_id": f"w{gamma}", "status": "ok", "system": "my$sys", "method": "wm",
+                           "gamma": gamma, "seed": 0, "test_rmse": 2.0 / gamma})
+    assert main([str(tmp_path), "--out", str(tmp_path / "fig")]) == 0
+    assert (tmp_path / "fig" / "fig_test_rmse_vs_gamma.png").exists()

@@ -99,7 +99,7 @@ def plot_table(df: pd.DataFrame, out_dir: Path, metric: str = "test_rmse", x: st
     for values, part in groups:
         values = values if isinstance(values, tuple) else (values,)
         label = ", ".join(f"{k}={v}" if k != "method" else str(v) for k, v in zip(lines, values)) or metric
-        band(ax, part.sort_values(x), x, metric, label=label, ms=3)
+        band(ax, part.sort_values(x), x, metric, label=literal(label), ms=3)
     if spans_a_decade(ok[x]):
         ax.set_xscale("log")
     if spans_a_decade(ok[metric]):
@@ -107,7 +107,7 @@ def plot_table(df: pd.DataFrame, out_dir: Path, metric: str = "test_rmse", x: st
     ax.set_xlabel(x)
     ax.set_ylabel(metric)
     systems = ", ".join(sorted(ok.system.astype(str).unique()))
-    ax.set_title(f"{metric} against {x} ({systems}; mean over seeds, band min–max)", fontsize=9)
+    ax.set_title(literal(f"{metric} against {x} ({systems}; mean over seeds, band min–max)"), fontsize=9)
     n_lines = len(ax.get_lines())
     if n_lines > 1:  # beside the axes, in as many columns as it takes
         ax.legend(fontsize=6 if n_lines > 12 else 7, frameon=False, loc="upper left", bbox_to_anchor=(1.01, 1.0),
@@ -115,6 +115,11 @@ def plot_table(df: pd.DataFrame, out_dir: Path, metric: str = "test_rmse", x: st
     ax.grid(alpha=0.3)
     out_dir.mkdir(parents=True, exist_ok=True)
     return save_figure(fig, out_dir, f"fig_{metric}_vs_{x}".replace(".", "_"))
+
+
+def literal(text: str) -> str:
+    """A table's text as matplotlib prints it: ``$`` escaped, so no name is read as mathtext."""
+    return text.replace("$", r"\$")
 
 
 EPILOG = """examples:
