@@ -172,3 +172,19 @@ def test_a_table_that_is_not_ours_is_one_error_for_readers_and_writers(tmp_path:
     table.write_bytes(header[0][:4] + b"\xff" + header[0][4:] + b"\n" + header[1])
     with pytest.raises(ResultsFormatError, match="not UTF-8 text"):
         load(table)
+
+
+def test_a_failed_rerun_never_deletes_the_runs_complete_row(tmp_path: Path) -> None:
+    """A forced rerun that fails after an ok row: the table reads the failed row (the last), and
+    neither compaction nor a rewrite for a new column deletes the ok row before it; a later ok
+    rerun supersedes both."""
+    table = tmp_path / "runs.csv"
+    _two_rows(table)
+    append_row(table, {"run_id": "a", "status": "failed:data"})
+    assert compact(table) == 0
+    assert dict(zip(load(table).run_id, load(table).status)) == {"a": "failed:data", "b": "ok"}
+    assert table.read_text().count("\na,ok,") == 1
+    append_row(table, {"run_id": "c", "status": "ok", "method.q": 0.1})  # a new column: the table rewritten
+    assert table.read_text().count("\na,ok,") == 1
+    append_row(table, {"run_id": "a", "status": "ok", "val_mse": 0.125})
+    assert compact(table) == 2 and list(load(table).status) == ["ok", "ok", "ok"]

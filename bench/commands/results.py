@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
 docs: docs/results-table.md""")
     parser.add_argument("dir", help="a results folder (its runs.csv) or a runs.csv")
     parser.add_argument("--best", action="store_true", help="the best row per method on validation loss")
-    parser.add_argument("--compact", action="store_true", help="rewrite the table with each run's last row")
+    parser.add_argument("--compact", action="store_true", help="rewrite the table with each run's last row (and its last ok row where a later one failed)")
     args = parser.parse_args(argv)
     try:
         if args.compact:

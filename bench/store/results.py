@@ -265,7 +265,7 @@ def append_row(table: Path, row: dict[str, Any]) -> None:
                 os.close(fd)
             return
         raw, _ = _raw_rows(table, strict=False, set_aside_bad=True)
-        _write_table(table, header_for(set(header) | set(row)), [*latest_rows(raw), row])
+        _write_table(table, header_for(set(header) | set(row)), [*kept_rows(raw), row])
 
 
 def _raw_rows(table: Path, strict: bool, set_aside_bad: bool = False) -> tuple[list[dict[str, str]], int]:
@@ -320,17 +320,33 @@ def latest_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return list(last.values())
 
 
+def kept_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """What a rewrite of the table keeps: the last row of each run_id and, where that row is not
+    ok, the run's last ok row just before it (a failed rerun never deletes a complete row;
+    :func:`load` still reads the last), in the order of first appearance."""
+    last = latest_rows(rows)
+    last_ok = {r["run_id"]: r for r in rows if r.get("status") == "ok"}
+    out = []
+    for r in last:
+        ok = last_ok.get(r["run_id"])
+        if r.get("status") != "ok" and ok is not None:
+            out.append(ok)
+        out.append(r)
+    return out
+
+
 def compact(path: str | Path) -> int:
-    """Rewrite a table with only the last row of each run (what :func:`load` reads anyway);
-    returns the number of superseded rows removed. Lines that do not parse are set aside in
-    ``runs.csv.rejected`` (and said on stderr), not deleted."""
+    """Rewrite a table with only the last row of each run (what :func:`load` reads anyway), and
+    a run's last ok row where a later row failed (:func:`kept_rows`); returns the number of
+    superseded rows removed. Lines that do not parse are set aside in ``runs.csv.rejected``
+    (and said on stderr), not deleted."""
     table = _table_path(path).resolve()
     with locked(table):
         header = _read_header(table)
         if header is None:
             return 0
         raw, _ = _raw_rows(table, strict=False, set_aside_bad=True)
-        rows = latest_rows(raw)
+        rows = kept_rows(raw)
         _write_table(table, header, rows)
         return len(raw) - len(rows)
 
