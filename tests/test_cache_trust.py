@@ -99,3 +99,19 @@ def test_a_trajectory_entry_is_used_only_if_sealed_and_consistent(tmp_path: Path
     np.testing.assert_array_equal(again, x)
     sim._MEMORY.clear()
     assert sim._read_entry(path, key, x0, len(t)) is not None
+
+
+def test_a_cache_key_of_the_wrong_length_is_said(tmp_path) -> None:
+    """A cache-key file that is not 32 bytes turns the caches off for every process: said once on
+    stderr, not silently."""
+    import os
+    import subprocess
+    import sys
+
+    key = tmp_path / "kkl-bench" / "cache-key"
+    key.parent.mkdir(parents=True)
+    key.write_bytes(b"short")
+    out = subprocess.run([sys.executable, "-c", "from bench.store.seal import seal; seal('x'); seal('y')"],
+                         env={**os.environ, "XDG_CACHE_HOME": str(tmp_path)}, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and out.stderr.count("is not a key of 32 bytes") == 1, out.stderr

@@ -279,7 +279,8 @@ def test_run_yaml_is_what_omegaconf_writes(tmp_path, overrides) -> None:
 def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> None:
     """bench.store.identity keeps each file's digest and imports on disk, by the hash of its bytes: a
     second process reads them and gets the same source hash; a corrupt cache is ignored; an edit
-    of a file's code gives a new hash with the cache in place (the entry is the old bytes')."""
+    of a file's code gives a new hash with the cache in place (the entry is the old bytes'); an
+    entry that is not sealed by this user, or not of its kind's form, is recomputed."""
     import os
 
     mod = tmp_path / "mods"
@@ -314,10 +315,22 @@ def test_the_source_digests_kept_on_disk_are_the_files_own(tmp_path: Path) -> No
     from bench.store.identity import _KEY
 
     code = hashlib.sha256((mod / "usermod.py").read_bytes()).hexdigest()
-    cache.write_text(json.dumps({f"code:3.0:{_KEY.split(':')[1]}:{code}": "planted"}))
+    cache.write_text(json.dumps({f"code:3.0:{_KEY.split(':')[1]}:{code}": ["planted", "x"]}))
     assert digest() == first
-    cache.write_text(json.dumps({f"code:{_KEY}:{code}": "planted"}))
-    assert digest()[0] != first[0]
+    # Entries are sealed with this user's key: one planted without its seal, another file's entry
+    # copied under this file's key, or one of the wrong type is not read (and nothing fails).
+    assert digest() == first
+    sealed_entries = json.loads(cache.read_text())
+    own = sealed_entries[f"code:{_KEY}:{code}"]
+    (mod / "usermod.py").write_text("import json\n\n\ndef f(x):\n    return 4 * x\n")
+    new_code = hashlib.sha256((mod / "usermod.py").read_bytes()).hexdigest()
+    changed = digest()
+    assert changed[0] != first[0]
+    for planted in ({f"code:{_KEY}:{new_code}": ["0" * 64, own[1]]}, {f"code:{_KEY}:{new_code}": own},
+                    {f"code:{_KEY}:{new_code}": [["not", "a", "digest"], own[1]]},
+                    {f"imports:{_KEY}:usermod:{new_code}": [17, own[1]]}):
+        cache.write_text(json.dumps(planted))
+        assert digest() == changed
 
 
 @pytest.mark.slow

@@ -138,8 +138,9 @@ def _installed(top: str) -> bool:
 # function of the file's bytes, of this module's own code and of the Python version (its syntax
 # trees), so it is kept on disk between processes, keyed by all three: parsing a run's files at
 # every command's start costs far more than reading the cache (``python benchmarks/perf.py --only identity``). An
-# entry can never be stale; a cache that cannot be read or written is ignored (and rewritten
-# when it can be). It grows by an entry per new version of a file; deleting it costs one cold
+# entry can never be stale; each is sealed with the user's key (:mod:`bench.store.seal`), and one
+# whose seal or form does not check is recomputed, as is a cache that cannot be read (it is
+# rewritten when it can be). It grows by an entry per new version of a file; deleting it costs one cold
 # start.
 def _cache_path() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
@@ -154,12 +155,33 @@ _NEW: dict[str, Any] = {}  # the entries this process found, not written yet
 _LOADED: list[bool] = []  # (one element once the cache was read)
 
 
+def _entry_seal(key: str, value: Any) -> str:
+    from bench.store.seal import seal
+
+    return seal("source-digest", key, json.dumps(value))
+
+
+def _valid(key: str, value: Any) -> bool:
+    """An entry of the form its kind has: a module's imports a list of names, a code digest a hex string."""
+    if key.startswith("imports:"):
+        return isinstance(value, list) and all(isinstance(v, str) for v in value)
+    return isinstance(value, str) and len(value) == 64 and all(c in "0123456789abcdef" for c in value)
+
+
 def _read_cache() -> dict[str, Any]:
+    """The cache's entries whose seal (:mod:`bench.store.seal`: this user's key) checks and whose
+    value has its kind's form; any other entry is left out (and recomputed)."""
+    from bench.store.seal import sealed
+
     try:
         data = json.loads(_cache_path().read_text())
-        return data if isinstance(data, dict) else {}
     except (OSError, ValueError):
         return {}
+    if not isinstance(data, dict):
+        return {}
+    return {key: entry[0] for key, entry in data.items()
+            if isinstance(entry, list) and len(entry) == 2 and _valid(key, entry[0])
+            and sealed(entry[1], "source-digest", key, json.dumps(entry[0]))}
 
 
 def _cached(key: str, compute: Any) -> Any:
@@ -180,7 +202,7 @@ def _write_cache() -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         merged = {**_read_cache(), **_NEW}
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(merged))
+        tmp.write_text(json.dumps({key: [value, _entry_seal(key, value)] for key, value in merged.items()}))
         os.replace(tmp, path)
         _NEW.clear()
     except OSError:

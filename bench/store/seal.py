@@ -13,6 +13,7 @@ import hashlib
 import hmac
 import os
 import secrets
+import sys
 from pathlib import Path
 
 _KEY: list[bytes] = []
@@ -39,6 +40,9 @@ def _key() -> bytes:
         key = path.read_bytes()
     except OSError:
         key = None
+    if key is not None and len(key) not in (0, 32):  # (empty: being written right now by another process)
+        print(f"warning: {path} is not a key of 32 bytes: every cache is recomputed by every process "
+              "(delete the file to make a new key)", file=sys.stderr)
     if not key or len(key) != 32:  # unwritable home, or a key being written right now
         key = secrets.token_bytes(32)
     _KEY.append(key)
