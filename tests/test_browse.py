@@ -149,3 +149,34 @@ def test_the_site_goes_only_where_the_browser_may_write(tmp_path, capsys) -> Non
     site = tmp_path / "site"
     assert main([str(source), "--out", str(site)]) == 0
     assert main([str(source), "--out", str(site)]) == 0
+
+
+def test_the_site_runs_nothing_a_table_or_report_brings(tmp_path) -> None:
+    """A report's javascript: link is dropped (an https link kept), a cell holding ``<!--<script>``
+    or ``</script>`` stays text inside the page's data, and a run.yaml that is a symbolic link is
+    not copied into the site."""
+    import re
+
+    from bench.store.results import append_row
+    from bench.studies.browse import write_site
+
+    res = tmp_path / "res"
+    for i, method in enumerate(["<!--<script>", "wm</script><script>alert(1)</script>"]):
+        append_row(res / "runs.csv", {"run_id": f"r{i}", "status": "ok", "system": "lorenz", "method": method,
+                                      "gamma": 1.0 + i, "seed": 0, "test_rmse": 0.5})
+    (res / "REPORT.md").write_text("[click](javascript:alert(1)) [home](https://example.org) "
+                                   "![x]( JaVaScRiPt:alert(2))\n")
+    secret = tmp_path / "secret.txt"
+    secret.write_text("the user's secret")
+    (res / "by_id" / "r0").mkdir(parents=True)
+    (res / "by_id" / "r0" / "run.yaml").symlink_to(secret)
+    site = tmp_path / "site"
+    [page] = write_site([res], site)
+    text = page.read_text()
+    assert not re.search(r'(href|src)="\s*javascript', text, re.IGNORECASE)
+    assert 'href="https://example.org"' in text
+    data = text.split("const RUNS = ", 1)[1].split(";\n", 1)[0]
+    assert "<" not in data and "\\u003c!--\\u003cscript\\u003e" in data
+    assert text.count("<script") == 3  # plotly, the data, the page's code: nothing else opens
+    run_page = (site / "runs" / "r0.html").read_text()
+    assert "secret" not in run_page and "symbolic link" in run_page

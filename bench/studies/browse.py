@@ -40,8 +40,28 @@ def _slug(text: str) -> str:
 
 
 def _json(obj: object) -> str:
-    """JSON safe inside a <script> element (no '</' that would end it)."""
-    return json.dumps(obj, allow_nan=False, default=str).replace("</", "<\\/")
+    """JSON safe inside a <script> element: no ``<``, ``>`` or ``&`` as such (``</script>`` would
+    end it, ``<!--`` would change how the rest is read), each written as its JSON escape."""
+    text = json.dumps(obj, allow_nan=False, default=str)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
+# The URL schemes a report's links may have (any other, javascript: above all, is dropped).
+SAFE_SCHEMES = ("http", "https", "mailto")
+
+
+def _safe_links(rendered: str) -> str:
+    """A rendered report with every link and image source whose scheme is not in
+    :data:`SAFE_SCHEMES` replaced by ``#`` (relative links kept)."""
+    def check(match: re.Match) -> str:
+        url = html.unescape(match.group(2))
+        bare = "".join(ch for ch in url if ch > " ").lower()
+        scheme = re.match(r"([a-z][a-z0-9+.-]*):", bare)
+        if scheme and scheme.group(1) not in SAFE_SCHEMES:
+            return f'{match.group(1)}="#"'
+        return match.group(0)
+
+    return re.sub(r'\b(href|src)="([^"]*)"', check, rendered)
 
 
 def _records(df: pd.DataFrame) -> list[dict]:
@@ -121,7 +141,9 @@ def run_page(row: pd.Series, source: Path) -> str:
     """A run's page: its run.yaml (escaped), or the row's settings where its folder is not there."""
     run_dir = _run_dir(row, source)
     path = run_dir / "run.yaml" if run_dir else None
-    if path is not None and path.is_file() and path.stat().st_size <= MAX_YAML:
+    if path is not None and path.is_symlink():  # (its target may be any file of the machine)
+        text, note = "", f"{path} is a symbolic link: not shown"
+    elif path is not None and path.is_file() and path.stat().st_size <= MAX_YAML:
         text, note = path.read_text(errors="replace"), f"{path}"
     else:
         keys = {k: v for k, v in row.items() if pd.notna(v)}
@@ -233,7 +255,8 @@ def table_page(name: str, df: pd.DataFrame, source: Path) -> str:
         import markdown
 
         text = html.escape(report.read_text(errors="replace"), quote=False)  # its own HTML is shown, not run
-        rendered = f"<h2>Report</h2><div class='report'>{markdown.markdown(text, extensions=['tables'])}</div>"
+        rendered = (f"<h2>Report</h2><div class='report'>"
+                    f"{_safe_links(markdown.markdown(text, extensions=['tables']))}</div>")
     body = (f"<p><a href='index.html'>all tables</a> · source: {html.escape(str(source))}</p>"
             f"<div class='filters'>{filters}<label>text <input id='filter-text' size='24'></label>"
             f"<span id='count'></span></div><div id='runs-wrap'><table id='runs'><thead><tr></tr></thead>"
