@@ -199,6 +199,7 @@ def test_collecting_fewer_rows_than_the_table_holds_is_refused(tmp_path: Path, c
     work.mkdir()
     df = load(out / "runs.csv")
     df[df.experiment == "fig3"].head(5).to_csv(work / "runs.csv", index=False)
+    _record(work, df[df.experiment == "fig3"].head(5))
     assert main(["--results-dir", str(out), "--work-dir", str(work), "--skip-runs"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "fig3:" in err[0] and "--overwrite" in err[0], err
@@ -206,6 +207,51 @@ def test_collecting_fewer_rows_than_the_table_holds_is_refused(tmp_path: Path, c
     assert main(["--results-dir", str(out), "--work-dir", str(tmp_path / "empty"), "--skip-runs"]) == 2
     assert "no results table" in capsys.readouterr().err
     assert (out / "runs.csv").read_bytes() == before
+
+
+def _record(work: Path, rows, overrides: tuple[str, ...] = ()) -> None:  # noqa: ANN001
+    """The record a study's sweep leaves (bench.studies.study.record_sweeps) of ``rows`` as its runs."""
+    import json
+
+    from bench.studies.paper import EXPERIMENTS
+    from bench.studies.study import record_sweeps
+
+    ids = work / ".run-ids.json"
+    ids.write_text(json.dumps({str(i): [[f"+experiment={e}"], rid] for i, (e, rid)
+                               in enumerate(zip(rows.experiment, rows.run_id))}))
+    record_sweeps(work, list(EXPERIMENTS), list(overrides), ids)
+
+
+@pytest.mark.slow
+def test_collection_takes_only_the_runs_of_the_last_sweep_at_the_study_s_settings(tmp_path: Path, capsys) -> None:
+    """A work folder whose last sweep ran with other settings (train.epochs=1) is not collected
+    into the study's table by a ``--skip-runs`` without them (one line, exit 2, the table as it
+    was); with the same overrides it is (into another folder); rows of runs the last sweep did
+    not make (an earlier protocol's, left in the folder) are never collected."""
+    import pandas as pd
+
+    from bench.commands.paper import main
+    from bench.studies.paper import EXPERIMENTS
+
+    out, work = tmp_path / "results", tmp_path / "work"
+    before = _shipped_copy(out)
+    work.mkdir()
+    df = load(out / "runs.csv")
+    ours = df[df.experiment.isin(EXPERIMENTS)]
+    ours.to_csv(work / "runs.csv", index=False)
+    _record(work, ours, ("train.epochs=1",))
+    assert main(["--results-dir", str(out), "--work-dir", str(work), "--skip-runs"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ran with train.epochs=1, not the study settings" in err[0], err
+    assert (out / "runs.csv").read_bytes() == before
+    other = tmp_path / "other"
+    assert main(["--results-dir", str(other), "--work-dir", str(work), "--skip-runs", "train.epochs=1"]) == 0
+    assert len(load(other / "runs.csv")) == len(ours)
+    stale = ours.head(3).assign(run_id=["old1", "old2", "old3"])  # an earlier protocol's rows
+    pd.concat([ours, stale]).to_csv(work / "runs.csv", index=False)
+    _record(work, ours)
+    assert main(["--results-dir", str(out), "--work-dir", str(work), "--skip-runs"]) == 0
+    assert not set(load(out / "runs.csv").run_id) & {"old1", "old2", "old3"}
 
 
 def test_an_added_experiment_keeps_the_others_rows(tmp_path: Path) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -74,10 +75,14 @@ def test_a_diverging_member_fails_alone(make) -> None:
 def test_batched_launcher_rows_match_single_runs(tmp_path) -> None:
     res = tmp_path / "res"
     sweep = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "gamma=1,10",
-             "seed=0,1", *FAST, f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+             "seed=0,1", *FAST, f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+             f"hydra.launcher.run_ids_file={tmp_path / 'ids.json'}"]
     out = subprocess.run(sweep, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert "[prefit] training 4 networks" in out.stderr
+    recorded = json.loads((tmp_path / "ids.json").read_text())  # each job's overrides and run id
+    assert sorted(rid for _, rid in recorded.values()) == sorted(load(res).run_id)
+    assert [o for o, _ in recorded.values()][0][:2] == ["gamma=1", "seed=0"]
     batched = load(res).set_index(["gamma", "seed"]).sort_index()
     single_res = tmp_path / "single"
     one = [sys.executable, "-m", "bench.run", "gamma=10", "seed=1", *FAST, f"results_dir={single_res}",

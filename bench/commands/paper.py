@@ -51,7 +51,7 @@ A partial run (--only a part, or extra overrides) writes into a folder holding a
     if code == 2:
         return 2  # a bad input: nothing ran, nothing to collect
     try:
-        df, written = collect(work_dir, out_dir, args.only, args.overwrite)
+        df, written = collect(work_dir, out_dir, args.only, args.overwrite, overrides)
     except COLLECT_ERRORS as exc:
         return collect_error(exc, work_dir)
     unchanged = not written  # every run was skipped (or repeated a cached failure)

@@ -20,6 +20,7 @@ from bench.studies.study import (
     merge_into,
     read_timings,
     run_sweeps,
+    swept_rows,
     write_table,
     write_timings,
 )
@@ -76,7 +77,7 @@ docs: docs/studies/{name}.md""")
             return 2
     table = out_dir / "runs.csv"
     try:
-        df = load(work_dir)
+        df = swept_rows(load(work_dir), work_dir, experiments, args.overrides)
         df = merge_into(out_dir, df[df.experiment.isin(tags)], tags, args.overwrite)
     except COLLECT_ERRORS as exc:
         return collect_error(exc, work_dir)

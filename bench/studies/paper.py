@@ -17,6 +17,7 @@ import pandas as pd
 from bench.store.results import load
 from bench.studies.study import (
     merge_into,
+    swept_rows,
     write_table,
 )
 
@@ -36,13 +37,14 @@ EXTRA_EXPERIMENTS = ["fig2_sgd1"]
 ALL_EXPERIMENTS = EXPERIMENTS + EXTRA_EXPERIMENTS
 
 
-def collect(work_dir: Path, out_dir: Path, experiments: list[str], overwrite: bool = False
-            ) -> tuple[pd.DataFrame, bool]:
+def collect(work_dir: Path, out_dir: Path, experiments: list[str], overwrite: bool = False,
+            overrides: list[str] | None = None) -> tuple[pd.DataFrame, bool]:
     """The paper's rows (one per run) and the sample / trajectory tables for Figs. 1 and 4; and
     whether ``runs.csv`` was written (False: the same rows as before). The rows of
     ``experiments`` come from ``work_dir``, those of the others stay as ``out_dir`` holds them
-    (:func:`bench.studies.study.merge_into`: :class:`NotWritten` if rows would be lost)."""
-    df = load(work_dir)
+    (:func:`bench.studies.study.merge_into`: :class:`NotWritten` if rows would be lost), those
+    the last sweeps of ``experiments`` made with ``overrides`` (:func:`bench.studies.study.swept_rows`)."""
+    df = swept_rows(load(work_dir), work_dir, experiments, overrides or [])
     df = merge_into(out_dir, df[df.experiment.isin(experiments)], experiments, overwrite)
     df = df.sort_values(["experiment", "method", "noise", "test_noise", "gamma", "seed"], kind="stable")
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -63,20 +63,67 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tupl
     jobs = [job for name in experiments for job in experiment_jobs(name, extra)]
     jobs_file = work_dir / "jobs.yaml"
     jobs_file.write_text(yaml.safe_dump(jobs, default_flow_style=None, width=200))
+    ids_file = work_dir / ".run-ids.json"
+    ids_file.unlink(missing_ok=True)
     argv = ["-m", "hydra/launcher=batched", f"hydra.sweeper.jobs_file={jobs_file}", f"results_dir={work_dir}",
-            f"hydra.sweep.dir={work_dir}/multirun", "hydra.sweep.subdir=${experiment}/${hydra.job.num}", *extra]
+            f"hydra.sweep.dir={work_dir}/multirun", "hydra.sweep.subdir=${experiment}/${hydra.job.num}",
+            f"hydra.launcher.run_ids_file={ids_file}", *extra]
     print(f"[sweep] {len(jobs)} jobs of {', '.join(experiments)}: python -m bench.run {' '.join(argv)}",
           file=sys.stderr, flush=True)
     start = time.perf_counter()
     with open(work_dir / "sweeps.log", "a") as log:
         code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log).returncode
     seconds = {"sweep": time.perf_counter() - start}
+    if code != 2:
+        record_sweeps(work_dir, experiments, extra, ids_file)
     if code == 2:
         print("[sweep] stopped at a bad input (see the error above); nothing ran", file=sys.stderr)
     elif code != 0:
         print(f"[sweep] some runs failed (exit {code}); their rows say why", file=sys.stderr)
     print(f"[sweep] done after {seconds['sweep']:.1f} s", file=sys.stderr, flush=True)
     return seconds, code
+
+
+SWEEPS = "sweeps"  # work_dir/sweeps/EXPERIMENT.json: the runs the last sweep of each experiment made
+
+
+def record_sweeps(work_dir: Path, experiments: list[str], extra: list[str], ids_file: Path) -> None:
+    """Per experiment, the settings (``extra``: the command line's overrides) and the run ids of
+    the sweep just run (from the launcher's ``ids_file``): what :func:`swept_rows` collects."""
+    import json
+
+    try:
+        jobs = json.loads(ids_file.read_text()).values()
+    except (OSError, ValueError, AttributeError):
+        return  # (the launcher stopped before it checked the jobs: nothing ran)
+    folder = work_dir / SWEEPS
+    folder.mkdir(exist_ok=True)
+    for name in experiments:
+        ids = [rid for overrides, rid in jobs if overrides and overrides[0] == f"+experiment={name}"]
+        (folder / f"{name}.json").write_text(json.dumps({"overrides": list(extra), "run_ids": ids}))
+
+
+def swept_rows(df: pd.DataFrame, work_dir: Path, experiments: list[str], overrides: list[str]) -> pd.DataFrame:
+    """The rows of ``df`` (the work directory's table) that the last sweep of each experiment
+    made, as :func:`record_sweeps` recorded them; :class:`NotWritten` where that sweep ran with
+    other settings than ``overrides`` (the work directory holds another protocol's runs), or was
+    never recorded."""
+    import json
+
+    ids: set[str] = set()
+    for name in experiments:
+        path = work_dir / SWEEPS / f"{name}.json"
+        try:
+            record = json.loads(path.read_text())
+            ran, run_ids = list(record["overrides"]), set(record["run_ids"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise NotWritten(f"{work_dir}: no record of the runs of {name}'s sweep; run without --skip-runs") from None
+        if ran != list(overrides):
+            raise NotWritten(f"{work_dir}: {name}'s last sweep ran with {' '.join(ran) or 'the study settings'}, "
+                             f"not {' '.join(overrides) or 'the study settings'}; run again, or collect with "
+                             "the same overrides")
+        ids |= run_ids
+    return df[df.run_id.isin(ids)]
 
 
 # Columns that say when, by which commit and from which cache a row was written, not what it holds.

@@ -16,6 +16,7 @@ cache; the jobs then only evaluate, each composed from its overrides and run by 
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 import time
 import warnings
@@ -568,14 +569,35 @@ def job_tasks(specs: list[RunSpec], n_jobs: int, selections: Sequence[Any] | Non
     return [(task, True) for task in tasks] + [(task, False) for task in rest]
 
 
+def record_run_ids(path: str | Path, job_overrides: Sequence[Sequence[str]], specs: list[RunSpec],
+                   initial_job_idx: int = 0) -> None:
+    """Add each job's overrides and run id to the JSON file ``path`` (``{job number: [overrides,
+    run id]}``, merged with what earlier launches of the sweep wrote)."""
+    import json
+
+    from bench.config.identity import run_id
+
+    path = Path(path)
+    try:
+        known = json.loads(path.read_text()) if path.is_file() else {}
+    except (OSError, ValueError):
+        known = {}
+    known = known if isinstance(known, dict) else {}
+    known.update({str(initial_job_idx + i): [list(job_overrides[i]), run_id(spec)] for i, spec in enumerate(specs)})
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(known))
+    os.replace(tmp, path)
+
+
 def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0,
-                n_jobs: int = 2, max_stack: int = 128, workers: Any = None,
+                n_jobs: int = 2, max_stack: int = 128, workers: Any = None, run_ids_file: str | None = None,
                 ) -> list[tuple[int, bool, Any, DictConfig]]:
     """A sweep, batched: compose and check every job (:func:`compose_all`), simulate, train and
     certify what is missing (:func:`prefit`), then run the jobs, in ``workers`` (local worker
     processes, :class:`bench.sweep.pool.Workers`, unless another executor with its interface is given:
     :class:`bench.sweep.pool.SubmititWorkers`). (index, completed, value, config) of each job, in
-    order. A bad input raises :class:`ConfigError` before anything runs."""
+    order. A bad input raises :class:`ConfigError` before anything runs. With ``run_ids_file``,
+    every checked job's run id is recorded there before any runs (:func:`record_run_ids`)."""
     from tqdm.auto import tqdm
 
     from bench.stages import stage
@@ -585,6 +607,8 @@ def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
         prepared: dict[tuple[str, str], Any] = {}
         with stage("compose"):
             configs, specs = compose_all(ctx, job_overrides, initial_job_idx, workers, prepared)
+        if run_ids_file:
+            record_run_ids(run_ids_file, job_overrides, specs, initial_job_idx)
         prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
         tasks = job_tasks(specs, workers.n_jobs, [ctx.selection(o) for o in job_overrides])
         packed = ctx.packed() if workers.n_jobs > 1 else ctx

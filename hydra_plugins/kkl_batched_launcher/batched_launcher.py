@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
 from hydra.core.utils import JobReturn, JobStatus, setup_globals
@@ -29,6 +29,9 @@ class BatchedLauncherConf:
     executor: str = "local"
     # submitit's folder (default: the sweep's .submitit), cluster (slurm, local) and parameters
     submitit: dict = field(default_factory=lambda: {"folder": None, "cluster": "slurm", "params": {}})
+    # a JSON file the launcher writes once every job is checked: each job's overrides and run id
+    # (what a study collects: the rows of the runs its sweep made)
+    run_ids_file: Optional[str] = None  # noqa: UP045 - OmegaConf's structured configs read Optional
 
 
 ConfigStore.instance().store(group="hydra/launcher", name="batched", node=BatchedLauncherConf,
@@ -40,7 +43,7 @@ class BatchedLauncher(Launcher):
     checks_every_job = True
 
     def __init__(self, n_jobs: int = 2, max_stack: int = 128, executor: str = "local",
-                 submitit: Any = None) -> None:
+                 submitit: Any = None, run_ids_file: str | None = None) -> None:
         if executor not in ("local", "submitit"):
             print(f"error: hydra.launcher.executor: must be local or submitit; got {executor!r}", file=sys.stderr)
             sys.exit(2)
@@ -48,6 +51,7 @@ class BatchedLauncher(Launcher):
         self.max_stack = int(max_stack)
         self.executor = executor
         self.submitit = dict(submitit or {})
+        self.run_ids_file = run_ids_file
         self.config: DictConfig | None = None
         self.task_function: Any = None
         self.hydra_context: Any = None
@@ -79,7 +83,8 @@ class BatchedLauncher(Launcher):
             workers = SubmititWorkers(str(options["folder"]), str(options["cluster"]), self.n_jobs,
                                       dict(options.get("params") or {}))
         try:
-            results = run_batched(ctx, job_overrides, initial_job_idx, self.n_jobs, self.max_stack, workers)
+            results = run_batched(ctx, job_overrides, initial_job_idx, self.n_jobs, self.max_stack, workers,
+                                  run_ids_file=self.run_ids_file)
         except ConfigError as exc:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
