@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 from tests.conftest import ROOT
 
@@ -56,6 +57,8 @@ def test_no_import_cycle() -> None:
 def test_the_layering_contract_holds() -> None:
     import shutil
 
-    out = subprocess.run([shutil.which("lint-imports") or "lint-imports"], cwd=ROOT, capture_output=True,
+    beside = Path(sys.executable).parent / "lint-imports"  # this interpreter's (a virtual environment not activated)
+    out = subprocess.run([str(beside) if beside.is_file() else shutil.which("lint-imports") or "lint-imports"],
+                         cwd=ROOT, capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 0 and "3 kept, 0 broken" in out.stdout, out.stdout[-3000:] + out.stderr[-2000:]

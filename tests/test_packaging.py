@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
@@ -32,8 +33,15 @@ def test_a_wheel_outside_the_checkout_runs_and_hashes_its_own_code(tmp_path: Pat
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", "results", "outputs", "docs", "__pycache__",
                                                            "*.egg-info", "build", "dist", ".ruff_cache"))
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, timeout=120)
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
     python = str(venv / "bin" / "python")
+    # The dependencies are this interpreter's (a virtual environment's own, not its base's, as
+    # --system-site-packages would give): its site-packages as a plain path entry, so that none of
+    # its .pth files runs (this checkout's editable install among them).
+    inner = subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    outer = dict.fromkeys(sysconfig.get_paths()[k] for k in ("purelib", "platlib"))
+    Path(inner, "outer-dependencies.pth").write_text("".join(f"{p}\n" for p in outer))
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache"), "PYTHONPATH": ""}
     work = tmp_path / "work"
     work.mkdir()
