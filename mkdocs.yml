@@ -1,6 +1,8 @@
 site_name: kkl-bench
 site_description: A reproducible benchmark suite for data-driven nonlinear (KKL) state observers
 docs_dir: docs
+exclude_docs: |
+  hooks.py
 strict: true
 theme:
   name: material

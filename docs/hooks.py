@@ -3,6 +3,7 @@ of the site under ``results/``, so the study pages show them without a copy in `
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from mkdocs.structure.files import File, Files
@@ -37,6 +38,16 @@ def study_times() -> str:
         for r in csv.DictReader(path.open()):
             lines.append(f"| {path.parent.name} | {r['sweep']} | {float(r['seconds']):.0f} |")
     return "\n".join(lines) if len(lines) > 2 else "(no results/*/timings.csv yet)"
+
+
+# The docstrings' cross-references (``:meth:`name```, the Sphinx roles), as the API page's HTML has
+# them after the docstring's Markdown: the role's name before the code.
+ROLE = re.compile(r":(?:meth|func|class|data|mod|attr|exc|obj|ref):(<code>.*?</code>)")
+
+
+def on_page_content(html: str, page, config, files) -> str:  # noqa: ANN001 - MkDocs' objects
+    """The docstrings' Sphinx roles rendered as the code they name (no ``:meth:`` shown)."""
+    return ROLE.sub(r"\1", html)
 
 
 def on_page_markdown(markdown: str, page, config, files) -> str:  # noqa: ANN001 - MkDocs' objects

@@ -19,7 +19,7 @@ def main(argv: list[str] | None = None) -> int:
   python -m bench.tune_kalman                          # every simulated system -> ./kalman.yaml
   python -m bench.tune_kalman --systems vanderpol --out /tmp/kalman.yaml
 
-Copy the table to conf/tuning/kalman.yaml of a checkout to make it the suite's. docs: docs/methods.md""")
+Copy the table to conf/tuning/kalman.yaml of a checkout to make it the suite's. docs: docs/methods/kalman.md""")
     simulated = [s for s in options("system") if s != "qube"]
     parser.add_argument("--systems", nargs="*", default=simulated, choices=simulated, metavar="SYSTEM")
     parser.add_argument("--work-dir", default=str(Path("outputs") / "tune_kalman"))
