@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -258,3 +259,24 @@ def test_a_cached_training_says_fit_cached_and_a_key_that_does_not_apply_says_so
     capsys.readouterr()
     assert run_cli(*fast_overrides, "method=mlp", "gamma=30") == 0
     assert "gamma does not apply to mlp" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_readmes_default_run_prints_what_the_readme_shows(tmp_path) -> None:
+    """``python -m bench.run`` (the paper's default) ends with the README's line, every number of
+    it; the seconds and the run id are what they are."""
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    shown = next(line for line in readme.splitlines() if line.startswith("[ok] lorenz wm gamma=10"))
+    out = subprocess.run([sys.executable, "-m", "bench.run", f"results_dir={tmp_path / 'outputs'}",
+                          f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=600, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert out.returncode == 0, out.stderr[-2000:]
+    printed = next(line for line in out.stdout.splitlines() if line.startswith("[ok]"))
+
+    def masked(line: str) -> str:
+        line = re.sub(r"fit=[0-9.]+s", "fit=Ts", line)
+        return re.sub(r"-> \S+ \S+$", "-> RUN_ID", line)
+
+    assert masked(printed) == masked(shown)
