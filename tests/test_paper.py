@@ -48,6 +48,17 @@ def test_a_part_of_the_reproduction_draws_its_own_figures(tmp_path: Path) -> Non
     assert not any(n.startswith("fig_7") for n in names)
 
 
+def test_a_partial_runs_report_says_which_claims_were_not_run(tmp_path: Path) -> None:
+    """A table of Fig. 1 alone (``--only fig1``): the report says no claim of Figs. 2 and 3 was
+    run, without empty tables or an empty count."""
+    from bench.studies.report import report_body
+
+    df = load(SHIPPED / "runs.csv")
+    body = "\n".join(report_body(tmp_path, df[df.experiment == "fig1"]))
+    assert "None of these claims was run: this table holds the experiments fig1" in body
+    assert "reproduced (of those each protocol ran)" not in body and "| claim | the paper | SGD" not in body
+
+
 @pytest.mark.slow
 def test_the_report_regenerates_byte_for_byte_from_the_shipped_tables(tmp_path: Path) -> None:
     from bench.studies.report import write_report

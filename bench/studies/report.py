@@ -499,26 +499,32 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
     order = list(dict.fromkeys(c for rows in per.values() for c, *_ in rows))
     paper = {c: p for rows in per.values() for c, p, *_ in rows}
     verdict = {key: {c: v for c, _, _, v in rows} for key, rows in per.items()}
-    lines += ["| claim | the paper | " + " | ".join(p.header for p in PROTOCOLS) + " |",
-              "|---|---|" + "---|" * len(PROTOCOLS)]
+    if not order:  # a partial run (--only fig1, ...): no claim of Figs. 2 and 3 to weigh
+        ran = ", ".join(sorted(set(df.experiment.dropna()))) or "none"
+        lines += [f"None of these claims was run: this table holds the experiments {ran}; "
+                  "`python -m bench.paper` runs them all."]
+    else:
+        lines += ["| claim | the paper | " + " | ".join(p.header for p in PROTOCOLS) + " |",
+                  "|---|---|" + "---|" * len(PROTOCOLS)]
     for c in order:
         lines.append(f"| {c} | {paper[c]} | " + " | ".join(verdict[p.key].get(c, "not run") for p in PROTOCOLS) + " |")
     counted = {k: sum(v.startswith("reproduced") for c, v in verdict[k].items() if not c.startswith("(beyond"))
                for k in per}
     of = {k: sum(1 for c in verdict[k] if not c.startswith("(beyond")) for k in per}
     nearest = max((p for p in PROTOCOLS if of[p.key]), key=lambda p: counted[p.key] / of[p.key], default=None)
-    lines += ["", "Claims of the paper reproduced (of those each protocol ran): "
-              + ", ".join(f"{p.header} {counted[p.key]} of {of[p.key]}" for p in PROTOCOLS if of[p.key])
-              + (f"; nearest the paper by that share: {nearest.header}."
-                 if nearest else ".")]
+    if nearest is not None:
+        lines += ["", "Claims of the paper reproduced (of those each protocol ran): "
+                  + ", ".join(f"{p.header} {counted[p.key]} of {of[p.key]}" for p in PROTOCOLS if of[p.key])
+                  + f"; nearest the paper by that share: {nearest.header}."]
     for p in PROTOCOLS:
         if not per[p.key]:
             continue
         lines += ["", f"### Measured: {p.header}", "", "| claim | measured | verdict |", "|---|---|---|"]
         lines += [f"| {c} | {m} | {v} |" for c, _, m, v in per[p.key]]
-    lines += ["", "## Claims that do not depend on the protocol", "",
-              "| claim | the paper | measured | verdict |", "|---|---|---|---|"]
-    for c, p, m, v in shared_claims(df):
+    lines += ["", "## Claims that do not depend on the protocol", ""]
+    shared = shared_claims(df)
+    lines += ["| claim | the paper | measured | verdict |", "|---|---|---|---|"] if shared else ["None was run."]
+    for c, p, m, v in shared:
         lines.append(f"| {c} | {p} | {m} | {v} |")
     lines += ["", "Rules. Every comparison between two γ (or two settings) is a paired t-test over the seeds "
               "(which share their data) at 5 %: a loss *rises* or *falls* only when the test says so. Where a claim "
