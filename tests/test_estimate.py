@@ -267,3 +267,30 @@ def test_a_run_directorys_archives_are_checked_before_they_are_unpacked(tmp_path
     (run / "input_gain.npz").write_bytes(b"not a zip")
     with pytest.raises(EstimateError, match="not a readable archive"):
         check_archives(run)
+
+
+@pytest.mark.parametrize("content", ["not a dict", "wrong shapes", "garbage"])
+def test_a_tampered_hyperkkl_model_is_one_line(tmp_path: Path, content: str) -> None:
+    """A HyperKKL run's model.pt that is not a dict, has tensors of the wrong shapes, or is not a
+    torch file: one EstimateError naming the folder (no traceback from torch's loader)."""
+    import torch
+    from hydra import compose, initialize_config_module
+
+    from bench.commands.run import write_yaml
+    from bench.config.spec import resolve
+    from bench.pipeline.estimate import EstimateError, load_run
+
+    with initialize_config_module("conf", version_base=None):
+        cfg = compose("config", overrides=["method=mlp", "system=vanderpol", "input=multisine",
+                                           "kkl.input_mode=hyper", f"results_dir={tmp_path / 'res'}"])
+    run = tmp_path / "run"
+    run.mkdir()
+    write_yaml(resolve(cfg).resolved(), run / "run.yaml")
+    if content == "not a dict":
+        torch.save([1, 2, 3], run / "model.pt")
+    elif content == "wrong shapes":
+        torch.save({"state": {"layers.0.weight": torch.zeros(2, 2)}, "scales": {}}, run / "model.pt")
+    else:
+        (run / "model.pt").write_bytes(b"\x00garbage" * 100)
+    with pytest.raises(EstimateError, match="the trained observer does not load|model.pt: not a readable archive"):
+        load_run(run)

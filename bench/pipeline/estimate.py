@@ -103,8 +103,9 @@ def load_run(run_dir: Path, searchpath: list[str] | None = None) -> tuple[RunSpe
     check_archives(run_dir)
     try:
         observer.load(run_dir)
-    except (OSError, ValueError, KeyError) as exc:
-        raise EstimateError(f"{run_dir}: the trained observer does not load ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - torch's and numpy's readers raise many types for a bad file
+        detail = " ".join(str(exc).split())[:200]
+        raise EstimateError(f"{run_dir}: the trained observer does not load ({type(exc).__name__}: {detail})") from None
     check_shapes(spec, observer, run_dir)
     return spec, observer
 
