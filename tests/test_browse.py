@@ -180,3 +180,22 @@ def test_the_site_runs_nothing_a_table_or_report_brings(tmp_path) -> None:
     assert text.count("<script") == 3  # plotly, the data, the page's code: nothing else opens
     run_page = (site / "runs" / "r0.html").read_text()
     assert "secret" not in run_page and "symbolic link" in run_page
+
+
+def test_saved_estimates_of_the_wrong_shape_are_not_drawn(tmp_path) -> None:
+    """An ``estimates.npz`` whose x is 1-D (or of another length than t) is left out of the plots,
+    not a traceback; a well-formed one is drawn."""
+    import numpy as np
+    import pandas as pd
+
+    from bench.studies.browse import _estimates
+
+    run = tmp_path / "by_id" / "r0"
+    run.mkdir(parents=True)
+    ok = pd.DataFrame([{"run_id": "r0", "run_dir": str(run)}])
+    np.savez(run / "estimates.npz", t=np.arange(4.0), x=np.arange(4.0), x_hat=np.arange(4.0))
+    assert _estimates(ok, tmp_path) is None
+    np.savez(run / "estimates.npz", t=np.arange(4.0), x=np.ones((3, 2)), x_hat=np.ones((3, 2)))
+    assert _estimates(ok, tmp_path) is None
+    np.savez(run / "estimates.npz", t=np.arange(4.0), x=np.ones((4, 2)), x_hat=np.ones((4, 2)))
+    assert _estimates(ok, tmp_path) is not None

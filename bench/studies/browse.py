@@ -118,6 +118,9 @@ def _estimates(ok: pd.DataFrame, source: Path) -> dict | None:
                 t, x, x_hat = e["t"], e["x"], e["x_hat"]
         except (OSError, ValueError, KeyError):
             continue
+        if not (t.ndim == 1 and x.ndim == 2 and x.shape == x_hat.shape and len(t) == len(x)
+                and all(a.dtype.kind in "iuf" for a in (t, x, x_hat))):
+            continue  # not a run's estimates (shapes or types): not drawn
         data = []
         for i in range(x.shape[1]):
             data.append({"type": "scatter", "mode": "lines", "name": f"x{i + 1}", "x": t.tolist(),
