@@ -231,6 +231,13 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
     (["test_input.amplitude=3"], "error: test_input.amplitude: test_input=same tests on the training's input, "
                                  "keys and all; choose a family to set its keys (test_input=sinusoid "
                                  "test_input.amplitude=...)"),
+    (["kkl.bessel_order=500"], "error: kkl.bessel_order, kkl.bessel_cutoff: no filter can be computed from these "
+                               "values (RuntimeError: Root-finding calculation failed); scipy's Bessel poles are "
+                               "found up to about order 80, at a cut-off far from overflow"),
+    (["kkl.bessel_order=4", "kkl.bessel_cutoff=1e300", "kkl.A=null", "kkl.B=null"],
+     "error: kkl.bessel_order, kkl.bessel_cutoff: no filter can be computed from these values (OverflowError: "
+     "(34, 'Numerical result out of range')); scipy's Bessel poles are found up to about order 80, at a "
+     "cut-off far from overflow"),
     (["-m", "seed=0,1", "--cfg", "job"], "error: -m and --cfg: one mode at a time (--cfg and --info print the "
                                          "config of one run and run nothing: drop -m to see the first job's)"),
 ])

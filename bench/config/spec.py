@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError, OmegaConfBaseException
 
@@ -298,7 +299,16 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     method = method.for_run(system, run.noise if run.test_noise is None else run.test_noise, run.noise)
     train = build(TrainConfig, "train", groups["train"])
     data = build(DataConfig, "data", groups["data"]).for_system(system)
-    kkl = build(KKLConfig, "kkl", groups["kkl"]).filter_for(system, data.dt)
+    kkl_config = build(KKLConfig, "kkl", groups["kkl"])
+    try:
+        kkl = kkl_config.filter_for(system, data.dt)
+    except (RuntimeError, OverflowError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        bessel = kkl_config.bessel_order is not None
+        keys = "kkl.bessel_order, kkl.bessel_cutoff" if bessel else "kkl.A, kkl.B"
+        hint = ("; scipy's Bessel poles are found up to about order 80, at a cut-off far from overflow" if bessel
+                else "; give finite entries of moderate size")
+        raise ConfigError(f"{keys}: no filter can be computed from these values ({type(exc).__name__}: "
+                          f"{' '.join(str(exc).split())[:120]}){hint}") from None
     if kkl.mode == "hyper" and method.name != "mlp":
         raise ConfigError(f"kkl.input_mode: hyper is HyperKKL's decoder, an mlp with input-dependent weights; "
                           f"use method=mlp (got method={method.name})")
