@@ -238,6 +238,9 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
      "error: kkl.bessel_order, kkl.bessel_cutoff: no filter can be computed from these values (OverflowError: "
      "(34, 'Numerical result out of range')); scipy's Bessel poles are found up to about order 80, at a "
      "cut-off far from overflow"),
+    (["kkl.B=[1e300,1e300,1e300,1e300]"], "error: kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at "
+                                          "an eigenvalue of A, to 1e-10 relative: entries of B far larger or "
+                                          "smaller than A's, as 1e300, read as uncontrollable; scale B)"),
     (["-m", "seed=0,1", "--cfg", "job"], "error: -m and --cfg: one mode at a time (--cfg and --info print the "
                                          "config of one run and run nothing: drop -m to see the first job's)"),
 ])

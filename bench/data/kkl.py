@@ -77,7 +77,9 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         norms = np.abs(pbh).max(axis=1, keepdims=True)  # (a 2-norm would overflow at 1e300)
         pbh = np.divide(pbh, norms, out=np.zeros_like(pbh), where=norms > 0)
         if np.linalg.matrix_rank(pbh, tol=1e-10 * n_z) < n_z:
-            raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at an eigenvalue of A)")
+            raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at an eigenvalue of A, to "
+                           "1e-10 relative: entries of B far larger or smaller than A's, as 1e300, read as "
+                           "uncontrollable; scale B)")
     return A, B
 
 
