@@ -115,10 +115,10 @@ def test_the_nz_warning_is_silenced_the_standard_way(tmp_path: Path) -> None:
     base = [sys.executable, "-m", "bench.run", *FAST, "method=mlp", "train.epochs=1",
             f"results_dir={tmp_path / 'r'}", f"hydra.run.dir={tmp_path / 'run'}"]
     loud = subprocess.run(base, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert "warning: kkl.A: n_z = 4" in loud.stderr
+    assert "note: kkl.A: n_z = 4 is below 2n + 1 = 7" in loud.stderr and "warning" not in loud.stderr
     quiet = subprocess.run([*base, "force=true"], cwd=ROOT, capture_output=True, text=True, timeout=300,
                            env={**os.environ, "PYTHONWARNINGS": "ignore:kkl.A"})
-    assert quiet.returncode == 0 and "warning" not in quiet.stderr, quiet.stderr
+    assert quiet.returncode == 0 and "kkl.A" not in quiet.stderr, quiet.stderr
 
 
 def test_load_is_strict_about_rows_that_do_not_parse(tmp_path: Path) -> None:

@@ -24,6 +24,7 @@ import bench.config.schema  # noqa: F401 - registers the structured-config schem
 from bench.config.identity import run_id
 from bench.config.registry import CONF_DIR, options, searchpath_from_argv
 from bench.config.spec import ConfigError, RunSpec, hydra_error_line, resolve
+from bench.data.kkl import NZWarning
 from bench.records import did_you_mean
 from bench.stages import stage
 from bench.store.results import TABLE_NAME, ResultsFormatError, append_row, ok_run_ids
@@ -104,8 +105,9 @@ def run_task(cfg: DictConfig) -> float:
             print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
     if not multirun or hc.job.num == 0:  # once per sweep, not once per job
-        for w in caught:
-            print(f"warning: {w.message}", file=sys.stderr)
+        for w in caught:  # (the filter size's is a note: the paper's own default is below 2n + 1)
+            kind = "note" if issubclass(w.category, NZWarning) else "warning"
+            print(f"{kind}: {w.message}", file=sys.stderr)
     run_dir = Path(hc.runtime.output_dir)
     rid = run_id(spec)
     table = spec.results_dir / TABLE_NAME

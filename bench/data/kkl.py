@@ -411,8 +411,9 @@ class KKLConfig(Record):
             kkl = replace(kkl, hyper=HyperSettings(self.hyper_points, stride, self.hyper_hidden, self.hyper_rank))
         if kkl.n_zy < 2 * system.n + 1:
             warnings.warn(
-                f"kkl.A: n_z = {kkl.n_zy} is below 2n + 1 = {2 * system.n + 1} for real (A, B) "
-                "(Brivadis et al. 2023); the KKL map may not be injective",
+                f"kkl.A: n_z = {kkl.n_zy} is below 2n + 1 = {2 * system.n + 1}, the filter size that makes the "
+                "KKL map injective for almost every real (A, B) (Brivadis et al. 2023); fewer often suffice "
+                "(the paper's Lorenz uses n_z = 4), and the validation loss tells",
                 NZWarning, stacklevel=2,
             )
         return kkl
