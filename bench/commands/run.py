@@ -218,9 +218,11 @@ RUN_FILES = ("run.yaml", "metrics.json", "weights.npz", "model.pt", "kalman.npz"
 # Hydra's flags of which one at a time (the flag -> its mode).
 MODE_FLAGS = {"-m": "-m", "--multirun": "-m", "--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--info"}
 
-# Hydra's keys composed before a run starts (groups, the search path, the launcher's and the
-# sweeper's settings), for one-line errors; the others are Hydra's run-time keys.
-HYDRA_CHECKED = ("hydra.searchpath", "hydra/", "hydra.launcher.", "hydra.sweeper.")
+# Hydra's keys composed before a run starts, for one-line errors (the others are Hydra's run-time
+# keys): its groups and the launcher's and sweeper's settings, which compose with Hydra's own
+# config, and the search path, which does not need it.
+HYDRA_CONFIG_KEYS = ("hydra/", "hydra.launcher.", "hydra.sweeper.")
+HYDRA_CHECKED = ("hydra.searchpath", *HYDRA_CONFIG_KEYS)
 
 
 def check_group_choices(argv: list[str]) -> None:
@@ -307,7 +309,7 @@ def validate_argv(argv: list[str]) -> None:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         try:
             cfg = compose(config_name="config", overrides=first,
-                          return_hydra_config=any(o.lstrip("+~").startswith(HYDRA_CHECKED[1:]) for o in first))  # (not the search path)
+                          return_hydra_config=any(o.lstrip("+~").startswith(HYDRA_CONFIG_KEYS) for o in first))
         except (HydraException, OmegaConfBaseException) as exc:
             print(f"error: {hydra_error_line(exc)}", file=sys.stderr)
             sys.exit(2)

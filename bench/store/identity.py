@@ -155,10 +155,9 @@ _NEW: dict[str, Any] = {}  # the entries this process found, not written yet
 _LOADED: list[bool] = []  # (one element once the cache was read)
 
 
-def _entry_seal(key: str, value: Any) -> str:
-    from bench.store.seal import seal
-
-    return seal("source-digest", key, json.dumps(value))
+def _entry_parts(key: str, value: Any) -> tuple[str, str, str]:
+    """What an entry's seal covers: its kind of cache, its key and its value."""
+    return "source-digest", key, json.dumps(value)
 
 
 def _valid(key: str, value: Any) -> bool:
@@ -181,7 +180,7 @@ def _read_cache() -> dict[str, Any]:
         return {}
     return {key: entry[0] for key, entry in data.items()
             if isinstance(entry, list) and len(entry) == 2 and _valid(key, entry[0])
-            and sealed(entry[1], "source-digest", key, json.dumps(entry[0]))}
+            and sealed(entry[1], *_entry_parts(key, entry[0]))}
 
 
 def _cached(key: str, compute: Any) -> Any:
@@ -195,6 +194,8 @@ def _cached(key: str, compute: Any) -> Any:
 
 def _write_cache() -> None:
     """Add this process's new entries to the cache file (merged with what others wrote since)."""
+    from bench.store.seal import seal
+
     if not _NEW:
         return
     path = _cache_path()
@@ -202,7 +203,7 @@ def _write_cache() -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         merged = {**_read_cache(), **_NEW}
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({key: [value, _entry_seal(key, value)] for key, value in merged.items()}))
+        tmp.write_text(json.dumps({key: [value, seal(*_entry_parts(key, value))] for key, value in merged.items()}))
         os.replace(tmp, path)
         _NEW.clear()
     except OSError:

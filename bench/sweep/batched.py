@@ -16,7 +16,6 @@ cache; the jobs then only evaluate, each composed from its overrides and run by 
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 import time
 import warnings
@@ -32,7 +31,7 @@ from omegaconf import DictConfig
 from bench.config.spec import ConfigError, RunSpec, resolve
 from bench.data.datasets import SIMULATED_PARTS, learn_input_gains_of, simulated_part
 from bench.pipeline.data import dataset_for, inputs_of
-from bench.pipeline.fitcache import fit_path, save_fit
+from bench.pipeline.fitcache import fit_path, save_fit, write_atomically
 from bench.store.results import TABLE_NAME, ok_run_ids
 from bench.sweep.compose import Composer
 from bench.sweep.pool import Workers
@@ -361,17 +360,18 @@ class SweepContext:
     def __getstate__(self) -> dict[str, Any]:
         return {**self.__dict__, "composer": None}  # each process composes its own
 
-    def compose(self, overrides: Sequence[str]) -> DictConfig:
-        """A job's config, as ``load_sweep_config`` composes it (:class:`Composer`)."""
+    def _composer(self) -> Composer:
         if self.composer is None:
             self.composer = Composer(self.hydra_context.config_loader, self.master)
-        return self.composer.compose(overrides)
+        return self.composer
+
+    def compose(self, overrides: Sequence[str]) -> DictConfig:
+        """A job's config, as ``load_sweep_config`` composes it (:class:`Composer`)."""
+        return self._composer().compose(overrides)
 
     def selection(self, overrides: Sequence[str]) -> Any:
         """A job's group selection (:meth:`Composer.selection`)."""
-        if self.composer is None:
-            self.composer = Composer(self.hydra_context.config_loader, self.master)
-        return self.composer.selection(overrides)
+        return self._composer().selection(overrides)
 
     def packed(self) -> bytes:
         """This context as bytes for the workers (made once per sweep, unpacked once per worker)."""
@@ -584,9 +584,7 @@ def record_run_ids(path: str | Path, job_overrides: Sequence[Sequence[str]], spe
         known = {}
     known = known if isinstance(known, dict) else {}
     known.update({str(initial_job_idx + i): [list(job_overrides[i]), run_id(spec)] for i, spec in enumerate(specs)})
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(known))
-    os.replace(tmp, path)
+    write_atomically(path, lambda tmp: tmp.write_text(json.dumps(known)))
 
 
 def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initial_job_idx: int = 0,
