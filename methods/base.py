@@ -159,10 +159,12 @@ class Observer(ABC):
         badly scaled layers do not overflow them); None (the default) where there are none."""
         return None
 
-    def divergence(self, x_hat: np.ndarray) -> str | None:
-        """Why the last :meth:`estimate` (``x_hat``) diverged, "" if it did not, or None (the
-        default) for a method that does not check (the KKL observers: a filter and a map)."""
-        return None
+    def health_note(self) -> str:
+        """A note on the observer's own state after the last :meth:`estimate` ("" for none, the
+        default; a Kalman filter's covariance that blew up), kept in metrics.json. It flags
+        nothing: whether a run diverged is one rule for every observer
+        (:func:`bench.pipeline.metrics.divergence`)."""
+        return ""
 
     def load(self, run_dir: Path) -> None:
         """Read back what :meth:`save` wrote (``python -m bench.estimate``); default: the

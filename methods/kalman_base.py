@@ -106,8 +106,7 @@ FilterParams = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 _AHEAD: dict[str, tuple[np.ndarray, float, float]] = {}
 
 
-DIVERGED_RANGE = 20.0  # an estimate this many training spreads from the initial guess has diverged
-DIVERGED_TRACE = 1e6  # and so has a covariance whose trace grew this many times P0's
+DIVERGED_TRACE = 1e6  # a covariance whose trace grew this many times P0's: noted in metrics.json
 
 
 class KalmanObserver(Observer):
@@ -131,16 +130,12 @@ class KalmanObserver(Observer):
         self.P0 = self.p0 * np.diag(np.var(data.x_train, axis=0))
         return FitReport()
 
-    def divergence(self, x_hat: np.ndarray) -> str:
-        """Why the last :meth:`estimate` diverged, or "" if it did not: an estimate ``x_hat`` (the
-        scored samples, after the burn-in, as the training spread is) that leaves the ball around
-        the initial guess with DIVERGED_RANGE times the radius of P0's spread, or a covariance
-        whose trace grew beyond DIVERGED_TRACE times P0's (or is not finite)."""
-        assert self.x0 is not None and self.P0 is not None
-        radius = float(np.sqrt(np.trace(self.P0) / self.p0))  # the training states' rms spread
-        far = float(np.max(np.linalg.norm(x_hat - self.x0, axis=-1))) if np.all(np.isfinite(x_hat)) else np.inf
-        if not far <= DIVERGED_RANGE * radius:
-            return f"estimate {far:.3g} from the initial guess (> {DIVERGED_RANGE:g} x the training spread {radius:.3g})"
+    def health_note(self) -> str:
+        """"" or a note on the last :meth:`estimate`'s covariance: a trace that grew beyond
+        DIVERGED_TRACE times P0's (or is not finite) says the filter's own error model is lost,
+        even where its estimates stay in range (the divergence flag itself is the suite's one rule
+        for every observer, :func:`bench.pipeline.metrics.divergence`)."""
+        assert self.P0 is not None
         trace0 = float(np.trace(self.P0))
         if not self.max_trace <= DIVERGED_TRACE * trace0:
             return f"covariance trace {self.max_trace:.3g} (> {DIVERGED_TRACE:g} x P0's {trace0:.3g})"

@@ -19,7 +19,7 @@ from bench.data import simulate as S
 from bench.data.datasets import DataConfig, Inputs, make_dataset, simulated_part
 from bench.data.input_gain import InputGain
 from bench.data.kkl import KKLConfig
-from bench.pipeline.metrics import smape
+from bench.pipeline.metrics import smape, smape_component
 from bench.store.results import load
 from tests.conftest import FAST, ROOT
 
@@ -95,6 +95,20 @@ def test_smape_is_hyperkkls_definition() -> None:
     x_hat = np.array([[[0.0, 0.0], [0.0, 0.0]]])
     assert smape(x_hat - x, x_hat, x) == pytest.approx((200.0 + 0.0) / 2)
     assert smape(np.zeros((1, 1, 2)), x[:, :1], x[:, :1]) == 0.0
+
+
+def test_the_per_component_smape_is_their_pipelines_definition() -> None:
+    """Per component and sample, 200 |x - x_hat| / (|x| + |x_hat| + 1e-8), then the mean: by hand,
+    (200 * 3 / (3 + e) + 200 * 1 / (3 + e) + 0 + 200 * 1e-3 / (1e-3 + e)) / 4, e = 1e-8, for the
+    four entries below; a state
+    component near zero counts near 200 where the norm-based SMAPE hardly sees it."""
+    x = np.array([[[3.0, 1.0], [0.0, 1e-3]]])
+    x_hat = np.array([[[0.0, 2.0], [0.0, 0.0]]])
+    e = 1e-8
+    by_hand = (200.0 * 3 / (3 + e) + 200.0 / (3 + e) + 0.0 + 200.0 * 1e-3 / (1e-3 + e)) / 4
+    assert smape_component(x_hat, x) == pytest.approx(by_hand, rel=1e-12)
+    x2, x2_hat = np.array([[[10.0, 1e-3]]]), np.array([[[10.0, 0.0]]])
+    assert smape_component(x2_hat, x2) > 99.0 and smape(x2_hat - x2, x2_hat, x2) < 0.02
 
 
 def test_the_test_input_leaves_the_training_data_alone() -> None:

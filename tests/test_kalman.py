@@ -122,8 +122,10 @@ def test_the_tuned_q_is_the_nearest_tabulated_sigmas(tmp_path, monkeypatch) -> N
 
 
 def test_a_diverged_filter_says_so(tmp_path) -> None:
-    """An estimate far outside the training spread, or an exploding covariance, is flagged; a
-    tracking filter is not."""
+    """An estimate far outside the training spread is flagged, by the rule every observer shares;
+    a tracking filter is not; an exploding covariance is a note, not a flag."""
+    from bench.pipeline.metrics import divergence
+
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         spec = resolve(compose(config_name="config", overrides=[
             "method=ekf", "noise=1", "data.t_end=60", "data.n_test=1", "data.t_test=30", f"results_dir={tmp_path}"]))
@@ -131,19 +133,19 @@ def test_a_diverged_filter_says_so(tmp_path) -> None:
     obs = spec.build_observer()
     obs.fit(data)
     x_hat = obs.estimate(data.t_test, data.y_test)
-    assert obs.divergence(x_hat) == ""
+    assert divergence(x_hat, data) == "" and obs.health_note() == ""
     far = x_hat.copy()
     far[0, -1] += 1e3
-    assert "from the initial guess" in obs.divergence(far)
+    assert "from the training mean" in divergence(far, data)
     obs.max_trace = 1e12
-    assert "covariance trace" in obs.divergence(x_hat)
+    assert "covariance trace" in obs.health_note() and divergence(x_hat, data) == ""
 
 
 def test_a_transient_inside_the_burn_in_is_not_a_divergence(tmp_path) -> None:
     """The bioreactor under a sinusoid: the test trajectory starts far from the states the
     training visits after its burn-in, so the whole estimate leaves the ball of 20 training
     spreads; after the burn-in the filter tracks, and the row is not flagged."""
-    from bench.pipeline.metrics import evaluate
+    from bench.pipeline.metrics import divergence, evaluate
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         spec = resolve(compose(config_name="config", overrides=[
@@ -153,7 +155,7 @@ def test_a_transient_inside_the_burn_in_is_not_a_divergence(tmp_path) -> None:
     obs = spec.build_observer()
     obs.fit(data)
     out = evaluate(obs, data, generalized=False)
-    assert "from the initial guess" in obs.divergence(obs.estimate(data.t_test, data.y_test, data.u_test))
+    assert "from the training mean" in divergence(obs.estimate(data.t_test, data.y_test, data.u_test), data)
     assert out["diverged"] is False and out["test_rmse"] < 0.1 * out["trivial_rmse"]
 
 

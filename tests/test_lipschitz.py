@@ -230,3 +230,42 @@ def test_the_heldout_bound_covers_the_mean_as_often_as_it_claims() -> None:
     bounds = np.array([heldout_bound(d, 1.0, 0.1) for d in draws])
     assert (bounds < 0.5).mean() <= 0.1 and (draws.mean(1) < 0.5).mean() > 0.4
     assert loss_range(2.0, 0.5, 3.0, 1.0) == 5.5 ** 2  # (D + ||S(0)|| + L Z)^2
+
+
+@pytest.mark.slow
+def test_the_heldout_bound_holds_on_a_small_system_as_often_as_it_claims() -> None:
+    """bound_heldout as a run computes it (the range fixed from the training sample, the losses
+    truncated at it), for a fixed map on Van der Pol at test noise 0.1: over 100 independent
+    draws of 3 test trajectories it lies above the expected truncated loss (estimated on 300
+    other trajectories) at least 1 - alpha of the time."""
+    from types import SimpleNamespace
+
+    from bench.config.registry import get_system
+    from bench.data.datasets import DataConfig, make_dataset
+    from bench.data.kkl import KKLFilter
+    from bench.pipeline.execute import test_bound
+
+    system = get_system("vanderpol")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
+    cfg = DataConfig(t_end=20, burn_in=5, m=400, n_test=300, t_test=10).for_system(system)
+    truth, sample = (make_dataset(system, kkl, cfg, 0.1, 0.1, seed) for seed in (0, 1))
+    Z = np.hstack([sample.z_train, np.ones((len(sample.z_train), 1))])
+    coef = np.linalg.lstsq(Z, sample.x_train, rcond=None)[0]  # a linear map S(z) = W z + b
+    W, b = coef[:-1].T, coef[-1]
+    observer = SimpleNamespace(weights=[(W, b)])
+    lip = float(np.linalg.norm(W, 2))
+
+    def losses(data) -> np.ndarray:
+        k, k1 = data.k_burn, data.k_end
+        x_hat = kkl.filter(data.y_test, t=data.t_test)[:, k:k1] @ W.T + b
+        return np.mean(np.sum((x_hat - data.x_test[:, k:k1]) ** 2, axis=-1), axis=1)
+
+    alpha = 0.1
+    spec = SimpleNamespace(alpha=alpha)
+    ell = losses(sample)
+    expected = float(np.mean(losses(truth)))  # the range never binds here: truncation changes nothing
+    results = [test_bound(spec, observer, sample, ell[i:i + 3], lip) for i in range(0, 300, 3)]
+    assert all(truncated == 0 for _, truncated in results)
+    covered = np.mean([bound >= expected for bound, _ in results])
+    assert covered >= 1 - alpha
+    assert np.mean([np.mean(ell[i:i + 3]) >= expected for i in range(0, 300, 3)]) < 0.9  # the margin matters

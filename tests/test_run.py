@@ -173,13 +173,15 @@ def test_an_unwritable_run_dir_is_one_line(tmp_path: Path, capsys) -> None:
 
 
 def test_a_badly_scaled_but_controllable_pair_is_accepted() -> None:
-    """PBH on rows scaled to a largest entry of 1: entries of 1e300 beside 1 do not hide the
-    rank; a pair that is not controllable still is not."""
+    """PBH on B's columns and then the rows scaled to a largest entry of 1: entries of 1e300
+    beside 1 (in A or in B) do not hide the rank; a pair that is not controllable still is not."""
     import numpy as np
 
     from bench.data.kkl import KKLError, check_pair
 
     check_pair(np.array([[-1e300, 0], [0, -1.0]]), np.array([1.0, 1.0]))
+    check_pair(np.array([[-2.0, 0], [0, -1.0]]), np.array([1e300, 1e300]))
+    check_pair(np.array([[-2.0, 0], [0, -1.0]]), np.array([1e-300, 1e-300]))
     with pytest.raises(KKLError, match="controllable"):
         check_pair(np.array([[-1e300, 0], [0, -1.0]]), np.array([1.0, 0.0]))
 
@@ -238,9 +240,8 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
      "error: kkl.bessel_order, kkl.bessel_cutoff: no filter can be computed from these values (OverflowError: "
      "(34, 'Numerical result out of range')); scipy's Bessel poles are found up to about order 80, at a "
      "cut-off far from overflow"),
-    (["kkl.B=[1e300,1e300,1e300,1e300]"], "error: kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at "
-                                          "an eigenvalue of A, to 1e-10 relative: entries of B far larger or "
-                                          "smaller than A's, as 1e300, read as uncontrollable; scale B)"),
+    (["kkl.B=[1,0,0,0]"], "error: kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at "
+                          "an eigenvalue of A, to 1e-10 relative)"),
     (["-m", "seed=0,1", "--cfg", "job"], "error: -m and --cfg: one mode at a time (--cfg and --info print the "
                                          "config of one run and run nothing: drop -m to see the first job's)"),
 ])

@@ -20,7 +20,10 @@ lost, so (D + 2 eps) |v| + (D + eps) eps becomes 2 (D + eps) |v| + (2 D + eps) e
 Neither is a 1 - alpha statement about a network trained on the samples it averages over
 (docs/theorem1.md). ``bound_heldout`` is one (:func:`heldout_bound`): Hoeffding's inequality over
 the per-trajectory losses of the test trajectories, which are independent of each other and of
-the trained network, with the loss's range made explicit by the certified constant.
+the trained network, each truncated at a range fixed before they are drawn (from the training
+sample and the certified constant, :func:`loss_range`): a statement about the expected truncated
+loss, which equals the expected loss wherever the test states and filter states stay within the
+training sample's norms.
 """
 
 from __future__ import annotations
@@ -88,7 +91,8 @@ def loss_range(D: float, offset: float, lip: float, Z: float) -> float:
 def heldout_bound(losses: np.ndarray, loss_max: float, alpha: float) -> float:
     """With confidence 1 - alpha, the expected per-trajectory loss is below the mean of the n
     per-trajectory ``losses`` plus ``loss_max`` sqrt(ln(1/alpha) / 2n) (Hoeffding's inequality,
-    one-sided), provided the n trajectories are independent draws, independent of the network,
-    and every per-trajectory loss lies in [0, loss_max]."""
+    one-sided), provided the n trajectories are independent draws, independent of the network
+    and of ``loss_max``, and every per-trajectory loss lies in [0, loss_max] (truncate them at
+    ``loss_max`` first: the bound is then on the expected truncated loss)."""
     losses = np.asarray(losses, float)
     return float(losses.mean() + loss_max * math.sqrt(math.log(1.0 / alpha) / (2.0 * len(losses))))

@@ -116,7 +116,12 @@ def run_task(cfg: DictConfig) -> float:
     except ResultsFormatError as exc:  # a table this run cannot append to: nothing is written
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
-    if not spec.force and rid in done:
+    missing = [name for wanted, name in ((spec.run.save_estimates, "estimates.csv"), (spec.run.save_sample, "sample.npz"))
+               if wanted and not (spec.results_dir / BY_ID / rid / name).exists()]
+    if not spec.force and rid in done and missing:  # the same run, asked for files it did not keep
+        print(f"[redo] {spec.system.name} {spec.method_name} seed={spec.seed}: run {rid} has an ok row but no "
+              f"{' or '.join(missing)}; running it again to save them")
+    elif not spec.force and rid in done:
         unused = not_applying(spec, list(hc.overrides.task))
         why = (f"{', '.join(unused)} does not apply to {spec.method_name}: the same run as one already done"
                if unused else "already has an ok row")

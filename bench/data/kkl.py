@@ -69,17 +69,19 @@ def check_pair(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n_z = A.shape[0]
     # The PBH test, rank [A - lambda I, B] = n_z at every eigenvalue: Kalman's matrix
     # [B, AB, ..., A^{n_z-1} B] is too ill-conditioned to rank once |eigenvalues| spread widely.
-    # Each row scaled to a largest entry of 1 first (a left multiplication: the rank is the same), so that
-    # entries of very different sizes do not hide a rank that is there.
+    # Each column of B scaled to a largest entry of 1 (a right multiplication of the B block),
+    # then each row (a left multiplication): neither changes the rank, and entries of very
+    # different sizes (B of 1e300 beside A of 1) do not hide a rank that is there.
     B2 = B.reshape(n_z, -1)
+    cols = np.abs(B2).max(axis=0, keepdims=True)
+    B2 = np.divide(B2, cols, out=np.zeros_like(B2), where=cols > 0)
     for lam in eig:
         pbh = np.hstack([A - lam * np.eye(n_z), B2])
         norms = np.abs(pbh).max(axis=1, keepdims=True)  # (a 2-norm would overflow at 1e300)
         pbh = np.divide(pbh, norms, out=np.zeros_like(pbh), where=norms > 0)
         if np.linalg.matrix_rank(pbh, tol=1e-10 * n_z) < n_z:
             raise KKLError("kkl.A, kkl.B: (A, B) must be controllable (PBH rank < n_z at an eigenvalue of A, to "
-                           "1e-10 relative: entries of B far larger or smaller than A's, as 1e300, read as "
-                           "uncontrollable; scale B)")
+                           "1e-10 relative)")
     return A, B
 
 

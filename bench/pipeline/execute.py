@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pandas as pd
 import torch
 
 from bench.certificates.bound import (
@@ -199,20 +200,39 @@ def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
             "bound_corrected": bound_corrected}
 
 
-def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.ndarray, lip: float) -> float:
-    """``bound_heldout``: with confidence 1 - alpha, the expected test loss of the trained
-    network (per trajectory, after the burn-in, at the test noise) is below this
-    (:func:`bench.certificates.bound.heldout_bound` over the test trajectories). The loss's range
-    takes D and Z, the largest ||x|| and ||z|| over the scored test instants, as essential bounds
-    (docs/theorem1.md states the assumptions)."""
+def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.ndarray, lip: float
+               ) -> tuple[float, int]:
+    """``bound_heldout`` and how many test trajectories reached the loss range: with confidence
+    1 - alpha, the expected per-trajectory test loss of the trained network (after the burn-in,
+    at the test noise), truncated at the range ``loss_max``, is below the bound
+    (:func:`bench.certificates.bound.heldout_bound`). The range is fixed before any test
+    trajectory is drawn: D and Z are the largest ||x|| and ||z|| of the training sample, so
+    ``loss_max = (D + ||S(0)|| + lip Z)^2`` bounds the loss wherever the state and the filter stay
+    in the training data's balls, and a test trajectory that leaves them counts at most
+    ``loss_max`` (docs/theorem1.md states what is assumed)."""
     from bench.training.relu_net import numpy_forward
 
-    k, k1 = data.k_burn, data.k_end
-    z = observer.kkl.filter(data.y_test, t=data.t_test, u=data.u_test)[:, k:k1]
-    Z = float(np.linalg.norm(z, axis=-1).max())
-    D = float(np.linalg.norm(data.x_test[:, k:k1], axis=-1).max())
-    offset = float(np.linalg.norm(numpy_forward(np.zeros((1, z.shape[-1])), observer.weights)))
-    return heldout_bound(trajectory_mse, loss_range(D, offset, lip, Z), spec.alpha)
+    D = float(np.linalg.norm(data.x_train, axis=-1).max())
+    Z = float(np.linalg.norm(data.z_train, axis=-1).max())
+    offset = float(np.linalg.norm(numpy_forward(np.zeros((1, data.z_train.shape[-1])), observer.weights)))
+    loss_max = loss_range(D, offset, lip, Z)
+    losses = np.asarray(trajectory_mse, float)
+    return heldout_bound(np.minimum(losses, loss_max), loss_max, spec.alpha), int(np.sum(losses > loss_max))
+
+
+def estimates_table(system: Any, t: np.ndarray, y: np.ndarray, u: np.ndarray | None, x: np.ndarray,
+                    x_hat: np.ndarray) -> pd.DataFrame:
+    """One test trajectory as a recording ``python -m bench.estimate`` reads: ``time``, the
+    output and input columns, the true states, and the run's own estimates as ``NAME_hat``
+    (a recorded system's columns in its device's convention, as its recordings)."""
+    T, names = len(t), system.names()
+    device = system.to_recording if system.recorded else dict
+    cols = {c: v for c, v in zip(system.output_names(), np.reshape(y, (T, -1)).T)}
+    if u is not None:
+        cols.update(zip(system.inputs, np.reshape(u, (T, -1)).T))
+    cols.update(zip(names, x.T))
+    hat = device(dict(zip(names, x_hat.T)))
+    return pd.DataFrame({"time": t, **device(cols), **{f"{n}_hat": v for n, v in hat.items()}})
 
 
 def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]:
@@ -247,6 +267,8 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
         scores = evaluate(observer, data, generalized=network, validation=validation)
         trajectory_mse = scores.pop("trajectory_mse")
         reason = scores.pop("divergence", "")
+        if "note" in scores:  # the observer's own state (a filter's covariance), not a column
+            info["note"] = scores.pop("note")
         if reason:  # a result, not a failure: the row says diverged, the reason goes here
             info["divergence"] = reason
             print(f"warning: {observer.name} diverged: {reason}", file=sys.stderr)
@@ -256,15 +278,18 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
             row.update(certificates(spec, observer.weights, data, row["train_mse"],
                                     observer.lipsdp_log_multipliers()))
             if not spec.system.recorded:  # recordings are not independent draws
-                row["bound_heldout"] = test_bound(spec, observer, data, trajectory_mse, row["lip_sdp"])
+                row["bound_heldout"], info["bound_heldout_truncated"] = test_bound(
+                    spec, observer, data, trajectory_mse, row["lip_sdp"])
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:
             t0 = data.t_test if data.t_test.ndim == 1 else data.t_test[:1]
             u0 = None if data.u_test is None else data.u_test[:1]
+            x_hat = estimate(observer, t0, data.y_test[:1], u0)[0]
             np.savez(run_dir / "estimates.npz", t=t0.reshape(-1), x=data.x_test[0], y=data.y_test[0],
-                     x_hat=estimate(observer, t0, data.y_test[:1], u0)[0], k_burn=data.k_burn,
-                     **({} if u0 is None else {"u": u0[0]}))
+                     x_hat=x_hat, k_burn=data.k_burn, **({} if u0 is None else {"u": u0[0]}))
+            estimates_table(spec.system, t0.reshape(-1), data.y_test[0], None if u0 is None else u0[0],
+                            data.x_test[0], x_hat).to_csv(run_dir / "estimates.csv", index=False)
         if spec.run.save_sample:
             np.savez(run_dir / "sample.npz", z=np.concatenate([data.z_train, data.z_val]),
                      x=np.concatenate([data.x_train, data.x_val]))

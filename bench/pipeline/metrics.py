@@ -35,6 +35,34 @@ def smape(err: np.ndarray, x_hat: np.ndarray, x: np.ndarray) -> float:
     return float(np.mean(np.where(np.isfinite(ratio), ratio, 200.0)))
 
 
+def smape_component(x_hat: np.ndarray, x: np.ndarray) -> float:
+    """HyperKKL's other SMAPE (``evaluate_method`` of their pipeline), in percent: the mean over
+    samples *and state components* of 200 |x - x_hat| / (|x| + |x_hat| + 1e-8), as they write it.
+    A component near zero (Rossler's x3) counts near 200 wherever the estimate is not exact, so
+    this reads far above :func:`smape` on the same estimate. Bounded by 200 as :func:`smape`."""
+    with np.errstate(all="ignore"):
+        ratio = 200.0 * np.abs(x - x_hat) / (np.abs(x) + np.abs(x_hat) + 1e-8)
+    return float(np.mean(np.where(np.isfinite(ratio), ratio, 200.0)))
+
+
+DIVERGED_RANGE = 20.0  # an estimate this many training spreads from the training mean has diverged
+
+
+def divergence(x_hat: np.ndarray, data: Dataset) -> str:
+    """Why an estimate ``x_hat`` (the scored samples) diverged, or "": one rule for every
+    observer, learned or model-based, from the estimate and the training data alone (never the
+    test truth): some estimate lies more than DIVERGED_RANGE times the training states' rms
+    spread from their mean (angles by wrapped differences)."""
+    radius = float(np.sqrt(np.sum(np.var(data.x_train, axis=0))))
+    if not np.all(np.isfinite(x_hat)):
+        return "non-finite estimates"
+    dist = np.linalg.norm(state_error(x_hat, np.broadcast_to(data.x_mean, x_hat.shape), data.angle_states), axis=-1)
+    far = float(np.max(dist)) if dist.size else 0.0
+    if far > DIVERGED_RANGE * radius:
+        return f"estimate {far:.3g} from the training mean (> {DIVERGED_RANGE:g} x the training spread {radius:.3g})"
+    return ""
+
+
 # y (b, T), x (b, T, n), k_burn, t, u (b, T, m) or None
 Validation = tuple[np.ndarray, np.ndarray, int, np.ndarray, "np.ndarray | None"]
 Call = tuple[np.ndarray, np.ndarray, "np.ndarray | None"]  # t, y, u
@@ -90,18 +118,15 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
         per_step = observer.ahead_seconds_per_step
     x_hat = x_all[:len(data.y_test)]
     k, k1 = data.k_burn, data.k_end
-    # The Kalman filters' check ("" or why; None: not checked), on the scored window: the training
-    # spread it compares with is that of the states after the burn-in, and a test trajectory's
-    # transient from its initial state (inside the burn-in) is not a divergence.
-    diverged = observer.divergence(x_hat[:, k:k1])
+    # The divergence rule, on the scored window: the training spread it compares with is that of
+    # the states after the burn-in, and a transient from the initial state is not a divergence.
+    diverged = divergence(x_hat[:, k:k1], data)
     if not np.all(np.isfinite(x_all[:, k:k1])):  # a failed row (that says why), never a number
-        raise FloatingPointError("estimate: non-finite state estimates" + (f" ({diverged})" if diverged else ""))
+        raise FloatingPointError("estimate: non-finite state estimates")
     x_test = data.x_test[:, k:k1]
     err = state_error(x_hat[:, k:k1], x_test, angles)
     err_trivial = state_error(np.broadcast_to(data.x_mean, x_test.shape), x_test, angles)
     test_mse, trivial = _mse(err), _mse(err_trivial)
-    if diverged == "" and test_mse > trivial:  # a filter that does worse than a constant has lost the state
-        diverged = f"lost track: test loss {test_mse:.3g} above the constant predictor's {trivial:.3g}"
     gen_mse = None
     if generalized:
         x_clean = estimate(observer, t, data.y_test_clean, data.u_test) if data.test_noise > 0 else x_hat
@@ -109,13 +134,16 @@ def _evaluate(observer: Observer, data: Dataset, generalized: bool,
     per_state = np.sqrt(np.mean(err ** 2, axis=(0, 1)))
     trivial_state = np.sqrt(np.mean(err_trivial ** 2, axis=(0, 1)))
     out = {"test_mse": test_mse, "test_rmse": float(np.sqrt(test_mse)),
-           "test_smape": smape(err, x_hat[:, k:k1], x_test), "estimate_seconds_per_step": per_step,
+           "test_smape": smape(err, x_hat[:, k:k1], x_test),
+           "test_smape_component": smape_component(x_hat[:, :k1], data.x_test[:, :k1]),
+           "estimate_seconds_per_step": per_step,
            **{f"rmse_{name}": float(v) for name, v in zip(data.state_names, per_state)},
            "trivial_rmse": float(np.sqrt(trivial)),
            **{f"trivial_rmse_{name}": float(v) for name, v in zip(data.state_names, trivial_state)},
            "gen_mse": gen_mse}
-    if diverged is not None:  # the row says whether; metrics.json says why
-        out["diverged"], out["divergence"] = bool(diverged), diverged
+    out["diverged"], out["divergence"] = bool(diverged), diverged  # the row says whether; metrics.json why
+    if observer.health_note():
+        out["note"] = observer.health_note()
     out["trajectory_mse"] = np.mean(np.sum(err ** 2, axis=-1), axis=1)  # per test trajectory (not a column)
     if validation is not None:
         y_val, x_val, kv, t_val, u_val = validation

@@ -39,7 +39,7 @@ EXTRA_COLUMNS = [
     "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse", "gen_mse",
     "lip_D", "lip_eps", "sdp_method", "lip_exact", "lip_exact_seconds", "alpha", "threads", "cache", "force", "save_estimates",
     "save_sample", "estimate_seconds_per_step", "diverged", "bound_corrected", "code_version", "source_hash", "torch_version", "created",
-    "fit_cached", "bound_heldout", "input", "test_input", "test_smape",
+    "fit_cached", "bound_heldout", "input", "test_input", "test_smape", "test_smape_component",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.", "lipschitz.", "input.", "test_input.")
@@ -50,7 +50,7 @@ FLOAT_COLUMNS = [
     "gamma", "weight", "noise", "test_noise", "train_mse", "val_mse", "test_rmse", "lip_pon",
     "lip_sdp", "lip_lower", "h2_norm", "lip_T", "bound", "fit_seconds", "lip_seconds",
     "trivial_rmse", "test_mse", "gen_mse", "lip_D", "lip_eps", "alpha", "estimate_seconds_per_step",
-    "bound_corrected", "lip_exact", "lip_exact_seconds", "bound_heldout", "test_smape",
+    "bound_corrected", "lip_exact", "lip_exact_seconds", "bound_heldout", "test_smape", "test_smape_component",
 ]
 INT_COLUMNS = ["seed", "n_params", "epochs", "n_z", "threads"]
 BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample", "diverged", "fit_cached"]

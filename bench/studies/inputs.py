@@ -27,7 +27,7 @@ import pandas as pd  # noqa: E402
 from bench.studies.plot import save_figure, usable  # noqa: E402
 from bench.studies.stats import counts, family_verdicts, loso_range, paired_test  # noqa: E402
 
-EXPERIMENTS = ["inputs", "inputs_zero", "inputs_wm", "inputs_kalman", "inputs_unseen"]
+EXPERIMENTS = ["inputs", "inputs_zero", "inputs_zero_aware", "inputs_wm", "inputs_kalman", "inputs_unseen"]
 TAGS = ["inputs", "inputs_unseen"]
 SYSTEMS = ["vanderpol", "duffing", "lorenz", "rossler", "bioreactor"]
 MODES = ["ignore", "filter", "affine", "hyper"]
