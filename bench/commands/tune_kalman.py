@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from bench.config.registry import options
+from bench.config.registry import get_system, options
 from bench.help import command_parser
 from bench.store.results import load
 from bench.studies.tune_kalman import choose, sweep, write_table
@@ -20,7 +20,7 @@ def main(argv: list[str] | None = None) -> int:
   python -m bench.tune_kalman --systems vanderpol --out /tmp/kalman.yaml
 
 Copy the table to conf/tuning/kalman.yaml of a checkout to make it the suite's. docs: docs/methods/kalman.md""")
-    simulated = [s for s in options("system") if s != "qube"]
+    simulated = [s for s in options("system") if not get_system(s).recorded]  # a recording has no simulator to tune on
     parser.add_argument("--systems", nargs="*", default=simulated, choices=simulated, metavar="SYSTEM")
     parser.add_argument("--work-dir", default=str(Path("outputs") / "tune_kalman"))
     parser.add_argument("--out", default="kalman.yaml",

@@ -162,6 +162,24 @@ def lipschitz_lines(d: pd.DataFrame, zero: pd.DataFrame) -> list[str]:
     return out
 
 
+def zero_input_lines(d: pd.DataFrame, amp: float) -> list[str]:
+    """Each input-aware mode against the static map at the zero input (where the input can add
+    nothing: what is left is the mode's own capacity, `inputs_zero_aware`) beside the same at
+    amplitude ``amp`` over the non-zero families (capacity and input together)."""
+    zero = d[d.input == "zero"]
+    driven = d[(d.amp == amp) & (d.input != "zero")]
+    out = []
+    for mode in AWARE:
+        r0 = reductions(zero, "mlp ignore", f"mlp {mode}")
+        r1 = reductions(driven, "mlp ignore", f"mlp {mode}")
+        if r0.empty or r1.empty:
+            continue
+        gap = r1.reduction.mean() - r0.reduction.mean()
+        out.append(f"| `{mode}` | {100 * r0.reduction.mean():+.1f} % ({counts(list(r0.test))}) | "
+                   f"{100 * r1.reduction.mean():+.1f} % ({counts(list(r1.test))}) | {100 * gap:+.1f} points |")
+    return out
+
+
 def summary_table(d: pd.DataFrame, amp: float) -> list[str]:
     means = cell_means(d[d.amp == amp])
     cols = [c for c in ["mlp ignore", "mlp filter", "mlp affine", "mlp hyper", "wm ignore", "wm filter",
@@ -326,13 +344,13 @@ def fig_chirp(ok: pd.DataFrame, out_dir: Path, system: str = "vanderpol") -> lis
 
 
 def draw(ok: pd.DataFrame, out_dir: Path) -> None:
-    ok = usable(ok)  # a filter flagged diverged is counted in the REPORT, never averaged
+    ok = usable(ok)  # a run flagged diverged is counted in the REPORT, not averaged
     fig_amplitude(ok, out_dir)
     fig_chirp(ok, out_dir)
 
 
 def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
-    ok = usable(df)  # a filter flagged diverged is counted below, never averaged
+    ok = usable(df)  # a run flagged diverged is counted below, and averaged in only where said
     d = best_wm(with_labels(main_grid(ok)))
     zero = d[d.input == "zero"]
     amps = sorted(a for a in set(d.amp) if a > 0)
@@ -353,8 +371,8 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
         lines.append("Failed: " + ", ".join(f"{s} {st} ({n})" for (s, st), n in bad.items()) + ".")
     lost = df[(df.status == "ok") & ~df.index.isin(ok.index)]
     if len(lost):
-        lines.append(f"{len(lost)} filter runs flagged diverged (the `diverged` column; why in their metrics.json), "
-                     "left out of every mean: " + ", ".join(f"{s} {m} ({n})" for (s, m), n in
+        lines.append(f"{len(lost)} runs flagged diverged (the `diverged` column, one rule for every observer; why "
+                     "in their metrics.json), left out of every mean: " + ", ".join(f"{s} {m} ({n})" for (s, m), n in
                                                            lost.groupby(["system", "method"]).size().items()) + ".")
     total = timings.get("total")
     if total is not None:
@@ -374,6 +392,22 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
         lines += ["", f"The largest mean reduction is {100 * means[best_mode]:.1f} % ({name}). HyperKKL report a "
                   f"{100 * HYPERKKL_REDUCTION:.0f} % mean SMAPE reduction over their non-zero regimes (their systems "
                   "and protocol; `python -m bench.inputs --only hyperkkl` runs theirs on the suite)."]
+    if len(df[(df.status == "ok") & ~df.index.isin(ok.index)]):  # the same means with the flagged runs in
+        _, with_flagged, _ = judge_conditioning(best_wm(with_labels(main_grid(df[df.status == "ok"]))), high)
+        if with_flagged:
+            lines += ["", "With the flagged runs averaged in, the mean reductions are " + ", ".join(
+                f"{100 * v:+.1f} % ({'best by validation' if m == 'aware' else m})" for m, v in with_flagged.items())
+                + "."]
+    control = zero_input_lines(d, high)
+    if control:
+        lines += ["", "## Capacity or input? The zero-input control", "",
+                  "Each input-aware mode against the static map (`mlp ignore`) at the zero input, where the input "
+                  "can add nothing (what remains is the mode's own capacity and training), beside the same over the "
+                  f"non-zero families at amplitude {high:g}; the last column is what the input adds beyond the zero "
+                  "input's difference. Mean relative reduction of test RMSE over cells (positive: the mode is "
+                  "lower), cells lower / same / higher after Holm's correction.", "",
+                  "| mode | zero input (capacity) | inputs (capacity and input) | the input's share |",
+                  "|---|---|---|---|", *control]
     lip = lipschitz_lines(d, zero)
     if lip:
         lines += ["", "## Does the Lipschitz bound help more or less under inputs?", "",

@@ -118,7 +118,8 @@ def fig_training(df: pd.DataFrame, out_dir: Path, exp: str = "fig2_sgd", label: 
 
 
 def usable(df: pd.DataFrame) -> pd.DataFrame:
-    """The rows that enter a mean: ok, and not a diverged filter (reported apart, never averaged)."""
+    """The rows that enter a mean: ok, and not flagged diverged (the one rule for every observer:
+    reported apart, and averaged in only where a REPORT says so)."""
     diverged = df["diverged"].fillna(False).astype(bool) if "diverged" in df else False
     return df[(df.status == "ok") & ~diverged]
 

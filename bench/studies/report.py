@@ -240,9 +240,12 @@ def shared_claims(df: pd.DataFrame) -> list[tuple[str, str, str, str]]:
         def filt(rows: pd.DataFrame, method: str, s: float) -> str:
             d = rows[(rows.method == method) & (rows.test_noise == s)]
             bad = (d.status != "ok") | (d["diverged"].fillna(False).astype(bool) if "diverged" in d else False)
-            kept = d[~bad]
+            kept, done = d[~bad], d[d.status == "ok"]
             text = _fmt(kept.test_mse.mean()) if len(kept) else "-"
-            return text if len(kept) == len(d) else f"{text} ({len(d) - len(kept)}/{len(d)} diverged)"
+            if len(kept) == len(d):
+                return text
+            with_them = f"; with them {_fmt(done.test_mse.mean())}" if len(done) > len(kept) else ""
+            return f"{text} ({len(d) - len(kept)}/{len(d)} diverged{with_them})"
 
         rows.append(("(beyond the paper) The EKF and UKF with the true model as references, told the test "
                      "sigma (R = σ², q tuned per test σ on held-out seeds)", "not in the paper",
@@ -534,8 +537,9 @@ def report_body(out_dir: Path, df: pd.DataFrame) -> list[str]:
               "(the paired difference) is what the data cannot tell from the best; the paper's γ is *reproduced* "
               "if it is in that set, *not reproduced* if the paired t-test finds it worse than the best, "
               "*undecided* otherwise. A claim over three σ is *partly* reproduced when it holds at some. Failed "
-              "runs and filter runs flagged diverged (the `diverged` column) are left out of every mean and "
-              "counted."]
+              "runs and runs flagged diverged (the `diverged` column: one rule for every observer, filters and "
+              "networks alike) are left out of every mean and counted; the filters' rows give their mean with the "
+              "flagged runs too."]
     lines += lip_T_growth(out_dir)
     lines += heldout_bound_lines(df)
     lines += validation_agreement(df)

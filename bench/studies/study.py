@@ -136,6 +136,7 @@ def write_table(df: pd.DataFrame, path: Path) -> bool:
     (they fail again, the same way) leaves the shipped table, and so its timings, as they were.
     Returns whether it wrote."""
     df = df.reset_index(drop=True)
+    df = df.reindex(columns=header_for(list(df.columns)))  # a table of an older suite lacks the newer columns
     if path.exists():
         try:
             old = pd.read_csv(path)
