@@ -62,6 +62,9 @@ nav:
       - Theorem 1 and its validity: theorem1.md
   - Statistics in the REPORTs: statistics.md
   - Applying an observer to a recording: estimate.md
+  - Leaderboard:
+      - Scoring an observer: leaderboard.md
+      - Tasks: tasks/index.md
   - Studies:
       - The paper's case study: studies/paper.md
       - "The paper's REPORT": results/paper/REPORT.md

@@ -18,6 +18,8 @@ COMMANDS = {
     "pendulum": ("bench.pendulum", "the double pendulum study into results/double_pendulum/"),
     "designs": ("bench.designs", "the Lipschitz designs study into results/designs/"),
     "inputs": ("bench.inputs", "the systems-with-inputs study into results/inputs/"),
+    "leaderboard": ("bench.leaderboard", "every shipped design on every task, ranked, into results/leaderboard/"),
+    "score": ("bench.score", "score your own observer on the tasks, among the shipped designs"),
     "estimate": ("bench.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),
     "lipschitz": ("bench.lipschitz", "certify a saved network (weights.npz)"),
     "plot": ("bench.plot", "a figure from any results folder (--paper: the paper's figures)"),

@@ -11,12 +11,29 @@ from mkdocs.structure.files import File, Files
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def on_config(config):  # noqa: ANN001, ANN201 - MkDocs' config object
+    """Every task's generated page in the nav, under the leaderboard's tasks."""
+    from bench.studies.tasks import tasks
+
+    for item in config["nav"] or []:
+        if isinstance(item, dict) and "Leaderboard" in item:
+            item["Leaderboard"].append({"Each task": [{name: f"tasks/{name}.md"} for name in tasks()]})
+    return config
+
+
 def on_files(files: Files, config) -> Files:  # noqa: ANN001 - MkDocs' config object
     for path in sorted((ROOT / "results").glob("*/*")):
         if path.suffix in (".png", ".md"):
             files.append(File(str(path.relative_to(ROOT)), src_dir=str(ROOT), dest_dir=config["site_dir"],
                               use_directory_urls=config["use_directory_urls"]))
+    from bench.studies.tasks import task_page, tasks  # every task's page, from its file in conf/task/
+
+    for task in tasks().values():
+        files.append(File.generated(config, f"tasks/{task.name}.md", content=task_page(task)))
     return files
+
+
+TASKS_MARKER = "<!-- tasks -->"
 
 
 PERF_MARKER = "<!-- perf-table -->"
@@ -55,6 +72,10 @@ def on_page_markdown(markdown: str, page, config, files) -> str:  # noqa: ANN001
     and the studies' ``timings.csv``."""
     if STUDY_MARKER in markdown:
         markdown = markdown.replace(STUDY_MARKER, study_times())
+    if TASKS_MARKER in markdown:
+        from bench.studies.tasks import tasks, tasks_table
+
+        markdown = markdown.replace(TASKS_MARKER, tasks_table(tasks().values()))
     if PERF_MARKER not in markdown:
         return markdown
     import csv
