@@ -80,7 +80,7 @@ def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which
     site = tmp_path / "site"
     assert main([str(source), "--out", str(site)]) == 0
     df = load(source)
-    page = next(p for p in site.glob("*.html") if p.name != "index.html")
+    page = next(p for p in site.glob("*.html") if p.name not in ("index.html", "run.html"))
     _open(browser, page)
     assert not _severe(browser), _severe(browser)
     assert _count(browser) == len(df)
@@ -89,11 +89,16 @@ def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which
     assert _count(browser) == int((df.method == method).sum())
     assert browser.find_element("id", "count").text.startswith(f"{(df.method == method).sum()} of {len(df)}")
     traces = browser.execute_script("return document.getElementById('plot-metric').data.length")
-    kept = df[(df.method == method) & df.gamma.notna() & (df.status == "ok")]
-    assert traces == 2 * kept.method.nunique()  # a line and a band per method left by the filter
+    assert traces == 2 * _groups(df[df.method == method])  # a line and a band per method and split
+    Select(browser.find_element("id", "split")).select_by_value("none")
+    traces = browser.execute_script("return document.getElementById('plot-metric').data.length")
+    assert traces == 2  # one method, nothing split
+    Select(browser.find_element("id", "split")).select_by_value("auto")
     Select(browser.find_element("id", "filter-method")).select_by_value("")
     traces = browser.execute_script("return document.getElementById('plot-metric').data.length")
-    assert traces == 2 * df[df.gamma.notna() & (df.status == "ok")].method.nunique()  # (mlp, filters: no gamma)
+    assert traces == 2 * _groups(df)  # (mlp, filters: no gamma)
+    title = browser.execute_script("return document.getElementById('plot-metric').layout.title.text")
+    assert ("split by" in title) == (which != "own sweep"), title
     assert browser.execute_script("return document.getElementById('plot-lipschitz').data.length") >= 2
     if which == "own sweep":
         assert browser.execute_script("return document.getElementById('plot-estimates').data.length") == 6
@@ -105,16 +110,36 @@ def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which
              for r in browser.find_elements("css selector", "#runs tbody tr")]
     filled = [float(c) for c in cells if c]
     assert filled == sorted(filled) and cells[len(filled):] == [""] * (len(cells) - len(filled))  # empty last
-    link = browser.find_element("css selector", "#runs tbody tr td a")
-    link.click()
-    assert "run " in browser.find_element("tag name", "h1").text
-    if which == "own sweep":
-        assert "system:" in browser.find_element("tag name", "pre").text  # its run.yaml
-    _open(browser, page)
-    shot = _artifacts(tmp_path) / f"browse-{'sweep' if which == 'own sweep' else 'paper'}.png"
+    kind = "sweep" if which == "own sweep" else "paper"
+    shot = _artifacts(tmp_path) / f"browse-{kind}-table.png"
     browser.save_screenshot(str(shot))
     assert shot.stat().st_size > 10_000
+    link = browser.find_element("css selector", "#runs tbody tr td a")
+    link.click()
+    assert browser.find_element("tag name", "h1").text.startswith("run ")
+    assert len(browser.find_elements("css selector", "#metrics tr")) >= 5  # its metrics
+    if which == "own sweep":
+        assert "system:" in browser.find_element("id", "config").text  # its run.yaml
+        assert browser.execute_script("return document.getElementById('plot-loss').data.length") == 2
+    else:  # its run.yaml where its folder is on this machine, else the row's columns
+        assert browser.find_element("id", "note").text and "system" in browser.find_element("id", "config").text
+    assert not _severe(browser), _severe(browser)
+    browser.save_screenshot(str(_artifacts(tmp_path) / f"browse-{kind}-run.png"))
+    browser.find_element("id", "back").click()
+    assert _count(browser) == len(df)  # back on its table
+    _open(browser, site / "index.html")
+    browser.save_screenshot(str(_artifacts(tmp_path) / f"browse-{kind}-index.png"))
     assert not _severe(browser)
+
+
+def _groups(df) -> int:  # noqa: ANN001
+    """The band plot's lines: per method and the split columns that vary among the ok rows."""
+    from bench.studies.browse import SPLIT
+
+    ok = df[df.status == "ok"]
+    split = [c for c in SPLIT if c in ok and c != "gamma" and ok[c].astype(str).nunique() > 1]
+    drawn = ok[ok.gamma.notna() & ok.test_rmse.notna()]
+    return drawn.astype({c: str for c in split}).groupby(["method", *split]).ngroups
 
 
 def test_an_empty_or_missing_table_is_one_line(tmp_path, capsys) -> None:
@@ -175,11 +200,12 @@ def test_the_site_runs_nothing_a_table_or_report_brings(tmp_path) -> None:
     text = page.read_text()
     assert not re.search(r'(href|src)="\s*javascript', text, re.IGNORECASE)
     assert 'href="https://example.org"' in text
-    data = text.split("const RUNS = ", 1)[1].split(";\n", 1)[0]
+    [data_file] = (site / "data").glob("*.js")
+    data = data_file.read_text()
     assert "<" not in data and "\\u003c!--\\u003cscript\\u003e" in data
-    assert text.count("<script") == 3  # plotly, the data, the page's code: nothing else opens
-    run_page = (site / "runs" / "r0.html").read_text()
-    assert "secret" not in run_page and "symbolic link" in run_page
+    assert text.count("<script") == 4  # plotly, the tables' holder, the data, the page's code: nothing else opens
+    assert "secret" not in data and "symbolic link" in data
+    assert "secret" not in (site / "run.html").read_text()
 
 
 def test_saved_estimates_of_the_wrong_shape_are_not_drawn(tmp_path) -> None:

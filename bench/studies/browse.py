@@ -1,19 +1,23 @@
 """A results browser: a static site, opened from disk without a server, for one or more results
 folders.
 
-``python -m bench.browse RESULTS_DIR [RESULTS_DIR ...] --out SITE`` writes ``SITE/index.html``
-and, per table, a page with
+``python -m bench.browse RESULTS_DIR [RESULTS_DIR ...] --out SITE`` writes ``SITE/index.html``,
+Plotly once (``plotly.min.js``), each table's data once (``data/TABLE.js``: column by column, a
+column of one value once), and per table a page with
 
 - its runs as a table that sorts (click a column's header) and filters (system, method,
   experiment, noise, test noise, status, and free text over every column), every setting column
   included;
 - interactive plots (Plotly), drawn from the runs the filters keep: a metric against γ (or any
   swept key) per method, the mean over the kept runs at each value (seeds, and whatever else
-  the filters leave) with a min–max band; lip_sdp and lip_exact against γ with the line L = γ;
+  the filters leave) with a min–max band, the lines split by the columns that vary among the kept
+  runs (experiment, noise, ...; or as the user picks); lip_sdp and lip_exact against γ with the
+  line L = γ;
   for a run with saved estimates (``estimates.npz``), the estimated against the true states;
 - the folder's ``REPORT.md`` rendered, if it has one;
-- each run's ``run.yaml`` one click away (a page per run; where the run's folder is not there, as
-  for a shipped table, the row's settings instead).
+- each run one click away (``run.html?t=TABLE&id=RUN_ID``, one page for every run): its metrics,
+  its loss curve (``metrics.json``'s history) and its ``run.yaml`` where its folder is here (as
+  for a shipped table, the row's columns where it is not), and a link back to its table.
 
 Everything read from a table or a run folder is data: it is escaped into the page, never run.
 """
@@ -42,7 +46,7 @@ def _slug(text: str) -> str:
 def _json(obj: object) -> str:
     """JSON safe inside a <script> element: no ``<``, ``>`` or ``&`` as such (``</script>`` would
     end it, ``<!--`` would change how the rest is read), each written as its JSON escape."""
-    text = json.dumps(obj, allow_nan=False, default=str)
+    text = json.dumps(obj, allow_nan=False, default=str, separators=(",", ":"))
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
@@ -62,14 +66,6 @@ def _safe_links(rendered: str) -> str:
         return match.group(0)
 
     return re.sub(r'\b(href|src)="([^"]*)"', check, rendered)
-
-
-def _records(df: pd.DataFrame) -> list[dict]:
-    clean = df.astype(object).where(df.notna(), None)
-    out = []
-    for row in clean.to_dict("records"):
-        out.append({k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()})
-    return out
 
 
 def _axis(values: pd.Series) -> dict:
@@ -140,19 +136,87 @@ def _run_dir(row: pd.Series, source: Path) -> Path | None:
     return None
 
 
-def run_page(row: pd.Series, source: Path) -> str:
-    """A run's page: its run.yaml (escaped), or the row's settings where its folder is not there."""
+def run_files(row: pd.Series, source: Path) -> tuple[str | None, dict | None]:
+    """A run's ``run.yaml`` text (None where its folder is not here, the file is too large, or
+    is a symbolic link: its target may be any file of the machine) and its loss history
+    (``metrics.json``'s ``history``: per epoch, train and val; None without one)."""
     run_dir = _run_dir(row, source)
-    path = run_dir / "run.yaml" if run_dir else None
-    if path is not None and path.is_symlink():  # (its target may be any file of the machine)
-        text, note = "", f"{path} is a symbolic link: not shown"
-    elif path is not None and path.is_file() and path.stat().st_size <= MAX_YAML:
-        text, note = path.read_text(errors="replace"), f"{path}"
-    else:
-        keys = {k: v for k, v in row.items() if pd.notna(v)}
-        text = "\n".join(f"{k}: {v}" for k, v in keys.items())
-        note = "the run's folder is not here: the row's columns"
-    return _page(f"run {row.run_id}", f"<p>{html.escape(note)}</p><pre>{html.escape(text)}</pre>", "")
+    if run_dir is None:
+        return None, None
+    path, text = run_dir / "run.yaml", None
+    if path.is_symlink():
+        text = f"({path} is a symbolic link: not shown)"
+    elif path.is_file() and path.stat().st_size <= MAX_YAML:
+        text = path.read_text(errors="replace")
+    history = None
+    metrics = run_dir / "metrics.json"
+    if metrics.is_file() and not metrics.is_symlink() and metrics.stat().st_size <= 16 * MAX_YAML:
+        try:
+            h = json.loads(metrics.read_text(errors="replace")).get("history")
+            if isinstance(h, dict) and all(isinstance(h.get(k), list) for k in ("train", "val")):
+                history = {k: _thinned([v for v in h[k] if isinstance(v, (int, float))]) for k in ("train", "val")}
+        except (ValueError, AttributeError):
+            history = None
+    return text, history
+
+
+MAX_CURVE = 100  # points of a loss curve in the site (every k-th epoch beyond that, the last kept)
+
+
+def _thinned(curve: list[float]) -> list[list[float]]:
+    """A loss curve as ``[epoch, loss]`` pairs (from 1), at most :data:`MAX_CURVE` of them, 4
+    significant digits."""
+    step = max(1, -(-len(curve) // MAX_CURVE))
+    keep = sorted({*range(0, len(curve), step), len(curve) - 1}) if curve else []
+    return [[i + 1, float(f"{curve[i]:.4g}") if np.isfinite(curve[i]) else None] for i in keep]
+
+
+def _compact(v: object) -> object:
+    """A cell for the site's data: floats to 7 significant digits (the page shows 6), NaN and
+    infinities as null."""
+    if isinstance(v, (float, np.floating)):
+        return float(f"{float(v):.7g}") if np.isfinite(v) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.bool_,)):
+        return bool(v)
+    return v
+
+
+def encode_column(name: str, values: list) -> dict:
+    """One column for the site's data, as small as it reads back exactly: one value once
+    (``const``); few distinct values as a dictionary and codes (``dict``, ``codes``); strings of a
+    long common start as it once and the rest (``prefix``, ``values``); else the values."""
+    keys = [json.dumps(v, sort_keys=True) for v in values]
+    distinct = list(dict.fromkeys(keys))
+    if len(distinct) <= 1:
+        return {"name": name, "const": values[0] if values else None}
+    if len(distinct) <= max(2, len(values) // 4):
+        index = {k: i for i, k in enumerate(distinct)}
+        return {"name": name, "dict": [json.loads(k) for k in distinct], "codes": [index[k] for k in keys]}
+    if all(isinstance(v, str) for v in values):
+        import os
+
+        prefix = os.path.commonprefix(values)
+        if len(prefix) >= 8:
+            return {"name": name, "prefix": prefix, "values": [v[len(prefix):] for v in values]}
+    return {"name": name, "values": values}
+
+
+def table_data(name: str, df: pd.DataFrame, source: Path) -> dict:
+    """A table's data for its site, once: column by column (a column of one value once), the
+    page's plots, and each run's run.yaml and loss history where its folder is here."""
+    clean = df.astype(object).where(df.notna(), None)
+    columns = [encode_column(c, [_compact(v) for v in clean[c]]) for c in clean.columns]
+    yamls, histories = {}, {}
+    for _, row in df.iterrows():
+        text, history = run_files(row, source)
+        if text is not None:
+            yamls[str(row.run_id)] = text
+        if history is not None:
+            histories[str(row.run_id)] = history
+    return {"name": name, "n": len(df), "columns": columns, "plots": plots(df, source), "yamls": yamls,
+            "histories": histories}
 
 
 def _page(title: str, body: str, scripts: str) -> str:
@@ -163,13 +227,29 @@ def _page(title: str, body: str, scripts: str) -> str:
 CSS = """body{font-family:system-ui,sans-serif;margin:1.5em;color:#222}
 table{border-collapse:collapse;font-size:12px}th,td{border:1px solid #ccc;padding:2px 6px;white-space:nowrap}
 th{background:#f2f2f2;cursor:pointer;position:sticky;top:0}#runs-wrap{max-height:32em;overflow:auto}
-.filters label{margin-right:1em}.plot{width:100%;max-width:900px;height:420px}
+.filters label{margin-right:1em}.plot{width:100%;max-width:900px;height:440px}
 pre{background:#f7f7f7;padding:1em;overflow:auto}.report table td,.report table th{white-space:normal}"""
 
-TABLE_JS = """
-const columns = Object.keys(RUNS[0] || {});
-let sortKey = null, sortDir = 1;
+# The columns a band plot may be split by, when they vary among the rows the filters keep.
+SPLIT = ["experiment", "system", "noise", "test_noise", "kkl.input_mode", "input", "test_input", "data.train_on",
+         "entry", "task"]
+
+DATA_JS = """
+function rowsOf(T){
+  const rows = []; for (let i = 0; i < T.n; i++) rows.push({});
+  for (const c of T.columns) for (let i = 0; i < T.n; i++)
+    rows[i][c.name] = "codes" in c ? c.dict[c.codes[i]] : "prefix" in c ? c.prefix + c.values[i] : "values" in c ? c.values[i] : c.const;
+  return rows;
+}
 function cell(v){ return v === null || v === undefined ? "" : String(v); }
+function fmt(v){ return typeof v === "number" && !Number.isInteger(v) ? Number(v.toPrecision(6)).toString() : cell(v); }
+const LAYOUT = {margin: {t: 70}, title: {x: 0.01, xanchor: "left", y: 0.97}};
+"""
+
+TABLE_JS = """
+const T = KKL.tables[SLUG], RUNS = rowsOf(T), PLOTS = T.plots;
+const columns = T.columns.map(c => c.name);
+let sortKey = null, sortDir = 1;
 function render(){
   const f = {}; for (const k of FILTERS){ const s = document.getElementById("filter-" + k); if (s && s.value !== "") f[k] = s.value; }
   const text = document.getElementById("filter-text").value.toLowerCase();
@@ -186,7 +266,7 @@ function render(){
     const tr = document.createElement("tr");
     for (const c of columns){
       const td = document.createElement("td");
-      if (c === "run_id"){ const a = document.createElement("a"); a.href = "runs/" + r.run_id + ".html"; a.textContent = cell(r[c]); td.appendChild(a); }
+      if (c === "run_id"){ const a = document.createElement("a"); a.href = "run.html?t=" + SLUG + "&id=" + encodeURIComponent(cell(r.run_id)); a.textContent = cell(r[c]); td.appendChild(a); }
       else td.textContent = fmt(r[c]);
       tr.appendChild(td);
     }
@@ -196,35 +276,43 @@ function render(){
   for (const p of PLOTS) if (p.kind === "band") draw(p, rows);
 }
 function num(v){ return typeof v === "number" && isFinite(v) ? v : null; }
-function bandTraces(rows, x, y, suffix, i0){
-  const byMethod = {};
+function splitColumns(rows, x){
+  const choice = document.getElementById("split").value;
+  if (choice === "none") return [];
+  if (choice !== "auto") return [choice];
+  return SPLIT.filter(c => c !== x && columns.includes(c) && new Set(rows.filter(r => r.status === "ok").map(r => cell(r[c]))).size > 1);
+}
+function bandTraces(rows, x, y, suffix, i0, split){
+  const groups = {};
   for (const r of rows){ if (r.status !== "ok" || num(r[x]) === null || num(r[y]) === null) continue;
-    ((byMethod[r.method] ||= {})[r[x]] ||= []).push(r[y]); }
+    const key = [r.method, ...split.map(c => c + "=" + fmt(r[c]))].join(" ");
+    ((groups[key] ||= {})[r[x]] ||= []).push(r[y]); }
   const traces = []; let i = i0;
-  for (const m of Object.keys(byMethod).sort()){
-    const xs = Object.keys(byMethod[m]).map(Number).sort((a, b) => a - b);
-    const vals = xs.map(v => byMethod[m][v]);
+  for (const g of Object.keys(groups).sort()){
+    const xs = Object.keys(groups[g]).map(Number).sort((a, b) => a - b);
+    const vals = xs.map(v => groups[g][v]);
     const mean = vals.map(a => a.reduce((s, v) => s + v, 0) / a.length);
     const lo = vals.map(a => Math.min(...a)), hi = vals.map(a => Math.max(...a));
     const colour = "hsl(" + ((i * 67) % 360) + ", 65%, 45%)", fill = "hsla(" + ((i * 67) % 360) + ", 65%, 45%, 0.15)";
     traces.push({type: "scatter", x: xs.concat(xs.slice().reverse()), y: hi.concat(lo.slice().reverse()), fill: "toself",
-                 fillcolor: fill, line: {width: 0}, hoverinfo: "skip", showlegend: false, legendgroup: m + suffix});
-    traces.push({type: "scatter", mode: "lines+markers", name: m + suffix, x: xs, y: mean, line: {color: colour},
-                 legendgroup: m + suffix});
+                 fillcolor: fill, line: {width: 0}, hoverinfo: "skip", showlegend: false, legendgroup: g + suffix});
+    traces.push({type: "scatter", mode: "lines+markers", name: g + suffix, x: xs, y: mean, line: {color: colour},
+                 legendgroup: g + suffix});
     i += 1;
   }
   return traces;
 }
 function draw(p, rows){
   let data = [], i = 0;
-  for (const y of p.ys){ const t = bandTraces(rows, p.x, y, p.ys.length > 1 ? " " + y : "", i); data = data.concat(t); i += t.length / 2; }
+  const split = splitColumns(rows, p.x);
+  for (const y of p.ys){ const t = bandTraces(rows, p.x, y, p.ys.length > 1 ? " " + y : "", i, split); data = data.concat(t); i += t.length / 2; }
   if (p.diagonal){
     const xs = [...new Set(rows.map(r => num(r[p.x])).filter(v => v !== null))].sort((a, b) => a - b);
     data.push({type: "scatter", mode: "lines", name: "L = " + p.x, x: xs, y: xs, line: {dash: "dot", color: "black"}});
   }
-  Plotly.react(p.id, data, Object.assign({title: {text: p.title}, margin: {t: 40}}, p.layout), {responsive: true});
+  const title = p.title + (split.length ? " (split by " + split.join(", ") + ")" : "");
+  Plotly.react(p.id, data, Object.assign({}, LAYOUT, p.layout, {title: Object.assign({}, LAYOUT.title, {text: title})}), {responsive: true});
 }
-function fmt(v){ return typeof v === "number" && !Number.isInteger(v) ? Number(v.toPrecision(6)).toString() : cell(v); }
 function build(){
   const head = document.querySelector("#runs thead tr");
   for (const c of columns){
@@ -237,36 +325,95 @@ function build(){
     [...new Set(RUNS.map(r => cell(r[k])))].sort().forEach(v => { const o = document.createElement("option"); o.value = v; o.textContent = v; s.appendChild(o); });
     s.onchange = render;
   }
+  const split = document.getElementById("split");
+  for (const c of SPLIT.filter(c => columns.includes(c))){ const o = document.createElement("option"); o.value = c; o.textContent = c; split.appendChild(o); }
+  split.onchange = render;
   document.getElementById("filter-text").oninput = render;
   for (const p of PLOTS) if (p.kind === "static")
-    Plotly.newPlot(p.id, p.data, Object.assign({title: {text: p.title}, margin: {t: 40}}, p.layout), {responsive: true});
+    Plotly.newPlot(p.id, p.data, Object.assign({}, LAYOUT, p.layout, {title: Object.assign({}, LAYOUT.title, {text: p.title})}), {responsive: true});
   render();
 }
 document.addEventListener("DOMContentLoaded", build);
 """
 
+# A run's page: one page for every run of every table, ``run.html?t=TABLE&id=RUN_ID``, drawn from
+# the table's data file.
+METRIC_KEYS = ["status", "system", "method", "experiment", "seed", "noise", "test_noise", "gamma", "train_mse",
+               "val_mse", "test_mse", "test_rmse", "trivial_rmse", "test_smape", "test_smape_component", "lip_sdp",
+               "lip_exact", "lip_lower", "bound", "bound_corrected", "bound_heldout", "diverged", "fit_seconds",
+               "task", "entry", "setting", "score"]
 
-def table_page(name: str, df: pd.DataFrame, source: Path) -> str:
-    """A table's page: filters, the sortable table, the plots, the rendered report."""
+RUN_JS = """
+const q = new URLSearchParams(location.search), SLUG = q.get("t") || "", ID = q.get("id") || "";
+function show(){
+  const T = KKL.tables[SLUG]; if (!T) return;
+  const row = rowsOf(T).find(r => cell(r.run_id) === ID);
+  document.querySelector("h1").textContent = "run " + ID;
+  const back = document.getElementById("back"); back.href = SLUG + ".html"; back.textContent = T.name;
+  if (!row){ document.getElementById("note").textContent = "no run " + ID + " in this table"; return; }
+  const body = document.querySelector("#metrics tbody");
+  const keys = METRIC_KEYS.concat(Object.keys(row).filter(k => k.startsWith("rmse_") || k.startsWith("ratio_")));
+  for (const k of keys){ if (!(k in row) || row[k] === null) continue;
+    const tr = document.createElement("tr"), a = document.createElement("td"), b = document.createElement("td");
+    a.textContent = k; b.textContent = fmt(row[k]); tr.appendChild(a); tr.appendChild(b); body.appendChild(tr); }
+  const h = T.histories[ID];
+  if (h){
+    Plotly.newPlot("plot-loss", [{type: "scatter", mode: "lines", name: "training loss", x: h.train.map(p => p[0]), y: h.train.map(p => p[1])},
+                                 {type: "scatter", mode: "lines", name: "validation loss", x: h.val.map(p => p[0]), y: h.val.map(p => p[1])}],
+                   Object.assign({}, LAYOUT, {title: Object.assign({}, LAYOUT.title, {text: "loss per epoch"}),
+                                 xaxis: {title: {text: "epoch"}}, yaxis: {title: {text: "mean squared error"}, type: "log"}}), {responsive: true});
+  } else document.getElementById("plot-loss").style.display = "none";
+  const pre = document.getElementById("config");
+  if (ID in T.yamls){ document.getElementById("note").textContent = "its run.yaml:"; pre.textContent = T.yamls[ID]; }
+  else { document.getElementById("note").textContent = "the run's folder is not here: the row's columns";
+         pre.textContent = Object.entries(row).filter(([k, v]) => v !== null).map(([k, v]) => k + ": " + cell(v)).join("\\n"); }
+}
+if (/^[A-Za-z0-9_-]+$/.test(SLUG)){
+  const s = document.createElement("script"); s.src = "data/" + SLUG + ".js"; s.onload = show; document.head.appendChild(s);
+}
+"""
+
+
+def run_page() -> str:
+    """The page of every run (``run.html?t=TABLE&id=RUN_ID``): the row's metrics, its loss curve
+    (from the run's ``metrics.json`` where its folder was there), its config, a link to its table."""
+    body = ("<p><a id='back' href='index.html'>its table</a> · <a href='index.html'>all tables</a></p>"
+            "<h2>Metrics</h2><table id='metrics'><tbody></tbody></table><div class='plot' id='plot-loss'></div>"
+            "<h2>Config</h2><p id='note'></p><pre id='config'></pre>")
+    scripts = (f"<script src='plotly.min.js'></script><script>window.KKL = {{tables: {{}}}};\n{DATA_JS}\n"
+               f"const METRIC_KEYS = {_json(METRIC_KEYS)};</script><script>{RUN_JS}</script>")
+    return _page("run", body, scripts)
+
+
+def table_page(name: str, slug: str, report_html: str, has_filters: list[str]) -> str:
+    """A table's page: filters, the sortable table, the plots (its data: ``data/SLUG.js``), the
+    rendered report."""
     filters = "".join(f"<label>{k} <select id='filter-{k}'><option value=''>all</option></select></label>"
-                      for k in FILTERS if k in df.columns)
-    figures = plots(df, source)
-    plot_divs = "".join(f"<div class='plot' id='{f['id']}'></div>" for f in figures)
-    report = source / "REPORT.md"
-    rendered = ""
-    if report.is_file():
-        import markdown
-
-        text = html.escape(report.read_text(errors="replace"), quote=False)  # its own HTML is shown, not run
-        rendered = (f"<h2>Report</h2><div class='report'>"
-                    f"{_safe_links(markdown.markdown(text, extensions=['tables']))}</div>")
-    body = (f"<p><a href='index.html'>all tables</a> · source: {html.escape(str(source))}</p>"
+                      for k in has_filters)
+    body = (f"<p><a href='index.html'>all tables</a> · source: {html.escape(name)}</p>"
             f"<div class='filters'>{filters}<label>text <input id='filter-text' size='24'></label>"
             f"<span id='count'></span></div><div id='runs-wrap'><table id='runs'><thead><tr></tr></thead>"
-            f"<tbody></tbody></table></div><h2>Plots</h2>{plot_divs}{rendered}")
-    data = (f"<script>const RUNS = {_json(_records(df))};\nconst FILTERS = {_json(FILTERS)};\n"
-            f"const PLOTS = {_json(figures)};</script>")
-    return _page(name, body, f"<script src='plotly.min.js'></script>{data}<script>{TABLE_JS}</script>")
+            f"<tbody></tbody></table></div><h2>Plots</h2><p><label>split the lines by <select id='split'>"
+            f"<option value='auto'>the columns that vary</option><option value='none'>nothing (method only)</option>"
+            f"</select></label></p><div id='plots'></div>{report_html}")
+    scripts = (f"<script src='plotly.min.js'></script><script>window.KKL = {{tables: {{}}}};</script>"
+               f"<script src='data/{slug}.js'></script><script>{DATA_JS}\nconst SLUG = {_json(slug)}, "
+               f"FILTERS = {_json(has_filters)}, SPLIT = {_json(SPLIT)};\n"
+               "for (const p of KKL.tables[SLUG].plots){ const d = document.createElement('div'); d.className = 'plot'; "
+               "d.id = p.id; document.getElementById('plots').appendChild(d); }\n"
+               f"{TABLE_JS}</script>")
+    return _page(name, body, scripts)
+
+
+def report_html(source: Path) -> str:
+    """The folder's REPORT.md rendered (its own HTML shown as text, unsafe links dropped), or ""."""
+    report = source / "REPORT.md"
+    if not report.is_file():
+        return ""
+    import markdown
+
+    text = html.escape(report.read_text(errors="replace"), quote=False)  # its own HTML is shown, not run
+    return f"<h2>Report</h2><div class='report'>{_safe_links(markdown.markdown(text, extensions=['tables']))}</div>"
 
 
 # The file that marks a folder as a browser's site (the browser rewrites only such folders).
@@ -284,26 +431,28 @@ def check_site_folder(out: Path) -> None:
 
 
 def write_site(sources: list[Path], out: Path) -> list[Path]:
-    """Write the site for ``sources`` (results folders or runs.csv files) into ``out``; returns
-    the table pages."""
+    """Write the site for ``sources`` (results folders or runs.csv files) into ``out``: Plotly
+    once (``plotly.min.js``), each table's data once (``data/SLUG.js``), a page per table and one
+    page for every run (``run.html``); returns the table pages."""
     from plotly.offline import get_plotlyjs
 
     check_site_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / SITE_MARK).write_text("written by python -m bench.browse: it rewrites this folder\n")
-    (out / "runs").mkdir(exist_ok=True)
+    (out / "data").mkdir(exist_ok=True)
     (out / "plotly.min.js").write_text(get_plotlyjs())
+    (out / "run.html").write_text(run_page())
     pages, links = [], []
     for source in sources:
         folder = source if source.is_dir() else source.parent
         df = load(source)
         if df.empty:
             raise PlotError(f"{source}: an empty table")
-        name = _slug(str(folder))
-        page = out / f"{name}.html"
-        page.write_text(table_page(str(folder), df, folder))
-        for _, row in df.iterrows():
-            (out / "runs" / f"{_slug(str(row.run_id))}.html").write_text(run_page(row, folder))
+        slug = _slug(str(folder))
+        data = table_data(str(folder), df, folder)
+        (out / "data" / f"{slug}.js").write_text(f"KKL.tables[{_json(slug)}] = {_json(data)};\n")
+        page = out / f"{slug}.html"
+        page.write_text(table_page(str(folder), slug, report_html(folder), [k for k in FILTERS if k in df.columns]))
         pages.append(page)
         links.append(f"<li><a href='{html.escape(page.name)}'>{html.escape(str(folder))}</a> ({len(df)} runs)</li>")
     (out / "index.html").write_text(_page("kkl-bench results", f"<ul>{''.join(links)}</ul>", ""))
