@@ -32,7 +32,7 @@ def test_every_shipped_task_reads_and_names_the_issue_s_protocols() -> None:
     known = tasks()
     assert {"lorenz", "lorenz_noisy", "lorenz_noise_shift", "vanderpol", "duffing", "rossler", "vanderpol_multisine",
             "duffing_multisine", "bioreactor_multisine", "vanderpol_chirp", "duffing_chirp", "bioreactor_chirp",
-            "qube", "qube_sim2real", "pendulum", "pendulum_sim2real", "hyperkkl_vanderpol"} <= set(known)
+            "qube", "qube_sim2real", "pendulum", "pendulum_sim2real", "hyperkkl_vanderpol", "lorenz_sigma1"} <= set(known)
     for task in known.values():
         assert task.doc and len(task.seeds) == 5 and task.version >= 1 and task.score_states
 
@@ -153,3 +153,37 @@ def test_the_users_observer_is_scored_on_two_tasks_from_its_folder(tmp_path: Pat
     board = pd.read_csv(tmp_path / "mine" / "leaderboard.csv")
     assert set(board.entry) == {"mlp", "ekf", "linear_kkl"} and (board.status == "ok").all()
     assert (tmp_path / "mine" / "REPORT.md").read_text().count("linear_kkl") >= 3
+
+
+SHIPPED_BOARD = ROOT / "results" / "leaderboard"
+
+
+@pytest.mark.skipif(not (SHIPPED_BOARD / "runs.csv").is_file(), reason="no shipped leaderboard")
+@pytest.mark.parametrize("study, task", [("paper", "lorenz_noise_shift"), ("designs", "lorenz_sigma1"),
+                                         ("inputs", "vanderpol_multisine"), ("qube", "qube"),
+                                         ("double_pendulum", "pendulum")])
+def test_the_leaderboard_s_numbers_are_the_study_s_where_both_ran_the_protocol(study: str, task: str) -> None:
+    """Where a task's protocol is a study's, the shipped leaderboard's runs are the study's shipped
+    runs (the same run ids), with the same numbers."""
+    from bench.store.results import load
+
+    board = pd.read_csv(SHIPPED_BOARD / "runs.csv", low_memory=False)
+    mine = board[board.task == task]
+    theirs = load(ROOT / "results" / study).set_index("run_id")
+    shared = mine[mine.run_id.isin(theirs.index)]
+    assert len(shared) >= 5, f"{task}: no run shared with results/{study}"
+    for column in ("test_rmse", "val_mse"):
+        assert np.allclose(shared[column].to_numpy(float), theirs.loc[shared.run_id, column].to_numpy(float),
+                           rtol=1e-12, equal_nan=True), column
+
+
+@pytest.mark.skipif(not (SHIPPED_BOARD / "leaderboard.csv").is_file(), reason="no shipped leaderboard")
+def test_the_shipped_leaderboard_covers_every_task_and_design_and_is_this_protocol_s() -> None:
+    board = pd.read_csv(SHIPPED_BOARD / "leaderboard.csv")
+    known = tasks()
+    assert set(board.task) == set(known)
+    for name, t in board.groupby("task"):
+        assert (t.task_digest == known[name].digest()).all() and (t.task_version == known[name].version).all()
+        ok = t[t.status == "ok"]
+        assert sorted(ok["rank"]) == list(range(1, len(ok) + 1)) and ok.tied.any()
+        assert set(t.entry) >= {"mlp", "wm", "ekf"}

@@ -42,6 +42,10 @@ EXTRA_COLUMNS = [
     "fit_cached", "bound_heldout", "input", "test_input", "test_smape", "test_smape_component",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
+# A scored table's own columns (the leaderboard's runs.csv, bench.studies.leaderboard), after a
+# run's: read by load, never written by a run.
+SCORE_COLUMNS = ["task", "task_version", "task_digest", "entry", "setting", "score"]
+RATIO_PREFIX = "ratio_"  # ratio_NAME: a scored state's test RMSE over the constant predictor's
 SETTING_PREFIXES = ("system.", "method.", "train.", "data.", "kkl.", "lipschitz.", "input.", "test_input.")
 PER_STATE_PREFIX = "rmse_"  # rmse_NAME: the test RMSE of one state (names from the system)
 TRIVIAL_PREFIX = "trivial_rmse_"  # trivial_rmse_NAME: the constant predictor's, for scale
@@ -367,7 +371,8 @@ def load(path: str | Path, strict: bool = True) -> pd.DataFrame:
         raise FileNotFoundError(f"{path}: no results table")
     header = _first_line(path) or []
     missing = [c for c in CONTRACT_COLUMNS if c not in header]
-    unknown = [c for c in header if c not in COLUMNS and not is_setting_column(c)]
+    unknown = [c for c in header if c not in COLUMNS and c not in SCORE_COLUMNS and not is_setting_column(c)
+               and not (c.startswith(RATIO_PREFIX) and len(c) > len(RATIO_PREFIX))]
     if missing or unknown:
         raise ResultsFormatError(
             f"{path}: not a kkl-bench table (missing columns {missing}, unknown columns {unknown})"
@@ -377,9 +382,9 @@ def load(path: str | Path, strict: bool = True) -> pd.DataFrame:
     for c in df.columns:
         values = df[c].replace("", None)
         try:
-            if c in FLOAT_COLUMNS:
+            if c in FLOAT_COLUMNS or c == "score":
                 df[c] = pd.to_numeric(values, errors="raise").astype("float64")
-            elif c in INT_COLUMNS:
+            elif c in INT_COLUMNS or c == "task_version":
                 df[c] = pd.to_numeric(values, errors="raise").astype("Int64")
             elif c in BOOL_COLUMNS:
                 df[c] = values.map({"True": True, "False": False, None: None}).astype("boolean")

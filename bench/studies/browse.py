@@ -35,7 +35,7 @@ import pandas as pd
 from bench.store.results import load
 from bench.studies.table_plot import METRICS, PlotError, default_x, settings, spans_a_decade
 
-FILTERS = ["system", "method", "experiment", "noise", "test_noise", "status"]
+FILTERS = ["task", "entry", "system", "method", "experiment", "noise", "test_noise", "status"]
 MAX_YAML = 1 << 20  # bytes of a run.yaml shown
 
 

@@ -43,11 +43,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from bench.store.results import SCORE_COLUMNS as RUN_COLUMNS  # the scored rows' own columns
 from bench.studies.stats import family_verdicts, paired_test
 from bench.studies.tasks import Task
 
-# The leaderboard's own columns beside a run's row (runs.csv) and its table (leaderboard.csv).
-RUN_COLUMNS = ["task", "task_version", "task_digest", "entry", "setting", "score"]
+__all__ = ["RUN_COLUMNS", "SHIPPED", "Entry", "Task", "leaderboard", "plan"]
+
 TABLE = "leaderboard.csv"
 STUDY_TABLES = ("paper", "designs", "inputs", "qube", "double_pendulum")  # results/NAME/runs.csv, reused
 
