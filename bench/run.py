@@ -5,8 +5,9 @@ import sys
 
 if __name__ == "__main__":
     # A batched sweep's workers' server starts importing now, beside this process's imports.
-    from bench.sweep.pool import start_early
+    from bench.sweep.pool import die_with_study, start_early
 
+    die_with_study()  # started by a study: end with it
     start_early(sys.argv[1:])
 
     from bench.commands.run import cli

@@ -65,7 +65,7 @@ def test_a_task_changed_without_a_new_version_is_caught() -> None:
 def test_the_search_grids_are_read_from_the_method_s_search_file(tmp_path: Path) -> None:
     assert search_grid("wm") == [f"gamma={g}" for g in (1, 3, 10, 30, 100, 300, 1000)]
     assert search_grid("mlp") == [""]
-    assert len(search_grid("ekf")) == 8
+    assert len(search_grid("ekf")) == 6
     (tmp_path / "search").mkdir()
     (tmp_path / "search" / "mine.yaml").write_text("method.ridge: [0.001, 0.1]\nmethod.k: [2]\n")
     assert search_grid("mine", [f"file://{tmp_path}"]) == ["method.k=2 method.ridge=0.001", "method.k=2 method.ridge=0.1"]

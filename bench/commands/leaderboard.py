@@ -26,6 +26,7 @@ from bench.studies.leaderboard import (
 )
 from bench.studies.study import NotWritten, check_partial, read_timings, write_timings
 from bench.studies.tasks import select
+from bench.sweep.pool import die_with_study
 
 
 def write_outputs(out_dir: Path, rows: pd.DataFrame, board: pd.DataFrame, tasks: list, entries: list,
@@ -69,6 +70,7 @@ docs: docs/leaderboard.md""")
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every run")
     args = parser.parse_intermixed_args(argv)
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    die_with_study()  # started by bench.studies.all: end with it
     start = time.perf_counter()
     try:
         partial = ("some tasks" if args.task else "some designs" if args.design

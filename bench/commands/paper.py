@@ -9,6 +9,7 @@ from pathlib import Path
 from bench.help import command_parser
 from bench.studies.paper import ALL_EXPERIMENTS, EXPERIMENTS, EXTRA_EXPERIMENTS, FIGURE_PRELOAD, collect
 from bench.studies.study import COLLECT_ERRORS, NotWritten, check_partial, collect_error, run_sweeps
+from bench.sweep.pool import die_with_study
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,6 +41,7 @@ A partial run (--only a part, or extra overrides) writes into a folder holding a
         else:
             overrides.append(o)
     out_dir, work_dir = Path(args.results_dir), Path(args.work_dir)
+    die_with_study()  # started by bench.studies.all: end with it
     partial = set(args.only) - set(EXTRA_EXPERIMENTS) not in (set(), set(EXPERIMENTS))
     try:  # --only fig2_sgd1 adds its rows to the table; a part of the default run does not
         check_partial(out_dir, "changed settings" if overrides else "--only" if partial else None, args.overwrite)

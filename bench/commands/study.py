@@ -24,6 +24,7 @@ from bench.studies.study import (
     write_table,
     write_timings,
 )
+from bench.sweep.pool import die_with_study
 
 
 def run_study(name: str, description: str, experiments: list[str], tags: list[str], sort_by: list[str],
@@ -40,6 +41,7 @@ def run_study(name: str, description: str, experiments: list[str], tags: list[st
     tags), their rows added to the same table beside the others' and their time to the timings.
     Exit code 2 on a bad input, 1 if a row failed."""
     folder = folder or name
+    die_with_study()  # started by bench.studies.all: end with it
     apart = apart or {}
     extra_examples = "".join(f"\n  python -m bench.{name} --only {part}     # run apart, its rows added to the table"
                              for part in apart)

@@ -113,6 +113,8 @@ def compare(shipped: pd.DataFrame, new: pd.DataFrame) -> Comparison:
 def run_study(study: Study, scratch: Path) -> tuple[int, float]:
     """The study's default run and its parts, from empty work directories; the worst exit code
     and the wall seconds."""
+    from bench.sweep.pool import study_env
+
     results, work = scratch / "results" / study.folder, scratch / "work" / study.folder
     for folder in (results, work):
         if folder.exists():
@@ -120,9 +122,9 @@ def run_study(study: Study, scratch: Path) -> tuple[int, float]:
     base = [sys.executable, "-m", f"bench.{study.name}", "--results-dir", str(results),
             "--work-dir", str(work)]
     start = time.perf_counter()
-    codes = [subprocess.run(base).returncode]
+    codes = [subprocess.run(base, env=study_env()).returncode]
     for part in study.parts:
-        codes.append(subprocess.run([*base, "--only", part]).returncode)
+        codes.append(subprocess.run([*base, "--only", part], env=study_env()).returncode)
     return max(codes), time.perf_counter() - start
 
 

@@ -232,6 +232,8 @@ def run_jobs(jobs: list[Job], work_dir: Path, extra: Sequence[str] = ()) -> tupl
 
     import yaml
 
+    from bench.sweep.pool import study_env
+
     work_dir.mkdir(parents=True, exist_ok=True)
     jobs_file, ids_file = work_dir / "jobs.yaml", work_dir / ".run-ids.json"
     jobs_file.write_text(yaml.safe_dump([j.overrides() for j in jobs], default_flow_style=None, width=200))
@@ -242,7 +244,7 @@ def run_jobs(jobs: list[Job], work_dir: Path, extra: Sequence[str] = ()) -> tupl
     print(f"[leaderboard] {len(jobs)} jobs: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
     start = time.perf_counter()
     with open(work_dir / "sweeps.log", "a") as log:
-        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log).returncode
+        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log, env=study_env()).returncode
     try:
         ids = {int(i): rid for i, (_, rid) in json.loads(ids_file.read_text()).items()}
     except (OSError, ValueError, TypeError):

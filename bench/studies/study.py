@@ -59,6 +59,8 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tupl
 
     import yaml
 
+    from bench.sweep.pool import study_env
+
     work_dir.mkdir(parents=True, exist_ok=True)
     jobs = [job for name in experiments for job in experiment_jobs(name, extra)]
     jobs_file = work_dir / "jobs.yaml"
@@ -72,7 +74,7 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tupl
           file=sys.stderr, flush=True)
     start = time.perf_counter()
     with open(work_dir / "sweeps.log", "a") as log:
-        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log).returncode
+        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log, env=study_env()).returncode
     seconds = {"sweep": time.perf_counter() - start}
     if code != 2:
         record_sweeps(work_dir, experiments, extra, ids_file)

@@ -31,13 +31,15 @@ def sweep(system: str, work_dir: Path, extra: list[str]) -> int:
     process of its own); the exit code."""
     import subprocess
 
+    from bench.sweep.pool import study_env
+
     argv = ["-m", "hydra/launcher=batched", "+experiment=paper_data", f"system={system}",
             f"method={','.join(METHODS)}", "method.q=" + ",".join(f"{q:g}" for q in GRID),
             "test_noise=" + ",".join(f"{s:g}" for s in SIGMAS), "noise=0",
             "seed=" + ",".join(str(s) for s in SEEDS), f"results_dir={work_dir}",
             f"hydra.sweep.dir={work_dir}/multirun/{system}", *extra]
     print(f"[tune] {system}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
-    return subprocess.run([sys.executable, "-m", "bench.run", *argv]).returncode
+    return subprocess.run([sys.executable, "-m", "bench.run", *argv], env=study_env()).returncode
 
 
 def choose(df: pd.DataFrame) -> tuple[dict, dict]:

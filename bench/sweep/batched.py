@@ -22,6 +22,7 @@ import warnings
 from collections import defaultdict
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -507,6 +508,34 @@ class JobFailed(RuntimeError):
     """A job's exception, carried back from a worker process with its own type and message."""
 
 
+WORKER_DIED = "a worker process died (killed, or out of memory?)"
+
+
+def worker_failed_row(spec: RunSpec, cfg: DictConfig) -> float:
+    """A job whose worker died twice: its failed row (``failed:worker``, listed in the sweep's
+    ``failed_runs.txt`` as any failed run) unless the table holds its ok row already (the job
+    finished before the worker died); the job's value, as a run's (NaN for a failed one)."""
+    import math
+
+    from bench.config.identity import run_id
+    from bench.pipeline.execute import base_row
+    from bench.store.results import append_row
+
+    rid = run_id(spec)
+    table = spec.results_dir / TABLE_NAME
+    done = ok_run_ids(table)
+    if rid in done:
+        return done[rid]
+    sweep_dir = Path(str(cfg.hydra.sweep.dir))
+    run_dir = sweep_dir / str(cfg.hydra.sweep.subdir)
+    append_row(table, {**base_row(spec, rid, run_dir), "status": "failed:worker"})
+    with open(sweep_dir / "failed_runs.txt", "a") as fh:
+        fh.write(f"{rid} failed:worker {run_dir}\n")
+    print(f"[failed:worker] {spec.system.name} {spec.method_name} seed={spec.seed}: {WORKER_DIED}, twice, "
+          f"while this job ran -> {rid}", file=sys.stderr)
+    return math.nan
+
+
 def _run_jobs(ctx: SweepContext | bytes, jobs: list[tuple[int, list[str]]], lockstep: bool = False,
               ) -> list[tuple[int, bool, Any]]:
     """Run some jobs, given by their overrides: each composed here (as the launcher composed it
@@ -607,17 +636,38 @@ def run_batched(ctx: SweepContext, job_overrides: Sequence[Sequence[str]], initi
             configs, specs = compose_all(ctx, job_overrides, initial_job_idx, workers, prepared)
         if run_ids_file:
             record_run_ids(run_ids_file, job_overrides, specs, initial_job_idx)
-        prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
+        try:
+            prefit(specs, max_stack=max_stack, workers=workers, prepared=prepared)
+        except BrokenProcessPool:  # a worker died (killed, or out of memory): each job fits itself
+            print(f"warning: {WORKER_DIED} while the networks trained; each job trains its own", file=sys.stderr)
+            workers.restart()
         tasks = job_tasks(specs, workers.n_jobs, [ctx.selection(o) for o in job_overrides])
         packed = ctx.packed() if workers.n_jobs > 1 else ctx
         bar = tqdm(total=len(specs), desc="jobs", unit="run", disable=None, leave=False, mininterval=0.5)
-        futures = [workers.submit(_run_jobs, packed, [(initial_job_idx + i, list(job_overrides[i])) for i in task],
-                                  lockstep) for task, lockstep in tasks]
-        results = []
-        for f in as_completed(futures):
-            part = f.result()
-            bar.update(len(part))
-            results += part
+        results: list[tuple[int, bool, Any]] = []
+        for attempt in range(2):  # a broken pool: its unfinished tasks once more, in new workers
+            futures = {workers.submit(_run_jobs, packed, [(initial_job_idx + i, list(job_overrides[i])) for i in task],
+                                      lockstep): (task, lockstep) for task, lockstep in tasks}
+            broken = []
+            for f in as_completed(futures):
+                try:
+                    part = f.result()
+                except BrokenProcessPool:
+                    broken.append(futures[f])
+                    continue
+                bar.update(len(part))
+                results += part
+            if not broken:
+                break
+            tasks = broken
+            workers.restart()
+            again = "running its unfinished jobs again in new workers" if attempt == 0 else "recording its jobs as failed"
+            print(f"warning: {WORKER_DIED}; {again}", file=sys.stderr)
+        else:  # died twice: each unfinished job is a failed row, and the sweep goes on to its end
+            for task, _ in tasks:
+                for i in task:
+                    results.append((initial_job_idx + i, True, worker_failed_row(specs[i], configs[i])))
+                    bar.update(1)
         bar.close()
     results.sort(key=lambda r: r[0])
     return [(idx, ok, value, configs[idx - initial_job_idx]) for idx, ok, value in results]

@@ -11,7 +11,10 @@ tests check).
 
 Each worker watches its parent (``multiprocessing.parent_process()``): when the launcher dies,
 even by ``kill -9``, the worker kills itself at once, so no worker appends a row after its
-launcher is gone. Tasks and their arguments are pickled; where forkserver is not available
+launcher is gone. A launcher started by a study (or the leaderboard) watches the study the same
+way (:func:`die_with_study`: ``$KKL_PARENT`` names it), so killing the study stops the whole
+sweep. A worker that dies under the launcher (the out-of-memory killer) breaks the pool: the
+launcher starts new workers (:meth:`Workers.restart`) and goes on. Tasks and their arguments are pickled; where forkserver is not available
 (not POSIX) the tasks run one after another in this process, with the same results.
 """
 
@@ -23,6 +26,7 @@ import signal
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 # What the server imports before it forks a worker: the workers start with them imported.
@@ -85,6 +89,34 @@ def _init_worker() -> None:
     threading.Thread(target=_die_with_parent, name="parent-watchdog", daemon=True).start()
 
 
+PARENT_ENV = "KKL_PARENT"  # a study's pid: its launcher ends when that process ends
+
+
+def die_with_study() -> None:
+    """In a launcher a study started (``$KKL_PARENT`` = the study's pid, its parent): a thread
+    that ends this process (SIGKILL; its workers and server follow, as they watch it) once the
+    study is gone, killed or not, so that no part of the sweep outlives it. Nothing without the
+    variable: a sweep started from a shell goes on after the shell (``nohup``)."""
+    value = os.environ.get(PARENT_ENV, "")
+    if not value.isdigit() or int(value) != os.getppid():
+        return  # not started by that study (or it is gone already: then getppid differs too)
+    study = int(value)
+
+    def watch() -> None:
+        import time
+
+        while os.getppid() == study:
+            time.sleep(0.2)
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    threading.Thread(target=watch, name="study-watchdog", daemon=True).start()
+
+
+def study_env() -> dict[str, str]:
+    """The environment a study gives the launcher it starts (:func:`die_with_study`)."""
+    return {**os.environ, PARENT_ENV: str(os.getpid())}
+
+
 class Workers:
     """``n_jobs`` worker processes, started at the first :meth:`submit` and reused until
     :meth:`close`. With ``n_jobs = 1`` (or no forkserver) tasks run at submit time in this
@@ -135,12 +167,24 @@ class Workers:
             return done
         self.start()
         assert self._executor is not None
-        return self._executor.submit(fn, *args)
+        try:
+            return self._executor.submit(fn, *args)
+        except BrokenProcessPool:  # a worker died since the last task: new workers, then the task
+            self.restart()
+            self.start()
+            return self._executor.submit(fn, *args)
 
     def map(self, fn: Callable[..., Any], calls: Sequence[tuple]) -> list[Any]:
         """``[fn(*args) for args in calls]``, in the workers; results in the calls' order."""
         futures = [self.submit(fn, *args) for args in calls]
         return [f.result() for f in futures]
+
+    def restart(self) -> None:
+        """New workers after a worker died (the pool is broken: every pending task of it fails
+        with ``BrokenProcessPool``); the next :meth:`submit` starts them."""
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+            self._executor = None
 
     def close(self) -> None:
         if self._starting is not None:
