@@ -95,39 +95,48 @@ docs: docs/leaderboard.md""")
         what = "no shipped rows" if entries == ["every design"] else f"the shipped rows of {', '.join(entries)} were made by other code"
         print(f"[score] {task}: {what}" + ("; rerunning them (--refresh)" if args.refresh else
                                            "; ranked against them as shipped (--refresh reruns them)"), file=sys.stderr)
-    jobs = list(mine.jobs)
     if args.refresh:
-        jobs += [j for j in theirs.jobs if j.task.name in stale]
         seed_work_table(work_dir, Path(args.shipped).parent, tasks)
-    print(f"[score] {name} on {len(tasks)} tasks: {len(mine.jobs)} runs"
-          + (f", and {len(jobs) - len(mine.jobs)} of the shipped designs" if len(jobs) > len(mine.jobs) else ""),
-          file=sys.stderr, flush=True)
-    seconds, code, ids = run_jobs(jobs, work_dir, run_extra)
-    if code == 2:
-        return 2
-    new = scored_rows(jobs, ids, load(work_dir))
-    keep = shipped[~shipped.task.isin([t.name for t in tasks if t.name in stale])] if args.refresh else shipped
-    keep = keep[keep.task.isin([t.name for t in tasks])] if len(keep) else keep
-    rows = pd.concat([keep, new], ignore_index=True)
-    board = leaderboard(rows, tasks, [*SHIPPED, entry], {**theirs.not_applicable, **mine.not_applicable})
+    entries = [*SHIPPED, entry]
+    not_applicable = {**theirs.not_applicable, **mine.not_applicable}
+    keep = shipped[shipped.task.isin([t.name for t in tasks])] if len(shipped) else shipped
+    news, seconds = [], 0.0
+    for n, task in enumerate(tasks, 1):  # one sweep per task: progress and a summary line per task
+        jobs = [j for j in mine.jobs if j.task.name == task.name]
+        if args.refresh and task.name in stale:
+            jobs += [j for j in theirs.jobs if j.task.name == task.name]
+            keep = keep[keep.task != task.name] if len(keep) else keep
+        if jobs:
+            print(f"[score] task {n} of {len(tasks)}, {task.label}: {len(jobs)} runs", file=sys.stderr, flush=True)
+            took, code, ids = run_jobs(jobs, work_dir, run_extra)
+            seconds += took
+            if code == 2:
+                return 2
+            news.append(scored_rows(jobs, ids, load(work_dir)))
+        new = pd.concat(news, ignore_index=True) if news else pd.DataFrame()
+        board = leaderboard(pd.concat([keep, new], ignore_index=True), [task], entries, not_applicable)
+        print(summary_line(board, task, entry), flush=True)
+    new = pd.concat(news, ignore_index=True) if news else pd.DataFrame()
+    board = leaderboard(pd.concat([keep, new], ignore_index=True), tasks, entries, not_applicable)
     from bench.commands.leaderboard import write_outputs
 
-    write_outputs(work_dir, new, board, tasks, [*SHIPPED, entry], seconds)
-    for task in tasks:
-        t = board[board.task == task.name].set_index("entry")
-        if entry.name not in t.index:
-            continue
-        me = t.loc[entry.name]
-        if me.status != "ok":
-            print(f"[score] {task.label}: {entry.name} {me.status} ({me.reason})")
-            continue
-        ranked = t[t.status == "ok"].sort_values("rank")
-        best = ranked.index[0]
-        tie = " (tied with the best)" if me.tied and me["rank"] > 1 else ""
-        print(f"[score] {task.label}: {entry.name} score {me.score:.3g} ({me.setting}), rank {int(me['rank'])} "
-              f"of {len(ranked)}{tie}; best {best} {ranked.score.iloc[0]:.3g}")
+    write_outputs(work_dir, new, board, tasks, entries, seconds)
     print(f"[score] leaderboard.csv, REPORT.md and fig_leaderboard in {work_dir} ({time.perf_counter() - start:.0f} s)")
     return 0
+
+
+def summary_line(board: pd.DataFrame, task, entry: Entry) -> str:  # noqa: ANN001 - a Task
+    """The one line of a task: the observer's score, setting and rank, and the best design."""
+    t = board[board.task == task.name].set_index("entry")
+    if entry.name not in t.index:
+        return f"[score] {task.label}: {entry.name} did not run"
+    me = t.loc[entry.name]
+    if me.status != "ok":
+        return f"[score] {task.label}: {entry.name} {me.status} ({me.reason})"
+    ranked = t[t.status == "ok"].sort_values("rank")
+    tie = " (tied with the best)" if me.tied and me["rank"] > 1 else ""
+    return (f"[score] {task.label}: {entry.name} score {me.score:.3g} ({me.setting}), rank {int(me['rank'])} "
+            f"of {len(ranked)}{tie}; best {ranked.index[0]} {ranked.score.iloc[0]:.3g}")
 
 
 if __name__ == "__main__":

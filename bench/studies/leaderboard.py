@@ -386,13 +386,14 @@ def report_lines(board: pd.DataFrame, tasks: Sequence[Task], entries: Sequence[E
     if len(agg):
         lines += ["", "## Over all tasks", "", "| design | tasks | mean rank | best or tied |", "|---|---|---|---|"]
         lines += [f"| {r.entry} | {r.tasks} | {r.mean_rank:.2f} | {int(r.best_or_tied)} |" for r in agg.itertuples()]
-    lines += ["", "## Per task", ""]
+    lines += ["", "## Per task", "", "Each task's designs by mean score (≈: tied with the best; the picked setting "
+              "beside each).", ""]
     for task in tasks:
         t = board[(board.task == task.name) & (board.status == "ok")].sort_values("rank")
         if t.empty:
             continue
-        order = " < ".join(f"{r.entry} ({r.score:.3g}{', tied' if r.tied and r.rank > 1 else ''}; {r.setting})"
-                           for r in t.itertuples())
+        order = "".join(("" if r.rank == 1 else " ≈ " if r.tied else " < ") + f"{r.entry} ({r.score:.3g}; {r.setting})"
+                        for r in t.itertuples())
         lines += [f"- **{task.label}** ({', '.join(task.score_states)}): {order}"]
         na = board[(board.task == task.name) & (board.status != "ok")]
         lines += [f"  - {r.entry}: {r.status}, {r.reason}" for r in na.itertuples()]
