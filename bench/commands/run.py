@@ -238,6 +238,13 @@ def check_group_choices(argv: list[str]) -> None:
         if arg.startswith("-") or "=" not in arg:
             continue
         key, value = arg.split("=", 1)
+        if key == "experiment":  # a config group and a column at once: Hydra reads experiment=V as the group
+            files = sorted(options("experiment", searchpath))
+            what = (f"{value!r} is an experiment file: add it with +experiment={value}" if value in files else
+                    f"the column is set by an experiment file (+experiment=NAME: {', '.join(files)}); "
+                    f"to label runs from the command line, use tag={value}")
+            print(f"error: experiment: {what}", file=sys.stderr)
+            sys.exit(2)
         key = key.lstrip("+~")
         if key in GROUPS:
             allowed = sorted(options(key, searchpath))

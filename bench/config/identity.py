@@ -22,6 +22,8 @@ def config_identity(spec: RunSpec) -> dict[str, Any]:
     (paths, threads, caching, ...), the top-level ``gamma`` (a method that uses it has it in its
     own record) and, for a method that does not train, ``train``."""
     ident = {k: v for k, v in spec.resolved().items() if k not in (*BOOKKEEPING, "gamma")}
+    if not ident.get("tag"):  # no tag: the identity of a run before the key existed
+        ident.pop("tag", None)
     if not spec.trains:
         ident["train"] = None
     if spec.system.recorded:  # the data are part of what defines the result
@@ -68,6 +70,7 @@ def training_id(spec: RunSpec) -> str:
     ident = config_identity(spec)
     for key in ("test_noise", "test_input", "experiment", "alpha", "lipschitz"):
         ident.pop(key)
+    ident.pop("tag", None)  # a label: the same training
     ident["data"] = {k: v for k, v in ident["data"].items() if k not in ("n_test", "t_test", "test_files")}
     return stable_hash({"config": ident, "code": fit_source(spec), "libraries": library_versions()}, 20)
 

@@ -60,7 +60,10 @@ class RunConfig(Record):
     test_noise: float | None = nonneg(None, "sigma of the test environment (null: = noise)")
     seed: int = setting(0, ge=0, le=2**32 - 1, doc="every random draw (an unsigned 32-bit integer)")
     results_dir: str = setting("outputs", doc="runs.csv, run directories and caches")
-    experiment: str = setting("", doc="a tag written into the row")
+    experiment: str = setting("", doc="the experiment file's tag, written into the row (an experiment file, "
+                              "+experiment=NAME, sets it; label runs of your own with tag)")
+    tag: str = setting("", doc="a label of your own for the row, from the command line (tag=baseline): its own "
+                       "column, and part of the run's identity when set")
     save_estimates: bool = setting(False, doc="keep the first test trajectory and its estimate")
     save_sample: bool = setting(False, doc="keep the training sample (z_i, x_i)")
     force: bool = setting(False, doc="redo a run that has an ok row")

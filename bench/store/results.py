@@ -39,7 +39,7 @@ EXTRA_COLUMNS = [
     "experiment", "hidden", "optimizer", "epochs", "n_z", "trivial_rmse", "test_mse", "gen_mse",
     "lip_D", "lip_eps", "sdp_method", "lip_exact", "lip_exact_seconds", "alpha", "threads", "cache", "force", "save_estimates",
     "save_sample", "estimate_seconds_per_step", "diverged", "bound_corrected", "code_version", "source_hash", "torch_version", "created",
-    "fit_cached", "bound_heldout", "input", "test_input", "test_smape", "test_smape_component",
+    "fit_cached", "bound_heldout", "input", "test_input", "test_smape", "test_smape_component", "tag",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
 # A scored table's own columns (the leaderboard's runs.csv, bench.studies.leaderboard), after a
