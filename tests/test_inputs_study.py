@@ -109,3 +109,23 @@ def test_the_report_regenerates_byte_for_byte_from_the_shipped_table(tmp_path: P
         shutil.copy(SHIPPED / name, tmp_path / name)
     S.report(tmp_path, load(tmp_path / "runs.csv"), read_timings(tmp_path))
     assert (tmp_path / "REPORT.md").read_bytes() == (SHIPPED / "REPORT.md").read_bytes()
+
+
+def test_the_smape_that_reproduces_hyperkkls_scale_is_the_one_compared_on() -> None:
+    """Rows whose per-component SMAPE is HyperKKL's number and whose norm-based SMAPE is a tenth
+    of it: the REPORT says the per-component one reproduces their scale and compares on it."""
+    from bench.studies.inputs import HYPERKKL_TABLE, REGIMES, THEIRS_OURS, smape_scale
+
+    rows = []
+    for system, table in HYPERKKL_TABLE.items():
+        for theirs, values in table.items():
+            mode = THEIRS_OURS[theirs]
+            for j, regime in enumerate(REGIMES):
+                for seed in range(3):
+                    rows.append({"experiment": "hyperkkl", "system": system, "seed": seed, "status": "ok",
+                                 "kkl.input_mode": None if mode == "ignore" else mode,
+                                 "input": "zero" if mode == "ignore" else regime, "test_input": regime,
+                                 "test_smape": values[j] / 10, "test_smape_component": values[j]})
+    chosen, lines = smape_scale(pd.DataFrame(rows))
+    assert chosen == "test_smape_component"
+    assert "`test_smape` (norm-based, steady state (their scripts/evaluate.py)) 0.10" in lines[0] and "1.00" in lines[0]

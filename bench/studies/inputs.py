@@ -52,6 +52,22 @@ HYPERKKL_TABLE = {
                         "dyn": (17.0, 54.6, 40.8, 44.5)},
 }
 THEIRS_OURS = {"autonomous": "ignore", "obs": "affine", "dyn": "hyper"}
+# What still differs between HyperKKL's protocol (their configs/systems/*.yaml and src/ at commit
+# c947972 of yehias21/HyperKKL) and the suite's run of it: (what, theirs, the suite's).
+PROTOCOL_DIFFERENCES = [
+    ("Rössler's filter A", "a dense 7 x 7 M (Hurwitz, slowest eigenvalue -0.42)", "-diag(1..7)"),
+    ("Rössler's initial states", "[-10, 10]^3", "(-5, -5, 0) to (5, 5, 1)"),
+    ("FitzHugh-Nagumo's horizon and initial states", "100 time units; [-2.5, 2.5] x [-1.5, 1.5]",
+     "50 time units; [-2, 2] x [-1, 2]"),
+    ("the square wave", "A sign(sin(w t)): no phase", "a random phase per trajectory"),
+    ("noise", "add_noise: true in training (Rössler: 0.01 on the state and on the output); none in evaluation",
+     "none in training or test"),
+    ("simulation", "RK4 at dt = 0.05, u averaged over each step", "LSODA, u in continuous time, sampled at 0.05"),
+    ("their dyn", "a low-rank weight correction gated by the input's energy, on a base map frozen after an "
+     "autonomous phase (equal to the static map at u = 0)", "hyper: an input-conditioned decoder trained jointly"),
+    ("their obs", "a learned correction Phi(z, GRU(input window)) of the latent dynamics", "affine: Psi(z) u"),
+    ("networks", "their widths (150-350 units, 2-3 hidden layers)", "the suite's (see conf/experiment/hyperkkl.yaml)"),
+]
 
 
 def main_grid(ok: pd.DataFrame) -> pd.DataFrame:
@@ -220,12 +236,39 @@ def hyperkkl_rows(ok: pd.DataFrame) -> pd.DataFrame:
     return h
 
 
-def hyperkkl_cells(ok: pd.DataFrame) -> pd.DataFrame:
-    """The suite's mean test SMAPE over seeds per system, regime and mode on HyperKKL's protocol."""
+def hyperkkl_cells(ok: pd.DataFrame, metric: str = "test_smape") -> pd.DataFrame:
+    """The suite's mean test SMAPE (``metric``: either definition) over seeds per system, regime
+    and mode on HyperKKL's protocol."""
     h = hyperkkl_rows(ok)
-    if h.empty:
+    if h.empty or metric not in h or h[metric].isna().all():
         return pd.DataFrame()
-    return h.groupby(["system", "regime", "mode"]).test_smape.mean().unstack("mode")
+    return h.groupby(["system", "regime", "mode"])[metric].mean().unstack("mode")
+
+
+SMAPES = {"test_smape": "norm-based, steady state (their scripts/evaluate.py)",
+          "test_smape_component": "per component, the whole trajectory (their pipeline's evaluate_method)"}
+
+
+def smape_scale(ok: pd.DataFrame) -> tuple[str, list[str]]:
+    """Which SMAPE definition reproduces the scale of HyperKKL's table: per definition, the
+    median over cells and designs of the suite's value over theirs; the one nearer 1 (in ratio)."""
+    ratios = {}
+    for metric in SMAPES:
+        cells = hyperkkl_cells(ok, metric)
+        r = [float(cells.loc[(system, regime)].get(THEIRS_OURS[k], np.nan)) / v[j]
+             for system, table in HYPERKKL_TABLE.items() for k, v in table.items() for j, regime in enumerate(REGIMES)
+             if len(cells) and (system, regime) in cells.index]
+        r = [x for x in r if np.isfinite(x) and x > 0]
+        if r:
+            ratios[metric] = float(np.median(r))
+    if not ratios:
+        return "test_smape", []
+    chosen = min(ratios, key=lambda m: abs(np.log(ratios[m])))
+    lines = ["Both SMAPE definitions of their repository are columns of every row; the suite's value over theirs, "
+             "median over every cell and design: " + "; ".join(f"`{m}` ({SMAPES[m]}) {ratios[m]:.2f}"
+                                                               for m in ratios)
+             + f". `{chosen}` reproduces their table's scale, and the comparison below is made on it."]
+    return chosen, lines
 
 
 def _order(means: dict[str, float], apart: dict[frozenset, str]) -> str:
@@ -247,20 +290,21 @@ def hyperkkl_lines(ok: pd.DataFrame) -> list[str]:
     h = hyperkkl_rows(ok)
     if h.empty:
         return []
-    cells = hyperkkl_cells(ok)
+    metric, lines_scale = smape_scale(ok)
+    cells = hyperkkl_cells(ok, metric)
     pairs, tests = [], []
     for system in HYPERKKL_TABLE:
         for regime in REGIMES:
             c = h[(h.system == system) & (h.regime == regime)]
             for a, b in (("autonomous", "obs"), ("autonomous", "dyn"), ("obs", "dyn")):
-                sa = c[c["mode"] == THEIRS_OURS[a]].set_index("seed").test_smape
-                sb = c[c["mode"] == THEIRS_OURS[b]].set_index("seed").test_smape
+                sa = c[c["mode"] == THEIRS_OURS[a]].set_index("seed")[metric]
+                sb = c[c["mode"] == THEIRS_OURS[b]].set_index("seed")[metric]
                 if len(sa) and len(sb):
                     pairs.append((system, regime, a, b))
                     tests.append(paired_test(sa, sb))
     verdicts = dict(zip(pairs, family_verdicts(tests)[0]))
-    lines = ["| system | regime | theirs: autonomous / obs / dyn | suite: ignore / affine / hyper | suite: filter "
-             "| order, theirs | order, suite (paired tests) | agrees |", "|---|---|---|---|---|---|---|---|"]
+    lines = [*lines_scale, "", "| system | regime | theirs: autonomous / obs / dyn | suite: ignore / affine / hyper | "
+             "suite: filter | order, theirs | order, suite (paired tests) | agrees |", "|---|---|---|---|---|---|---|---|"]
     tally = {"yes": 0, "tie": 0, "no": 0}
     below = {k: [0, 0] for k in ("obs", "dyn")}  # non-zero cells where theirs and the suite's agree on "below the static map"
     for system, table in HYPERKKL_TABLE.items():
@@ -434,13 +478,16 @@ def report(out_dir: Path, df: pd.DataFrame, timings: dict[str, float]) -> None:
     peer = hyperkkl_lines(ok)
     if peer:
         lines += ["", "## HyperKKL's benchmark on the suite (`python -m bench.inputs --only hyperkkl`)", "",
-                  "Steady-state SMAPE (%, from t = 5, 100 test trajectories, mean over seeds) on their systems, "
-                  "regimes, grid, filter and initial states (conf/experiment/hyperkkl_data.yaml says what differs), "
+                  "SMAPE (%, 100 test trajectories, mean over seeds) on their systems, regimes and grid "
+                  "(conf/experiment/hyperkkl_data.yaml; the differences that remain are listed below), "
                   "beside the table of their repository's README. Their obs (a learned correction of the latent "
                   "dynamics) is set beside the suite's affine, their dyn beside hyper; the suite's filter has no "
                   "counterpart there. Their obs is switched off at the zero input, so it should equal their "
                   "autonomous map in the zero column, and their table does not. Their order is of their means (their "
                   "table has no seeds); the suite's is decided by paired tests over seeds, Holm-corrected over every "
-                  "pair of every cell (≈: a pair the tests cannot tell apart).", "", *peer]
+                  "pair of every cell (≈: a pair the tests cannot tell apart).", "", *peer, "",
+                  "What still differs from their protocol (their repository at commit c947972):", "",
+                  "| | theirs | the suite's run |", "|---|---|---|",
+                  *(f"| {what} | {theirs} | {ours} |" for what, theirs, ours in PROTOCOL_DIFFERENCES)]
     lines += ["", f"## Test RMSE per cell (amplitude {high:g}; mean over seeds)", "", *summary_table(d, high), ""]
     (out_dir / "REPORT.md").write_text("\n".join(lines))
