@@ -334,9 +334,11 @@ def heldout_bound_lines(df: pd.DataFrame) -> list[str]:
              "sample of the trained network: not a 1 − α statement for it (the network is fitted to those samples, "
              "which are instants of one trajectory; docs/theorem1.md). `bound_heldout` is valid at 1 − α = "
              f"{1 - float(wm.alpha.iloc[0]):g}: Hoeffding over the {int(ok['data.n_test'].iloc[0]) if 'data.n_test' in ok else 3} "
-             "independent test trajectories' losses for the fixed network, the loss's range (D + ‖S(0)‖ + L_S Z)² "
-             "from the certified constant and the largest ‖x‖ and ‖z‖ on the test instants. It bounds the expected "
-             "test loss at the test noise. Means over seeds:", "",
+             "independent test trajectories' losses for the fixed network, each truncated at the range B = "
+             "(D + ‖S(0)‖ + L_S Z)², fixed before the test is drawn: the certified constant and the largest ‖x‖ and "
+             "‖z‖ of the training sample. It bounds the expected truncated test loss at the test noise, which is the "
+             "expected loss wherever the test stays within the training sample's norms (metrics.json counts the "
+             "truncated trajectories). Means over seeds:", "",
              "| experiment | σ (test) | γ | test loss | bound_heldout | bound_heldout / test loss | bound_corrected |",
              "|---|---|---|---|---|---|---|"]
     for (exp, s, g), d in wm.groupby(["experiment", "test_noise", "gamma"]):
