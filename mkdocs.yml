@@ -64,6 +64,7 @@ nav:
   - Applying an observer to a recording: estimate.md
   - Leaderboard:
       - Scoring an observer: leaderboard.md
+      - "The leaderboard REPORT": results/leaderboard/REPORT.md
       - Tasks: tasks/index.md
   - Studies:
       - The paper's case study: studies/paper.md
