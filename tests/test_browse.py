@@ -55,9 +55,14 @@ def own_sweep(tmp_path_factory) -> Path:
 
 
 def _open(browser, page: Path) -> None:  # noqa: ANN001
+    from selenium.webdriver.support.ui import WebDriverWait
+
     browser.get(page.resolve().as_uri())
     browser.get_log("browser")  # (what an earlier page logged)
     browser.get(page.resolve().as_uri())
+    if page.name != "index.html":  # the table's data unpacked and drawn
+        WebDriverWait(browser, 30).until(lambda b: b.execute_script(
+            "const c = document.getElementById('count'); return c && c.textContent.length > 0"))
 
 
 def _severe(browser) -> list:  # noqa: ANN001
@@ -114,8 +119,11 @@ def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which
     shot = _artifacts(tmp_path) / f"browse-{kind}-table.png"
     browser.save_screenshot(str(shot))
     assert shot.stat().st_size > 10_000
+    from selenium.webdriver.support.ui import WebDriverWait
+
     link = browser.find_element("css selector", "#runs tbody tr td a")
     link.click()
+    WebDriverWait(browser, 30).until(lambda b: b.execute_script("return document.querySelectorAll('#metrics tr').length > 0"))
     assert browser.find_element("tag name", "h1").text.startswith("run ")
     assert len(browser.find_elements("css selector", "#metrics tr")) >= 5  # its metrics
     if which == "own sweep":
@@ -126,6 +134,8 @@ def test_the_browser_opens_filters_and_plots(browser, own_sweep, tmp_path, which
     assert not _severe(browser), _severe(browser)
     browser.save_screenshot(str(_artifacts(tmp_path) / f"browse-{kind}-run.png"))
     browser.find_element("id", "back").click()
+    WebDriverWait(browser, 30).until(lambda b: b.execute_script(
+        "const c = document.getElementById('count'); return c && c.textContent.length > 0"))
     assert _count(browser) == len(df)  # back on its table
     _open(browser, site / "index.html")
     browser.save_screenshot(str(_artifacts(tmp_path) / f"browse-{kind}-index.png"))
@@ -180,6 +190,7 @@ def test_the_site_runs_nothing_a_table_or_report_brings(tmp_path) -> None:
     """A report's javascript: link is dropped (an https link kept), a cell holding ``<!--<script>``
     or ``</script>`` stays text inside the page's data, and a run.yaml that is a symbolic link is
     not copied into the site."""
+    import json
     import re
 
     from bench.store.results import append_row
@@ -200,9 +211,13 @@ def test_the_site_runs_nothing_a_table_or_report_brings(tmp_path) -> None:
     text = page.read_text()
     assert not re.search(r'(href|src)="\s*javascript', text, re.IGNORECASE)
     assert 'href="https://example.org"' in text
+    from bench.studies.browse import unpack
+
     [data_file] = (site / "data").glob("*.js")
-    data = data_file.read_text()
-    assert "<" not in data and "\\u003c!--\\u003cscript\\u003e" in data
+    packed = data_file.read_text()
+    assert "<" not in packed
+    data = json.dumps(unpack(packed.split(" = ", 1)[1].rstrip(";\n").strip('"')))
+    assert "<!--<script>" in data  # the cell as it was, as data
     assert text.count("<script") == 4  # plotly, the tables' holder, the data, the page's code: nothing else opens
     assert "secret" not in data and "symbolic link" in data
     assert "secret" not in (site / "run.html").read_text()
@@ -225,3 +240,18 @@ def test_saved_estimates_of_the_wrong_shape_are_not_drawn(tmp_path) -> None:
     assert _estimates(ok, tmp_path) is None
     np.savez(run / "estimates.npz", t=np.arange(4.0), x=np.ones((4, 2)), x_hat=np.ones((4, 2)))
     assert _estimates(ok, tmp_path) is not None
+
+
+@pytest.mark.slow
+def test_the_shipped_tables_browse_into_at_most_8_mb(tmp_path, monkeypatch) -> None:
+    """Every shipped table, as a fresh clone has them (no run folders beside them): Plotly once,
+    each table's data once, compressed; the whole site at most 8 MB."""
+    from bench.studies import browse
+
+    monkeypatch.setattr(browse, "_run_dir", lambda row, source: None)
+    tables = sorted(p.parent for p in (ROOT / "results").glob("*/runs.csv"))
+    assert len(tables) >= 6
+    site = tmp_path / "site"
+    browse.write_site(tables, site)
+    size = sum(p.stat().st_size for p in site.rglob("*") if p.is_file())
+    assert size <= 8_000_000, size

@@ -3,7 +3,8 @@ folders.
 
 ``python -m bench.browse RESULTS_DIR [RESULTS_DIR ...] --out SITE`` writes ``SITE/index.html``,
 Plotly once (``plotly.min.js``), each table's data once (``data/TABLE.js``: column by column, a
-column of one value once), and per table a page with
+column of one value once, gzip-compressed: the page unpacks it with the browser's
+``DecompressionStream``), and per table a page with
 
 - its runs as a table that sorts (click a column's header) and filters (system, method,
   experiment, noise, test noise, status, and free text over every column), every setting column
@@ -203,6 +204,24 @@ def encode_column(name: str, values: list) -> dict:
     return {"name": name, "values": values}
 
 
+def pack(data: dict) -> str:
+    """A table's data as the site stores it: its JSON gzip-compressed, in base64 (a string: no
+    character of it can end a script element); the page unpacks it with the browser's own
+    ``DecompressionStream``."""
+    import base64
+    import gzip
+
+    return base64.b64encode(gzip.compress(_json(data).encode(), mtime=0)).decode("ascii")
+
+
+def unpack(text: str) -> dict:
+    """:func:`pack` undone (for the tests and anyone reading a site's data without a browser)."""
+    import base64
+    import gzip
+
+    return json.loads(gzip.decompress(base64.b64decode(text)))
+
+
 def table_data(name: str, df: pd.DataFrame, source: Path) -> dict:
     """A table's data for its site, once: column by column (a column of one value once), the
     page's plots, and each run's run.yaml and loss history where its folder is here."""
@@ -235,6 +254,11 @@ SPLIT = ["experiment", "system", "noise", "test_noise", "kkl.input_mode", "input
          "entry", "task"]
 
 DATA_JS = """
+async function unpack(slug){  // a table's data: gzip-compressed JSON, base64 in data/SLUG.js
+  const bytes = Uint8Array.from(atob(KKL.packed[slug]), c => c.charCodeAt(0));
+  const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
+  return JSON.parse(await new Response(stream).text());
+}
 function rowsOf(T){
   const rows = []; for (let i = 0; i < T.n; i++) rows.push({});
   for (const c of T.columns) for (let i = 0; i < T.n; i++)
@@ -247,8 +271,7 @@ const LAYOUT = {margin: {t: 70}, title: {x: 0.01, xanchor: "left", y: 0.97}};
 """
 
 TABLE_JS = """
-const T = KKL.tables[SLUG], RUNS = rowsOf(T), PLOTS = T.plots;
-const columns = T.columns.map(c => c.name);
+let T, RUNS, PLOTS, columns;
 let sortKey = null, sortDir = 1;
 function render(){
   const f = {}; for (const k of FILTERS){ const s = document.getElementById("filter-" + k); if (s && s.value !== "") f[k] = s.value; }
@@ -333,7 +356,12 @@ function build(){
     Plotly.newPlot(p.id, p.data, Object.assign({}, LAYOUT, p.layout, {title: Object.assign({}, LAYOUT.title, {text: p.title})}), {responsive: true});
   render();
 }
-document.addEventListener("DOMContentLoaded", build);
+async function start(){
+  T = await unpack(SLUG); RUNS = rowsOf(T); PLOTS = T.plots; columns = T.columns.map(c => c.name);
+  for (const p of PLOTS){ const d = document.createElement("div"); d.className = "plot"; d.id = p.id; document.getElementById("plots").appendChild(d); }
+  build();
+}
+document.addEventListener("DOMContentLoaded", start);
 """
 
 # A run's page: one page for every run of every table, ``run.html?t=TABLE&id=RUN_ID``, drawn from
@@ -345,8 +373,9 @@ METRIC_KEYS = ["status", "system", "method", "experiment", "seed", "noise", "tes
 
 RUN_JS = """
 const q = new URLSearchParams(location.search), SLUG = q.get("t") || "", ID = q.get("id") || "";
-function show(){
-  const T = KKL.tables[SLUG]; if (!T) return;
+async function show(){
+  if (!(SLUG in KKL.packed)) return;
+  const T = await unpack(SLUG);
   const row = rowsOf(T).find(r => cell(r.run_id) === ID);
   document.querySelector("h1").textContent = "run " + ID;
   const back = document.getElementById("back"); back.href = SLUG + ".html"; back.textContent = T.name;
@@ -380,7 +409,7 @@ def run_page() -> str:
     body = ("<p><a id='back' href='index.html'>its table</a> · <a href='index.html'>all tables</a></p>"
             "<h2>Metrics</h2><table id='metrics'><tbody></tbody></table><div class='plot' id='plot-loss'></div>"
             "<h2>Config</h2><p id='note'></p><pre id='config'></pre>")
-    scripts = (f"<script src='plotly.min.js'></script><script>window.KKL = {{tables: {{}}}};\n{DATA_JS}\n"
+    scripts = (f"<script src='plotly.min.js'></script><script>window.KKL = {{packed: {{}}}};\n{DATA_JS}\n"
                f"const METRIC_KEYS = {_json(METRIC_KEYS)};</script><script>{RUN_JS}</script>")
     return _page("run", body, scripts)
 
@@ -396,12 +425,9 @@ def table_page(name: str, slug: str, report_html: str, has_filters: list[str]) -
             f"<tbody></tbody></table></div><h2>Plots</h2><p><label>split the lines by <select id='split'>"
             f"<option value='auto'>the columns that vary</option><option value='none'>nothing (method only)</option>"
             f"</select></label></p><div id='plots'></div>{report_html}")
-    scripts = (f"<script src='plotly.min.js'></script><script>window.KKL = {{tables: {{}}}};</script>"
+    scripts = (f"<script src='plotly.min.js'></script><script>window.KKL = {{packed: {{}}}};</script>"
                f"<script src='data/{slug}.js'></script><script>{DATA_JS}\nconst SLUG = {_json(slug)}, "
-               f"FILTERS = {_json(has_filters)}, SPLIT = {_json(SPLIT)};\n"
-               "for (const p of KKL.tables[SLUG].plots){ const d = document.createElement('div'); d.className = 'plot'; "
-               "d.id = p.id; document.getElementById('plots').appendChild(d); }\n"
-               f"{TABLE_JS}</script>")
+               f"FILTERS = {_json(has_filters)}, SPLIT = {_json(SPLIT)};\n{TABLE_JS}</script>")
     return _page(name, body, scripts)
 
 
@@ -450,7 +476,7 @@ def write_site(sources: list[Path], out: Path) -> list[Path]:
             raise PlotError(f"{source}: an empty table")
         slug = _slug(str(folder))
         data = table_data(str(folder), df, folder)
-        (out / "data" / f"{slug}.js").write_text(f"KKL.tables[{_json(slug)}] = {_json(data)};\n")
+        (out / "data" / f"{slug}.js").write_text(f"KKL.packed[{_json(slug)}] = {_json(pack(data))};\n")
         page = out / f"{slug}.html"
         page.write_text(table_page(str(folder), slug, report_html(folder), [k for k in FILTERS if k in df.columns]))
         pages.append(page)
