@@ -595,7 +595,7 @@ def bench_hydra(n_small: int = 10, n_large: int = 110, rounds: int = 2) -> None:
     record("hydra", "a batched job, one full composition + run_job (before)", before, None, "")
     record("hydra", "a batched job, two cached compositions + run_job (now)", after, after / before,
            "ratio = now / before (the launcher and the worker each compose)")
-    for study in studies():
+    for study in (s for s in studies() if s.experiments):  # (the leaderboard's jobs are its tasks')
         n = len(study.jobs(parts=False))
         sweep = read_timings(ROOT / "results" / study.folder).get("sweep")
         floor = n * after / 2

@@ -67,7 +67,7 @@ def test_one_study_s_jobs_compose_as_hydra_composes_them(tmp_path: Path) -> None
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [s.name for s in studies() if s.name != "qube"])
+@pytest.mark.parametrize("name", [s.name for s in studies() if s.name != "qube" and s.experiments])
 def test_every_job_of_every_study_composes_as_hydra_composes_it(name: str, tmp_path: Path) -> None:
     assert compare_study_jobs(name, tmp_path) > 10
 

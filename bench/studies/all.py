@@ -120,7 +120,7 @@ def run_study(study: Study, scratch: Path) -> tuple[int, float]:
         if folder.exists():
             shutil.rmtree(folder)
     base = [sys.executable, "-m", f"bench.{study.name}", "--results-dir", str(results),
-            "--work-dir", str(work)]
+            "--work-dir", str(work), *(["--studies", str(scratch / "results")] if study.reuses_studies else [])]
     start = time.perf_counter()
     codes = [subprocess.run(base, env=study_env()).returncode]
     for part in study.parts:

@@ -14,6 +14,7 @@ class Study:
     folder: str  # its folder under results/
     experiments: list[str]  # the default run's sweeps
     parts: dict[str, list[str]] = field(default_factory=dict)  # --only PART: its sweeps, run apart
+    reuses_studies: bool = False  # its command reads the studies' tables (--studies DIR): run after them
 
     def all_experiments(self) -> list[str]:
         return [*self.experiments, *(e for part in self.parts.values() for e in part)]
@@ -30,7 +31,8 @@ class Study:
 
 
 def studies() -> list[Study]:
-    """Every shipped study, in the order the regenerating command runs them."""
+    """Every shipped study, in the order the regenerating command runs them (the leaderboard,
+    which reuses the studies' rows, last)."""
     from bench.studies import designs, inputs, paper, pendulum, qube
 
     return [
@@ -39,4 +41,5 @@ def studies() -> list[Study]:
         Study("pendulum", "double_pendulum", list(pendulum.EXPERIMENTS)),
         Study("designs", "designs", list(designs.EXPERIMENTS)),
         Study("inputs", "inputs", list(inputs.EXPERIMENTS), {k: v[0] for k, v in inputs.APART.items()}),
+        Study("leaderboard", "leaderboard", [], reuses_studies=True),
     ]
