@@ -52,6 +52,39 @@ def test_estimate_reproduces_the_runs_test_rmse(runs, method, capsys, tmp_path) 
     np.testing.assert_allclose(out[["x1", "x2", "x3"]].to_numpy(), e["x_hat"], rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.slow
+def test_the_runs_own_estimates_csv_is_a_recording_bench_estimate_reads(runs, capsys, tmp_path) -> None:
+    """``save_estimates=true`` writes ``estimates.csv``: fed back as it is, the observer's estimates
+    are its ``NAME_hat`` columns and the RMSE is the run's."""
+    row, run_dir, _, _ = runs["wm"]
+    recording = run_dir / "estimates.csv"
+    assert main([str(run_dir), str(recording), "--out", str(tmp_path / "out.csv")]) == 0
+    rmse = float(capsys.readouterr().out.split("test_rmse=")[1].split()[0])
+    assert rmse == pytest.approx(row.test_rmse, rel=1e-5)
+    saved, out = pd.read_csv(recording), pd.read_csv(tmp_path / "out.csv")
+    assert list(saved.columns) == ["time", "y", "x1", "x2", "x3", "x1_hat", "x2_hat", "x3_hat"]
+    np.testing.assert_allclose(out[["x1", "x2", "x3"]].to_numpy(), saved[["x1_hat", "x2_hat", "x3_hat"]].to_numpy(),
+                               rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_an_ok_run_asked_to_save_its_estimates_is_redone(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    res = tmp_path / "res"
+    cmd = [sys.executable, "-m", "bench.run", "method=mlp", *FAST, f"results_dir={res}"]
+    assert subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=300).returncode == 0
+    out = subprocess.run([*cmd, "save_estimates=true"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and "[redo]" in out.stdout and "no estimates.csv" in out.stdout
+    rid = load(res).run_id.iloc[0]
+    assert (res / "by_id" / rid / "estimates.csv").is_file()
+    again = subprocess.run([*cmd, "save_estimates=true"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert "[skip]" in again.stdout  # saved now: nothing to redo
+
+
 def _bad(tmp: Path, csv: Path, edit) -> Path:  # noqa: ANN001
     df = pd.read_csv(csv)
     path = tmp / "bad.csv"
