@@ -15,7 +15,9 @@ slice of the paper, designs and inputs studies (:data:`STUDY_SLICES`), are timed
    authors'-style training alone;
 7. ``bench.studies.paper`` on a fixed part of its experiments (Adam only), from an empty work directory;
 8. appending a row to a table of 10 000 rows against one of 100;
-9. (``--only steps``, not in the CSV) one training step per method and stack size;
+9. (``--only steps``, not in the CSV) one training step per method and stack size; (``--only
+   profile``, not in the CSV) one step of a stack of 35 per design under ``torch.profiler``:
+   operator calls, counted flops and their share of the step;
 10. batching the simulation and the networks' estimates, measured against the suite's way;
 11. a run's source hash without and with the digest cache;
 12. Hydra's own cost per job (compose and ``run_job``, a task that does nothing) on a config of one
@@ -196,6 +198,76 @@ def bench_steps(sizes: tuple[int, ...] = (18, 70), steps: int = 400) -> None:
     record("step", "the loss of a stack of 70, one sum", times["one sum"], times["inner axis first"] / times["one sum"],
            f"{1e6 * times['one sum']:.0f} us; ratio = the sum over the inner axis first "
            f"({1e6 * times['inner axis first']:.0f} us) / one sum")
+
+
+def bench_profile(K: int = 35, steps: int = 50) -> None:
+    """One training step of a stack of ``K`` (the 35-run sweep's size; batch 64, the paper's
+    widths), per design, under ``torch.profiler``: the operator calls per step, the floating-point
+    work the profiler counts (matrix products), and the share of the step that work would take at
+    this process's own large-matrix throughput (a 512 x 512 float64 product); the rest is what
+    every call costs beyond its arithmetic (dispatch, allocation, small-kernel overhead)."""
+    from torch.profiler import ProfilerActivity, profile
+
+    from bench.config.registry import get_system
+    from bench.data.kkl import KKLFilter
+    from bench.training.train import TrainConfig
+    from methods.aol import AOLObserver
+    from methods.mlp import MLPObserver
+    from methods.orth import OrthObserver
+    from methods.pon import PONObserver
+    from methods.sn import SNObserver
+    from methods.wm import WMObserver
+
+    torch.set_num_threads(1)
+    a = torch.randn(512, 512, dtype=torch.float64)
+    for _ in range(3):
+        a @ a
+    t0 = time.perf_counter()
+    for _ in range(20):
+        a @ a
+    peak = 20 * 2 * 512 ** 3 / (time.perf_counter() - t0)  # flop/s of a large float64 product
+    record("profile", "float64 matrix product 512 x 512 (this process's throughput)", 1.0 / peak * 1e9, None,
+           f"{peak / 1e9:.1f} GFLOP/s: the yardstick of the arithmetic shares below")
+    system = get_system("lorenz")
+    kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
+    train = TrainConfig(epochs=1)
+    designs = {"wm": (WMObserver, {"gamma": 10.0}), "mlp": (MLPObserver, {}), "pon": (PONObserver, {"weight": 1e-3}),
+               "sn": (SNObserver, {"gamma": 10.0}), "orth": (OrthObserver, {"gamma": 10.0}),
+               "aol": (AOLObserver, {"gamma": 10.0})}
+    for name, (cls, kw) in designs.items():
+        members = [cls(system, kkl, s, [8, 8], train, **kw) for s in range(K)]
+        stack = cls.build_stack(members)
+        gen = torch.Generator().manual_seed(0)
+        for k, m in enumerate(members):
+            m.init_member(stack, k, gen, torch.zeros(3, dtype=torch.float64))
+        regularizer = cls.regularizer(members)
+        opt = torch.optim.Adam(stack.parameters(), lr=1e-3, fused=True)
+        z = torch.randn(K, 64, 4, generator=gen, dtype=torch.float64)
+        x = torch.randn(K, 64, 3, generator=gen, dtype=torch.float64)
+
+        def step(stack=stack, z=z, x=x, regularizer=regularizer, opt=opt) -> None:  # noqa: ANN001
+            stack.loss_and_grads(z, x, regularizer)
+            opt.step()
+
+        for _ in range(20):
+            step()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step()
+        per_step = (time.perf_counter() - t0) / steps
+        with profile(activities=[ProfilerActivity.CPU], with_flops=True) as prof:
+            for _ in range(steps):
+                step()
+        events = [e for e in prof.key_averages() if e.key.startswith("aten::")]
+        calls = sum(e.count for e in events if e.self_cpu_time_total > 0) / steps
+        flops = sum(e.flops or 0 for e in events) / steps
+        top = sorted(events, key=lambda e: -e.self_cpu_time_total)[:3]
+        total = sum(e.self_cpu_time_total for e in events) or 1.0
+        share = ", ".join(f"{e.key[6:]} {100 * e.self_cpu_time_total / total:.0f} %" for e in top)
+        record("profile", f"{name}, one step of a stack of {K}", per_step, None,
+               f"{calls:.0f} operator calls a step ({1e6 * per_step / calls:.1f} us each on average); "
+               f"{flops / 1e6:.2f} MFLOP counted, {100 * flops / peak / per_step:.1f} % of the step at the "
+               f"throughput above; most time in {share}")
 
 
 def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
@@ -845,7 +917,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout of another version (git worktree add DIR COMMIT): its 35-run "
                              "sweep timed alternately with this code's")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "batching", "identity", "hydra",
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "profile", "batching", "identity", "hydra",
                                            "stacking", "reference"],
                         help="run one benchmark only (no CSV; reference: the sweep and the study slices "
                              "against --reference)")
@@ -858,7 +930,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
+         "profile": bench_profile, "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
          "stacking": bench_stacking}[args.only]()
         return 0
     bench_sweep()
