@@ -105,7 +105,8 @@ def test_rows_of_a_tuning_sweep_differ_in_the_swept_column(tmp_path: Path) -> No
     assert sorted(df["method.q"]) == [1e-4, 1e-3] and df.run_id.is_unique
     assert "method.q=0.0001" in out.stdout and "method.q=0.001" in out.stdout  # the [ok] lines
     # Every descriptive column but the swept one (and the run's own bookkeeping) agrees.
-    ignore = {"run_id", "run_dir", "created", "method.q", "test_rmse", "test_mse", "test_smape", "trivial_rmse",
+    ignore = {"run_id", "run_dir", "created", "method.q", "test_rmse", "test_mse", "test_smape", "test_smape_component",
+              "trivial_rmse",
               "val_mse", "estimate_seconds_per_step",
               "fit_seconds"}
     same = [c for c in df.columns if c not in ignore and not c.startswith("rmse_")
