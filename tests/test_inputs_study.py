@@ -94,7 +94,7 @@ def test_the_shipped_table_holds_the_whole_grid() -> None:
     nonzero = main[main.input != "zero"]
     cells = nonzero.groupby(["system", "input", "input.amplitude"]).size()
     assert len(cells) == 5 * 5 * 2 and (cells == 5 * (4 + 3 * 2 + 2)).all()  # mlp x 4 modes, wm x 3 x 2 gamma, 2 filters
-    assert len(main[main.input == "zero"]) == 5 * 2 * 5 and main.seed.nunique() == 5
+    assert len(main[main.input == "zero"]) == 5 * (2 + 3) * 5 and main.seed.nunique() == 5  # mlp, wm; aware modes
     assert len(df[df.experiment == "inputs_unseen"]) == 5 * 2 * 4 * 5
     wm = df[df.method == "wm"]
     assert (wm.lip_sdp <= wm.gamma * (1 + 1e-6)).all()

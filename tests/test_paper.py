@@ -111,12 +111,15 @@ def test_paper_stops_at_a_bad_input(tmp_path: Path, args: list[str]) -> None:
     assert not (tmp_path / "res").exists()
 
 
-def test_shipped_filters_beat_the_constant_predictor_or_are_reported_diverged() -> None:
+def test_shipped_filters_are_flagged_by_the_rule_every_observer_shares() -> None:
+    """Every row has the flag (networks too); a filter worse than the constant predictor is not
+    flagged for that alone (the test truth is no part of the rule); the REPORT counts the flags."""
     df = load(SHIPPED / "runs.csv")
+    assert df[df.status == "ok"].diverged.notna().all()
     filters = df[(df.experiment == "fig3_ref") & df.method.isin(["ekf", "ukf"])]
     assert set(filters.method) == {"ekf", "ukf"} and filters.test_noise.nunique() == 5
     diverged = filters.diverged.fillna(False).astype(bool)
-    assert ((filters.test_mse < filters.trivial_rmse ** 2) | diverged).all()
+    assert ((filters.test_mse > filters.trivial_rmse ** 2) & ~diverged).any()
     report = (SHIPPED / "REPORT.md").read_text()
     assert f"{int(diverged.sum())} of {len(filters)} filter runs diverged" in report
 
