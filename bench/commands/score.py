@@ -90,10 +90,21 @@ docs: docs/leaderboard.md""")
     for line in check_versions({r.task: (int(r.task_version), str(r.task_digest)) for r in
                                 shipped.drop_duplicates("task").itertuples()} if len(shipped) else {}, tasks):
         print(f"warning: {line}", file=sys.stderr)
-    stale = stale_tasks(shipped, theirs.first_ids) if len(shipped) else {t.name: ["every design"] for t in tasks}
+    if not len(shipped):
+        print(f"warning: no shipped leaderboard at {args.shipped} (run from the suite's folder, or give --shipped "
+              f"DIR){'; the shipped designs are run as well (--refresh)' if args.refresh else f': {name} is ranked on its own'}",
+              file=sys.stderr)
+        stale = {t.name: ["every design"] for t in tasks} if args.refresh else {}
+    else:
+        stale = stale_tasks(shipped, theirs.first_ids)
+        for task in tasks:
+            if task.name not in set(shipped.task):
+                stale[task.name] = ["every design"]
     for task, entries in stale.items():
-        what = "no shipped rows" if entries == ["every design"] else f"the shipped rows of {', '.join(entries)} were made by other code"
+        what = ("no shipped rows" if entries == ["every design"] else
+                f"the shipped rows of {', '.join(entries)} were made by other code")
         print(f"[score] {task}: {what}" + ("; rerunning them (--refresh)" if args.refresh else
+                                           "" if entries == ["every design"] else
                                            "; ranked against them as shipped (--refresh reruns them)"), file=sys.stderr)
     if args.refresh:
         seed_work_table(work_dir, Path(args.shipped).parent, tasks)
