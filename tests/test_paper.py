@@ -233,7 +233,7 @@ def _record(work: Path, rows, overrides: tuple[str, ...] = ()) -> None:  # noqa:
     ids = work / ".run-ids.json"
     ids.write_text(json.dumps({str(i): [[f"+experiment={e}"], rid] for i, (e, rid)
                                in enumerate(zip(rows.experiment, rows.run_id))}))
-    record_sweeps(work, list(EXPERIMENTS), list(overrides), ids)
+    record_sweeps(work, list(EXPERIMENTS), list(overrides))
 
 
 @pytest.mark.slow

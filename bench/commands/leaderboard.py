@@ -24,7 +24,7 @@ from bench.studies.leaderboard import (
     scored_rows,
     seed_work_table,
 )
-from bench.studies.study import NotWritten, check_partial, read_timings, write_timings
+from bench.studies.study import NotWritten, check_partial, read_run_ids, read_timings, write_timings
 from bench.studies.tasks import select
 from bench.sweep.pool import die_with_study
 
@@ -84,7 +84,6 @@ docs: docs/leaderboard.md""")
     except (NotWritten, ConfigError, GridError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    ids_file = work_dir / ".run-ids.json"
     seconds = None
     if not args.skip_runs:
         copied = seed_work_table(work_dir, Path(args.studies), tasks)
@@ -95,13 +94,11 @@ docs: docs/leaderboard.md""")
             print("[leaderboard] stopped at a bad input (see the error above); nothing ran", file=sys.stderr)
             return 2
     else:
-        import json
-
-        try:
-            ids = {int(i): rid for i, (_, rid) in json.loads(ids_file.read_text()).items()}
-        except (OSError, ValueError, TypeError):
+        known = read_run_ids(work_dir)
+        if known is None:
             print(f"error: {work_dir}: no record of the leaderboard's runs; run without --skip-runs", file=sys.stderr)
             return 2
+        ids = {i: rid for i, (_, rid) in known.items()}
     try:
         table = load(work_dir)
     except FileNotFoundError as exc:

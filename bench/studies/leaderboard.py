@@ -32,10 +32,7 @@ from __future__ import annotations
 
 import inspect
 import itertools
-import json
 import math
-import sys
-import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -226,37 +223,26 @@ def seed_work_table(work_dir: Path, results: Path, tasks: Iterable[Task]) -> int
 
 
 def run_jobs(jobs: list[Job], work_dir: Path, extra: Sequence[str] = ()) -> tuple[float, int, dict[int, str]]:
-    """The jobs as one batched sweep (``python -m bench.run -m hydra/launcher=batched``, a
-    process of its own); its seconds, exit code and each job's run id."""
-    import subprocess
+    """The jobs as one batched sweep (:func:`bench.studies.study.launch_batched`); its seconds,
+    exit code and each job's run id."""
+    from bench.studies.study import launch_batched, read_run_ids
 
-    import yaml
+    seconds, code = launch_batched(work_dir, [j.overrides() for j in jobs], extra, "${hydra.job.num}",
+                                   f"[leaderboard] {len(jobs)} jobs")
+    return seconds, code, {i: rid for i, (_, rid) in (read_run_ids(work_dir) or {}).items()}
 
-    from bench.sweep.pool import study_env
 
-    work_dir.mkdir(parents=True, exist_ok=True)
-    jobs_file, ids_file = work_dir / "jobs.yaml", work_dir / ".run-ids.json"
-    jobs_file.write_text(yaml.safe_dump([j.overrides() for j in jobs], default_flow_style=None, width=200))
-    ids_file.unlink(missing_ok=True)
-    argv = ["-m", "hydra/launcher=batched", f"hydra.sweeper.jobs_file={jobs_file}", f"results_dir={work_dir}",
-            f"hydra.sweep.dir={work_dir}/multirun", "hydra.sweep.subdir=${hydra.job.num}",
-            f"hydra.launcher.run_ids_file={ids_file}", *extra]
-    print(f"[leaderboard] {len(jobs)} jobs: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
-    start = time.perf_counter()
-    with open(work_dir / "sweeps.log", "a") as log:
-        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log, env=study_env()).returncode
-    try:
-        ids = {int(i): rid for i, (_, rid) in json.loads(ids_file.read_text()).items()}
-    except (OSError, ValueError, TypeError):
-        ids = {}
-    return time.perf_counter() - start, code, ids
+def ratios(row: pd.Series | dict, states: Sequence[str]) -> dict[str, float]:
+    """Per state of ``states``, a run's test RMSE over the constant predictor's (NaN where a state
+    has no number)."""
+    return {s: float(row.get(f"rmse_{s}", math.nan)) / float(row.get(f"trivial_rmse_{s}", math.nan)) for s in states}
 
 
 def score(row: pd.Series | dict, states: Sequence[str]) -> float:
     """The task's score of one run: the mean over ``states`` of its test RMSE over the constant
     predictor's (NaN where a state has no number)."""
-    ratios = [float(row.get(f"rmse_{s}", math.nan)) / float(row.get(f"trivial_rmse_{s}", math.nan)) for s in states]
-    return float(np.mean(ratios)) if ratios else math.nan
+    values = list(ratios(row, states).values())
+    return float(np.mean(values)) if values else math.nan
 
 
 def scored_rows(jobs: list[Job], ids: dict[int, str], table: pd.DataFrame) -> pd.DataFrame:
@@ -270,10 +256,10 @@ def scored_rows(jobs: list[Job], ids: dict[int, str], table: pd.DataFrame) -> pd
             continue
         row = by_id.loc[rid].to_dict()
         row["run_id"] = rid
+        per_state = ratios(row, job.task.score_states)
         row.update(task=job.task.name, task_version=job.task.version, task_digest=job.task.digest(),
-                   entry=job.entry.name, setting=job.setting or "-", score=score(row, job.task.score_states))
-        for s in job.task.score_states:
-            row[f"ratio_{s}"] = float(row.get(f"rmse_{s}", math.nan)) / float(row.get(f"trivial_rmse_{s}", math.nan))
+                   entry=job.entry.name, setting=job.setting or "-", score=float(np.mean(list(per_state.values()))),
+                   **{f"ratio_{s}": v for s, v in per_state.items()})
         rows.append(row)
     return pd.DataFrame(rows)
 

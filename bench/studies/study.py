@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -55,29 +56,12 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tupl
     the jobs run. Each job's directory is ``WORK_DIR/multirun/EXPERIMENT/N``. The one-line summary
     of every run goes to ``work_dir/sweeps.log``; progress and errors to stderr. Returns the
     sweep's seconds and its exit code (1: some runs failed; their rows say why)."""
-    import subprocess
-
-    import yaml
-
-    from bench.sweep.pool import study_env
-
-    work_dir.mkdir(parents=True, exist_ok=True)
     jobs = [job for name in experiments for job in experiment_jobs(name, extra)]
-    jobs_file = work_dir / "jobs.yaml"
-    jobs_file.write_text(yaml.safe_dump(jobs, default_flow_style=None, width=200))
-    ids_file = work_dir / ".run-ids.json"
-    ids_file.unlink(missing_ok=True)
-    argv = ["-m", "hydra/launcher=batched", f"hydra.sweeper.jobs_file={jobs_file}", f"results_dir={work_dir}",
-            f"hydra.sweep.dir={work_dir}/multirun", "hydra.sweep.subdir=${experiment}/${hydra.job.num}",
-            f"hydra.launcher.run_ids_file={ids_file}", *extra]
-    print(f"[sweep] {len(jobs)} jobs of {', '.join(experiments)}: python -m bench.run {' '.join(argv)}",
-          file=sys.stderr, flush=True)
-    start = time.perf_counter()
-    with open(work_dir / "sweeps.log", "a") as log:
-        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log, env=study_env()).returncode
-    seconds = {"sweep": time.perf_counter() - start}
+    took, code = launch_batched(work_dir, jobs, extra, "${experiment}/${hydra.job.num}",
+                                f"[sweep] {len(jobs)} jobs of {', '.join(experiments)}")
+    seconds = {"sweep": took}
     if code != 2:
-        record_sweeps(work_dir, experiments, extra, ids_file)
+        record_sweeps(work_dir, experiments, extra)
     if code == 2:
         print("[sweep] stopped at a bad input (see the error above); nothing ran", file=sys.stderr)
     elif code != 0:
@@ -86,18 +70,61 @@ def run_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> tupl
     return seconds, code
 
 
-SWEEPS = "sweeps"  # work_dir/sweeps/EXPERIMENT.json: the runs the last sweep of each experiment made
+RUN_IDS = ".run-ids.json"  # work_dir/.run-ids.json: the launcher's {job number: [overrides, run id]}
 
 
-def record_sweeps(work_dir: Path, experiments: list[str], extra: list[str], ids_file: Path) -> None:
-    """Per experiment, the settings (``extra``: the command line's overrides) and the run ids of
-    the sweep just run (from the launcher's ``ids_file``): what :func:`swept_rows` collects."""
+def launch_batched(work_dir: Path, jobs: list[list[str]], extra: Sequence[str], subdir: str, what: str
+                   ) -> tuple[float, int]:
+    """``jobs`` (override lists) as one batched sweep, ``python -m bench.run -m
+    hydra/launcher=batched hydra.sweeper.jobs_file=JOBS results_dir=WORK_DIR ... EXTRA``, a process
+    of its own that ends with this one; each job's directory ``WORK_DIR/multirun/SUBDIR``, the run
+    ids in ``WORK_DIR/.run-ids.json``, the runs' summaries in ``sweeps.log``. ``what`` starts the
+    line that says so. The seconds and the exit code."""
+    import subprocess
+
+    import yaml
+
+    from bench.sweep.pool import study_env
+
+    work_dir.mkdir(parents=True, exist_ok=True)
+    jobs_file = work_dir / "jobs.yaml"
+    jobs_file.write_text(yaml.safe_dump(jobs, default_flow_style=None, width=200))
+    ids_file = work_dir / RUN_IDS
+    ids_file.unlink(missing_ok=True)
+    argv = ["-m", "hydra/launcher=batched", f"hydra.sweeper.jobs_file={jobs_file}", f"results_dir={work_dir}",
+            f"hydra.sweep.dir={work_dir}/multirun", f"hydra.sweep.subdir={subdir}",
+            f"hydra.launcher.run_ids_file={ids_file}", *extra]
+    print(f"{what}: python -m bench.run {' '.join(argv)}", file=sys.stderr, flush=True)
+    start = time.perf_counter()
+    with open(work_dir / "sweeps.log", "a") as log:
+        code = subprocess.run([sys.executable, "-m", "bench.run", *argv], stdout=log, env=study_env()).returncode
+    return time.perf_counter() - start, code
+
+
+def read_run_ids(work_dir: Path) -> dict[int, tuple[list[str], str]] | None:
+    """The launcher's record of the last sweep in ``work_dir`` (job number -> its overrides and
+    run id), or None where there is none (the launcher stopped before it checked the jobs)."""
     import json
 
     try:
-        jobs = json.loads(ids_file.read_text()).values()
-    except (OSError, ValueError, AttributeError):
+        known = json.loads((work_dir / RUN_IDS).read_text())
+        return {int(i): (list(o), str(rid)) for i, (o, rid) in known.items()}
+    except (OSError, ValueError, TypeError, AttributeError):
+        return None
+
+
+SWEEPS = "sweeps"  # work_dir/sweeps/EXPERIMENT.json: the runs the last sweep of each experiment made
+
+
+def record_sweeps(work_dir: Path, experiments: list[str], extra: list[str]) -> None:
+    """Per experiment, the settings (``extra``: the command line's overrides) and the run ids of
+    the sweep just run (:func:`read_run_ids`): what :func:`swept_rows` collects."""
+    import json
+
+    known = read_run_ids(work_dir)
+    if known is None:
         return  # (the launcher stopped before it checked the jobs: nothing ran)
+    jobs = known.values()
     folder = work_dir / SWEEPS
     folder.mkdir(exist_ok=True)
     for name in experiments:
