@@ -79,10 +79,10 @@ def test_a_killed_study_leaves_no_process_and_no_lost_row(tmp_path: Path, how: s
 
 def test_a_killed_worker_is_replaced_and_every_job_gets_its_row(tmp_path: Path) -> None:
     seed = random.randrange(1 << 16)
-    wait = random.Random(seed).uniform(0.0, 3.0)  # after the workers start
+    wait = random.Random(seed).uniform(0.0, 1.0)  # after the workers start (they live about 3 s)
     res = tmp_path / "res"
     cmd = [sys.executable, "-m", "bench.run", "-m", "hydra/launcher=batched", "method=mlp,wm", "gamma=3,30",
-           "seed=0,1,2", *FAST, "lipschitz.exact=false", f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
+           "seed=0,1,2,3,4", *FAST, "data.n_test=10", "lipschitz.exact=false", f"results_dir={res}", f"hydra.sweep.dir={tmp_path / 'sweep'}"]
     launcher = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     pick, killed, started = random.Random(seed), None, None
     end = time.monotonic() + 300
@@ -102,5 +102,5 @@ def test_a_killed_worker_is_replaced_and_every_job_gets_its_row(tmp_path: Path) 
     assert launcher.returncode in (0, 1), f"seed {seed}: {stderr[-2000:]}"
     assert "Traceback" not in stderr and "BrokenProcessPool" not in stderr, f"seed {seed}: {stderr[-2000:]}"
     df = load(res)
-    assert len(df) == 9, f"seed {seed}: {len(df)} rows"  # 12 jobs; each of mlp's two gammas is the same run
+    assert len(df) == 15, f"seed {seed}: {len(df)} rows"  # 20 jobs; each of mlp's two gammas is the same run
     assert set(df.status) <= {"ok", "failed:worker"}, f"seed {seed}: {df.status.tolist()}"
