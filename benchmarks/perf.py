@@ -17,7 +17,9 @@ slice of the paper, designs and inputs studies (:data:`STUDY_SLICES`), are timed
 8. appending a row to a table of 10 000 rows against one of 100;
 9. (``--only steps``, not in the CSV) one training step per method and stack size; (``--only
    profile``, not in the CSV) one step of a stack of 35 per design under ``torch.profiler``:
-   operator calls, counted flops and their share of the step;
+   operator calls, counted flops and their share of the step; (``--only compile`` and in the
+   full run) ``train.compile=on`` against the eager step per design, at the sweep's and at the
+   paper's batch-1 sizes;
 10. batching the simulation and the networks' estimates, measured against the suite's way;
 11. a run's source hash without and with the digest cache;
 12. Hydra's own cost per job (compose and ``run_job``, a task that does nothing) on a config of one
@@ -268,6 +270,123 @@ def bench_profile(K: int = 35, steps: int = 50) -> None:
                f"{calls:.0f} operator calls a step ({1e6 * per_step / calls:.1f} us each on average); "
                f"{flops / 1e6:.2f} MFLOP counted, {100 * flops / peak / per_step:.1f} % of the step at the "
                f"throughput above; most time in {share}")
+
+
+# One stacked wm step timed in a fresh process (the code first on its path): the same few lines
+# run by this checkout and by a reference one, so that their steps compare side by side.
+STEP_SNIPPET = """
+import sys, time, torch
+torch.set_num_threads(1)
+from methods.lbdn import WangManchesterStack
+K, B, steps = {K}, {B}, {steps}
+f64 = torch.float64
+gen = torch.Generator().manual_seed(0)
+net = WangManchesterStack(4, [8, 8], 3, torch.logspace(0, 3, K, dtype=f64))
+for k in range(K):
+    net.init_member(k, gen, torch.zeros(3, dtype=f64))
+opt = torch.optim.Adam(net.parameters(), lr=1e-3, fused=True)
+z, x = torch.randn(K, B, 4, generator=gen, dtype=f64), torch.randn(K, B, 3, generator=gen, dtype=f64)
+for _ in range(50):
+    net.loss_and_grads(z, x, None); opt.step()
+best = float("inf")
+for _ in range(5):
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        net.loss_and_grads(z, x, None); opt.step()
+    best = min(best, (time.perf_counter() - t0) / steps)
+print(best)
+"""
+
+
+def bench_reference_step(reference: Path, rounds: int = 5, K: int = 35, B: int = 64, steps: int = 300) -> None:
+    """The stacked wm step of the 35-run sweep (a stack of 35, batch 64, Adam) per network, this
+    code's eager step against ``reference``'s, each in its own process, alternated ``rounds``
+    times (the fastest of 5 repeats each time; medians)."""
+    import os
+    import statistics
+
+    snippet = STEP_SNIPPET.format(K=K, B=B, steps=steps)
+    times: dict[str, list[float]] = {"this": [], "reference": []}
+    for _ in range(rounds):
+        for name, code in (("reference", reference), ("this", ROOT)):
+            out = subprocess.run([sys.executable, "-c", snippet], capture_output=True, text=True,
+                                 env={**os.environ, "PYTHONPATH": str(code)}, cwd=code)
+            times[name].append(float(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else math.nan)
+    this, ref = statistics.median(times["this"]), statistics.median(times["reference"])
+    record("reference", f"wm step per network (stack of {K}, batch {B}), {reference.name}", ref / K, None,
+           f"{1e3 * ref:.3f} ms a step of the stack; median of {rounds}")
+    record("reference", f"wm step per network (stack of {K}, batch {B}), this code", this / K, this / ref,
+           f"{1e3 * this:.3f} ms a step of the stack; median of {rounds}, alternated; ratio = this / the reference")
+
+
+def bench_compile(rounds: int = 5, steps: int = 300) -> None:
+    """``train.compile=on`` against the eager step, one thread: per design (wm, mlp, pon, sn),
+    the sweep's step (a stack of 35, batch 64, Adam) and the paper's batch-1 SGD step (a stack of
+    53, fig2_sgd1's), alternated ``rounds`` times, medians; and what compiling costs (the first
+    two steps, which compile the full and the shorter last batch's shapes alike)."""
+    import statistics
+
+    from bench.training import compiled
+    from methods.lbdn import WangManchesterStack
+    from methods.mlp_stack import MLPStack
+    from methods.normalized_stack import NormalizedStack
+    from methods.pon import ProductOfNorms
+    from methods.sn import spectral_normalize
+
+    torch.set_num_threads(1)
+    if not compiled.usable():
+        record("compile", "torch.compile is not available here", math.nan, None, "no C++ compiler or platform support")
+        return
+    f64 = torch.float64
+
+    def build(design: str, K: int):  # noqa: ANN202
+        gammas = torch.logspace(0, 3, K, dtype=f64)
+        if design == "wm":
+            net, reg = WangManchesterStack(4, [8, 8], 3, gammas), None
+        elif design == "sn":
+            net, reg = NormalizedStack([4, 8, 8, 3], gammas, spectral_normalize, "even"), None
+        else:
+            net = MLPStack([4, 8, 8, 3], K)
+            reg = ProductOfNorms(torch.full((K,), 1e-3, dtype=f64)) if design == "pon" else None
+        gen = torch.Generator().manual_seed(0)
+        for k in range(K):
+            net.init_member(k, gen, torch.zeros(3, dtype=f64))
+        return net, reg, gen
+
+    for design in ("wm", "mlp", "pon", "sn"):
+        for K, B, optimizer in ((35, 64, torch.optim.Adam), (53, 1, torch.optim.SGD)):
+            runs = {}
+            first = 0.0
+            for mode in ("eager", "compiled"):
+                net, reg, gen = build(design, K)
+                net.compile_step = mode == "compiled"
+                opt = optimizer(net.parameters(), lr=1e-3, fused=True)
+                z, x = torch.randn(K, B, 4, generator=gen, dtype=f64), torch.randn(K, B, 3, generator=gen, dtype=f64)
+
+                def step(net=net, reg=reg, opt=opt, z=z, x=x) -> None:  # noqa: ANN001
+                    net.loss_and_grads(z, x, reg)
+                    opt.step()
+
+                t0 = time.perf_counter()
+                step()
+                if mode == "compiled":
+                    first = time.perf_counter() - t0
+                for _ in range(20):
+                    step()
+                runs[mode] = step
+            times: dict[str, list[float]] = {"eager": [], "compiled": []}
+            for _ in range(rounds):
+                for mode, step in runs.items():
+                    t0 = time.perf_counter()
+                    for _ in range(steps):
+                        step()
+                    times[mode].append((time.perf_counter() - t0) / steps)
+            e, c = statistics.median(times["eager"]), statistics.median(times["compiled"])
+            what = f"{design}, a stack of {K}, batch {B}, {optimizer.__name__}"
+            record("compile", f"{what}, eager (per network)", e / K, None, f"{1e3 * e:.3f} ms a step of the stack")
+            record("compile", f"{what}, compiled (per network)", c / K, c / e,
+                   f"{1e3 * c:.3f} ms a step; ratio = compiled / eager, median of {rounds}, alternated; "
+                   f"compiling took {first:.1f} s")
 
 
 def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
@@ -917,8 +1036,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", type=Path, default=None,
                         help="a checkout of another version (git worktree add DIR COMMIT): its 35-run "
                              "sweep timed alternately with this code's")
-    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "profile", "batching", "identity", "hydra",
-                                           "stacking", "reference"],
+    parser.add_argument("--only", choices=["sweep", "table", "paper", "steps", "profile", "compile", "batching", "identity",
+                                           "hydra", "stacking", "reference"],
                         help="run one benchmark only (no CSV; reference: the sweep and the study slices "
                              "against --reference)")
     args = parser.parse_args(argv)
@@ -926,20 +1045,23 @@ def main(argv: list[str] | None = None) -> int:
         if args.reference is None:
             parser.error("--only reference needs --reference DIR")
         bench_reference(args.reference)
+        bench_reference_step(args.reference)
         bench_reference_studies(args.reference)
         return 0
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "profile": bench_profile, "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
+         "profile": bench_profile, "compile": bench_compile, "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
          "stacking": bench_stacking}[args.only]()
         return 0
     bench_sweep()
     if args.reference is not None:
         bench_reference(args.reference)
+        bench_reference_step(args.reference)
         bench_reference_studies(args.reference)
     bench_paper()
     bench_table()
     bench_training(args.epochs)
+    bench_compile()
     bench_lipsdp()
     bench_data()
     bench_batching()

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from bench.training.compiled import compiled
 from bench.training.relu_net import Weights, mse_and_grads
 from bench.training.train import StackModel, zero_failed
 
@@ -41,6 +42,8 @@ def _identity(K: int, d: int, dtype: torch.dtype) -> torch.Tensor:
 
 
 def _eye(X: torch.Tensor) -> torch.Tensor:
+    if torch.compiler.is_compiling():  # (a traced function makes its constants itself)
+        return torch.eye(X.shape[-1], dtype=X.dtype).expand(X.shape[0], X.shape[-1], X.shape[-1])
     return _identity(X.shape[0], X.shape[-1], X.dtype)
 
 
@@ -122,13 +125,11 @@ class WangManchesterStack(StackModel):
         direct -> explicit map (the same numbers as autograd, in fewer operations)."""
         if regularizer is not None:
             return super().loss_and_grads(z, x, regularizer)
-        sqrt_gamma = self.gamma.sqrt()
         X, Y, s, b = self._lists()
         with torch.no_grad():
-            Ws, saved = _explicit_forward(sqrt_gamma, X, Y, s)
-            loss, grads = mse_and_grads(z, x, list(zip(Ws, b, strict=True)))
-            G_X, G_Y, G_s = _explicit_adjoint(sqrt_gamma, Y, saved, [g for g, _ in grads])
-        for params, gs in ((X, G_X), (Y, G_Y), (s, G_s), (b, [g for _, g in grads])):
+            step = compiled(written_step) if self.compile_step else written_step
+            loss, G_X, G_Y, G_s, G_b = step(self.gamma.sqrt(), X, Y, s, b, z, x)
+        for params, gs in ((X, G_X), (Y, G_Y), (s, G_s), (b, G_b)):
             for param, g in zip(params, gs, strict=True):
                 # autograd's layout contract (grad strides = param strides): fused optimizers
                 # read the gradient as if laid out like the parameter
@@ -144,6 +145,17 @@ class WangManchesterStack(StackModel):
         if getattr(self, "_plain", None) is None:
             self._plain = (list(self.X), list(self.Y), list(self.s), list(self.b))
         return self._plain
+
+
+def written_step(sqrt_gamma: torch.Tensor, X: list[torch.Tensor], Y: list[torch.Tensor], s: list[torch.Tensor],
+                 b: list[torch.Tensor], z: torch.Tensor, x: torch.Tensor) -> tuple:
+    """One step's losses ``(K,)`` and the gradients of their sum with respect to X, Y, s and b:
+    the explicit weights, backpropagation through the ReLU network written out, then the adjoint
+    of the direct -> explicit map (a pure function of tensors, compiled under ``train.compile=on``)."""
+    Ws, saved = _explicit_forward(sqrt_gamma, X, Y, s)
+    loss, grads = mse_and_grads(z, x, list(zip(Ws, b, strict=True)))
+    G_X, G_Y, G_s = _explicit_adjoint(sqrt_gamma, Y, saved, [g for g, _ in grads])
+    return loss, G_X, G_Y, G_s, [g for _, g in grads]
 
 
 def direct_to_explicit(net: WangManchesterStack) -> Weights:

@@ -218,10 +218,9 @@ def test_the_training_steps_gradients_equal_autograd_through_everything(stack_of
         torch.testing.assert_close(g, p.grad, rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("stack_of", ["mlp", "pon", "sn", "wm"])
-def test_manual_and_autograd_backprop_train_the_same_networks(stack_of: str) -> None:
-    """``train.backprop=manual`` (the written-out passes) and ``autograd`` (the reference) give
-    the same weights after a few epochs of Adam, up to round-off."""
+def _train_both_ways(stack_of: str, other: dict) -> None:
+    """Train the same stack of 3 (``stack_of``) for 4 epochs of Adam with the default step and
+    with ``other``'s train keys: the same weights and losses, up to round-off."""
     import torch
 
     from bench.training.train import TrainConfig, train_stack
@@ -248,18 +247,37 @@ def test_manual_and_autograd_backprop_train_the_same_networks(stack_of: str) -> 
         return stack, reg
 
     gen = torch.Generator().manual_seed(0)
-    z = torch.randn(K, 96, 4, generator=gen, dtype=f64)
-    x = torch.randn(K, 96, 3, generator=gen, dtype=f64)
-    trained = {}
-    for backprop in ("manual", "autograd"):
+    z = torch.randn(K, 100, 4, generator=gen, dtype=f64)  # (100 = 6 batches of 16 and one of 4)
+    x = torch.randn(K, 100, 3, generator=gen, dtype=f64)
+    trained = []
+    for keys in ({}, other):
         stack, reg = build()
-        cfg = TrainConfig(epochs=4, batch_size=16, lr=1e-2, backprop=backprop)
+        cfg = TrainConfig(epochs=4, batch_size=16, lr=1e-2, **keys)
         result = train_stack(stack, z, x, z[:, :16], x[:, :16], cfg, [0, 1, 2], reg, progress=False)
         with torch.no_grad():
-            trained[backprop] = ([W.clone() for W, _ in stack.explicit()], result.train_mse)
-    for Wm, Wa in zip(trained["manual"][0], trained["autograd"][0], strict=True):
+            trained.append(([W.clone() for W, _ in stack.explicit()], result.train_mse))
+    for Wm, Wa in zip(trained[0][0], trained[1][0], strict=True):
         torch.testing.assert_close(Wm, Wa, rtol=1e-8, atol=1e-10)
-    torch.testing.assert_close(trained["manual"][1], trained["autograd"][1], rtol=1e-8, atol=0)
+    torch.testing.assert_close(trained[0][1], trained[1][1], rtol=1e-8, atol=0)
+
+
+@pytest.mark.parametrize("stack_of", ["mlp", "pon", "sn", "wm"])
+def test_manual_and_autograd_backprop_train_the_same_networks(stack_of: str) -> None:
+    """``train.backprop=manual`` (the written-out passes) and ``autograd`` (the reference) give
+    the same weights after a few epochs of Adam, up to round-off."""
+    _train_both_ways(stack_of, {"backprop": "autograd"})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("stack_of", ["mlp", "pon", "sn", "wm"])
+def test_compiled_and_eager_steps_train_the_same_networks(stack_of: str) -> None:
+    """``train.compile=on`` (the written-out step compiled by torch.compile) and the eager step
+    give the same weights after a few epochs, up to round-off, and the step was compiled."""
+    from bench.training import compiled
+
+    assert compiled.usable(), "torch.compile does not work here"
+    _train_both_ways(stack_of, {"compile": "on"})
+    assert compiled._compiled, "nothing was compiled"
 
 
 def test_a_new_design_trains_with_autograd_alone() -> None:

@@ -141,7 +141,7 @@ def test_a_run_does_not_append_to_a_broken_table(run_cli, fast_overrides, tmp_pa
     table.write_text(table.read_text() + "r1,ok,broken\n")
     before = table.read_text()
     assert run_cli(*fast_overrides, "method=mlp", "train.epochs=1") == 2
-    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("warning")]
+    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith(("warning", "note"))]
     assert len(err) == 1 and "row 3 does not parse" in err[0]
     assert table.read_text() == before
 

@@ -23,3 +23,6 @@ class TrainConfig(Record):
     lr_final: float = positive(0.01, "the cosine schedule's final factor")
     backprop: Literal["manual", "autograd"] = setting(
         "manual", doc="manual: the backward pass written out (fast); autograd: torch's, the reference")
+    compile: Literal["off", "on"] = setting(
+        "off", doc="on: the written-out step compiled by torch.compile (pays over long trainings; "
+        "seconds to compile per shape)")

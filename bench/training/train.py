@@ -21,15 +21,34 @@ import torch
 from torch import nn
 from tqdm.auto import tqdm
 
+from bench.training.compiled import compiled
 from bench.training.config import TrainConfig
 from bench.training.relu_net import Weights, mean_square, mse_and_grads, relu_forward
 
 __all__ = ["StackModel", "TrainConfig", "TrainResult", "make_optimizer", "per_network_mse",
-           "train_stack", "zero_failed"]
+           "train_stack", "written_grads", "zero_failed"]
+
+
+def written_grads(z: torch.Tensor, x: torch.Tensor, plain: Weights,
+                  regularizer: Callable[[Weights], torch.Tensor] | None = None
+                  ) -> tuple[torch.Tensor, list[tuple[torch.Tensor, torch.Tensor]], torch.Tensor | None]:
+    """The per-network loss (eq. 10), its gradient with respect to the plain weights ``plain``
+    (backpropagation written out) and, for a regularizer with ``value_and_grads``, its value
+    added to the weights' gradients: a pure function of tensors, compiled under
+    ``train.compile=on``."""
+    loss, grads = mse_and_grads(z, x, plain)
+    penalty = None
+    if regularizer is not None:
+        penalty, penalty_grads = regularizer.value_and_grads(plain)  # type: ignore[attr-defined]
+        grads = [(gW + pW, gb) for (gW, gb), pW in zip(grads, penalty_grads, strict=True)]
+    return loss, grads, penalty
 
 
 class StackModel(nn.Module):
-    """A stack of networks: ``explicit()`` gives the plain ReLU weights of all K members."""
+    """A stack of networks: ``explicit()`` gives the plain ReLU weights of all K members.
+    ``compile_step`` (``train.compile``) has the step's written-out part compiled."""
+
+    compile_step: bool = False
 
     def explicit(self) -> Weights:  # pragma: no cover - interface
         raise NotImplementedError
@@ -50,13 +69,10 @@ class StackModel(nn.Module):
             p.grad = None
         weights = self.explicit()  # recomputed every step: never a stale weight
         written = hasattr(regularizer, "value_and_grads")  # its gradient written out, too
-        penalty = None
         with torch.no_grad():
             plain = [(W.detach(), b.detach()) for W, b in weights]
-            loss, grads = mse_and_grads(z, x, plain)
-            if written:
-                penalty, penalty_grads = regularizer.value_and_grads(plain)  # type: ignore[union-attr]
-                grads = [(gW + pW, gb) for (gW, gb), pW in zip(grads, penalty_grads, strict=True)]
+            grads_of = compiled(written_grads) if self.compile_step else written_grads
+            loss, grads, penalty = grads_of(z, x, plain, regularizer if written else None)
         if regularizer is not None and not written:
             penalty = regularizer(weights)  # recorded by autograd
         objective = loss if penalty is None else loss + penalty.detach()
@@ -175,6 +191,9 @@ def train_stack(
     failed: list[str | None] = [None] * K
     if cfg.backprop not in ("manual", "autograd"):
         raise ValueError(f"train.backprop: unknown value {cfg.backprop!r}; allowed: manual, autograd")
+    if cfg.compile not in ("off", "on"):
+        raise ValueError(f"train.compile: unknown value {cfg.compile!r}; allowed: off, on")
+    model.compile_step = cfg.compile == "on"
     step = model.loss_and_grads if cfg.backprop == "manual" else model.autograd_loss_and_grads
     bar = tqdm(range(cfg.epochs), desc=desc, disable=None if progress else True, leave=False, mininterval=0.5)
     for _epoch in bar:

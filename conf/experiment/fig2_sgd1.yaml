@@ -9,6 +9,7 @@ defaults:
 experiment: fig2_sgd1
 train:
   batch_size: 1
+  compile: "on"  # 480 000 steps a network: the compiled step pays for its compilation many times over
 hydra:
   sweeper:
     params:
