@@ -264,7 +264,8 @@ def test_the_heldout_bound_holds_on_a_small_system_as_often_as_it_claims() -> No
     spec = SimpleNamespace(alpha=alpha)
     ell = losses(sample)
     expected = float(np.mean(losses(truth)))  # the range never binds here: truncation changes nothing
-    results = [test_bound(spec, observer, sample, ell[i:i + 3], lip) for i in range(0, 300, 3)]
+    D = float(np.linalg.norm(sample.x_train, axis=-1).max())  # (the certificate's lip_D)
+    results = [test_bound(spec, observer, sample, ell[i:i + 3], lip, D) for i in range(0, 300, 3)]
     assert all(truncated == 0 for _, truncated in results)
     covered = np.mean([bound >= expected for bound, _ in results])
     assert covered >= 1 - alpha

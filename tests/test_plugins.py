@@ -173,6 +173,21 @@ def test_a_pickled_cache_entry_is_refused_and_recomputed(run_cli, fast_overrides
     torch.load(Path(row.run_dir) / "model.pt", weights_only=True)
 
 
+def test_a_cache_entry_declaring_a_huge_member_is_not_opened(tmp_path, monkeypatch) -> None:
+    import zipfile
+
+    import torch
+
+    from bench.pipeline import fitcache
+
+    entry = fitcache.fit_path(tmp_path, "k" * 16)
+    with zipfile.ZipFile(entry, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("data.pkl", b"\0" * (fitcache.MAX_FIT_BYTES + 1))  # a few kilobytes packed
+    assert entry.stat().st_size < 1 << 20
+    monkeypatch.setattr(torch, "load", lambda *a, **k: pytest.fail("torch.load opened the entry"))
+    assert fitcache.load_fit(tmp_path, "k" * 16, observer=None) is None  # (no observer needed: not read)
+
+
 @pytest.mark.slow
 def test_the_tutorial_runs(tmp_path: Path) -> None:
     import jupytext

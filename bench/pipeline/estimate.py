@@ -114,16 +114,14 @@ def check_archives(run_dir: Path) -> None:
     """The run's archives (``*.npz``, ``model.pt``: zip files) before anything unpacks them: at
     most :data:`MAX_ARCHIVE` bytes unpacked, as their directory declares (a reader stops there),
     and every ``.npz`` array real numbers (no complex part dropped, no object)."""
-    import zipfile
+    from bench.store.archive import unpacked_bytes
 
     for path in sorted([*run_dir.glob("*.npz"), run_dir / "model.pt"]):
         if not path.is_file():
             continue
-        try:
-            with zipfile.ZipFile(path) as archive:
-                size = sum(info.file_size for info in archive.infolist())
-        except (zipfile.BadZipFile, OSError, ValueError):
-            raise EstimateError(f"{path}: not a readable archive") from None
+        size = unpacked_bytes(path)
+        if size is None:
+            raise EstimateError(f"{path}: not a readable archive")
         if size > MAX_ARCHIVE:
             raise EstimateError(f"{path}: unpacks to {size} bytes, more than the {MAX_ARCHIVE} a trained "
                                 "observer takes; not read")

@@ -200,8 +200,8 @@ def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
             "bound_corrected": bound_corrected}
 
 
-def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.ndarray, lip: float
-               ) -> tuple[float, int]:
+def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.ndarray, lip: float,
+               D: float) -> tuple[float, int]:
     """``bound_heldout`` and how many test trajectories reached the loss range: with confidence
     1 - alpha, the expected per-trajectory test loss of the trained network (after the burn-in,
     at the test noise), truncated at the range ``loss_max``, is below the bound
@@ -209,10 +209,9 @@ def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.n
     trajectory is drawn: D and Z are the largest ||x|| and ||z|| of the training sample, so
     ``loss_max = (D + ||S(0)|| + lip Z)^2`` bounds the loss wherever the state and the filter stay
     in the training data's balls, and a test trajectory that leaves them counts at most
-    ``loss_max`` (docs/theorem1.md states what is assumed)."""
+    ``loss_max`` (docs/theorem1.md states what is assumed). ``D`` is the certificate's ``lip_D``."""
     from bench.training.relu_net import numpy_forward
 
-    D = float(np.linalg.norm(data.x_train, axis=-1).max())
     Z = float(np.linalg.norm(data.z_train, axis=-1).max())
     offset = float(np.linalg.norm(numpy_forward(np.zeros((1, data.z_train.shape[-1])), observer.weights)))
     loss_max = loss_range(D, offset, lip, Z)
@@ -279,7 +278,7 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
                                     observer.lipsdp_log_multipliers()))
             if not spec.system.recorded:  # recordings are not independent draws
                 row["bound_heldout"], info["bound_heldout_truncated"] = test_bound(
-                    spec, observer, data, trajectory_mse, row["lip_sdp"])
+                    spec, observer, data, trajectory_mse, row["lip_sdp"], row["lip_D"])
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:

@@ -6,7 +6,8 @@ that runs differing only in ``test_noise`` train once, a batched sweep can train
 process, and a killed sweep keeps what it trained. A certificate is keyed by the weights' bytes
 (``bench.store.identity.certificate_key``), lip_T by its training set's bytes.
 
-Nothing is believed unchecked. Entries are read without pickle (``torch.load`` with
+Nothing is believed unchecked. An entry whose archive declares more than :data:`MAX_FIT_BYTES`
+unpacked is not opened. Entries are read without pickle (``torch.load`` with
 ``weights_only=True``, JSON): a cache directory shared by others cannot run code here. Every
 entry carries a seal of its content (:mod:`bench.store.seal`), checked on read; a fit must also
 have the run's architecture (n_z inputs, the method's hidden widths, one output per state) and
@@ -27,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.certificates.lipsdp import Certificate, verify_certificate
+from bench.store.archive import unpacked_bytes
 from bench.store.seal import seal, sealed
 from methods.base import FitReport, NeuralKKLObserver
 
@@ -38,6 +40,16 @@ def write_atomically(path: Path, write: Callable[[Path], object]) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     write(tmp)
     os.replace(tmp, path)
+
+
+# The most a cached fit unpacks to (a network's or a decoder's weights take kilobytes): an entry
+# declaring more is not read, but trained again.
+MAX_FIT_BYTES = 64 * 2**20
+
+
+def _loadable(path: Path) -> bool:
+    size = unpacked_bytes(path)
+    return size is not None and size <= MAX_FIT_BYTES
 
 
 def fit_path(cache_dir: Path, key: str) -> Path:
@@ -64,7 +76,7 @@ def _fit_parts(key: str, weights: list, state: dict, report: dict) -> list[bytes
 
 def load_fit(cache_dir: Path, key: str, observer: NeuralKKLObserver) -> FitReport | None:
     path = fit_path(cache_dir, key)
-    if not path.exists():
+    if not path.exists() or not _loadable(path):
         return None
     try:
         import torch
@@ -116,7 +128,7 @@ def load_hyper_fit(cache_dir: Path, key: str, observer: object) -> FitReport | N
     """A HyperKKL decoder trained before, if its entry is sealed, loads into this run's decoder
     (the same shapes) and holds finite numbers; else None (train again)."""
     path = _hyper_path(cache_dir, key)
-    if not path.exists():
+    if not path.exists() or not _loadable(path):
         return None
     try:
         import torch
