@@ -50,11 +50,13 @@ class Duffing(System):
 @dataclass(frozen=True)
 class ForcedDuffing(System):
     """HyperKKL's Duffing oscillator, x'' + x + x^3 = u: x1' = x2, x2' = -x1 - x1^3 + u, y = x1,
-    x0 ~ U[-1, 1]^2 (another variant than the reversed Duffing above; conservative at u = 0)."""
+    x0 ~ U[-1, 1]^2, their horizon of 50 time units (another variant than the reversed Duffing
+    above; conservative at u = 0)."""
 
     name: str = "duffing_hyperkkl"
     n: int = 2
-    t_end: float = 200.0
+    t_end: float = 50.0
+    t_test: float = 50.0
     burn_in: float = 20.0
     x0_low: tuple[float, ...] = (-1.0, -1.0)
     x0_high: tuple[float, ...] = (1.0, 1.0)

@@ -16,12 +16,13 @@ from systems.base import System, assemble, assemble_matrix, components, input_co
 class FitzHughNagumo(System):
     name: str = "fitzhugh_nagumo"
     n: int = 2
-    t_end: float = 300.0
+    t_end: float = 100.0  # HyperKKL's horizon and initial box
+    t_test: float = 100.0
     burn_in: float = 20.0
     dt: float = 0.05
     n_train: int = 3
-    x0_low: tuple[float, ...] = (-2.0, -1.0)
-    x0_high: tuple[float, ...] = (2.0, 2.0)
+    x0_low: tuple[float, ...] = (-2.5, -1.5)
+    x0_high: tuple[float, ...] = (2.5, 1.5)
     kkl_A: tuple[tuple[float, ...], ...] = tuple(
         tuple(-float(k) if i == j else 0.0 for j in range(5)) for i, k in enumerate(range(1, 6)))
     kkl_B: tuple[float, ...] = (1.0,) * 5

@@ -49,14 +49,33 @@ class Rossler(System):
         return x[..., 1]
 
 
+# HyperKKL's filter matrix for the Rössler system (``M`` in configs/systems/rossler.yaml of
+# yehias21/HyperKKL at commit c947972; a later version of that file dropped it): dense and
+# Hurwitz, its slowest eigenvalue's real part -0.42.
+HYPERKKL_M = (
+    (-2.12116939, 2.73877907, -0.75338041, 3.13947511, 1.00581224, -5.34548426, -5.34544528),
+    (-5.91811463, -1.99160105, -0.26953991, 0.45654273, -0.56750459, -3.79023002, -3.00480715),
+    (-1.27814843, -2.08375366, -2.60781906, -4.11186517, 0.33087248, 0.08191241, -2.81998688),
+    (0.69080313, 2.00687664, 3.02478991, -3.53231915, -0.89704804, -5.19153027, 3.16796666),
+    (-1.16566857, -0.53979687, -0.30300461, -3.79753229, -2.7939018, -0.30176078, -2.61480264),
+    (2.97899741, 3.97265572, -2.04951338, -1.08716448, -0.98741222, -4.7047881, -1.38218644),
+    (0.95887295, 0.43056828, -1.39564903, -3.18608794, 3.74388666, -3.88509855, -3.07468653),
+)
+
+
 @dataclass(frozen=True)
 class RosslerHyperKKL(Rossler):
-    """HyperKKL's Rössler parameters, a = b = 0.1, c = 14 (the input and output as above). Their
-    filter is a dense 7 x 7 A whose entries they do not list; this one keeps the suite's
-    -diag(1..7)."""
+    """HyperKKL's Rössler as their benchmark sets it up: a = b = 0.1, c = 14, their dense filter
+    matrix A = M with B = 1, initial states in [-10, 10]^3, 50 time units (the input and output as
+    above)."""
 
     name: str = "rossler_hyperkkl"
-    source: str = "HyperKKL's Rössler parameters; A = -diag(1..7), B = 1 (theirs is a dense 7 x 7 A)"
+    source: str = "HyperKKL's Rössler: their parameters, initial box, horizon and dense 7 x 7 A = M, B = 1"
+    t_end: float = 50.0
+    t_test: float = 50.0
+    x0_low: tuple[float, ...] = (-10.0, -10.0, -10.0)
+    x0_high: tuple[float, ...] = (10.0, 10.0, 10.0)
+    kkl_A: tuple[tuple[float, ...], ...] = HYPERKKL_M
     a: float = 0.1
     b: float = 0.1
     c: float = 14.0

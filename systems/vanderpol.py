@@ -1,6 +1,7 @@
 """Van der Pol oscillator, x1' = x2, x2' = mu (1 - x1^2) x2 - x1 + u, y = x1 (mu = 1).
 
-The input u is a force on the second equation (the forced Van der Pol oscillator)."""
+The input u is a force on the second equation (the forced Van der Pol oscillator). HyperKKL's
+benchmark's horizon is ``system=vanderpol_hyperkkl``."""
 
 from __future__ import annotations
 
@@ -44,3 +45,14 @@ class VanDerPol(System):
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 0]
+
+
+@dataclass(frozen=True)
+class VanDerPolHyperKKL(VanDerPol):
+    """Van der Pol as HyperKKL's benchmark sets it up: mu = 1, initial states in [-3, 3]^2 (the
+    suite's own), their horizon of 50 time units."""
+
+    name: str = "vanderpol_hyperkkl"
+    source: str = "HyperKKL's Van der Pol: A = -diag(1..5), B = 1, their horizon"
+    t_end: float = 50.0
+    t_test: float = 50.0

@@ -138,3 +138,23 @@ def test_every_method_runs_on_the_recording(tmp_path) -> None:
     nets = df[~df.method.isin(["ekf", "ukf"])]
     assert nets["method.scale_inputs"].all() and nets["method.scale_states"].all()
     assert (df[df.method == "ekf"].rmse_phi2 < 0.05).all()  # the identified model is excellent
+
+
+def test_the_rotated_split_picks_gamma_by_validation_and_judges_each_fold() -> None:
+    from bench.studies.pendulum import fold_table
+
+    rows = []
+    for fold, files in (("pendulum_folds", "[1, 2, 3, 4, 5]"), ("pendulum", None)):
+        for seed in range(5):
+            for method, gamma, val, err in (("mlp", np.nan, 1.0, 1.0), ("wm", 10.0, 2.0, 3.0),
+                                            ("wm", 100.0, 1.5, 2.0 + 0.01 * seed)):
+                row = {"experiment": fold, "data.train_on": "recordings", "data.test_files": files,
+                       "method": method, "gamma": gamma, "seed": seed, "val_mse": val, "test_mse": err + 0.01 * seed}
+                for s in ("phi1", "phi2", "dphi1", "dphi2"):
+                    row[f"rmse_{s}"], row[f"trivial_rmse_{s}"] = err, 4.0
+                rows.append(row)
+    table, verdicts = fold_table(pd.DataFrame(rows))
+    assert list(table.columns) == ["1-5", "21-26"]
+    assert table.loc["wm", "1-5"] == pytest.approx(2.0 / 4.0, rel=0.05)  # gamma 100: its lower val_mse
+    assert table.loc["mlp", "21-26"] == pytest.approx(0.25)
+    assert verdicts["wm"] == ["higher", "higher"]

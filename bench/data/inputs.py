@@ -9,7 +9,8 @@ frequencies are drawn per trajectory and per input channel:
 - ``constant``: u = c, c ~ U(-amplitude, amplitude);
 - ``sinusoid``: u = A sin(w t + phi), A ~ U(amplitude_min, amplitude), w ~ U(omega_min,
   omega_max), phi ~ U(0, 2 pi);
-- ``square``: u = A sign(sin(w t + phi)), drawn as the sinusoid;
+- ``square``: u = A sign(sin(w t + phi)), drawn as the sinusoid (``phase=zero``: phi = 0,
+  HyperKKL's ``input=square_hyperkkl``);
 - ``multisine``: ``n_sines`` sines at frequencies spread evenly over [omega_min, omega_max], each
   of amplitude A / sqrt(n_sines) (the power of one sinusoid of amplitude A) with a random phase;
 - ``steps``: levels ~ U(-amplitude, amplitude) held for durations ~ U(hold_min, hold_max);
@@ -26,7 +27,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 import numpy as np
 
@@ -196,9 +197,13 @@ class SinusoidInput(Periodic):
 class SquareInput(Periodic):
     name: ClassVar[str] = "square"
     omega_max: float = positive(2.0, "highest angular frequency [rad per time unit]")
+    phase: Literal["random", "zero"] = setting(
+        "random", doc="random: phi ~ U(0, 2 pi) per trajectory; zero: A sign(sin(w t)) (HyperKKL's)")
 
     def draw(self, rng: np.random.Generator, m: int, horizon: float) -> Signal:
         a, w, p = self._amplitudes(rng, m), rng.uniform(self.omega_min, self.omega_max, m), rng.uniform(0, 2 * np.pi, m)
+        if self.phase == "zero":  # (drawn all the same: the amplitudes and frequencies stay the random phase's)
+            p = np.zeros(m)
         return SineSum(*(tuple((float(v),) for v in arr) for arr in (a, w, p)), square=True)
 
 

@@ -44,8 +44,8 @@ REGIMES = ["zero", "constant", "sinusoid", "square"]
 HYPERKKL_TABLE = {
     "duffing_hyperkkl": {"autonomous": (19.3, 74.6, 37.1, 40.7), "obs": (5.6, 21.1, 22.7, 21.3),
                          "dyn": (8.2, 57.3, 29.7, 30.7)},
-    "vanderpol": {"autonomous": (17.7, 32.6, 20.2, 22.2), "obs": (5.3, 26.0, 15.5, 17.9),
-                  "dyn": (5.0, 32.7, 18.8, 20.8)},
+    "vanderpol_hyperkkl": {"autonomous": (17.7, 32.6, 20.2, 22.2), "obs": (5.3, 26.0, 15.5, 17.9),
+                           "dyn": (5.0, 32.7, 18.8, 20.8)},
     "rossler_hyperkkl": {"autonomous": (64.9, 66.9, 64.8, 64.9), "obs": (64.4, 68.0, 66.5, 68.8),
                          "dyn": (52.7, 55.4, 53.5, 54.0)},
     "fitzhugh_nagumo": {"autonomous": (9.8, 61.4, 41.3, 45.0), "obs": (9.9, 42.1, 30.9, 32.5),
@@ -55,13 +55,8 @@ THEIRS_OURS = {"autonomous": "ignore", "obs": "affine", "dyn": "hyper"}
 # What still differs between HyperKKL's protocol (their configs/systems/*.yaml and src/ at commit
 # c947972 of yehias21/HyperKKL) and the suite's run of it: (what, theirs, the suite's).
 PROTOCOL_DIFFERENCES = [
-    ("Rössler's filter A", "a dense 7 x 7 M (Hurwitz, slowest eigenvalue -0.42)", "-diag(1..7)"),
-    ("Rössler's initial states", "[-10, 10]^3", "(-5, -5, 0) to (5, 5, 1)"),
-    ("FitzHugh-Nagumo's horizon and initial states", "100 time units; [-2.5, 2.5] x [-1.5, 1.5]",
-     "50 time units; [-2, 2] x [-1, 2]"),
-    ("the square wave", "A sign(sin(w t)): no phase", "a random phase per trajectory"),
-    ("noise", "add_noise: true in training (Rössler: 0.01 on the state and on the output); none in evaluation",
-     "none in training or test"),
+    ("process noise", "add_noise: true in training also adds noise of std 0.01 to the state's derivative",
+     "only the output's noise (std 0.01) in training; none in test, as theirs"),
     ("simulation", "RK4 at dt = 0.05, u averaged over each step", "LSODA, u in continuous time, sampled at 0.05"),
     ("their dyn", "a low-rank weight correction gated by the input's energy, on a base map frozen after an "
      "autonomous phase (equal to the static map at u = 0)", "hyper: an input-conditioned decoder trained jointly"),

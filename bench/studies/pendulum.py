@@ -3,8 +3,9 @@
 Runs ``conf/experiment/pendulum.yaml`` (wm over gamma, trained on pieces 1-20 of the recording
 and on the identified model), ``pendulum_nets.yaml`` (mlp and every Lipschitz design),
 ``pendulum_model.yaml`` (the mlp on the model), ``pendulum_kalman.yaml`` (ekf, ukf through
-the model), all tested on pieces 21-26, and ``pendulum_energy.yaml`` (the mlp on an interleaved
-split, one test piece per energy level), and writes under ``results/double_pendulum/``: ``runs.csv``,
+the model), all tested on pieces 21-26, ``pendulum_energy.yaml`` (the mlp on an interleaved
+split, one test piece per energy level) and ``pendulum_fold1..4.yaml`` (the rotated split: each
+block of five pieces of 1-20 tested in turn, the learned designs trained on the other 21), and writes under ``results/double_pendulum/``: ``runs.csv``,
 ``fig_test_piece`` (measured and estimated states on a test piece), ``fig_ratio_per_state``
 (each method's error ratio per state), ``fig_gamma`` (wm's error against gamma),
 ``fig_energy`` (each test piece's error against its mechanical energy), ``timings.csv`` and
@@ -30,7 +31,9 @@ import pandas as pd  # noqa: E402
 from bench.studies.plot import band, example_runs, save_figure  # noqa: E402
 from bench.studies.stats import family_verdicts, paired_test, rank_correlation, val_test_agreement  # noqa: E402
 
-EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy"]
+FOLD_EXPERIMENTS = [f"pendulum_fold{k}" for k in range(1, 5)]  # the rotated split (test pieces 1-5, ..., 16-20)
+EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy", *FOLD_EXPERIMENTS]
+FOLD_GAMMAS = (10.0, 100.0)  # the bounded designs' gammas in every fold, chosen between by validation
 STATES = ("phi1", "phi2", "dphi1", "dphi2")
 ESTIMATED = STATES[1:]  # phi1 is the output
 TARGETS = {"phi2": 0.6, "dphi1": 0.35, "dphi2": 0.5}  # the ratios the best learned observer must reach
@@ -83,6 +86,55 @@ def best_learned(table: pd.DataFrame) -> pd.Series:
     """The learned observer (trained on the recording) of lowest mean validation loss."""
     learned = table[table["trained on"] == "recordings"]
     return learned.loc[learned.val_mse.idxmin()]
+
+
+# --- the rotated split: the verdicts on other test pieces --------------------------------------
+def _fold_label(test_files: object) -> str:
+    pieces = _pieces(test_files)
+    return f"{min(pieces)}-{max(pieces)}" if pieces else "?"
+
+
+def fold_rows(ok: pd.DataFrame) -> pd.DataFrame:
+    """The learned designs trained on the recording, per fold: the rotated split's runs and the
+    main split's (test pieces 21-26) at the folds' gammas; ``fold`` names the test pieces and
+    ``ratio`` is the mean over the estimated states of RMSE / the constant predictor's."""
+    d = ok[ok.experiment.isin(["pendulum_folds", "pendulum"]) & (ok["data.train_on"] == "recordings")
+           & ~ok.method.isin(KALMAN)]
+    d = d[d.gamma.isna() | d.gamma.isin(FOLD_GAMMAS) | d.method.isin(["mlp", "pon"])].copy()
+    if d.empty:
+        return d.assign(fold=[], ratio=[])
+    d["fold"] = "21-26"  # the main split's (the system's default test pieces)
+    rotated = d.experiment == "pendulum_folds"
+    d.loc[rotated, "fold"] = d.loc[rotated, "data.test_files"].map(_fold_label)
+    d["ratio"] = ratios(d)[list(ESTIMATED)].mean(axis=1)
+    return d
+
+
+def fold_table(ok: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, list[str]]]:
+    """Per design (a bounded one at the gamma of lowest mean validation loss in each fold) and
+    fold, the mean ratio over seeds; and per fold each design's verdict against the mlp (paired
+    over seeds on the test loss, Holm over the fold's designs)."""
+    d = fold_rows(ok)
+    folds = sorted(d.fold.unique(), key=lambda f: int(f.split("-")[0])) if len(d) else []
+    table: dict[str, dict[str, float]] = {}
+    verdicts: dict[str, list[str]] = {}
+    for fold in folds:
+        f = d[d.fold == fold]
+        chosen = {}
+        for method, g in f.groupby("method"):
+            if g.gamma.notna().any() and method not in ("mlp", "pon"):
+                g = g[g.gamma == g.groupby("gamma").val_mse.mean().idxmin()]
+            chosen[method] = g.drop_duplicates("seed")
+        for method, g in chosen.items():
+            table.setdefault(method, {})[fold] = g.ratio.mean()
+        if "mlp" not in chosen:
+            continue
+        others = [m for m in chosen if m != "mlp"]
+        mlp = chosen["mlp"].set_index("seed").test_mse
+        tests = [paired_test(chosen[m].set_index("seed").test_mse, mlp) for m in others]
+        for method, verdict in zip(others, family_verdicts(tests)[0]):
+            verdicts.setdefault(method, []).append(verdict)
+    return pd.DataFrame(table).T.reindex(columns=folds), verdicts
 
 
 # --- scoring piece by piece (the energy question) ---------------------------------------------
@@ -243,6 +295,34 @@ def _cell(r: pd.Series, s: str) -> str:
     return f"{r[s]:.3g} ± {r[s + '_sd']:.2g} ({r[s + '_ratio']:.2f})"
 
 
+def fold_lines(ok: pd.DataFrame) -> list[str]:
+    """The REPORT's section on the rotated split (nothing without its runs)."""
+    table, verdicts = fold_table(ok)
+    if table.shape[1] < 2:
+        return []
+    folds = list(table.columns)
+    lines = ["", "## Do the verdicts hold on other test pieces?", "",
+             f"The rotated split trains on 21 pieces and tests on the other five, in {len(folds) - 1} fold(s) (test "
+             f"pieces {', '.join(folds[:-1])}), beside the main split (21-26): the mlp, pon, and wm, sn, orth and "
+             f"aol at gamma {' or '.join(f'{g:g}' for g in FOLD_GAMMAS)} (chosen per fold by validation). Mean "
+             "ratio over phi2, dphi1, dphi2 and the seeds, per fold; the spread over folds; and each design's "
+             "verdicts against the mlp over the folds (paired over seeds on the test loss, Holm over a fold's "
+             "designs): lower / no difference / higher.", "",
+             "| design | " + " | ".join(f"test {f}" for f in folds) + " | mean over folds | range | vs mlp |",
+             "|---|" + "---|" * (len(folds) + 3)]
+    order = ["mlp"] + sorted(m for m in table.index if m != "mlp")
+    for method in [m for m in order if m in table.index]:
+        row = table.loc[method]
+        v = verdicts.get(method, [])
+        said = " / ".join(str(sum(x == k for x in v)) for k in ("lower", "no difference", "higher")) if v else "-"
+        lines.append(f"| {method} | " + " | ".join("-" if pd.isna(row[f]) else f"{row[f]:.2f}" for f in folds)
+                     + f" | {row.mean():.2f} | {row.min():.2f}-{row.max():.2f} | {said} |")
+    best = table.mean(axis=1).idxmin()
+    lines += ["", f"- Lowest mean ratio over the folds: {best} ({table.loc[best].mean():.2f}); the main split's "
+              f"lowest: {table[folds[-1]].idxmin()} ({table[folds[-1]].min():.2f})."]
+    return lines
+
+
 def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> None:
     ok = df[df.status == "ok"]
     failed = df[df.status != "ok"]
@@ -348,6 +428,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
                      f"the {n} gammas between mean val_mse and mean test_mse: {rho:.2f} (exact p = {p:.2g}; "
                      "held-out time blocks).")
 
+    lines += fold_lines(ok)
     energy_path = out_dir / "energy.csv"
     lines += ["", "## Is the error larger on low- or high-energy pieces?", ""]
     if energy_path.exists():

@@ -8,6 +8,6 @@ experiment: hyperkkl
 hydra:
   sweeper:
     params:
-      system: duffing_hyperkkl,vanderpol,rossler_hyperkkl,fitzhugh_nagumo
-      test_input: zero,constant,sinusoid,square
+      system: duffing_hyperkkl,vanderpol_hyperkkl,rossler_hyperkkl,fitzhugh_nagumo
+      test_input: zero,constant,sinusoid,square_hyperkkl_hyperkkl
       seed: 0,1,2,3,4

@@ -17,10 +17,10 @@ template: |-
   ${hydra.help.header}
 
   Config groups (GROUP=OPTION):
-    system=      lorenz (default), vanderpol, duffing, rossler, bioreactor, fitzhugh_nagumo, duffing_hyperkkl, rossler_hyperkkl, qube_model; qube, double_pendulum (recorded)
+    system=      lorenz (default), vanderpol, duffing, rossler, bioreactor, fitzhugh_nagumo, duffing_hyperkkl, vanderpol_hyperkkl, rossler_hyperkkl, qube_model; qube, double_pendulum (recorded)
     method=      wm (default), mlp, pon, sn, orth, aol, ekf, ukf
     train=       adam (default), paper (the paper's SGD)
-    input=       zero (default), constant, sinusoid, square, multisine, steps, chirp (systems with inputs)
+    input=       zero (default), constant, sinusoid, square, square_hyperkkl, multisine, steps, chirp (systems with inputs)
     test_input=  same (default: the training's), or any input= family
     +experiment= fig1, fig2, fig3, fig4 (the paper's figures), qube, pendulum, designs, smoke
     (your own systems and methods: hydra.searchpath=[file://PATH/conf])
