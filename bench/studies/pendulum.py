@@ -371,7 +371,10 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
                      + ", ".join(f"{best[s + '_ratio'] / ek[s + '_ratio']:.0f}x" for s in ESTIMATED)
                      + " the filter's error. The learned observers know neither the model nor the noise; "
                      "the filters know the model, with q and r_floor chosen on the training pieces' validation "
-                     "loss (`method_defaults` of the system).")
+                     "loss (`method_defaults` of the system). The model's parameters are the ones Kaheman et al. "
+                     "estimated on pieces 1-26, their identification set, which holds the test pieces 21-26: "
+                     "through its parameters the model has seen the test pieces, which no learned observer has "
+                     "(`systems/recordings/double_pendulum/SOURCE.md`).")
 
     lines += ["", "## Does learning on the model transfer to the hardware?", ""]
     pairs = []

@@ -192,9 +192,11 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
               "## What the baselines are told", "",
               "The EKF and UKF know the identified model's equations; their q and R's floor (the encoders' "
               "quantization) were chosen on the training recordings' validation loss, and there is no added noise, "
-              "so nothing about the test recordings is told to them: the suite's honest variant "
-              "(`method.noise_from=train`) is the same filter here. The learned observers know neither the model "
-              "nor anything of the test recordings."]
+              "so nothing about the test recordings is told to them through q and R: the suite's honest variant "
+              "(`method.noise_from=train`) is the same filter here. The model's parameters are the ones the "
+              "recordings' authors give \"after identification on hardware data\" (learn_observe_KKL, "
+              "`learn_KKL/system.py`), without saying on which recordings: whether the test recordings were among "
+              "them is not known. The learned observers know neither the model nor anything of the test recordings."]
     lines += ["", "## Cost", "", "Each sweep's seconds (its command line, networks trained in stacks "
               "then the jobs), and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]
