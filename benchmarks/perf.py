@@ -389,6 +389,107 @@ def bench_compile(rounds: int = 5, steps: int = 300) -> None:
                    f"compiling took {first:.1f} s")
 
 
+def bench_compile_routes(rounds: int = 5, steps: int = 300, K: int = 35, B: int = 64) -> None:
+    """The public routes to a compiled wm step (a stack of 35, batch 64, Adam), each against the
+    eager step, alternated ``rounds`` times: ``torch.compile`` with its default options, with the
+    C++ wrapper (``train.compile=on``'s), ``mode="max-autotune-no-cudagraphs"``, and the C++
+    wrapper with Adam's update written inside the compiled graph; and how far torch's own Adam
+    step, compiled, drifts from the eager fused one in 50 steps (why the optimizer stays eager)."""
+    import statistics
+
+    from bench.training import compiled
+    from methods.lbdn import WangManchesterStack, written_step
+
+    torch.set_num_threads(1)
+    if not compiled.usable():
+        return
+    f64 = torch.float64
+    gen = torch.Generator().manual_seed(1)
+    z, x = torch.randn(K, B, 4, generator=gen, dtype=f64), torch.randn(K, B, 3, generator=gen, dtype=f64)
+    b1, b2, eps, lr = 0.9, 0.999, 1e-8, 1e-3
+
+    def net() -> WangManchesterStack:
+        g = torch.Generator().manual_seed(0)
+        stack = WangManchesterStack(4, [8, 8], 3, torch.logspace(0, 3, K, dtype=f64))
+        for k in range(K):
+            stack.init_member(k, g, torch.zeros(3, dtype=f64))
+        return stack
+
+    def with_adam(sg, X, Y, s, b, z, x, ms, vs, t):  # noqa: ANN001, ANN202 - Adam (Kingma & Ba) in the graph
+        loss, *grads = written_step(sg, X, Y, s, b, z, x)
+        bc1, bc2 = 1 - b1 ** t, 1 - b2 ** t
+        for p, g, m, v in zip([*X, *Y, *s, *b], [g for gs in grads for g in gs], ms, vs):
+            m.lerp_(g, 1 - b1)
+            v.mul_(b2).addcmul_(g, g, value=1 - b2)
+            p.sub_(m / (v.sqrt() / bc2.sqrt()).add_(eps) * (lr / bc1))
+        return loss
+
+    def route(kind: str):  # noqa: ANN202
+        stack = net()
+        if kind == "eager":
+            opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
+            return lambda: (stack.loss_and_grads(z, x, None), opt.step())
+        X, Y, s, b = stack._lists()
+        sg = stack.gamma.sqrt()
+        if kind == "adam in the graph":
+            fn = torch.compile(with_adam, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
+            ms = [torch.zeros_like(p) for p in (*X, *Y, *s, *b)]
+            vs = [torch.zeros_like(p) for p in (*X, *Y, *s, *b)]
+            count = [0]
+
+            def step() -> None:
+                count[0] += 1
+                with torch.no_grad():
+                    fn(sg, X, Y, s, b, z, x, ms, vs, torch.tensor(float(count[0]), dtype=f64))
+            return step
+        options = {"default options": {}, "C++ wrapper (train.compile=on)": {"options": {"cpp_wrapper": True}},
+                   "max-autotune-no-cudagraphs": {"mode": "max-autotune-no-cudagraphs"}}[kind]
+        fn = torch.compile(written_step, fullgraph=True, dynamic=False, **options)
+        opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
+        params = [*X, *Y, *s, *b]
+
+        def step() -> None:
+            with torch.no_grad():
+                _, *grads = fn(sg, X, Y, s, b, z, x)
+            for p, g in zip(params, [g for gs in grads for g in gs]):
+                p.grad = g.contiguous()
+            opt.step()
+        return step
+
+    kinds = ["eager", "default options", "C++ wrapper (train.compile=on)", "max-autotune-no-cudagraphs",
+             "adam in the graph"]
+    steps_of = {}
+    for kind in kinds:
+        steps_of[kind] = route(kind)
+        for _ in range(20):
+            steps_of[kind]()
+    times: dict[str, list[float]] = {k: [] for k in kinds}
+    for _ in range(rounds):
+        for kind, step in steps_of.items():
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                step()
+            times[kind].append((time.perf_counter() - t0) / steps)
+    eager = statistics.median(times["eager"])
+    for kind in kinds[1:]:
+        t = statistics.median(times[kind])
+        record("compile", f"wm step, torch.compile: {kind}", t, t / eager,
+               f"{1e3 * t:.3f} ms a step of {K} (eager {1e3 * eager:.3f} ms); ratio = this / eager, median of {rounds}")
+    ps1 = [torch.nn.Parameter(torch.randn(K, 8, 8, generator=gen, dtype=f64)) for _ in range(3)]
+    ps2 = [torch.nn.Parameter(p.detach().clone()) for p in ps1]
+    fused, other = torch.optim.Adam(ps1, lr=1e-2, fused=True), torch.optim.Adam(ps2, lr=1e-2, foreach=True)
+    compiled_step = torch.compile(other.step)
+    for _ in range(50):
+        grads = [torch.randn(K, 8, 8, generator=gen, dtype=f64) for _ in range(3)]
+        for p, q, g in zip(ps1, ps2, grads):
+            p.grad, q.grad = g.clone(), g.clone()
+        fused.step()
+        compiled_step()
+    drift = max(float((p - q).detach().abs().max()) for p, q in zip(ps1, ps2))
+    record("compile", "torch's Adam step compiled against the eager fused one", drift, None,
+           f"the largest weight difference after 50 steps at lr 1e-2: {drift:.2g} (seconds column: that difference)")
+
+
 def _elementwise_lipsdp(weights) -> float:  # noqa: ANN001
     """LipSDP-Neuron written entry by entry (the plain formulation), compiled for every net."""
     import cvxpy as cp
@@ -1050,7 +1151,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.only:
         {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
-         "profile": bench_profile, "compile": bench_compile, "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
+         "profile": bench_profile, "compile": lambda: (bench_compile(), bench_compile_routes()), "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
          "stacking": bench_stacking}[args.only]()
         return 0
     bench_sweep()
@@ -1062,6 +1163,7 @@ def main(argv: list[str] | None = None) -> int:
     bench_table()
     bench_training(args.epochs)
     bench_compile()
+    bench_compile_routes()
     bench_lipsdp()
     bench_data()
     bench_batching()
