@@ -55,6 +55,7 @@ nav:
       - Spectral normalization (sn): methods/sn.md
       - Orthogonal (orth): methods/orth.md
       - Almost-orthogonal (aol): methods/aol.md
+      - Kernel ridge regression (kernel): methods/kernel.md
       - EKF and UKF: methods/kalman.md
   - Systems with inputs: inputs.md
   - Certificates:

@@ -158,3 +158,13 @@ def test_the_rotated_split_picks_gamma_by_validation_and_judges_each_fold() -> N
     assert table.loc["wm", "1-5"] == pytest.approx(2.0 / 4.0, rel=0.05)  # gamma 100: its lower val_mse
     assert table.loc["mlp", "21-26"] == pytest.approx(0.25)
     assert verdicts["wm"] == ["higher", "higher"]
+
+
+def test_the_study_collects_the_rows_of_every_experiment_it_runs() -> None:
+    import yaml
+
+    from bench.studies.pendulum import COLLECTED, EXPERIMENTS
+
+    tags = {yaml.safe_load((ROOT / "conf" / "experiment" / f"{name}.yaml").read_text())["experiment"]
+            for name in EXPERIMENTS}
+    assert tags <= set(COLLECTED)

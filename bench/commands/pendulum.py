@@ -6,11 +6,11 @@ import sys
 
 from bench.commands.study import run_study
 from bench.studies import pendulum as study
-from bench.studies.pendulum import EXPERIMENTS, draw, write_report
+from bench.studies.pendulum import COLLECTED, EXPERIMENTS, draw, write_report
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_study("pendulum", study.__doc__.splitlines()[0], EXPERIMENTS, ["pendulum", "pendulum_energy"],
+    return run_study("pendulum", study.__doc__.splitlines()[0], EXPERIMENTS, COLLECTED,
                      ["experiment", "method", "data.train_on", "gamma", "seed"], draw, write_report, argv,
                      folder="double_pendulum")
 

@@ -33,6 +33,7 @@ from bench.studies.stats import family_verdicts, paired_test, rank_correlation, 
 
 FOLD_EXPERIMENTS = [f"pendulum_fold{k}" for k in range(1, 5)]  # the rotated split (test pieces 1-5, ..., 16-20)
 EXPERIMENTS = ["pendulum", "pendulum_nets", "pendulum_model", "pendulum_kalman", "pendulum_energy", *FOLD_EXPERIMENTS]
+COLLECTED = ["pendulum", "pendulum_energy", "pendulum_folds"]  # the rows' experiment tags the study reads
 FOLD_GAMMAS = (10.0, 100.0)  # the bounded designs' gammas in every fold, chosen between by validation
 STATES = ("phi1", "phi2", "dphi1", "dphi2")
 ESTIMATED = STATES[1:]  # phi1 is the output
