@@ -9,5 +9,5 @@ hydra:
   sweeper:
     params:
       system: duffing_hyperkkl,vanderpol_hyperkkl,rossler_hyperkkl,fitzhugh_nagumo
-      test_input: zero,constant,sinusoid,square_hyperkkl_hyperkkl
+      test_input: zero,constant,sinusoid,square_hyperkkl
       seed: 0,1,2,3,4
