@@ -389,100 +389,112 @@ def bench_compile(rounds: int = 5, steps: int = 300) -> None:
                    f"compiling took {first:.1f} s")
 
 
-def bench_compile_routes(rounds: int = 5, steps: int = 300, K: int = 35, B: int = 64) -> None:
-    """The public routes to a compiled wm step (a stack of 35, batch 64, Adam), each against the
-    eager step, alternated ``rounds`` times: ``torch.compile`` with its default options, with the
-    C++ wrapper (``train.compile=on``'s), ``mode="max-autotune-no-cudagraphs"``, and the C++
-    wrapper with Adam's update written inside the compiled graph; and how far torch's own Adam
-    step, compiled, drifts from the eager fused one in 50 steps (why the optimizer stays eager)."""
-    import statistics
+ROUTES = ["eager", "default options", "C++ wrapper (train.compile=on)", "max-autotune-no-cudagraphs",
+          "adam in the graph"]
 
-    from bench.training import compiled
+
+def route_step_seconds(kind: str, steps: int = 300, K: int = 35, B: int = 64) -> float:
+    """One route to a wm step (a stack of 35, batch 64, Adam; :data:`ROUTES`): the fastest of 5
+    timings of ``steps`` steps, after a warm-up that compiles. Run in a process of its own
+    (``--route KIND``), so that no route's compiled code or caches are beside another's."""
     from methods.lbdn import WangManchesterStack, written_step
 
     torch.set_num_threads(1)
-    if not compiled.usable():
-        return
     f64 = torch.float64
     gen = torch.Generator().manual_seed(1)
     z, x = torch.randn(K, B, 4, generator=gen, dtype=f64), torch.randn(K, B, 3, generator=gen, dtype=f64)
     b1, b2, eps, lr = 0.9, 0.999, 1e-8, 1e-3
-
-    def net() -> WangManchesterStack:
-        g = torch.Generator().manual_seed(0)
-        stack = WangManchesterStack(4, [8, 8], 3, torch.logspace(0, 3, K, dtype=f64))
-        for k in range(K):
-            stack.init_member(k, g, torch.zeros(3, dtype=f64))
-        return stack
+    g = torch.Generator().manual_seed(0)
+    stack = WangManchesterStack(4, [8, 8], 3, torch.logspace(0, 3, K, dtype=f64))
+    for k in range(K):
+        stack.init_member(k, g, torch.zeros(3, dtype=f64))
+    X, Y, s, b = stack._lists()
+    params, sg = [*X, *Y, *s, *b], stack.gamma.sqrt()
 
     def with_adam(sg, X, Y, s, b, z, x, ms, vs, t):  # noqa: ANN001, ANN202 - Adam (Kingma & Ba) in the graph
         loss, *grads = written_step(sg, X, Y, s, b, z, x)
         bc1, bc2 = 1 - b1 ** t, 1 - b2 ** t
-        for p, g, m, v in zip([*X, *Y, *s, *b], [g for gs in grads for g in gs], ms, vs):
-            m.lerp_(g, 1 - b1)
-            v.mul_(b2).addcmul_(g, g, value=1 - b2)
+        for p, gr, m, v in zip([*X, *Y, *s, *b], [gr for gs in grads for gr in gs], ms, vs):
+            m.lerp_(gr, 1 - b1)
+            v.mul_(b2).addcmul_(gr, gr, value=1 - b2)
             p.sub_(m / (v.sqrt() / bc2.sqrt()).add_(eps) * (lr / bc1))
         return loss
 
-    def route(kind: str):  # noqa: ANN202
-        stack = net()
-        if kind == "eager":
-            opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
-            return lambda: (stack.loss_and_grads(z, x, None), opt.step())
-        X, Y, s, b = stack._lists()
-        sg = stack.gamma.sqrt()
-        if kind == "adam in the graph":
-            fn = torch.compile(with_adam, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
-            ms = [torch.zeros_like(p) for p in (*X, *Y, *s, *b)]
-            vs = [torch.zeros_like(p) for p in (*X, *Y, *s, *b)]
-            count = [0]
+    if kind == "eager":
+        opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
 
-            def step() -> None:
-                count[0] += 1
-                with torch.no_grad():
-                    fn(sg, X, Y, s, b, z, x, ms, vs, torch.tensor(float(count[0]), dtype=f64))
-            return step
+        def step() -> None:
+            stack.loss_and_grads(z, x, None)
+            opt.step()
+    elif kind == "adam in the graph":
+        fn = torch.compile(with_adam, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
+        ms, vs = [torch.zeros_like(p) for p in params], [torch.zeros_like(p) for p in params]
+        count = [0]
+
+        def step() -> None:
+            count[0] += 1
+            with torch.no_grad():
+                fn(sg, X, Y, s, b, z, x, ms, vs, torch.tensor(float(count[0]), dtype=f64))
+    else:
         options = {"default options": {}, "C++ wrapper (train.compile=on)": {"options": {"cpp_wrapper": True}},
                    "max-autotune-no-cudagraphs": {"mode": "max-autotune-no-cudagraphs"}}[kind]
         fn = torch.compile(written_step, fullgraph=True, dynamic=False, **options)
         opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
-        params = [*X, *Y, *s, *b]
 
         def step() -> None:
             with torch.no_grad():
                 _, *grads = fn(sg, X, Y, s, b, z, x)
-            for p, g in zip(params, [g for gs in grads for g in gs]):
-                p.grad = g.contiguous()
+            for p, gr in zip(params, [gr for gs in grads for gr in gs]):
+                p.grad = gr.contiguous()
             opt.step()
-        return step
+    for _ in range(30):
+        step()
+    best = math.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            step()
+        best = min(best, (time.perf_counter() - t0) / steps)
+    return best
 
-    kinds = ["eager", "default options", "C++ wrapper (train.compile=on)", "max-autotune-no-cudagraphs",
-             "adam in the graph"]
-    steps_of = {}
-    for kind in kinds:
-        steps_of[kind] = route(kind)
-        for _ in range(20):
-            steps_of[kind]()
-    times: dict[str, list[float]] = {k: [] for k in kinds}
+
+def bench_compile_routes(rounds: int = 3) -> None:
+    """The public routes to a compiled wm step (:data:`ROUTES`: ``torch.compile`` with its default
+    options, with the C++ wrapper that ``train.compile=on`` uses, ``max-autotune-no-cudagraphs``,
+    and the C++ wrapper with Adam's update written inside the compiled graph), each in a process
+    of its own, alternated ``rounds`` times (medians), against the eager step; and how far
+    torch's own Adam step, compiled, drifts from the eager fused one in 50 steps (why the
+    optimizer stays eager)."""
+    import os
+    import statistics
+
+    from bench.training import compiled
+
+    torch.set_num_threads(1)
+    if not compiled.usable():
+        return
+    times: dict[str, list[float]] = {k: [] for k in ROUTES}
     for _ in range(rounds):
-        for kind, step in steps_of.items():
-            t0 = time.perf_counter()
-            for _ in range(steps):
-                step()
-            times[kind].append((time.perf_counter() - t0) / steps)
+        for kind in ROUTES:
+            out = subprocess.run([sys.executable, str(Path(__file__)), "--route", kind], capture_output=True, text=True,
+                                 env={**os.environ, "PYTHONPATH": str(ROOT)})
+            times[kind].append(float(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else math.nan)
     eager = statistics.median(times["eager"])
-    for kind in kinds[1:]:
+    for kind in ROUTES[1:]:
         t = statistics.median(times[kind])
         record("compile", f"wm step, torch.compile: {kind}", t, t / eager,
-               f"{1e3 * t:.3f} ms a step of {K} (eager {1e3 * eager:.3f} ms); ratio = this / eager, median of {rounds}")
-    ps1 = [torch.nn.Parameter(torch.randn(K, 8, 8, generator=gen, dtype=f64)) for _ in range(3)]
+               f"{1e3 * t:.3f} ms a step of 35 (eager {1e3 * eager:.3f} ms); ratio = this / eager, median of {rounds}, "
+               "each route in its own process")
+    f64 = torch.float64
+    gen = torch.Generator().manual_seed(2)
+    ps1 = [torch.nn.Parameter(torch.randn(35, 8, 8, generator=gen, dtype=f64)) for _ in range(3)]
     ps2 = [torch.nn.Parameter(p.detach().clone()) for p in ps1]
     fused, other = torch.optim.Adam(ps1, lr=1e-2, fused=True), torch.optim.Adam(ps2, lr=1e-2, foreach=True)
     compiled_step = torch.compile(other.step)
     for _ in range(50):
-        grads = [torch.randn(K, 8, 8, generator=gen, dtype=f64) for _ in range(3)]
-        for p, q, g in zip(ps1, ps2, grads):
-            p.grad, q.grad = g.clone(), g.clone()
+        grads = [torch.randn(35, 8, 8, generator=gen, dtype=f64) for _ in range(3)]
+        for p, q, gr in zip(ps1, ps2, grads):
+            p.grad, q.grad = gr.clone(), gr.clone()
         fused.step()
         compiled_step()
     drift = max(float((p - q).detach().abs().max()) for p, q in zip(ps1, ps2))
@@ -1129,6 +1141,20 @@ def bench_stacking(rounds: int = 3, K: int = 8) -> None:
            f"ratio = this / the separate calls; {P} steps of small kernels instead of the fused one")
 
 
+def _update_csv(path: Path, rows: list[dict]) -> None:
+    """Replace the rows of ``path`` whose benchmark this run measured by this run's rows."""
+    names = {r["benchmark"] for r in rows}
+    kept = []
+    if path.exists():
+        with open(path, newline="") as fh:
+            kept = [r for r in csv.DictReader(fh) if r["benchmark"] not in names]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["benchmark", "variant", "seconds", "ratio", "note"])
+        w.writeheader()
+        w.writerows([*kept, *rows])
+    print(f"updated {path}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python benchmarks/perf.py", description=__doc__.splitlines()[0])
     parser.add_argument("--epochs", type=int, default=20, help="epochs per network in the training benchmark")
@@ -1141,7 +1167,13 @@ def main(argv: list[str] | None = None) -> int:
                                            "hydra", "stacking", "reference"],
                         help="run one benchmark only (no CSV; reference: the sweep and the study slices "
                              "against --reference)")
+    parser.add_argument("--route", choices=ROUTES, help=argparse.SUPPRESS)  # (one route's step, for --only compile)
+    parser.add_argument("--update", action="store_true",
+                        help="with --only: replace that benchmark's rows of the CSV by this run's (the other rows kept)")
     args = parser.parse_args(argv)
+    if args.route:
+        print(route_step_seconds(args.route))
+        return 0
     if args.only == "reference":
         if args.reference is None:
             parser.error("--only reference needs --reference DIR")
@@ -1150,9 +1182,12 @@ def main(argv: list[str] | None = None) -> int:
         bench_reference_studies(args.reference)
         return 0
     if args.only:
-        {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
+        known = {"sweep": bench_sweep, "table": bench_table, "paper": bench_paper, "steps": bench_steps,
          "profile": bench_profile, "compile": lambda: (bench_compile(), bench_compile_routes()), "batching": bench_batching, "identity": bench_identity, "hydra": bench_hydra,
-         "stacking": bench_stacking}[args.only]()
+         "stacking": bench_stacking}
+        known[args.only]()
+        if args.update:
+            _update_csv(Path(args.out), ROWS)
         return 0
     bench_sweep()
     if args.reference is not None:

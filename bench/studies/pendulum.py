@@ -303,7 +303,8 @@ def fold_lines(ok: pd.DataFrame) -> list[str]:
         return []
     folds = list(table.columns)
     lines = ["", "## Do the verdicts hold on other test pieces?", "",
-             f"The rotated split trains on 21 pieces and tests on the other five, in {len(folds) - 1} fold(s) (test "
+             f"The rotated split trains on 21 pieces and tests on the other five, in {len(folds) - 1} "
+             f"{'fold' if len(folds) == 2 else 'folds'} (test "
              f"pieces {', '.join(folds[:-1])}), beside the main split (21-26): the mlp, pon, and wm, sn, orth and "
              f"aol at gamma {' or '.join(f'{g:g}' for g in FOLD_GAMMAS)} (chosen per fold by validation). Mean "
              "ratio over phi2, dphi1, dphi2 and the seeds, per fold; the spread over folds; and each design's "
