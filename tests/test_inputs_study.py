@@ -56,7 +56,7 @@ def test_the_peer_table_is_set_beside_theirs_with_the_ordering() -> None:
     """The suite's SMAPE per regime for vanderpol in their ordering, over 5 seeds with a little
     spread (their closest pair is 0.3 % apart), is reported as agreeing in every cell; reversed,
     as contradicted; with the two conditioned designs equal up to the seeds' noise, as ties."""
-    theirs = S.HYPERKKL_TABLE["vanderpol"]
+    theirs = S.HYPERKKL_TABLE["vanderpol_hyperkkl"]
     rng = np.random.default_rng(0)
 
     def table(value_of) -> pd.DataFrame:
@@ -64,7 +64,7 @@ def test_the_peer_table_is_set_beside_theirs_with_the_ordering() -> None:
         for j, regime in enumerate(S.REGIMES):
             for key, mode in S.THEIRS_OURS.items():
                 for seed in range(5):
-                    rows.append(dict(experiment="hyperkkl", system="vanderpol", seed=seed, status="ok",
+                    rows.append(dict(experiment="hyperkkl", system="vanderpol_hyperkkl", seed=seed, status="ok",
                                      test_smape=value_of(key, j) * (1 + 0.0005 * rng.standard_normal()),
                                      input="zero" if mode == "ignore" else regime, test_input=regime,
                                      **{"kkl.input_mode": mode}))
