@@ -272,46 +272,27 @@ def bench_profile(K: int = 35, steps: int = 50) -> None:
                f"throughput above; most time in {share}")
 
 
-# One stacked wm step timed in a fresh process (the code first on its path): the same few lines
-# run by this checkout and by a reference one, so that their steps compare side by side.
-STEP_SNIPPET = """
-import sys, time, torch
-torch.set_num_threads(1)
-from methods.lbdn import WangManchesterStack
-K, B, steps = {K}, {B}, {steps}
-f64 = torch.float64
-gen = torch.Generator().manual_seed(0)
-net = WangManchesterStack(4, [8, 8], 3, torch.logspace(0, 3, K, dtype=f64))
-for k in range(K):
-    net.init_member(k, gen, torch.zeros(3, dtype=f64))
-opt = torch.optim.Adam(net.parameters(), lr=1e-3, fused=True)
-z, x = torch.randn(K, B, 4, generator=gen, dtype=f64), torch.randn(K, B, 3, generator=gen, dtype=f64)
-for _ in range(50):
-    net.loss_and_grads(z, x, None); opt.step()
-best = float("inf")
-for _ in range(5):
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        net.loss_and_grads(z, x, None); opt.step()
-    best = min(best, (time.perf_counter() - t0) / steps)
-print(best)
-"""
+def _route_in_process(kind: str, code: Path, steps: int = 300, K: int = 35, B: int = 64) -> float:
+    """:func:`route_step_seconds` in a process of its own with ``code`` first on its path (NaN
+    if it failed)."""
+    import os
+
+    out = subprocess.run([sys.executable, str(Path(__file__)), "--route", kind, "--route-size", str(K), str(B),
+                          str(steps)], capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(code)})
+    return float(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else math.nan
 
 
 def bench_reference_step(reference: Path, rounds: int = 5, K: int = 35, B: int = 64, steps: int = 300) -> None:
     """The stacked wm step of the 35-run sweep (a stack of 35, batch 64, Adam) per network, this
-    code's eager step against ``reference``'s, each in its own process, alternated ``rounds``
-    times (the fastest of 5 repeats each time; medians)."""
-    import os
+    code's eager step against ``reference``'s: the eager route of :func:`route_step_seconds`,
+    in a process of its own with each checkout first on its path, alternated ``rounds`` times
+    (the fastest of 5 repeats each time; medians)."""
     import statistics
 
-    snippet = STEP_SNIPPET.format(K=K, B=B, steps=steps)
     times: dict[str, list[float]] = {"this": [], "reference": []}
     for _ in range(rounds):
         for name, code in (("reference", reference), ("this", ROOT)):
-            out = subprocess.run([sys.executable, "-c", snippet], capture_output=True, text=True,
-                                 env={**os.environ, "PYTHONPATH": str(code)}, cwd=code)
-            times[name].append(float(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else math.nan)
+            times[name].append(_route_in_process("eager", code, steps, K, B))
     this, ref = statistics.median(times["this"]), statistics.median(times["reference"])
     record("reference", f"wm step per network (stack of {K}, batch {B}), {reference.name}", ref / K, None,
            f"{1e3 * ref:.3f} ms a step of the stack; median of {rounds}")
@@ -396,8 +377,9 @@ ROUTES = ["eager", "default options", "C++ wrapper (train.compile=on)", "max-aut
 def route_step_seconds(kind: str, steps: int = 300, K: int = 35, B: int = 64) -> float:
     """One route to a wm step (a stack of 35, batch 64, Adam; :data:`ROUTES`): the fastest of 5
     timings of ``steps`` steps, after a warm-up that compiles. Run in a process of its own
-    (``--route KIND``), so that no route's compiled code or caches are beside another's."""
-    from methods.lbdn import WangManchesterStack, written_step
+    (``--route KIND``), so that no route's compiled code or caches are beside another's; the
+    eager route uses only what every checkout has (``--reference``'s step is the same route)."""
+    from methods.lbdn import WangManchesterStack
 
     torch.set_num_threads(1)
     f64 = torch.float64
@@ -408,6 +390,15 @@ def route_step_seconds(kind: str, steps: int = 300, K: int = 35, B: int = 64) ->
     stack = WangManchesterStack(4, [8, 8], 3, torch.logspace(0, 3, K, dtype=f64))
     for k in range(K):
         stack.init_member(k, g, torch.zeros(3, dtype=f64))
+    if kind == "eager":
+        opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
+
+        def step() -> None:
+            stack.loss_and_grads(z, x, None)
+            opt.step()
+        return _fastest(step, steps)
+    from methods.lbdn import written_step
+
     X, Y, s, b = stack._lists()
     params, sg = [*X, *Y, *s, *b], stack.gamma.sqrt()
 
@@ -420,13 +411,7 @@ def route_step_seconds(kind: str, steps: int = 300, K: int = 35, B: int = 64) ->
             p.sub_(m / (v.sqrt() / bc2.sqrt()).add_(eps) * (lr / bc1))
         return loss
 
-    if kind == "eager":
-        opt = torch.optim.Adam(stack.parameters(), lr=lr, fused=True)
-
-        def step() -> None:
-            stack.loss_and_grads(z, x, None)
-            opt.step()
-    elif kind == "adam in the graph":
+    if kind == "adam in the graph":
         fn = torch.compile(with_adam, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
         ms, vs = [torch.zeros_like(p) for p in params], [torch.zeros_like(p) for p in params]
         count = [0]
@@ -447,6 +432,11 @@ def route_step_seconds(kind: str, steps: int = 300, K: int = 35, B: int = 64) ->
             for p, gr in zip(params, [gr for gs in grads for gr in gs]):
                 p.grad = gr.contiguous()
             opt.step()
+    return _fastest(step, steps)
+
+
+def _fastest(step, steps: int) -> float:  # noqa: ANN001 - a step callable
+    """Seconds per call of ``step``: the fastest of 5 timings of ``steps`` calls, after 30 that warm up."""
     for _ in range(30):
         step()
     best = math.inf
@@ -465,7 +455,6 @@ def bench_compile_routes(rounds: int = 3) -> None:
     of its own, alternated ``rounds`` times (medians), against the eager step; and how far
     torch's own Adam step, compiled, drifts from the eager fused one in 50 steps (why the
     optimizer stays eager)."""
-    import os
     import statistics
 
     from bench.training import compiled
@@ -476,9 +465,7 @@ def bench_compile_routes(rounds: int = 3) -> None:
     times: dict[str, list[float]] = {k: [] for k in ROUTES}
     for _ in range(rounds):
         for kind in ROUTES:
-            out = subprocess.run([sys.executable, str(Path(__file__)), "--route", kind], capture_output=True, text=True,
-                                 env={**os.environ, "PYTHONPATH": str(ROOT)})
-            times[kind].append(float(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 else math.nan)
+            times[kind].append(_route_in_process(kind, ROOT))
     eager = statistics.median(times["eager"])
     for kind in ROUTES[1:]:
         t = statistics.median(times[kind])
@@ -1141,6 +1128,14 @@ def bench_stacking(rounds: int = 3, K: int = 8) -> None:
            f"ratio = this / the separate calls; {P} steps of small kernels instead of the fused one")
 
 
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["benchmark", "variant", "seconds", "ratio", "note"])
+        w.writeheader()
+        w.writerows(rows)
+
+
 def _update_csv(path: Path, rows: list[dict]) -> None:
     """Replace the rows of ``path`` whose benchmark this run measured by this run's rows."""
     names = {r["benchmark"] for r in rows}
@@ -1148,10 +1143,7 @@ def _update_csv(path: Path, rows: list[dict]) -> None:
     if path.exists():
         with open(path, newline="") as fh:
             kept = [r for r in csv.DictReader(fh) if r["benchmark"] not in names]
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=["benchmark", "variant", "seconds", "ratio", "note"])
-        w.writeheader()
-        w.writerows([*kept, *rows])
+    _write_csv(path, [*kept, *rows])
     print(f"updated {path}")
 
 
@@ -1168,11 +1160,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="run one benchmark only (no CSV; reference: the sweep and the study slices "
                              "against --reference)")
     parser.add_argument("--route", choices=ROUTES, help=argparse.SUPPRESS)  # (one route's step, for --only compile)
+    parser.add_argument("--route-size", type=int, nargs=3, default=[35, 64, 300], help=argparse.SUPPRESS)  # K B steps
     parser.add_argument("--update", action="store_true",
                         help="with --only: replace that benchmark's rows of the CSV by this run's (the other rows kept)")
     args = parser.parse_args(argv)
     if args.route:
-        print(route_step_seconds(args.route))
+        K, B, steps = args.route_size
+        print(route_step_seconds(args.route, steps, K, B))
         return 0
     if args.only == "reference":
         if args.reference is None:
@@ -1209,11 +1203,7 @@ def main(argv: list[str] | None = None) -> int:
         bench_run()
     record("memory", "peak RSS of this process", 0.0, None,
            f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    with open(args.out, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=["benchmark", "variant", "seconds", "ratio", "note"])
-        w.writeheader()
-        w.writerows(ROWS)
+    _write_csv(Path(args.out), ROWS)
     print(f"wrote {args.out}")
     return 0
 

@@ -110,27 +110,22 @@ class KernelMap:
                 "z_scale": self.z_scale, "length_scale": np.array(self.length_scale), "ridge": np.array(self.ridge)}
 
 
-def fit_kernel_map(z: np.ndarray, x: np.ndarray, kernel: str, length_scale: float, ridge: float,
-                   centers: np.ndarray, z_shift: np.ndarray, z_scale: np.ndarray) -> KernelMap:
-    """Nystrom kernel ridge regression of x on z with the given (standardized) centers."""
+def ridge_coefficients(K_mc: np.ndarray, K_cc: np.ndarray, y: np.ndarray, ridge: float) -> np.ndarray:
+    """Nystrom kernel ridge regression's beta = (K_mc^T K_mc + m lambda K_cc)^-1 K_mc^T y, for
+    targets ``y (m, n)`` already centred."""
     from scipy.linalg import solve
 
-    zeta = (np.asarray(z, float) - z_shift) / z_scale
-    x_bar = np.asarray(x, float).mean(axis=0)
-    K_mc = kernel_matrix(kernel, length_scale, zeta, centers)
-    K_cc = kernel_matrix(kernel, length_scale, centers, centers)
-    m = len(zeta)
-    lhs = K_mc.T @ K_mc + m * ridge * K_cc
+    lhs = K_mc.T @ K_mc + len(K_mc) * ridge * K_cc
     lhs += 1e-10 * np.trace(lhs) / len(lhs) * np.eye(len(lhs))  # (a jitter: K_cc may be near singular)
-    beta = solve(lhs, K_mc.T @ (np.asarray(x, float) - x_bar), assume_a="pos")
-    return KernelMap(kernel, float(length_scale), float(ridge), centers, beta, x_bar, z_shift, z_scale)
+    return solve(lhs, K_mc.T @ y, assume_a="pos")
 
 
 def select_kernel_map(z: np.ndarray, x: np.ndarray, z_val: np.ndarray, x_val: np.ndarray, kernel: str,
                       n_centers: int, seed: int, length_scales: Sequence[float], ridges: Sequence[float]
                       ) -> tuple[KernelMap, float, float]:
     """The map of lowest validation MSE over ``length_scales`` (multiples of the median distance
-    between standardized centers) and ``ridges``; returns it, its training and its validation MSE."""
+    between standardized centers) and ``ridges`` (the kernel matrices made once per length
+    scale); returns it, its training and its validation MSE."""
     z, x = np.asarray(z, float), np.asarray(x, float)
     z_shift = z.mean(axis=0)
     z_scale = z.std(axis=0)
@@ -140,13 +135,18 @@ def select_kernel_map(z: np.ndarray, x: np.ndarray, z_val: np.ndarray, x_val: np
     centers = (z[np.sort(pick)] - z_shift) / z_scale
     d = np.sqrt(np.sum((centers[:, None] - centers[None]) ** 2, axis=-1))
     median = float(np.median(d[np.triu_indices(len(centers), 1)])) if len(centers) > 1 else 1.0
+    zeta, zeta_val = (z - z_shift) / z_scale, (np.asarray(z_val, float) - z_shift) / z_scale
+    x_bar = x.mean(axis=0)
     best: tuple[float, KernelMap] | None = None
     for factor in length_scales:
+        ell = factor * median
+        K_mc, K_cc = kernel_matrix(kernel, ell, zeta, centers), kernel_matrix(kernel, ell, centers, centers)
+        K_vc = kernel_matrix(kernel, ell, zeta_val, centers)
         for ridge in ridges:
-            fitted = fit_kernel_map(z, x, kernel, factor * median, ridge, centers, z_shift, z_scale)
-            val = float(np.mean(np.sum((fitted(z_val) - x_val) ** 2, axis=-1)))
+            beta = ridge_coefficients(K_mc, K_cc, x - x_bar, ridge)
+            val = float(np.mean(np.sum((x_bar + K_vc @ beta - x_val) ** 2, axis=-1)))
             if np.isfinite(val) and (best is None or val < best[0]):
-                best = (val, fitted)
+                best = (val, KernelMap(kernel, float(ell), float(ridge), centers, beta, x_bar, z_shift, z_scale))
     assert best is not None
     val, fitted = best
     train = float(np.mean(np.sum((fitted(z) - x) ** 2, axis=-1)))

@@ -14,7 +14,7 @@ model a filter uses). The identified vector field is evaluated here from the lib
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -141,5 +141,4 @@ def identify(trajectories: Sequence[np.ndarray], dt: float, validation: Sequence
         raise ValueError("SINDy: no library degree and threshold gives a model that predicts the validation "
                          "trajectories finitely")
     err, _, model = best
-    return IdentifiedModel(model.powers, model.coefficients, model.equations, model.degree, model.threshold,
-                           model.n_u, err, model.feature_names)
+    return replace(model, validation_error=err)
