@@ -41,7 +41,7 @@ def compiled(fn: F) -> F:
         return fn
     if fn not in _compiled:
         # Inductor's notes on library kernels it calls as they are (e.g. eigh): not the user's concern
-        logging.getLogger("torch._inductor").setLevel(logging.ERROR)
+        torch._logging.set_logs(inductor=logging.ERROR)
         _compiled[fn] = torch.compile(fn, fullgraph=True, options={"cpp_wrapper": True})
     return _compiled[fn]  # type: ignore[return-value]
 
