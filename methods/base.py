@@ -49,6 +49,19 @@ class FitReport:
 
 
 @dataclass(frozen=True)
+class MapCertificate:
+    """A certified Lipschitz constant of an observer's own map z -> x_hat that is not a ReLU
+    network (which LipSDP certifies): ``upper`` (proven, in the row's ``column``), ``lower`` (the
+    largest sampled Jacobian norm: ``lip_lower``) and ``offset`` = ||x_hat(0)||, so that
+    Theorem 1's bound and the held-out bound apply to it as to a network."""
+
+    column: str
+    upper: float
+    lower: float
+    offset: float
+
+
+@dataclass(frozen=True)
 class BuildContext:
     """What a method's record needs besides its own keys to build the run's observer."""
 
@@ -157,6 +170,12 @@ class Observer(ABC):
         network's own structure proves feasible for the LipSDP-Neuron LMI at rho = gamma^2, for
         ``bench.certificates.lipsdp`` to verify as one more candidate beside the SDP's (logarithms, so that
         badly scaled layers do not overflow them); None (the default) where there are none."""
+        return None
+
+    def map_certificate(self, data: Dataset) -> MapCertificate | None:
+        """The certificate of a learned map that is not a ReLU network (:class:`MapCertificate`),
+        checked against its sampled lower bound on the training samples; None (the default):
+        a ReLU network (certified by LipSDP) or no learned map."""
         return None
 
     def health_note(self) -> str:

@@ -25,7 +25,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 import yaml
 
-from bench.data.datasets import Dataset
+from bench.data.datasets import Dataset, stream
 from bench.data.kkl import KKLFilter, recorded_steps
 from bench.records import ConfigError, at_least, nonneg, positive, setting
 from bench.store.paths import conf_dir
@@ -49,6 +49,12 @@ class KalmanConfig(MethodConfig):
         "training data's (as the learned observers)")
     n_sub: int = at_least(1, 1, "RK4 sub-steps per dt")
     model: dict[str, float] = setting({}, doc="model parameters the filter uses instead of the true ones")
+    model_error: float = setting(0.0, ge=0.0, lt=1.0, doc="a wrong model: each uncertain model parameter p_i "
+                                 "scaled by (1 + model_error s_i), signs s_i = +-1 drawn from the seed (0: the model "
+                                 "as given)")
+    params: Literal["published", "identified"] = setting(
+        "published", doc="recorded systems: the model's published parameters, or parameters identified on the "
+        "training recordings alone (methods/param_fit.py)")
 
     def check_system(self, system: System, key: str) -> None:
         allowed = system.param_names()
@@ -56,6 +62,15 @@ class KalmanConfig(MethodConfig):
             if name not in allowed:
                 raise ConfigError(f"{key}.model.{name}: not a model parameter of {system.name}; "
                                   f"allowed: {', '.join(allowed) or 'none'}")
+        if self.model_error > 0 and not system.uncertain_params():
+            raise ConfigError(f"{key}.model_error: {system.name} has no uncertain model parameter to scale; "
+                              f"use {key}.model_error=0")
+        if self.params == "identified" and self.model:
+            raise ConfigError(f"{key}.model: the model's parameters are identified ({key}.params=identified); "
+                              f"set {key}.params=published to give them")
+        if self.params == "identified" and not system.recorded:
+            raise ConfigError(f"{key}.params: identified applies to recorded systems (e.g. system=double_pendulum); "
+                              f"{system.name} is simulated: its model is the simulator's")
 
     fallback_q: ClassVar[float] = 1e-3  # a system the tuning table does not list
 
@@ -68,7 +83,23 @@ class KalmanConfig(MethodConfig):
     def kalman_kwargs(self, ctx: Any) -> dict[str, Any]:
         told = ctx.test_noise if self.noise_from == "test" else ctx.noise
         return dict(system=ctx.system, kkl=ctx.kkl, seed=ctx.seed, sigma=told, q=self.q,
-                    p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model)
+                    p0=self.p0, r_floor=self.r_floor, n_sub=self.n_sub, model=self.model,
+                    model_error=self.model_error, identified=self.params == "identified")
+
+
+STREAM_MODEL_ERROR = 14  # the signs of a wrong model's parameter errors (bench.data.datasets.stream)
+
+
+def wrong_model(system: System, model: dict[str, float], error: float, seed: int) -> dict[str, float]:
+    """The parameters ``method.model`` sets with each uncertain one scaled by (1 + error s_i),
+    s_i = +-1 from the seed's own stream, one sign per parameter in
+    :meth:`~systems.base.System.uncertain_params` order; ``error = 0`` returns ``model`` itself."""
+    if error == 0:
+        return dict(model)
+    names = system.uncertain_params()
+    signs = stream(seed, STREAM_MODEL_ERROR).choice([-1.0, 1.0], size=len(names))
+    base = {**system.params(), **model}
+    return {**model, **{n: float(base[n]) * (1.0 + error * s) for n, s in zip(names, signs)}}
 
 
 TUNING_FILE = conf_dir() / "tuning" / "kalman.yaml"
@@ -112,8 +143,10 @@ DIVERGED_TRACE = 1e6  # a covariance whose trace grew this many times P0's: note
 class KalmanObserver(Observer):
     def __init__(self, system: System, kkl: KKLFilter, seed: int, sigma: float, *,
                  q: float, p0: float, r_floor: float, n_sub: int,
-                 model: dict[str, float] | None = None) -> None:
+                 model: dict[str, float] | None = None, model_error: float = 0.0, identified: bool = False) -> None:
         super().__init__(system, kkl, seed)
+        self.model_error, self.identified = float(model_error), bool(identified)
+        model = wrong_model(system, model or {}, self.model_error, seed)
         self.model = system.with_params(**model) if model else system
         self.q, self.p0, self.n_sub = float(q), float(p0), int(n_sub)
         self.R = max(float(sigma) ** 2, float(r_floor))  # sigma: the noise level the filter is told
@@ -125,9 +158,19 @@ class KalmanObserver(Observer):
         self.lengths: np.ndarray | None = None  # each filter's own steps in a padded lockstep
 
     def fit(self, data: Dataset) -> FitReport:
-        """Nothing is learned: the initial guess and P0 come from the training trajectory."""
+        """The initial guess and P0 come from the training trajectory; with ``method.params=
+        identified`` the model's parameters are fitted to the training recordings
+        (:mod:`methods.param_fit`), a wrong model's errors then applied to them."""
         self.x0 = np.asarray(data.x_mean, dtype=float)
         self.P0 = self.p0 * np.diag(np.var(data.x_train, axis=0))
+        if self.identified:
+            from methods.param_fit import identify_params
+
+            start = time.perf_counter()
+            assert data.trajectories is not None
+            fitted = identify_params(self.system, data.trajectories, self.n_sub)
+            self.model = self.system.with_params(**wrong_model(self.system, fitted, self.model_error, self.seed))
+            return FitReport(fit_seconds=time.perf_counter() - start)
         return FitReport()
 
     def health_note(self) -> str:

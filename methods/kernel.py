@@ -45,7 +45,7 @@ import numpy as np
 
 from bench.data.datasets import Dataset, stream
 from bench.records import at_least, setting
-from methods.base import BuildContext, FitReport, MethodConfig, Observer
+from methods.base import BuildContext, FitReport, MapCertificate, MethodConfig, Observer
 
 KERNELS = ("gaussian", "matern32", "matern52")
 # c of the certificate per kernel (the module docstring): ||k_a - k_b||_H <= c ||a - b|| / l.
@@ -191,6 +191,18 @@ class KernelObserver(Observer):
         if self.map is None:
             raise RuntimeError("kernel: estimate() before fit()")
         return self.map(self.kkl.filter(y, t=t, u=u))
+
+    def map_certificate(self, data: Dataset) -> MapCertificate:
+        """The RKHS-norm constant (``lip_rkhs``), checked against the largest Jacobian norm at
+        the training samples."""
+        assert self.map is not None
+        upper = self.map.lipschitz()
+        lower = float(self.map.jacobian_norms(data.z_train).max())
+        if not lower <= upper * (1 + 1e-9):
+            raise ArithmeticError(f"kernel: the certified constant {upper:.6g} is below a sampled Jacobian norm "
+                                  f"{lower:.6g}")
+        offset = float(np.linalg.norm(self.map(np.zeros(data.z_train.shape[-1]))))
+        return MapCertificate("lip_rkhs", upper, lower, offset)
 
     def save(self, run_dir: Path) -> None:
         assert self.map is not None

@@ -36,18 +36,33 @@ class IdentifiedModel:
     n_u: int = 0
     validation_error: float = float("nan")
     feature_names: tuple[str, ...] = field(default_factory=tuple)
+    angles: tuple[int, ...] = ()  # states whose sine and cosine join the library's variables
 
     @property
     def n(self) -> int:
         return self.coefficients.shape[0]
 
     def _joined(self, x: np.ndarray, u: np.ndarray | None) -> np.ndarray:
+        """The library's variables: the states, the inputs, then sin and cos of each angle."""
         x = np.asarray(x, dtype=float)
-        if self.n_u == 0:
-            return x
-        if u is None:  # the zero input
-            u = np.zeros((*x.shape[:-1], self.n_u))
-        return np.concatenate([x, np.broadcast_to(u, (*x.shape[:-1], self.n_u))], axis=-1)
+        parts = [x]
+        if self.n_u:
+            u = np.zeros((*x.shape[:-1], self.n_u)) if u is None else u  # (None: the zero input)
+            parts.append(np.broadcast_to(u, (*x.shape[:-1], self.n_u)))
+        if self.angles:
+            a = x[..., list(self.angles)]
+            parts += [np.sin(a), np.cos(a)]
+        return np.concatenate(parts, axis=-1) if len(parts) > 1 else x
+
+    def _variables_jacobian(self, x: np.ndarray) -> np.ndarray:
+        """d v / d x of the library's variables, ``(..., n_v, n)``."""
+        n, k = self.n, len(self.angles)
+        J = np.zeros((*x.shape[:-1], n + self.n_u + 2 * k, n))
+        J[..., np.arange(n), np.arange(n)] = 1.0
+        for j, i in enumerate(self.angles):
+            J[..., n + self.n_u + j, i] = np.cos(x[..., i])
+            J[..., n + self.n_u + k + j, i] = -np.sin(x[..., i])
+        return J
 
     def features(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """Theta(x, u): ``(..., n) -> (..., n_features)``."""
@@ -61,15 +76,18 @@ class IdentifiedModel:
     def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """d f / d x, ``(..., n) -> (..., n, n)``: each monomial's derivative
         p_i v_i^(p_i - 1) prod_{j != i} v_j^p_j, in closed form."""
+        x = np.asarray(x, dtype=float)
         v = self._joined(x, u)
-        n = self.n
+        wanted = range(v.shape[-1]) if self.angles else range(self.n)  # (the inputs' columns are not needed)
         grads = []
-        for i in range(n):
+        for i in wanted:
             p = self.powers[:, i]
             lowered = self.powers.copy()
             lowered[:, i] = np.maximum(p - 1, 0)
             grads.append(p * np.prod(v[..., None, :] ** lowered, axis=-1))  # (..., n_features)
-        dtheta = np.stack(grads, axis=-1)  # (..., n_features, n)
+        dtheta = np.stack(grads, axis=-1)  # (..., n_features, n or n_v)
+        if self.angles:  # through the sines and cosines: the chain rule
+            dtheta = dtheta @ self._variables_jacobian(x)
         return np.einsum("kf,...fi->...ki", self.coefficients, dtheta)
 
     def nonzero(self) -> dict[tuple[int, str], float]:
@@ -105,22 +123,52 @@ def one_step_error(model: IdentifiedModel, trajectories: Sequence[np.ndarray], d
     return err / ref if ref > 0 else float("inf")
 
 
+def derivatives(trajectories: Sequence[np.ndarray], dt: float | Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Each trajectory's time derivative by PySINDy's ``FiniteDifference`` (second order), on
+    the uniform step ``dt`` or each trajectory's own time stamps."""
+    import pysindy as ps
+
+    fd = ps.FiniteDifference()
+    stamps = [dt] * len(trajectories) if np.ndim(dt) == 0 else list(dt)  # type: ignore[arg-type]
+    return [np.asarray(fd(np.asarray(x, dtype=float), t), dtype=float) for x, t in zip(trajectories, stamps)]
+
+
 def fit_sindy(trajectories: Sequence[np.ndarray], dt: float, degree: int, threshold: float,
-              inputs: Sequence[np.ndarray] | None = None) -> IdentifiedModel:
+              inputs: Sequence[np.ndarray] | None = None, x_dot: Sequence[np.ndarray] | None = None,
+              angles: tuple[int, ...] = ()) -> IdentifiedModel:
     """SINDy on ``trajectories`` (each ``(T, n)``, sampled every ``dt``; their inputs ``(T, m)``
-    as SINDy's control inputs): finite-difference derivatives, a polynomial library of ``degree``
-    over the states and inputs, STLSQ at ``threshold``."""
+    as SINDy's control inputs): finite-difference derivatives (or ``x_dot``, given: the rows of
+    a trajectory need then not be consecutive), a polynomial library of ``degree`` over the
+    states, the inputs and, for the ``angles``, their sines and cosines (passed to SINDy beside
+    the inputs), STLSQ at ``threshold``."""
     import pysindy as ps
 
     model = ps.SINDy(optimizer=ps.STLSQ(threshold=threshold), feature_library=ps.PolynomialLibrary(degree=degree),
                      differentiation_method=ps.FiniteDifference())
     xs = [np.asarray(x, dtype=float) for x in trajectories]
     us = None if inputs is None else [np.asarray(u, dtype=float).reshape(len(x), -1) for u, x in zip(inputs, xs)]
-    model.fit(xs, t=dt, u=us)
     n_u = 0 if us is None else us[0].shape[1]
+    if angles:  # sin and cos of the angles: more control inputs of SINDy's, as the evaluator joins them
+        trig = [np.concatenate([np.sin(x[:, list(angles)]), np.cos(x[:, list(angles)])], axis=1) for x in xs]
+        us = trig if us is None else [np.concatenate([u, c], axis=1) for u, c in zip(us, trig)]
+    model.fit(xs, t=dt, u=us, x_dot=None if x_dot is None else [np.asarray(d, dtype=float) for d in x_dot])
     names = tuple(model.get_feature_names())
     return IdentifiedModel(np.asarray(model.feature_library.powers_, dtype=int), np.asarray(model.coefficients(), float),
-                           tuple(model.equations()), degree, threshold, n_u, feature_names=names)
+                           tuple(model.equations()), degree, threshold, n_u, feature_names=names,
+                           angles=tuple(angles))
+
+
+def pair_error(model: IdentifiedModel, x0: np.ndarray, x1: np.ndarray, dt: float | np.ndarray,
+               u0: np.ndarray | None = None) -> float:
+    """:func:`one_step_error` of separate pairs ``x0 (P, n) -> x1 (P, n)`` (steps ``dt``,
+    inputs ``u0 (P, m)`` held): validation instants scattered over the trajectories."""
+    h = dt if np.ndim(dt) == 0 else np.reshape(dt, (-1, 1))
+    with np.errstate(all="ignore"):
+        pred = rk4(model, x0, h, u0)  # type: ignore[arg-type]
+    if not np.all(np.isfinite(pred)):
+        return float("inf")
+    ref = float(np.sum((x1 - x0) ** 2))
+    return float(np.sum((pred - x1) ** 2)) / ref if ref > 0 else float("inf")
 
 
 def identify(trajectories: Sequence[np.ndarray], dt: float, validation: Sequence[np.ndarray],

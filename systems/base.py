@@ -124,6 +124,9 @@ class System:
     # ``inputs``: the inputs' names (empty: autonomous); ``input_doc``: where they enter, in words.
     inputs: ClassVar[tuple[str, ...]] = ()
     input_doc: ClassVar[str] = ""
+    # ``known_params``: model parameters that are settings or constants of nature (gravity, an
+    # inflow's concentration), not estimates: a wrong model (``method.model_error``) keeps them.
+    known_params: ClassVar[tuple[str, ...]] = ()
 
     def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:  # pragma: no cover - abstract
         """The vector field x' = f(x, u), ``(..., n), (..., m) -> (..., n)``."""
@@ -191,6 +194,12 @@ class System:
         less its :attr:`options`."""
         base = {f.name for f in fields(System)} | set(cls.options)
         return [f.name for f in fields(cls) if f.name not in base]
+
+    @classmethod
+    def uncertain_params(cls) -> list[str]:
+        """The model parameters a wrong model scales (``method.model_error``): all but
+        :attr:`known_params`."""
+        return [name for name in cls.param_names() if name not in cls.known_params]
 
     def option_values(self) -> dict[str, Any]:
         """The run settings among the fields (``system.KEY``), with their values."""

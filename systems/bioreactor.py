@@ -47,6 +47,7 @@ class Bioreactor(System):
 
     inputs: ClassVar[tuple[str, ...]] = ("u",)
     input_doc: ClassVar[str] = "the dilution rate D = D0 + d_gain u, on both equations"
+    known_params: ClassVar[tuple[str, ...]] = ("S_in", "D0", "d_gain")  # the operator's settings
 
     def _dilution(self, x: np.ndarray, u: np.ndarray | None):  # noqa: ANN202 - float or array
         return self.D0 if u is None else self.D0 + self.d_gain * input_components(u, x, 1)[0]

@@ -80,6 +80,7 @@ class DoublePendulum(MeasuredStates):
     g: float = 9.80858
 
     options: ClassVar[tuple[str, ...]] = ("output",)
+    known_params: ClassVar[tuple[str, ...]] = ("g",)  # gravity
     outputs: ClassVar[dict[str, tuple[int, ...]]] = OUTPUTS
     angle_states: ClassVar[tuple[int, ...]] = (0, 1)
     continuous: ClassVar[bool] = True
@@ -91,7 +92,10 @@ class DoublePendulum(MeasuredStates):
     # training pieces over q in {1e-8, ..., 1e-4} and r_floor in {1e-6, 1e-5, 1e-4}.
     method_defaults: ClassVar[dict[str, dict[str, Any]]] = {
         **{name: {"hidden": [32, 32], "scale_states": True, "scale_inputs": True} for name in ("wm", "mlp", "pon", "sn", "orth", "aol")},
-        "ekf": {"q": 1e-8, "r_floor": 1e-5}, "ukf": {"q": 1e-8, "r_floor": 1e-5}}
+        # The filters' model: parameters identified on the training pieces (the published ones were
+        # estimated on pieces 1-26, which hold the test pieces 21-26).
+        "ekf": {"q": 1e-8, "r_floor": 1e-5, "params": "identified"},
+        "ukf": {"q": 1e-8, "r_floor": 1e-5, "params": "identified"}}
 
     # --- the model ---------------------------------------------------------------------------
     def _accelerations(self, sin: Any, cos: Any, p1: Any, p2: Any, d1: Any, d2: Any) -> tuple[Any, Any]:

@@ -1,5 +1,6 @@
 """Reversed Duffing oscillator of the KKL literature (Ramos et al. 2020; Buisson-Fenet et al. 2022):
-x1' = x2^3, x2' = -x1 + u, y = x1. Conservative: every orbit is closed.
+x1' = a x2^3, x2' = -b x1 + u, y = x1 (a = b = 1, ``system.params.a`` and ``.b``: the
+coefficients a wrong model scales). Conservative: every orbit is closed.
 
 The input u is a force on the second equation (as a forcing term of an oscillator enters its
 velocity); ``input=zero`` is the autonomous system."""
@@ -28,6 +29,8 @@ class Duffing(System):
     kkl_B: tuple[float, ...] = (1.0,) * 5
     n_train: int = 5  # each orbit keeps its energy: one trajectory covers one orbit only
     source: str = "n_z = 2n + 1 = 5 (Brivadis et al. 2023); eigenvalues -1..-5 chosen here"
+    a: float = 1.0  # x1' = a x2^3
+    b: float = 1.0  # x2' = -b x1 + u
 
     inputs: ClassVar[tuple[str, ...]] = ("u",)
     input_doc: ClassVar[str] = "x2' = -x1 + u: a force on the second equation"
@@ -35,13 +38,13 @@ class Duffing(System):
     def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         x1, x2 = components(x)
         if u is None:
-            return assemble([x2 * x2 * x2, -x1], x)
+            return assemble([self.a * (x2 * x2 * x2), -(self.b * x1)], x)
         (u1,) = input_components(u, x, 1)
-        return assemble([x2 * x2 * x2, -x1 + u1], x)
+        return assemble([self.a * (x2 * x2 * x2), -(self.b * x1) + u1], x)
 
     def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         _x1, x2 = components(x)
-        return assemble_matrix([[0.0, 3.0 * x2 * x2], [-1.0, 0.0]], x)
+        return assemble_matrix([[0.0, 3.0 * self.a * x2 * x2], [-self.b, 0.0]], x)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         return x[..., 0]

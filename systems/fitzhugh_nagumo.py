@@ -34,6 +34,7 @@ class FitzHughNagumo(System):
     b: float = 0.8
 
     inputs: ClassVar[tuple[str, ...]] = ("u",)
+    known_params: ClassVar[tuple[str, ...]] = ("current",)  # the applied current: a setting
     input_doc: ClassVar[str] = "v' = v - v^3 / 3 - w + current + u: a current on the first equation"
 
     def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:

@@ -82,6 +82,7 @@ class Qube(MeasuredStates):
     g: float = 9.81
 
     options: ClassVar[tuple[str, ...]] = ("output",)
+    known_params: ClassVar[tuple[str, ...]] = ("g",)  # gravity
     outputs: ClassVar[dict[str, tuple[int, ...]]] = OUTPUTS
     angle_states: ClassVar[tuple[int, ...]] = (0, 1)
     default_train_files: ClassVar[tuple[int, ...]] = (1, 2, 3, 4, 5, 6, 7)

@@ -16,7 +16,7 @@ from tests.conftest import FAST
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict:
-    """A wm and an EKF run, each with its first (here: only) test trajectory saved."""
+    """A wm, an EKF, a kernel and a SINDy-EKF run, each with its first (here: only) test trajectory saved."""
     import subprocess
     import sys
 
@@ -24,7 +24,7 @@ def runs(tmp_path_factory) -> dict:
 
     tmp = tmp_path_factory.mktemp("est")
     out = {}
-    for method in ("wm", "ekf"):
+    for method in ("wm", "ekf", "kernel", "sindy_ekf"):
         res = tmp / method
         cmd = [sys.executable, "-m", "bench.run", f"method={method}", *FAST, "data.n_test=1", "noise=0.5",
                "save_estimates=true", f"results_dir={res}", f"hydra.run.dir={tmp / (method + '-run')}"]
@@ -40,7 +40,7 @@ def runs(tmp_path_factory) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["wm", "ekf"])
+@pytest.mark.parametrize("method", ["wm", "ekf", "kernel", "sindy_ekf"])
 def test_estimate_reproduces_the_runs_test_rmse(runs, method, capsys, tmp_path) -> None:
     row, run_dir, csv, e = runs[method]
     assert main([str(run_dir), str(csv), "--out", str(tmp_path / "out.csv")]) == 0

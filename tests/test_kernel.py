@@ -58,5 +58,7 @@ def test_the_kernel_method_runs_and_saves_its_map(run_cli, fast_overrides, tmp_p
     assert run_cli(*fast_overrides, "method=kernel", "system=vanderpol", "method.n_centers=100") == 0
     row = load(tmp_path / "res").iloc[0]
     assert row.status == "ok" and row.method == "kernel" and row.test_rmse < row.trivial_rmse
+    # its certificate is a column, above the sampled lower bound, and Theorem 1's bound uses it
+    assert row.lip_rkhs >= row.lip_lower > 0 and np.isfinite(row.bound) and np.isfinite(row.bound_heldout)
     with np.load(f"{row.run_dir}/kernel.npz") as f:
         assert f["centers"].shape == (100, 5)

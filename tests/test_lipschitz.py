@@ -243,7 +243,7 @@ def test_the_heldout_bound_holds_on_a_small_system_as_often_as_it_claims() -> No
     from bench.config.registry import get_system
     from bench.data.datasets import DataConfig, make_dataset
     from bench.data.kkl import KKLFilter
-    from bench.pipeline.execute import test_bound
+    from bench.pipeline.execute import network_offset, test_bound
 
     system = get_system("vanderpol")
     kkl = KKLFilter.from_config(system.kkl_A, system.kkl_B, 0.01)
@@ -265,7 +265,8 @@ def test_the_heldout_bound_holds_on_a_small_system_as_often_as_it_claims() -> No
     ell = losses(sample)
     expected = float(np.mean(losses(truth)))  # the range never binds here: truncation changes nothing
     D = float(np.linalg.norm(sample.x_train, axis=-1).max())  # (the certificate's lip_D)
-    results = [test_bound(spec, observer, sample, ell[i:i + 3], lip, D) for i in range(0, 300, 3)]
+    offset = network_offset(observer, sample)
+    results = [test_bound(spec, offset, sample, ell[i:i + 3], lip, D) for i in range(0, 300, 3)]
     assert all(truncated == 0 for _, truncated in results)
     covered = np.mean([bound >= expected for bound, _ in results])
     assert covered >= 1 - alpha

@@ -315,6 +315,9 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     if kkl.mode == "hyper" and method.name != "mlp":
         raise ConfigError(f"kkl.input_mode: hyper is HyperKKL's decoder, an mlp with input-dependent weights; "
                           f"use method=mlp (got method={method.name})")
+    if kkl.mode == "affine" and data.labels is not None:
+        raise ConfigError("data.labels: kkl.input_mode=affine fits its input gain to the training states; a label "
+                          "budget applies to the static, filter and hyper modes (or leave data.labels null)")
     lipschitz = build(LipschitzConfig, "lipschitz", groups["lipschitz"])
     same = not groups["test_input"]  # test_input=same: the training's family and keys
     if groups["test_input"] and "_target_" not in groups["test_input"]:

@@ -45,6 +45,7 @@ STREAM_TRAIN_X0, STREAM_TRAIN_NOISE, STREAM_SAMPLE, STREAM_TEST_X0, STREAM_TEST_
 STREAM_VAL_X0, STREAM_VAL_NOISE = 5, 6
 STREAM_TRAIN_INPUT, STREAM_TEST_INPUT, STREAM_VAL_INPUT, STREAM_GAIN = 7, 8, 9, 12
 STREAM_INIT, STREAM_BATCHES = 10, 11
+STREAM_LABELS = 13
 
 
 def stream(seed: int, which: int) -> np.random.Generator:
@@ -87,6 +88,17 @@ class DataConfig(Record):
     score_for: float | None = positive(None, "test scoring lasts this long (null: to the trajectory's end)")
     val_blocks: int = at_least(2, 10, "val_split=blocks: blocks each training trajectory is cut into; the middle "
                                "one of every round(1 / val_fraction) is held out")
+    labels: int | None = at_least(1, None, "a label budget: the states of only this many of the training samples "
+                                  "are kept (drawn once per seed; the outputs of all remain); null: every one")
+
+    def n_val(self) -> int:
+        """The validation samples among the m."""
+        return int(round(self.val_fraction * self.m))
+
+    def _check_labels(self, key: str) -> None:
+        if self.labels is not None and self.labels > self.m - self.n_val():
+            raise ConfigError(f"{key}.labels: at most the {self.m - self.n_val()} training samples "
+                              f"({key}.m = {self.m} less the validation ones), got {self.labels}")
 
     def for_system(self, system: System, key: str = "data") -> DataConfig:
         """The record with the system's defaults filled in and every cross-key rule checked."""
@@ -102,6 +114,7 @@ class DataConfig(Record):
         if cfg.t_test <= cfg.burn_in:
             raise ConfigError(f"{key}.t_test: must exceed {key}.burn_in = {cfg.burn_in}, got {cfg.t_test}")
         cfg._check_scoring(key, int(round(cfg.t_test / cfg.dt)) + 1)
+        cfg._check_labels(key)
         return cfg
 
     def scored(self) -> tuple[int, int | None]:
@@ -135,7 +148,7 @@ class DataConfig(Record):
         n_grid = sum(lengths)
         if self.m > n_grid:
             raise ConfigError(f"{key}.m: at most {n_grid} {where}, got {self.m}")
-        n_val = int(round(self.val_fraction * self.m))
+        n_val = self.n_val()
         if n_val < 1 or self.m - n_val < 1:
             raise ConfigError(f"{key}.val_fraction: must leave both splits non-empty (with {key}.m = "
                               f"{self.m}), got {self.val_fraction}")
@@ -196,6 +209,7 @@ class DataConfig(Record):
         if shortest <= k_burn:
             raise ConfigError(f"{key}.burn_in: must be shorter than the test recordings, got {cfg.burn_in}")
         cfg._check_scoring(key, shortest)
+        cfg._check_labels(key)
         return cfg
 
 
@@ -281,6 +295,22 @@ def recording_runs(system: RecordedSystem, numbers: list[int], k_burn: int) -> l
     return out
 
 
+@dataclass(frozen=True)
+class Trajectories:
+    """A data set's training trajectories, whole, for methods that learn from trajectories and
+    not from samples (a model identified from data): per trajectory its times ``t (T,)``, states
+    ``x (T, n)``, measured outputs ``y (T[, p])`` (at the training noise), inputs ``u (T, m)``
+    (None: no input) and ``held (T,)``, the instants on the validation side of the split (the
+    validation instants, blocks or trajectories; never in the burn-in), which such a method
+    keeps for its own selection."""
+
+    t: tuple[np.ndarray, ...]
+    x: tuple[np.ndarray, ...]
+    y: tuple[np.ndarray, ...]
+    u: tuple[np.ndarray, ...] | None
+    held: tuple[np.ndarray, ...]
+
+
 @dataclass
 class Dataset:
     """Training / validation samples (z_i, x_i) and test trajectories.
@@ -293,7 +323,10 @@ class Dataset:
     ``y_test_clean`` (noiseless); ``u_test (n_test, T, m)`` the test inputs (None: no input);
     ``w_train``, ``w_val`` (``kkl.input_mode=hyper``) each sample's recent input past
     (:func:`bench.data.inputs.windows`); ``kkl`` the filter the samples were made with (with ``kkl.input_mode=affine``, with the Psi
-    learned from this data set: the observer's filter);
+    learned from this data set: the observer's filter); under a label budget (``data.labels``)
+    the training samples are the labelled ones and ``z_train_all`` is z at every training sample,
+    labelled or not (without one it is ``z_train``); ``trajectories`` the training trajectories
+    whole (:class:`Trajectories`);
     ``k_burn`` is the grid index where scoring starts and
     ``k_end`` where it ends (None: at the end; ``data.score_from``, ``data.score_for``). ``eps`` is the
     size of z - T(x) left after the burn-in (Assumption 3), measured as the largest distance, over
@@ -322,6 +355,8 @@ class Dataset:
     kkl: KKLFilter | None = None
     w_train: np.ndarray | None = None
     w_val: np.ndarray | None = None
+    z_train_all: np.ndarray | None = None
+    trajectories: Trajectories | None = None
 
 
 _DATASETS: dict[str, Dataset] = {}
@@ -483,7 +518,7 @@ def sample_split(cfg: DataConfig, seed: int, units: list[list[int]]) -> tuple[np
     if cfg.m > n_samples:
         raise ValueError(f"data.m: {cfg.m} exceeds the {n_samples} samples after burn-in")
     rng = stream(seed, STREAM_SAMPLE)
-    n_val = int(round(cfg.val_fraction * cfg.m))
+    n_val = cfg.n_val()
     if cfg.val_split == "instants":
         flat = rng.choice(n_samples, size=cfg.m, replace=False)
         perm = rng.permutation(cfg.m)
@@ -522,10 +557,11 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         # post-burn-in samples of all of them concatenated: a draw of m among them is the simulated
         # protocol's draw.
         rng_noise = stream(seed, STREAM_TRAIN_NOISE)
-        parts = []
+        parts, whole = [], []
         for r in runs:
             y_clean_i = system.h(r.x)
             y_i = measure(system, r.x, noise, rng_noise)
+            whole.append((r.t, r.x, y_i, None))
             z_i = kkl.filter(y_i, t=r.t)
             zc_i = kkl.filter(y_clean_i, t=r.t) if noise > 0 else z_i
             za_i = kkl.filter(y_clean_i, z0=zc_i[-1], t=r.t)
@@ -552,10 +588,16 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         # trajectory a draw among them is the paper's protocol, draw for draw.
         x_s, z_s, zc_s, za_s = (a[:, k_burn:].reshape(-1, a.shape[-1]) for a in (x, z, z_clean, z_apart))
         u_all = u if u is not None else np.zeros((*x.shape[:2], system.n_u))
+        t_grid = time_grid(cfg.t_end, cfg.dt)
+        whole = [(t_grid, x[i], y[i], None if u is None else u[i]) for i in range(len(x))]
 
     if split is None:
         split = sample_split(cfg, seed, units)
     train, val, flat = split
+    trajectories = _whole(whole, k_burn, held_out(cfg, units, val), units)
+    z_train_all = z_s[train]
+    if cfg.labels is not None:  # a label budget: the states of only K training samples are kept
+        train = train[np.sort(stream(seed, STREAM_LABELS).choice(len(train), size=cfg.labels, replace=False))]
     windows_of = {}
     if kkl.mode == "hyper":  # each sample's input past (trajectory-major samples of equal length)
         per = len(x_s) // len(units)
@@ -572,7 +614,24 @@ def _training_part(system: System, kkl: KKLFilter, cfg: DataConfig, noise: float
         eps=float(np.linalg.norm(za_s[flat] - zc_s[flat], axis=1).max()),
         x_mean=(x_s if x_recorded is None else x_recorded).mean(axis=0),
         kkl=kkl,
+        z_train_all=z_train_all,
+        trajectories=trajectories,
     )
+
+
+def _whole(whole: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]], k_burn: int,
+           held: np.ndarray, units: list[list[int]]) -> Trajectories:
+    """The training trajectories ``(t, x, y, u)`` with their instants on the validation side
+    (``held``: flat over the post-burn-in samples, trajectory-major, as :func:`held_out`'s)."""
+    marks, at = [], 0
+    for (t, _, _, _), u in zip(whole, units):
+        count = sum(int(v) for v in u)
+        mark = np.zeros(len(t), dtype=bool)
+        mark[k_burn:k_burn + count] = held[at:at + count]
+        marks.append(mark)
+        at += count
+    return Trajectories(tuple(w[0] for w in whole), tuple(w[1] for w in whole), tuple(w[2] for w in whole),
+                        None if whole[0][3] is None else tuple(w[3] for w in whole), tuple(marks))
 
 
 def _split_and_held(cfg: DataConfig, seed: int, units: list[list[int]],

@@ -187,20 +187,46 @@ def certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
 def _certificates(spec: RunSpec, weights: list, data: Dataset, train_mse: float,
                   log_multipliers: list[np.ndarray] | None) -> dict[str, Any]:
     cert = network_certificate(spec, weights, data, log_multipliers)
+    return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
+            "lip_exact": cert.lip_exact, "lip_exact_seconds": cert.exact_seconds,
+            "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method,
+            **bound_columns(spec, data, train_mse, cert.lip_sdp)}
+
+
+def bound_columns(spec: RunSpec, data: Dataset, train_mse: float, lip: float) -> dict[str, Any]:
+    """Theorem 1's bound for a map of certified constant ``lip``, with its ingredients."""
     h2 = h2_norm(spec.kkl.A, spec.kkl.B)
     lip_T = immersion_constant(spec, data)
     D = float(np.linalg.norm(data.x_train, axis=1).max())
-    args = (train_mse, cert.lip_sdp, lip_T, D, len(data.x_train), h2, spec.noise, spec.data.dt,
-            spec.alpha, data.eps)
+    args = (train_mse, lip, lip_T, D, len(data.x_train), h2, spec.noise, spec.data.dt, spec.alpha, data.eps)
     bound, bound_corrected = generalization_bound(*args), generalization_bound_corrected(*args)
-    return {"lip_pon": cert.lip_pon, "lip_sdp": cert.lip_sdp, "lip_lower": cert.lip_lower,
-            "lip_exact": cert.lip_exact, "lip_exact_seconds": cert.exact_seconds,
-            "lip_seconds": cert.seconds, "sdp_method": cert.sdp_method, "h2_norm": h2,
-            "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound,
+    return {"h2_norm": h2, "lip_T": lip_T, "lip_D": D, "lip_eps": data.eps, "bound": bound,
             "bound_corrected": bound_corrected}
 
 
-def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.ndarray, lip: float,
+def map_certificate(spec: RunSpec, observer: Any, data: Dataset, train_mse: float,
+                    trajectory_mse: np.ndarray) -> dict[str, Any]:
+    """The columns of an observer's own certificate (a learned map that is not a ReLU network,
+    :meth:`methods.base.Observer.map_certificate`), Theorem 1's bound and the held-out bound with
+    its constant; empty for an observer without one."""
+    with stage("certificates"):
+        cert = observer.map_certificate(data)
+    if cert is None:
+        return {}
+    row = {cert.column: cert.upper, "lip_lower": cert.lower, **bound_columns(spec, data, train_mse, cert.upper)}
+    if not spec.system.recorded:  # recordings are not independent draws
+        row["bound_heldout"], _ = test_bound(spec, cert.offset, data, trajectory_mse, cert.upper, row["lip_D"])
+    return row
+
+
+def network_offset(observer: Any, data: Dataset) -> float:
+    """||S(0)||: a ReLU network's output at z = 0."""
+    from bench.training.relu_net import numpy_forward
+
+    return float(np.linalg.norm(numpy_forward(np.zeros((1, data.z_train.shape[-1])), observer.weights)))
+
+
+def test_bound(spec: RunSpec, offset: float, data: Dataset, trajectory_mse: np.ndarray, lip: float,
                D: float) -> tuple[float, int]:
     """``bound_heldout`` and how many test trajectories reached the loss range: with confidence
     1 - alpha, the expected per-trajectory test loss of the trained network (after the burn-in,
@@ -209,11 +235,9 @@ def test_bound(spec: RunSpec, observer: Any, data: Dataset, trajectory_mse: np.n
     trajectory is drawn: D and Z are the largest ||x|| and ||z|| of the training sample, so
     ``loss_max = (D + ||S(0)|| + lip Z)^2`` bounds the loss wherever the state and the filter stay
     in the training data's balls, and a test trajectory that leaves them counts at most
-    ``loss_max`` (docs/theorem1.md states what is assumed). ``D`` is the certificate's ``lip_D``."""
-    from bench.training.relu_net import numpy_forward
-
+    ``loss_max`` (docs/theorem1.md states what is assumed). ``D`` is the certificate's ``lip_D``,
+    ``offset`` the map's ||S(0)||."""
     Z = float(np.linalg.norm(data.z_train, axis=-1).max())
-    offset = float(np.linalg.norm(numpy_forward(np.zeros((1, data.z_train.shape[-1])), observer.weights)))
     loss_max = loss_range(D, offset, lip, Z)
     losses = np.asarray(trajectory_mse, float)
     return heldout_bound(np.minimum(losses, loss_max), loss_max, spec.alpha), int(np.sum(losses > loss_max))
@@ -278,7 +302,10 @@ def execute(spec: RunSpec, run_dir: Path, row: dict[str, Any]) -> dict[str, Any]
                                     observer.lipsdp_log_multipliers()))
             if not spec.system.recorded:  # recordings are not independent draws
                 row["bound_heldout"], info["bound_heldout_truncated"] = test_bound(
-                    spec, observer, data, trajectory_mse, row["lip_sdp"], row["lip_D"])
+                    spec, network_offset(observer, data), data, trajectory_mse, row["lip_sdp"], row["lip_D"])
+        else:
+            stage = "certificate"
+            row.update(map_certificate(spec, observer, data, row["train_mse"], trajectory_mse))
         stage = "save"
         observer.save(run_dir)
         if spec.run.save_estimates:

@@ -40,8 +40,12 @@ EXTRA_COLUMNS = [
     "lip_D", "lip_eps", "sdp_method", "lip_exact", "lip_exact_seconds", "alpha", "threads", "cache", "force", "save_estimates",
     "save_sample", "estimate_seconds_per_step", "diverged", "bound_corrected", "code_version", "source_hash", "torch_version", "created",
     "fit_cached", "bound_heldout", "input", "test_input", "test_smape", "test_smape_component", "tag",
+    "lip_rkhs",
 ]
 COLUMNS = CONTRACT_COLUMNS + EXTRA_COLUMNS
+# Fixed columns added after tables were shipped, in the order they were added: a table written
+# before one of them is read as it is and widened when a row brings it.
+LATER_COLUMNS = ["lip_rkhs"]
 # A scored table's own columns (the leaderboard's runs.csv, bench.studies.leaderboard), after a
 # run's: read by load, never written by a run.
 SCORE_COLUMNS = ["task", "task_version", "task_digest", "entry", "setting", "score"]
@@ -55,6 +59,7 @@ FLOAT_COLUMNS = [
     "lip_sdp", "lip_lower", "h2_norm", "lip_T", "bound", "fit_seconds", "lip_seconds",
     "trivial_rmse", "test_mse", "gen_mse", "lip_D", "lip_eps", "alpha", "estimate_seconds_per_step",
     "bound_corrected", "lip_exact", "lip_exact_seconds", "bound_heldout", "test_smape", "test_smape_component",
+    "lip_rkhs",
 ]
 INT_COLUMNS = ["seed", "n_params", "epochs", "n_z", "threads"]
 BOOL_COLUMNS = ["cache", "force", "save_estimates", "save_sample", "diverged", "fit_cached"]
@@ -181,9 +186,16 @@ def _read_header(table: Path) -> list[str] | None:
     header = _first_line(table)
     if header is None:
         return None
-    if header[:len(COLUMNS)] != COLUMNS or not all(is_setting_column(c) for c in header[len(COLUMNS):]):
+    fixed = next((f for f in _fixed_forms() if header[:len(f)] == f), None)
+    if fixed is None or not all(is_setting_column(c) for c in header[len(fixed):]):
         raise ResultsFormatError(f"{table}: its columns differ from this suite's; write to another results_dir")
     return header
+
+
+def _fixed_forms() -> list[list[str]]:
+    """The fixed columns as this suite writes them, then as earlier versions did (without the
+    :data:`LATER_COLUMNS` added since)."""
+    return [[c for c in COLUMNS if c not in LATER_COLUMNS[k:]] for k in range(len(LATER_COLUMNS), -1, -1)]
 
 
 def _write_table(table: Path, header: list[str], rows: list[dict[str, Any]]) -> None:

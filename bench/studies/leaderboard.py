@@ -74,6 +74,9 @@ SHIPPED = [
     Entry("mlp-filter", ("method=mlp", "kkl.input_mode=filter"), inputs_only=True),
     Entry("mlp-affine", ("method=mlp", "kkl.input_mode=affine"), inputs_only=True),
     Entry("mlp-hyper", ("method=mlp", "kkl.input_mode=hyper"), inputs_only=True),
+    Entry("kernel", ("method=kernel",)),
+    Entry("sindy_ekf", ("method=sindy_ekf",)),
+    Entry("sindy_ukf", ("method=sindy_ukf",)),
     Entry("ekf", ("method=ekf",), needs_model=True),
     Entry("ukf", ("method=ukf",), needs_model=True),
 ]

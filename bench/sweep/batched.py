@@ -172,8 +172,8 @@ STACK_OVERHEAD = 22.0
 def _train_cost(spec: RunSpec) -> float:
     """The method's ``train_cost`` hint (time per network and step, wm = 1) times the epochs
     and steps per epoch: what one network of the stack costs, in wm steps."""
-    m = spec.data.m  # filled in from the system's default when the run's config is resolved
-    samples = m - int(round(spec.data.val_fraction * m))  # as bench.data.datasets._training_part splits
+    # (m is filled in from the system's default when the run's config is resolved)
+    samples = spec.data.labels or spec.data.m - spec.data.n_val()  # as bench.data.datasets._training_part splits
     steps = spec.train.epochs * -(-samples // spec.train.batch_size)
     return getattr(type(spec.method), "train_cost", 1.0) * steps
 

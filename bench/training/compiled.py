@@ -41,7 +41,7 @@ def compiled(fn: F) -> F:
         return fn
     if fn not in _compiled:
         # Inductor's notes on library kernels it calls as they are (e.g. eigh): not the user's concern
-        torch._logging.set_logs(inductor=logging.ERROR)
+        logging.getLogger("torch._inductor").setLevel(logging.ERROR)
         _compiled[fn] = torch.compile(fn, fullgraph=True, options={"cpp_wrapper": True})
     return _compiled[fn]  # type: ignore[return-value]
 

@@ -9,4 +9,5 @@ hydra:
   sweeper:
     params:
       method: ekf,ukf
+      method.params: published,identified
       seed: 0
