@@ -56,7 +56,10 @@ nav:
       - Orthogonal (orth): methods/orth.md
       - Almost-orthogonal (aol): methods/aol.md
       - Kernel ridge regression (kernel): methods/kernel.md
+      - Learning without the state (kpca_kkl): methods/kpca_kkl.md
+      - The EDMD observer (edmd): methods/edmd.md
       - EKF and UKF: methods/kalman.md
+      - Filters on a SINDy model: methods/sindy.md
   - Systems with inputs: inputs.md
   - Certificates:
       - LipSDP and the exact constant: certificates.md
@@ -78,6 +81,8 @@ nav:
       - "The inputs REPORT": results/inputs/REPORT.md
       - The Lipschitz designs: studies/designs.md
       - "The designs REPORT": results/designs/REPORT.md
+      - Learned models and wrong models: studies/baselines.md
+      - The label budget: studies/labels.md
   - Extending: extending.md
   - Performance: performance.md
   - Layout: layout.md

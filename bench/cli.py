@@ -18,6 +18,8 @@ COMMANDS = {
     "pendulum": ("bench.pendulum", "the double pendulum study into results/double_pendulum/"),
     "designs": ("bench.designs", "the Lipschitz designs study into results/designs/"),
     "inputs": ("bench.inputs", "the systems-with-inputs study into results/inputs/"),
+    "labels": ("bench.labels", "the label-budget study into results/labels/"),
+    "baselines": ("bench.baselines", "learned observers against filters on learned or wrong models into results/baselines/"),
     "leaderboard": ("bench.leaderboard", "every shipped design on every task, ranked, into results/leaderboard/"),
     "score": ("bench.score", "score your own observer on the tasks, among the shipped designs"),
     "estimate": ("bench.estimate", "apply a trained observer to a recording (CSV in, CSV out)"),

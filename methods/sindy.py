@@ -13,7 +13,7 @@ model a filter uses). The identified vector field is evaluated here from the lib
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -129,7 +129,8 @@ def derivatives(trajectories: Sequence[np.ndarray], dt: float | Sequence[np.ndar
     import pysindy as ps
 
     fd = ps.FiniteDifference()
-    stamps = [dt] * len(trajectories) if np.ndim(dt) == 0 else list(dt)  # type: ignore[arg-type]
+    # (recordings: one array of time stamps per trajectory, of their own lengths)
+    stamps = list(dt) if isinstance(dt, (list, tuple)) else [dt] * len(trajectories)
     return [np.asarray(fd(np.asarray(x, dtype=float), t), dtype=float) for x, t in zip(trajectories, stamps)]
 
 
@@ -177,16 +178,21 @@ def identify(trajectories: Sequence[np.ndarray], dt: float, validation: Sequence
     """The SINDy model of lowest one-step validation error (:func:`one_step_error` on
     ``validation``) over the library ``degrees`` and STLSQ ``thresholds``; ties go to the
     sparser model. Raises ValueError if no candidate predicts the validation data finitely."""
+    return best_model((fit_sindy(trajectories, dt, d, th, inputs) for d in degrees for th in thresholds),
+                      lambda model: one_step_error(model, validation, dt, validation_inputs), "trajectories")
+
+
+def best_model(candidates: Iterable[IdentifiedModel], error: Callable[[IdentifiedModel], float],
+               what: str) -> IdentifiedModel:
+    """The candidate of lowest validation ``error`` (ties to the sparser), with it recorded;
+    ValueError if none predicts the validation ``what`` finitely."""
     best: tuple[float, int, IdentifiedModel] | None = None
-    for degree in degrees:
-        for threshold in thresholds:
-            model = fit_sindy(trajectories, dt, degree, threshold, inputs)
-            err = one_step_error(model, validation, dt, validation_inputs)
-            key = (err, int(np.count_nonzero(model.coefficients)))
-            if np.isfinite(err) and (best is None or key < best[:2]):
-                best = (*key, model)
+    for model in candidates:
+        err = error(model)
+        key = (err, int(np.count_nonzero(model.coefficients)))
+        if np.isfinite(err) and (best is None or key < best[:2]):
+            best = (*key, model)
     if best is None:
-        raise ValueError("SINDy: no library degree and threshold gives a model that predicts the validation "
-                         "trajectories finitely")
-    err, _, model = best
-    return replace(model, validation_error=err)
+        raise ValueError(f"SINDy: no library degree and threshold gives a model that predicts the validation {what} "
+                         "finitely")
+    return replace(best[2], validation_error=best[0])

@@ -32,7 +32,7 @@ from bench.records import ConfigError, setting
 from methods.base import BuildContext, FitReport
 from methods.ekf import EKFObserver
 from methods.kalman_base import KalmanConfig
-from methods.sindy import DEGREES, THRESHOLDS, IdentifiedModel, derivatives, fit_sindy, pair_error
+from methods.sindy import DEGREES, THRESHOLDS, IdentifiedModel, best_model, derivatives, fit_sindy, pair_error
 from methods.ukf import UKFObserver
 from systems.base import System
 
@@ -100,26 +100,15 @@ def _identify(trajectories: Trajectories, angles: tuple[int, ...], degrees: list
     x0, x1 = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
     steps = np.array([p[2] for p in pairs])
     u0 = None if trajectories.u is None else np.stack([p[3] for p in pairs])
-    best: tuple[float, int, IdentifiedModel] | None = None
-    for degree in degrees:
-        for threshold in thresholds:
-            model = fit_sindy(xs, 1.0, degree, threshold, us, x_dot=ds, angles=angles)
-            err = pair_error(model, x0, x1, steps, u0)
-            key = (err, int(np.count_nonzero(model.coefficients)))
-            if np.isfinite(err) and (best is None or key < best[:2]):
-                best = (*key, model)
-    if best is None:
-        raise ValueError("sindy: no library degree and threshold gives a model that predicts the validation "
-                         "instants finitely")
-    from dataclasses import replace
-
-    return replace(best[2], validation_error=best[0])
+    candidates = (fit_sindy(xs, 1.0, d, th, us, x_dot=ds, angles=angles) for d in degrees for th in thresholds)
+    return best_model(candidates, lambda model: pair_error(model, x0, x1, steps, u0), "instants")
 
 
 @dataclass(frozen=True, kw_only=True)
 class SindyKalmanConfig(KalmanConfig):
     """The keys of a filter on a SINDy model (the module docstring)."""
 
+    uses_trajectories: ClassVar[bool] = True  # every state of the training trajectories: no label budget
     noise_from: Literal["test", "train"] = setting(
         "train", doc="the noise level the filter is told: the training data's (default), or the test's")
     degrees: list[int] = setting(list(DEGREES), ge=1, doc="polynomial library degrees tried")

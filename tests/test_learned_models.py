@@ -114,3 +114,28 @@ def test_a_table_written_before_a_later_column_is_widened_not_refused(tmp_path) 
     append_row(table, {"run_id": "b", "status": "ok", "lip_rkhs": 2.5})
     rows = load(tmp_path)
     assert len(rows) == 2 and rows.lip_rkhs.iloc[1] == 2.5
+
+
+def test_the_run_page_shows_the_identified_equations(tmp_path) -> None:
+    import pandas as pd
+
+    from bench.studies.browse import run_files
+
+    run_dir = tmp_path / "by_id" / "abc"
+    run_dir.mkdir(parents=True)
+    (run_dir / "run.yaml").write_text("method: sindy_ekf\n")
+    (run_dir / "sindy.json").write_text(json.dumps({"equations": ["(x1)' = 1.000 x1"]}))
+    text, _ = run_files(pd.Series({"run_id": "abc", "run_dir": str(run_dir)}), tmp_path)
+    assert text.startswith("method: sindy_ekf") and "(x1)' = 1.000 x1" in text
+    (run_dir / "sindy.json").write_text("not json")
+    assert "identified" not in run_files(pd.Series({"run_id": "abc", "run_dir": str(run_dir)}), tmp_path)[0]
+
+
+def test_derivatives_take_each_recordings_own_time_stamps() -> None:
+    from methods.sindy import derivatives
+
+    t1, t2 = np.linspace(0, 1, 50), np.cumsum(np.full(80, 0.02))  # two recordings of their own lengths and steps
+    x1, x2 = np.stack([t1, t1 ** 2], axis=1), np.stack([t2, t2 ** 2], axis=1)
+    d1, d2 = derivatives((x1, x2), (t1, t2))
+    np.testing.assert_allclose(d1[5:-5, 1], 2 * t1[5:-5], rtol=1e-6)
+    np.testing.assert_allclose(d2[5:-5, 0], 1.0, rtol=1e-9)

@@ -149,6 +149,9 @@ def run_files(row: pd.Series, source: Path) -> tuple[str | None, dict | None]:
         text = f"({path} is a symbolic link: not shown)"
     elif path.is_file() and path.stat().st_size <= MAX_YAML:
         text = path.read_text(errors="replace")
+    equations = identified_equations(run_dir)
+    if equations:  # a filter on a model learned from data: its model, shown with its config
+        text = (text or "") + "\n# the identified model (sindy.json)\n" + "".join(f"#   {e}\n" for e in equations)
     history = None
     metrics = run_dir / "metrics.json"
     if metrics.is_file() and not metrics.is_symlink() and metrics.stat().st_size <= 16 * MAX_YAML:
@@ -159,6 +162,19 @@ def run_files(row: pd.Series, source: Path) -> tuple[str | None, dict | None]:
         except (ValueError, AttributeError):
             history = None
     return text, history
+
+
+def identified_equations(run_dir: Path) -> list[str]:
+    """The identified model's equations of a filter on a SINDy model (``sindy.json``; [] for
+    any other run, or a file that is a link, too large or not the suite's)."""
+    path = run_dir / "sindy.json"
+    if not path.is_file() or path.is_symlink() or path.stat().st_size > MAX_YAML:
+        return []
+    try:
+        equations = json.loads(path.read_text(errors="replace")).get("equations", [])
+    except (ValueError, AttributeError):
+        return []
+    return [str(e) for e in equations][:64] if isinstance(equations, list) else []
 
 
 MAX_CURVE = 100  # points of a loss curve in the site (every k-th epoch beyond that, the last kept)

@@ -58,6 +58,7 @@ class Entry:
     overrides: tuple[str, ...]
     inputs_only: bool = False  # an input-aware mode: only on tasks with an input
     needs_model: bool = False  # a model-based filter: only on tasks whose system has a model
+    reference: bool = False  # told the system's equations: a reference, not an entry that learns
 
     @property
     def method(self) -> str:
@@ -77,8 +78,8 @@ SHIPPED = [
     Entry("kernel", ("method=kernel",)),
     Entry("sindy_ekf", ("method=sindy_ekf",)),
     Entry("sindy_ukf", ("method=sindy_ukf",)),
-    Entry("ekf", ("method=ekf",), needs_model=True),
-    Entry("ukf", ("method=ukf",), needs_model=True),
+    Entry("ekf", ("method=ekf",), needs_model=True, reference=True),
+    Entry("ukf", ("method=ukf",), needs_model=True, reference=True),
 ]
 
 
@@ -365,7 +366,8 @@ def report_lines(board: pd.DataFrame, tasks: Sequence[Task], entries: Sequence[E
     if seconds is not None:
         lines += [f"The leaderboard took {seconds:.0f} s from its work directory (studies' rows reused where their "
                   "run ids match).", ""]
-    lines += ["| task | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    shown = {e.name: f"{e.name} (reference)" if e.reference else e.name for e in entries}
+    lines += ["| task | " + " | ".join(shown[n] for n in names) + " |", "|---|" + "---|" * len(names)]
     for task in tasks:
         t = board[board.task == task.name].set_index("entry")
         if t.empty:
@@ -374,7 +376,8 @@ def report_lines(board: pd.DataFrame, tasks: Sequence[Task], entries: Sequence[E
     agg = aggregate(board)
     if len(agg):
         lines += ["", "## Over all tasks", "", "| design | tasks | mean rank | best or tied |", "|---|---|---|---|"]
-        lines += [f"| {r.entry} | {r.tasks} | {r.mean_rank:.2f} | {int(r.best_or_tied)} |" for r in agg.itertuples()]
+        lines += [f"| {shown.get(r.entry, r.entry)} | {r.tasks} | {r.mean_rank:.2f} | {int(r.best_or_tied)} |"
+                  for r in agg.itertuples()]
     lines += ["", "## Per task", "", "Each task's designs by mean score (≈: tied with the best; the picked setting "
               "beside each).", ""]
     for task in tasks:
@@ -386,9 +389,12 @@ def report_lines(board: pd.DataFrame, tasks: Sequence[Task], entries: Sequence[E
         lines += [f"- **{task.label}** ({', '.join(task.score_states)}): {order}"]
         na = board[(board.task == task.name) & (board.status != "ok")]
         lines += [f"  - {r.entry}: {r.status}, {r.reason}" for r in na.itertuples()]
-    lines += ["", "The model-based filters (ekf, ukf) are told the system's equations (the recorded systems: their "
-              "published parameters) and the test noise level (R = σ²); their q is picked by validation like "
-              "every other design's setting. The learned observers know neither the model nor the test noise.", ""]
+    lines += ["", "The references (ekf, ukf) are told the system's equations (the recorded systems: the Qube's "
+              "published parameters, the double pendulum's identified on its training pieces) and the test noise "
+              "level (R = σ²); their q is picked by validation like every other design's setting. sindy_ekf and "
+              "sindy_ukf are the same filters on a model identified from the task's training data by SINDy, told "
+              "the training noise only; the learned observers know neither the model nor the test noise. Ranks "
+              "and ties count every design, the references included.", ""]
     return lines
 
 

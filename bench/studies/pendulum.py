@@ -62,8 +62,10 @@ def configurations(ok: pd.DataFrame) -> list[tuple[str, str, pd.DataFrame]]:
     """The main split's (label, trained on, rows): every method per training source, wm at its
     best gamma by validation."""
     out = []
-    for (method, train_on), d in main_split(ok).groupby(["method", "data.train_on"], dropna=False):
-        label = method
+    main = main_split(ok)
+    main = main.assign(params=main["method.params"].fillna("") if "method.params" in main else "")
+    for (method, train_on, params), d in main.groupby(["method", "data.train_on", "params"], dropna=False):
+        label = f"{method} ({params} parameters)" if params else method
         if method == "wm":
             gamma = best_gamma(ok, train_on)
             d, label = d[d.gamma == gamma], f"wm (gamma={gamma:g})"
@@ -181,6 +183,8 @@ def energy_table(ok: pd.DataFrame) -> pd.DataFrame:
         d = per_piece(Path(row.run_dir), _pieces(row["data.test_files"]), _pieces(row["data.train_files"]))
         frames.append(d.assign(method=row.method, seed=row.seed))
     ekf = main_split(ok)[main_split(ok).method == "ekf"]
+    if "method.params" in ekf:  # the filter as the system runs it by default
+        ekf = ekf[ekf["method.params"].fillna("identified") == "identified"]
     if len(e) and len(ekf):
         pieces = _pieces(e["data.test_files"].iloc[0])
         d = per_piece(Path(ekf.run_dir.iloc[0]), pieces, _pieces(ekf["data.train_files"].iloc[0]))
@@ -261,6 +265,8 @@ def fig_gamma(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
                      label=f"wm, trained on {train_on}")
         for method, color in (("mlp", "C2"), ("ekf", "C4")):
             d = m[(m.method == method) & (m["data.train_on"] == "recordings")]
+            if method == "ekf" and "method.params" in d:
+                d = d[d["method.params"] == "identified"]
             if len(d):
                 ax.axhline((d[f"rmse_{s}"] / d[f"trivial_rmse_{s}"]).mean(), color=color, ls=":", label=method)
         ax.set(xscale="log", yscale="log", xlabel="prior bound gamma", title=f"{s}: test RMSE / constant predictor's")
@@ -364,19 +370,30 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     learned = table[table["trained on"] == "recordings"]
     lines += ["", "## How close do learned observers come to a filter with an excellent model?", ""]
     if len(kal) and len(learned):
-        ek = kal.iloc[kal[[f"{s}_ratio" for s in ESTIMATED]].mean(axis=1).argmin()]
+        own = kal[kal.method.str.contains("identified")]
+        ek = (own if len(own) else kal).iloc[(own if len(own) else kal)[[f"{s}_ratio" for s in ESTIMATED]]
+                                            .mean(axis=1).argmin()]
         lines.append(f"The identified model tracks the recording within 0.014 rad over 1 s (the system's model "
-                     f"check), and the best model-based filter, {ek['method']}, reaches ratios "
+                     f"check), and the best model-based filter on parameters identified on the training pieces "
+                     f"alone, {ek['method']}, reaches ratios "
                      + ", ".join(f"{s} {ek[s + '_ratio']:.3f}" for s in ESTIMATED) + ". The best learned "
                      f"observer by validation ({best['method']}) reaches "
                      + ", ".join(f"{s} {best[s + '_ratio']:.2f}" for s in ESTIMATED) + ": "
                      + ", ".join(f"{best[s + '_ratio'] / ek[s + '_ratio']:.0f}x" for s in ESTIMATED)
                      + " the filter's error. The learned observers know neither the model nor the noise; "
                      "the filters know the model, with q and r_floor chosen on the training pieces' validation "
-                     "loss (`method_defaults` of the system). The model's parameters are the ones Kaheman et al. "
-                     "estimated on pieces 1-26, their identification set, which holds the test pieces 21-26: "
-                     "through its parameters the model has seen the test pieces, which no learned observer has "
-                     "(`systems/recordings/double_pendulum/SOURCE.md`).")
+                     "loss (`method_defaults` of the system). The model's published parameters are the ones Kaheman "
+                     "et al. estimated on pieces 1-26, their identification set, which holds the test pieces 21-26: "
+                     "through them the model has seen the test pieces, which no learned observer has "
+                     "(`systems/recordings/double_pendulum/SOURCE.md`). So the filters' default here is parameters "
+                     "identified on the training pieces 1-20 alone (`method.params=identified`, "
+                     "`methods/param_fit.py`); the table gives both.")
+        pub = kal[kal.method.str.contains("published")]
+        if len(pub) and len(own):
+            lines.append("")
+            lines.append("Published against identified parameters (mean ratio over the estimated states): "
+                         + "; ".join(f"{r['method']} {np.mean([r[s + '_ratio'] for s in ESTIMATED]):.3f}"
+                                     for _, r in pd.concat([pub, own]).iterrows()) + ".")
 
     lines += ["", "## Does learning on the model transfer to the hardware?", ""]
     pairs = []

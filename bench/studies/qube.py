@@ -41,8 +41,9 @@ def summary(ok: pd.DataFrame) -> pd.DataFrame:
     """One row per (method, trained on): mean and spread of each state's test RMSE, and its
     ratio to the constant predictor's; wm at its best gamma by validation."""
     rows = []
-    for (method, train_on), d in ok.groupby(["method", "data.train_on"], dropna=False):
-        label = method
+    ok = ok.assign(params=ok["method.params"].fillna("") if "method.params" in ok else "")
+    for (method, train_on, params), d in ok.groupby(["method", "data.train_on", "params"], dropna=False):
+        label = f"{method} ({params} parameters)" if params else method
         if method == "wm":
             gamma = best_wm(ok, train_on)
             d = d[d.gamma == gamma]
@@ -88,6 +89,8 @@ def fig_rmse(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
                   label=f"wm, trained on {train_on}")
         for method, color in (("mlp", "C2"), ("pon", "C3"), ("ekf", "C4"), ("ukf", "C5")):
             d = ok[(ok.method == method) & (ok["data.train_on"] == "recordings")]
+            if method in ("ekf", "ukf") and "method.params" in d:
+                d = d[d["method.params"] == "published"]
             if len(d):
                 ax.axhline(d[f"rmse_{s}"].mean(), color=color, ls=":", label=f"{method} (recordings)"
                            if method in ("mlp", "pon") else method)
@@ -193,10 +196,13 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
               "The EKF and UKF know the identified model's equations; their q and R's floor (the encoders' "
               "quantization) were chosen on the training recordings' validation loss, and there is no added noise, "
               "so nothing about the test recordings is told to them through q and R: the suite's honest variant "
-              "(`method.noise_from=train`) is the same filter here. The model's parameters are the ones the "
-              "recordings' authors give \"after identification on hardware data\" (learn_observe_KKL, "
+              "(`method.noise_from=train`) is the same filter here. The model's published parameters are the ones "
+              "the recordings' authors give \"after identification on hardware data\" (learn_observe_KKL, "
               "`learn_KKL/system.py`), without saying on which recordings: whether the test recordings were among "
-              "them is not known. The learned observers know neither the model nor anything of the test recordings."]
+              "them is not known. So each filter runs twice: with the published parameters, and with parameters "
+              "identified on the training recordings 1-7 alone (`method.params=identified`, `methods/param_fit.py`: "
+              "short-window simulation error). The learned observers know neither the model nor anything of the "
+              "test recordings."]
     lines += ["", "## Cost", "", "Each sweep's seconds (its command line, networks trained in stacks "
               "then the jobs), and the study's total.", "", "| part | seconds |", "|---|---|"]
     lines += [f"| {k} | {v:.1f} |" for k, v in seconds.items()]

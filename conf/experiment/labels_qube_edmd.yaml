@@ -1,0 +1,12 @@
+# @package _global_
+# The label-budget study (python -m bench.labels), the Qube recordings: the EDMD observer, both
+# syntheses (a decay rate, an L2 gain), every label only (it identifies from whole trajectories); 5 seeds.
+defaults:
+  - qube_data
+  - override /method: edmd
+experiment: labels
+hydra:
+  sweeper:
+    params:
+      method.synthesis: decay,l2
+      seed: 0,1,2,3,4
