@@ -85,8 +85,9 @@ def learned_choice(d: pd.DataFrame) -> tuple[str, pd.Series]:
     return best[1], best[2]
 
 
-def sindy_choice(d: pd.DataFrame) -> tuple[str, pd.Series] | None:
-    """The cell's SINDy filter chosen by mean validation loss over (method, q)."""
+def sindy_choice(d: pd.DataFrame) -> tuple[str, pd.Series, pd.DataFrame] | None:
+    """The cell's SINDy filter chosen by mean validation loss over (method, q): its label, its
+    score per seed and its rows."""
     s = d[d.design.isin(["sindy_ekf", "sindy_ukf"])]
     if s.empty:
         return None
@@ -95,8 +96,7 @@ def sindy_choice(d: pd.DataFrame) -> tuple[str, pd.Series] | None:
         return None
     design, q = means.idxmin()
     e = s[(s.design == design) & (s["method.q"] == q)]
-    return f"{design} (q={q:g})", e.set_index("seed").score
-
+    return f"{design} (q={q:g})", e.set_index("seed").score, e
 
 def filter_scores(d: pd.DataFrame, design: str, params: str) -> dict[float, pd.Series]:
     """A filter's score per seed at each model error."""
@@ -134,9 +134,8 @@ def sindy_runs(ok: pd.DataFrame) -> dict[tuple[str, float], dict]:
         pick = sindy_choice(d)
         if pick is None:
             continue
-        design, q = pick[0].split(" ")[0], float(pick[0].split("q=")[1].rstrip(")"))
-        e = d[(d.design == design) & (d["method.q"] == q) & (d.seed == d.seed.min())]
-        run_dir = Path(e.run_dir.iloc[0])
+        chosen = pick[2]
+        run_dir = Path(chosen[chosen.seed == chosen.seed.min()].run_dir.iloc[0])
         if (run_dir / "sindy.json").exists() and (run_dir / "sindy.npz").exists():
             with np.load(run_dir / "sindy.npz", allow_pickle=False) as f:
                 coefficients = np.asarray(f["coefficients"], dtype=float)
