@@ -93,6 +93,13 @@ class MethodConfig(Record):
     def build(self, ctx: BuildContext) -> Observer:  # pragma: no cover - interface
         raise NotImplementedError
 
+    @property
+    def learns_from_trajectories(self) -> bool:
+        """Whether the method learns from every state of the training trajectories (a model
+        identified from them), so that a label budget (``data.labels``) does not apply; default:
+        it learns from samples."""
+        return False
+
     def check_system(self, system: System, key: str) -> None:
         """Checks against the run's system (a :class:`ConfigError` naming the key); default: none."""
 
@@ -151,8 +158,8 @@ class Observer(ABC):
 
     def use_filter(self, kkl: KKLFilter) -> None:
         """Take the data set's KKL filter (``kkl.input_mode=affine``: with its learned Psi) as the
-        one to estimate with; default: keep the observer's own."""
-        return None
+        one to estimate with (an observer that reads no filter state ignores it)."""
+        self.kkl = kkl
 
     def lockstep_key(self) -> tuple | None:
         """What observers must share to estimate in one lockstep (:meth:`estimate_together`), or
@@ -203,9 +210,6 @@ class NeuralKKLObserver(Observer):
     """
 
     fit_cache: ClassVar[str | None] = "network"
-
-    def use_filter(self, kkl: KKLFilter) -> None:
-        self.kkl = kkl
 
     def __init__(
         self, system: System, kkl: KKLFilter, seed: int, hidden: list[int], train: TrainConfig

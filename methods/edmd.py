@@ -20,12 +20,14 @@ and a probabilistic one from the samples: this is the suite's incremental, sampl
 The gain, for the observer d psi_hat / dt = A psi_hat + B u + L (y - C psi_hat), whose error
 e = psi - psi_hat obeys de/dt = (A - L C) e + (r(psi) - r(psi_hat)):
 
+- ``method.synthesis=l2`` (the default): the smallest L2 gain from the model error to the
+  estimation error, [[A^T P + P A - C^T Y^T - Y C + I, P], [P, -g I]] <= 0, minimizing g (gain
+  sqrt g); it has a solution whenever (A, C) is detectable;
 - ``method.synthesis=decay``: find P > 0 and Y (L = P^-1 Y) with
   [[A^T P + P A - C^T Y^T - Y C + 2 alpha P + delta^2 I, P], [P, -I]] <= 0 (the S-procedure over the
   sector): V = e^T P e then decays at least at rate 2 alpha, so ||e|| at rate alpha
-  (``method.rate``);
-- ``method.synthesis=l2``: the smallest L2 gain from the model error to the estimation error,
-  [[A^T P + P A - C^T Y^T - Y C + I, P], [P, -g I]] <= 0, minimizing g (gain sqrt g).
+  (``method.rate``); it needs delta small beside what the gain can absorb, which the sampled
+  delta of the suite's nonlinear systems is not (the default is l2 for that reason).
 
 An infeasible LMI is a failed run whose error names the solver's status. The observer is
 integrated exactly between samples (zero-order hold of y and u, matrix exponentials), from
@@ -146,19 +148,28 @@ def discrete(F: np.ndarray, G: np.ndarray, h: float) -> tuple[np.ndarray, np.nda
     return E[:N, :N], E[:N, N:]
 
 
+RATE = 0.1  # method.rate's default
+
+
 @dataclass(frozen=True, kw_only=True)
 class EDMDConfig(MethodConfig):
     """``method=edmd``: the EDMD observer (the module docstring)."""
 
     name: ClassVar[str] = "edmd"
-    uses_trajectories: ClassVar[bool] = True  # every state of the training trajectories: no label budget
     degree: int = at_least(1, 2, "the dictionary's highest monomial degree (1: the states alone)")
-    synthesis: Literal["decay", "l2"] = setting("decay", doc="the gain's LMI: a decay rate, or the smallest L2 "
-                                                 "gain from model error to estimation error")
-    rate: float = nonneg(0.1, "synthesis=decay: the certified decay rate alpha of the estimation error")
+    synthesis: Literal["decay", "l2"] = setting("l2", doc="the gain's LMI: the smallest L2 gain from model error to "
+                                                 "estimation error, or a decay rate (method.rate)")
+    rate: float = nonneg(RATE, "synthesis=decay: the certified decay rate alpha of the estimation error")
     pairs: int = at_least(10, 20000, "sampled pairs of the sector bound's estimate")
 
+    @property
+    def learns_from_trajectories(self) -> bool:
+        return True  # a model identified from every state of the training trajectories
+
     def check_system(self, system: System, key: str) -> None:
+        if self.synthesis == "l2" and self.rate != RATE:
+            raise ConfigError(f"{key}.rate: applies to {key}.synthesis=decay (the l2 synthesis has no rate); "
+                              f"add {key}.synthesis=decay")
         rows = np.atleast_2d(system._h_rows) if system.n_y > 1 else system._h_rows[None]
         if not np.all(np.isin(rows, (0.0, 1.0))) or not np.all(rows.sum(axis=1) == 1):
             raise ConfigError(f"{key}: edmd reads the output as a state coordinate; {system.name}'s output is not one")

@@ -56,6 +56,10 @@ class KalmanConfig(MethodConfig):
         "published", doc="recorded systems: the model's published parameters, or parameters identified on the "
         "training recordings alone (methods/param_fit.py)")
 
+    @property
+    def learns_from_trajectories(self) -> bool:
+        return self.params == "identified"  # parameters fitted on every state of the training recordings
+
     def check_system(self, system: System, key: str) -> None:
         allowed = system.param_names()
         for name in self.model:

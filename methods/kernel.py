@@ -177,9 +177,6 @@ class KernelObserver(Observer):
         self.cfg = cfg
         self.map: KernelMap | None = None
 
-    def use_filter(self, kkl: Any) -> None:
-        self.kkl = kkl
-
     def fit(self, data: Dataset) -> FitReport:
         start = time.perf_counter()
         self.map, train, val = select_kernel_map(data.z_train, data.x_train, data.z_val, data.x_val, self.cfg.kernel,

@@ -165,9 +165,6 @@ class KpcaKKLObserver(Observer):
         self.coordinates: Coordinates | None = None
         self.calibration: Calibration | None = None
 
-    def use_filter(self, kkl: Any) -> None:
-        self.kkl = kkl
-
     def fit(self, data: Dataset) -> FitReport:
         start = time.perf_counter()
         z_all = data.z_train if data.z_train_all is None else data.z_train_all

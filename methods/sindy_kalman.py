@@ -33,7 +33,7 @@ from methods.base import BuildContext, FitReport
 from methods.ekf import EKFObserver
 from methods.kalman_base import KalmanConfig
 from methods.sindy import DEGREES, THRESHOLDS, IdentifiedModel, best_model, derivatives, fit_sindy, pair_error
-from methods.ukf import UKFObserver
+from methods.ukf import UKFConfig, UKFObserver
 from systems.base import System
 
 
@@ -108,11 +108,14 @@ def _identify(trajectories: Trajectories, angles: tuple[int, ...], degrees: list
 class SindyKalmanConfig(KalmanConfig):
     """The keys of a filter on a SINDy model (the module docstring)."""
 
-    uses_trajectories: ClassVar[bool] = True  # every state of the training trajectories: no label budget
     noise_from: Literal["test", "train"] = setting(
         "train", doc="the noise level the filter is told: the training data's (default), or the test's")
     degrees: list[int] = setting(list(DEGREES), ge=1, doc="polynomial library degrees tried")
     thresholds: list[float] = setting(list(THRESHOLDS), gt=0.0, doc="STLSQ sparsity thresholds tried")
+
+    @property
+    def learns_from_trajectories(self) -> bool:
+        return True  # a model identified from every state of the training trajectories
 
     def check_system(self, system: System, key: str) -> None:
         if self.model or self.model_error or self.params != "published":
@@ -199,12 +202,11 @@ class SindyEKFConfig(SindyKalmanConfig):
 
 
 @dataclass(frozen=True, kw_only=True)
-class SindyUKFConfig(SindyKalmanConfig):
-    """``method=sindy_ukf``: the UKF on a SINDy model (the module docstring)."""
+class SindyUKFConfig(SindyKalmanConfig, UKFConfig):
+    """``method=sindy_ukf``: the UKF on a SINDy model (the module docstring); ukf's keys
+    (``method.alpha``) and fallback q."""
 
     name: ClassVar[str] = "sindy_ukf"
-    fallback_q: ClassVar[float] = 1e-4
-    alpha: float = setting(0.5, gt=0, le=1, doc="sigma-point spread")
 
     def build(self, ctx: BuildContext) -> SindyUKFObserver:
         return SindyUKFObserver(**self.sindy_kwargs(ctx), alpha=self.alpha)

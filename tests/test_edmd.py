@@ -87,7 +87,7 @@ def test_the_error_decays_at_the_lmis_rate_where_the_lifted_model_is_exact() -> 
 
 
 def test_an_infeasible_lmi_is_a_failed_run_with_the_solvers_status(run_cli, fast_overrides, tmp_path) -> None:
-    code = run_cli(*fast_overrides, "method=edmd", "system=vanderpol", "method.rate=50")
+    code = run_cli(*fast_overrides, "method=edmd", "system=vanderpol", "method.synthesis=decay", "method.rate=50")
     row = load(tmp_path / "res").iloc[0]
     assert row.status == "failed:fit"
     error = json.loads(Path(row.run_dir, "metrics.json").read_text())["error"]
@@ -97,8 +97,13 @@ def test_an_infeasible_lmi_is_a_failed_run_with_the_solvers_status(run_cli, fast
 def test_the_l2_synthesis_runs_and_is_read_back(run_cli, fast_overrides, tmp_path) -> None:
     from bench.pipeline.estimate import load_run
 
-    run_cli(*fast_overrides, "method=edmd", "system=vanderpol", "method.synthesis=l2")
+    run_cli(*fast_overrides, "method=edmd", "system=vanderpol")  # the default synthesis, l2
     row = load(tmp_path / "res").iloc[0]
     assert row.status == "ok" and row.test_rmse < row.trivial_rmse
     _, observer = load_run(Path(row.run_dir))
     assert observer.L is not None and np.isfinite(observer.certified)
+
+
+def test_a_decay_rate_without_the_decay_synthesis_is_refused(run_cli, fast_overrides, tmp_path) -> None:
+    code = run_cli(*fast_overrides, "method=edmd", "system=vanderpol", "method.rate=0.5")
+    assert code != 0 and not (tmp_path / "res").exists()

@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 
 from bench.store.results import load
+from bench.studies import qube
+from bench.studies.study import experiment_jobs
 from tests.conftest import FAST, ROOT
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path("/proc/self/environ").exists(), reason="needs /proc")]
@@ -74,7 +76,8 @@ def test_a_killed_study_leaves_no_process_and_no_lost_row(tmp_path: Path, how: s
     assert out.returncode == 0, f"seed {seed}: {out.stderr[-2000:]}"
     after = load(table)
     assert before <= set(after.run_id) and (after.status == "ok").all(), f"seed {seed}"
-    assert len(load(res)) == 92
+    jobs = sum(len(experiment_jobs(name, [])) for name in qube.EXPERIMENTS)
+    assert len(load(res)) == jobs, f"seed {seed}: {len(load(res))} rows for {jobs} jobs"
 
 
 def test_a_killed_worker_is_replaced_and_every_job_gets_its_row(tmp_path: Path) -> None:

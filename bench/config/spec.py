@@ -315,8 +315,7 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     if kkl.mode == "hyper" and method.name != "mlp":
         raise ConfigError(f"kkl.input_mode: hyper is HyperKKL's decoder, an mlp with input-dependent weights; "
                           f"use method=mlp (got method={method.name})")
-    learns_on_trajectories = getattr(type(method), "uses_trajectories", False) or getattr(method, "params", "") == "identified"
-    if data.labels is not None and learns_on_trajectories:
+    if data.labels is not None and method.learns_from_trajectories:
         raise ConfigError(f"data.labels: method={method.name} learns from every state of the training trajectories "
                           "(a model identified from them); a label budget applies to the observers learned from "
                           "samples (or leave data.labels null)")

@@ -65,24 +65,25 @@ def cells(ok: pd.DataFrame) -> list[tuple[str, float]]:
     return sorted({(s, float(n)) for s, n in zip(ok.system, ok.noise)}, key=lambda c: (order.get(c[0], 99), c[1]))
 
 
-def learned_choice(d: pd.DataFrame) -> tuple[str, pd.Series]:
+def learned_choice(d: pd.DataFrame) -> tuple[str, pd.Series] | None:
     """The cell's learned observer chosen by mean validation loss (wm at its best gamma): its
-    label and its score per seed."""
+    label and its score per seed; None where the cell has no learned observer's row with a
+    validation loss (a partial table)."""
     best: tuple[float, str, pd.Series] | None = None
     for design in LEARNED:
         e = d[d.design == design]
-        if e.empty:
-            continue
-        if design == "wm":
-            gamma = float(e.groupby("gamma").val_mse.mean().idxmin())
+        if design == "wm" and not e.empty:
+            means = e.groupby("gamma").val_mse.mean().dropna()
+            if means.empty:
+                continue
+            gamma = float(means.idxmin())
             e, label = e[e.gamma == gamma], f"wm (gamma={gamma:g})"
         else:
             label = design
-        val = float(e.val_mse.mean())
-        if best is None or val < best[0]:
+        val = float(e.val_mse.mean()) if not e.empty else float("nan")
+        if np.isfinite(val) and (best is None or val < best[0]):
             best = (val, label, e.set_index("seed").score)
-    assert best is not None
-    return best[1], best[2]
+    return None if best is None else (best[1], best[2])
 
 
 def sindy_choice(d: pd.DataFrame) -> tuple[str, pd.Series, pd.DataFrame] | None:
@@ -174,7 +175,10 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     tests, rows = [], []
     for system, noise in cells(ok):
         d = ok[(ok.system == system) & (ok.noise == noise)]
-        label, learned = learned_choice(d)
+        choice = learned_choice(d)
+        if choice is None:  # a partial table: the cell has no learned observer to set beside
+            continue
+        label, learned = choice
         pick = sindy_choice(d)
         reference = "true" if system not in ("qube", "double_pendulum") else "identified"
         ekf = filter_scores(d, "ekf", reference).get(0.0)
@@ -258,9 +262,11 @@ def fig_model_error(ok: pd.DataFrame, out_dir: Path) -> list[Path]:
                 ax.plot([max(e, 0.005) for e in errs], mean, "o-", color=color, label=f"{design} ({reference})")
                 ax.fill_between([max(e, 0.005) for e in errs], [by[e].min() for e in errs],
                                 [by[e].max() for e in errs], color=color, alpha=0.15, lw=0)
-        label, learned = learned_choice(d)
-        ax.axhspan(learned.min(), learned.max(), color="C2", alpha=0.25, lw=0)
-        ax.axhline(learned.mean(), color="C2", label=label)
+        choice = learned_choice(d)
+        if choice is not None:
+            label, learned = choice
+            ax.axhspan(learned.min(), learned.max(), color="C2", alpha=0.25, lw=0)
+            ax.axhline(learned.mean(), color="C2", label=label)
         pick = sindy_choice(d)
         if pick is not None:
             ax.axhline(pick[1].mean(), color="C1", ls="--", label=pick[0])
