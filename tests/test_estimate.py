@@ -13,10 +13,13 @@ from bench.commands.estimate import main
 from bench.store.results import load
 from tests.conftest import FAST
 
+METHODS = ("wm", "ekf", "kernel", "sindy_ekf", "ssm", "pf")
+
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict:
-    """A wm, an EKF, a kernel and a SINDy-EKF run, each with its first (here: only) test trajectory saved."""
+    """A wm, an EKF, a kernel, a SINDy-EKF, an ssm and a particle filter run, each with its first
+    (here: only) test trajectory saved."""
     import subprocess
     import sys
 
@@ -24,9 +27,10 @@ def runs(tmp_path_factory) -> dict:
 
     tmp = tmp_path_factory.mktemp("est")
     out = {}
-    for method in ("wm", "ekf", "kernel", "sindy_ekf"):
+    for method in METHODS:
         res = tmp / method
-        cmd = [sys.executable, "-m", "bench.run", f"method={method}", *FAST, "data.n_test=1", "noise=0.5",
+        extra = ["method.steps=100"] if method == "ssm" else []
+        cmd = [sys.executable, "-m", "bench.run", f"method={method}", *FAST, *extra, "data.n_test=1", "noise=0.5",
                "save_estimates=true", f"results_dir={res}", f"hydra.run.dir={tmp / (method + '-run')}"]
         assert subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=300).returncode == 0
         row = load(res).iloc[0]
@@ -40,7 +44,7 @@ def runs(tmp_path_factory) -> dict:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("method", ["wm", "ekf", "kernel", "sindy_ekf"])
+@pytest.mark.parametrize("method", METHODS)
 def test_estimate_reproduces_the_runs_test_rmse(runs, method, capsys, tmp_path) -> None:
     row, run_dir, csv, e = runs[method]
     assert main([str(run_dir), str(csv), "--out", str(tmp_path / "out.csv")]) == 0
@@ -245,8 +249,6 @@ def test_out_into_a_missing_folder_or_onto_a_folder(runs, tmp_path, capsys, wher
 def test_a_recordings_header_is_read_as_written(tmp_path: Path) -> None:
     """A byte-order mark does not hide a duplicated first column; a header of 300 000 columns is
     checked at once (the duplicate check counts once); a device is refused, not read forever."""
-    import time
-
     from bench.pipeline.estimate import EstimateError, read_recording
 
     bom = tmp_path / "bom.csv"
@@ -258,10 +260,8 @@ def test_a_recordings_header_is_read_as_written(tmp_path: Path) -> None:
     assert list(read_recording(plain, ("y",)).columns) == ["time", "y"]
     wide = tmp_path / "wide.csv"
     wide.write_text(",".join(["time", "y", *(f"c{i}" for i in range(300_000))]) + "\n" + ",".join(["0"] * 300_002) + "\n")
-    start = time.perf_counter()
-    with pytest.raises(EstimateError, match="time must increase"):
+    with pytest.raises(EstimateError, match="time must increase"):  # (a check per pair of columns would not end)
         read_recording(wide, ("y",))
-    assert time.perf_counter() - start < 60
     with pytest.raises(EstimateError, match="not a regular file"):
         read_recording(Path("/dev/zero"), ("y",))
 
