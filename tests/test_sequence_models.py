@@ -45,14 +45,17 @@ def _training() -> SimpleNamespace:
                                                      None, tuple(held)))
 
 
+# Settings that learn the oscillator in a test's time (the defaults are the studies').
+MAKE = {
+    "gru": lambda: GRUObserver(LightlyDamped(), None, 0, GRUConfig(hidden=[16], steps=2000, batch=32, lr=5e-3)),
+    "ssm": lambda: SSMObserver(LightlyDamped(), None, 0, SSMConfig(steps=2000, batch=32, warmup=64, lr=5e-3)),
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("make", [lambda: GRUObserver(LightlyDamped(), None, 0, GRUConfig(hidden=[16], steps=2000, batch=32,
-                                                                                          lr=5e-3)),
-                                  lambda: SSMObserver(LightlyDamped(), None, 0, SSMConfig(steps=2000, batch=32,
-                                                                                          lr=5e-3))],
-                         ids=["gru", "ssm"])
-def test_a_sequence_model_learns_a_linear_systems_state(make, tmp_path) -> None:  # noqa: ANN001
-    observer = make()
+@pytest.mark.parametrize("name", sorted(MAKE))
+def test_a_sequence_model_learns_a_linear_systems_state(name: str, tmp_path) -> None:
+    observer = MAKE[name]()
     import torch
 
     threads = torch.get_num_threads()
@@ -68,7 +71,7 @@ def test_a_sequence_model_learns_a_linear_systems_state(make, tmp_path) -> None:
     assert np.all(rmse < 0.01 * x[:, k:].std(axis=(0, 1))), rmse / x[:, k:].std(axis=(0, 1))
     assert np.isfinite(report.val_mse) and report.n_params > 0
     observer.save(tmp_path)
-    again = make()
+    again = MAKE[name]()
     again.load(tmp_path)
     np.testing.assert_array_equal(again.estimate(t, system.h(x)), x_hat)
 
