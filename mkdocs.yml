@@ -84,7 +84,9 @@ nav:
       - The Lipschitz designs: studies/designs.md
       - "The designs REPORT": results/designs/REPORT.md
       - Learned models and wrong models: studies/baselines.md
+      - "The baselines REPORT": results/baselines/REPORT.md
       - The label budget: studies/labels.md
+      - "The labels REPORT": results/labels/REPORT.md
   - Extending: extending.md
   - Performance: performance.md
   - Layout: layout.md
