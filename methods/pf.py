@@ -11,8 +11,9 @@ transition), and is weighted by the Gaussian likelihood of each measurement; the
 weighted mean. When the effective sample size 1 / sum w_i^2 falls below ``method.resample_below``
 times the particle count the particles are resampled by filterpy's scheme (``method.resample``:
 systematic by default; ``resample_below=1`` resamples at every step, the original bootstrap
-filter). Every random draw comes from the run's seed (the propagation's noise from its own stream;
-filterpy's schemes draw from numpy's global generator, which is seeded for the call and restored).
+filter). Every random draw comes from the run's seed, one stream per trajectory (so that a
+trajectory's estimate does not depend on the others estimated with it); filterpy's schemes draw
+from numpy's global generator, which is seeded from that stream for each resampling and restored.
 q and the particle count are chosen by a validation sweep (the leaderboard's grid,
 ``conf/search/pf.yaml``) as the other filters' q is; the divergence rule is every observer's.
 """
@@ -32,7 +33,6 @@ from filterpy.monte_carlo import (
     systematic_resample,
 )
 
-from bench.data.datasets import stream
 from bench.records import at_least, setting
 from methods.base import BuildContext
 from methods.kalman_base import FilterParams, KalmanConfig, KalmanObserver
@@ -40,7 +40,7 @@ from methods.model_step import rk4_step
 
 RESAMPLERS = {"systematic": systematic_resample, "stratified": stratified_resample,
               "residual": residual_resample, "multinomial": multinomial_resample}
-STREAM_PF = 15  # the particles' initial draws and process noise (bench.data.datasets.stream)
+STREAM_PF = 15  # the particles' draws: a stream per trajectory (as bench.data.datasets.stream's)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -95,33 +95,34 @@ class PFObserver(KalmanObserver):
         B, T = y.shape[:2]
         n, N = self.system.n, self.particles
         x0, P0, q, R = self.filter_params(B) if params is None else params
-        rng = stream(self.seed, STREAM_PF)
+        # One generator per trajectory: a trajectory's estimate does not depend on the others in its call.
+        rngs = [np.random.default_rng([int(self.seed), STREAM_PF, b]) for b in range(B)]
         chol = np.linalg.cholesky(P0 + 1e-12 * np.eye(n))
-        x = x0[:, None] + np.einsum("bij,bkj->bki", chol, rng.standard_normal((B, N, n)))
+        x = x0[:, None] + np.einsum("bij,bkj->bki", chol, np.stack([r.standard_normal((N, n)) for r in rngs]))
         log_w = np.zeros((B, N))
         out = np.empty((B, T, n))
         traces = np.empty((T, B))
         resample = RESAMPLERS[self.resample]
         self.resampled = 0
         y = y.reshape(B, T, -1)
-        with seeded_global(int(rng.integers(2**32))):
-            for k in range(T):
-                h = np.asarray(self.model.h(x)).reshape(B, N, -1)
-                log_w = log_w - 0.5 * np.sum((y[:, k, None] - h) ** 2, axis=-1) / R[:, None]
-                log_w = log_w - np.max(log_w, axis=1, keepdims=True)  # an underflow-free normalization
-                w = np.exp(log_w)
-                w /= np.sum(w, axis=1, keepdims=True)
-                out[:, k] = np.einsum("bk,bki->bi", w, x)
-                traces[k] = np.einsum("bk,bki->b", w, (x - out[:, k, None]) ** 2)
-                if k == T - 1:
-                    break
-                for b in np.flatnonzero(1.0 / np.sum(w ** 2, axis=1) < self.resample_below * N):
-                    if np.all(np.isfinite(w[b])):
+        for k in range(T):
+            h = np.asarray(self.model.h(x)).reshape(B, N, -1)
+            log_w = log_w - 0.5 * np.sum((y[:, k, None] - h) ** 2, axis=-1) / R[:, None]
+            log_w = log_w - np.max(log_w, axis=1, keepdims=True)  # an underflow-free normalization
+            w = np.exp(log_w)
+            w /= np.sum(w, axis=1, keepdims=True)
+            out[:, k] = np.einsum("bk,bki->bi", w, x)
+            traces[k] = np.einsum("bk,bki->b", w, (x - out[:, k, None]) ** 2)
+            if k == T - 1:
+                break
+            for b in np.flatnonzero(1.0 / np.sum(w ** 2, axis=1) < self.resample_below * N):
+                if np.all(np.isfinite(w[b])):
+                    with seeded_global(int(rngs[b].integers(2**32))):
                         x[b] = x[b, resample(w[b])]
-                        log_w[b] = 0.0
-                        self.resampled += 1
-                u_k = None if u is None else u[:, k, None]  # (B, 1, m): every particle's
-                x = rk4_step(self.model, x, self.step_of(steps, k), self.n_sub, u_k)
-                x = x + np.sqrt(q)[:, None, None] * rng.standard_normal((B, N, n))
+                    log_w[b] = 0.0
+                    self.resampled += 1
+            u_k = None if u is None else u[:, k, None]  # (B, 1, m): every particle's
+            x = rk4_step(self.model, x, self.step_of(steps, k), self.n_sub, u_k)
+            x = x + np.sqrt(q)[:, None, None] * np.stack([r.standard_normal((N, n)) for r in rngs])
         self.set_traces(traces)
         return out

@@ -49,3 +49,9 @@ def test_the_particle_filter_is_seeded() -> None:
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
     np.testing.assert_array_equal(np.random.get_state()[1], state)  # numpy's global generator restored
+
+
+def test_a_trajectorys_estimate_does_not_depend_on_the_others_in_its_call() -> None:
+    t, _, y, kkl = _problem()
+    together = _pf(kkl, 200).estimate(t, y)
+    np.testing.assert_array_equal(_pf(kkl, 200).estimate(t, y[:1]), together[:1])

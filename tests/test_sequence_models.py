@@ -48,7 +48,7 @@ def _training() -> SimpleNamespace:
 # Settings that learn the oscillator in a test's time (the defaults are the studies').
 MAKE = {
     "gru": lambda: GRUObserver(LightlyDamped(), None, 0, GRUConfig(hidden=[16], steps=2000, batch=32, lr=5e-3)),
-    "ssm": lambda: SSMObserver(LightlyDamped(), None, 0, SSMConfig(steps=2000, batch=32, warmup=64, lr=5e-3)),
+    "ssm": lambda: SSMObserver(LightlyDamped(), None, 0, SSMConfig(layers=1, steps=2000, batch=32, warmup=64, lr=1e-2)),
 }
 
 
