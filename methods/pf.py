@@ -33,6 +33,7 @@ from filterpy.monte_carlo import (
     systematic_resample,
 )
 
+from bench.data.datasets import stream
 from bench.records import at_least, setting
 from methods.base import BuildContext
 from methods.kalman_base import FilterParams, KalmanConfig, KalmanObserver
@@ -40,7 +41,7 @@ from methods.model_step import rk4_step
 
 RESAMPLERS = {"systematic": systematic_resample, "stratified": stratified_resample,
               "residual": residual_resample, "multinomial": multinomial_resample}
-STREAM_PF = 15  # the particles' draws: a stream per trajectory (as bench.data.datasets.stream's)
+STREAM_PF = 15  # the particles' draws (bench.data.datasets.stream), spawned per trajectory
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -79,7 +80,6 @@ class PFObserver(KalmanObserver):
     def __init__(self, *args: Any, particles: int, resample: str, resample_below: float, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.particles, self.resample, self.resample_below = int(particles), str(resample), float(resample_below)
-        self.resampled = 0  # resampling steps of the last estimate, over its trajectories
 
     def lockstep_key(self) -> None:
         return None
@@ -96,14 +96,13 @@ class PFObserver(KalmanObserver):
         n, N = self.system.n, self.particles
         x0, P0, q, R = self.filter_params(B) if params is None else params
         # One generator per trajectory: a trajectory's estimate does not depend on the others in its call.
-        rngs = [np.random.default_rng([int(self.seed), STREAM_PF, b]) for b in range(B)]
+        rngs = stream(self.seed, STREAM_PF).spawn(B)
         chol = np.linalg.cholesky(P0 + 1e-12 * np.eye(n))
         x = x0[:, None] + np.einsum("bij,bkj->bki", chol, np.stack([r.standard_normal((N, n)) for r in rngs]))
         log_w = np.zeros((B, N))
         out = np.empty((B, T, n))
         traces = np.empty((T, B))
         resample = RESAMPLERS[self.resample]
-        self.resampled = 0
         y = y.reshape(B, T, -1)
         for k in range(T):
             h = np.asarray(self.model.h(x)).reshape(B, N, -1)
@@ -120,7 +119,6 @@ class PFObserver(KalmanObserver):
                     with seeded_global(int(rngs[b].integers(2**32))):
                         x[b] = x[b, resample(w[b])]
                     log_w[b] = 0.0
-                    self.resampled += 1
             u_k = None if u is None else u[:, k, None]  # (B, 1, m): every particle's
             x = rk4_step(self.model, x, self.step_of(steps, k), self.n_sub, u_k)
             x = x + np.sqrt(q)[:, None, None] * np.stack([r.standard_normal((N, n)) for r in rngs])

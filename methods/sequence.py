@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from abc import abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -31,7 +32,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from bench.data.datasets import Dataset, Trajectories, stream
-from bench.records import at_least, positive
+from bench.records import ConfigError, at_least, positive
 from methods.base import FitReport, MethodConfig, Observer
 
 if TYPE_CHECKING:
@@ -56,8 +57,6 @@ class SequenceConfig(MethodConfig):
         return True  # the states of every instant of its windows
 
     def check(self, key: str) -> None:
-        from bench.records import ConfigError
-
         if self.warmup >= self.window:
             raise ConfigError(f"{key}.warmup: must be below {key}.window = {self.window}, got {self.warmup}")
 
@@ -94,6 +93,21 @@ def windows(T: int, window: int, warmup: int) -> list[tuple[int, int, int]]:
         pieces.append((start, covered, min(covered + stride, T)))
         covered = pieces[-1][2]
     return pieces
+
+
+def trajectory_errors(estimate: Callable[..., np.ndarray], traj: Trajectories, warmup: int) -> tuple[float, float]:
+    """The squared error summed over the states of ``estimate(t, y, u)`` on each whole training
+    trajectory, averaged over its training-side instants after the first ``warmup`` and over its
+    validation-side instants (NaN where there are none)."""
+    sums, counts = np.zeros(2), np.zeros(2)
+    for j, (x, y) in enumerate(zip(traj.x, traj.y)):
+        err = np.sum((estimate(traj.t[j], y, None if traj.u is None else traj.u[j]) - x) ** 2, axis=-1)
+        scored = np.arange(len(x)) >= warmup
+        for i, side in enumerate((~traj.held[j] & scored, traj.held[j])):
+            sums[i] += err[side].sum()
+            counts[i] += side.sum()
+    train, val = sums / np.maximum(counts, 1)
+    return float(train), float(val) if counts[1] else float("nan")
 
 
 class SequenceObserver(Observer):
@@ -158,24 +172,10 @@ class SequenceObserver(Observer):
             opt.step()
             sched.step()
             history.append(float(loss.detach()))
-        train_err, val_err = self._trajectory_errors(traj)
+        train_err, val_err = trajectory_errors(self.estimate, traj, self.cfg.warmup)
         n_params = sum(int(p.numel()) for p in self.model.parameters())
         return FitReport(train_mse=train_err, val_mse=val_err, n_params=n_params, history={"train_loss": history},
                          fit_seconds=time.perf_counter() - start)
-
-    def _trajectory_errors(self, traj: Trajectories) -> tuple[float, float]:
-        """The squared error summed over the states, averaged over the training-side and the
-        validation-side instants of the whole training trajectories (after the warm-up)."""
-        sums, counts = np.zeros(2), np.zeros(2)
-        for j, (x, y) in enumerate(zip(traj.x, traj.y)):
-            est = self.estimate(traj.t[j], y, None if traj.u is None else traj.u[j])
-            err = np.sum((est - x) ** 2, axis=-1)
-            scored = np.arange(len(x)) >= self.cfg.warmup
-            for i, side in enumerate((~traj.held[j] & scored, traj.held[j])):
-                sums[i] += err[side].sum()
-                counts[i] += side.sum()
-        train, val = sums / np.maximum(counts, 1)
-        return float(train), float(val) if counts[1] else float("nan")
 
     def estimate(self, t: np.ndarray, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         import torch
@@ -187,7 +187,7 @@ class SequenceObserver(Observer):
         a = self.scale_in(a[None] if single else a)
         B, T = a.shape[:2]
         pieces = windows(T, self.cfg.window, self.cfg.warmup)
-        batch = np.stack([a[:, s:s + (T if T < self.cfg.window else self.cfg.window)] for s, _, _ in pieces], axis=1)
+        batch = np.stack([a[:, s:s + self.cfg.window] for s, _, _ in pieces], axis=1)  # each piece's instants
         with torch.no_grad():
             flat = torch.as_tensor(batch.reshape(-1, *batch.shape[2:]), dtype=torch.float32)
             est = self.model(flat).double().numpy().reshape(B, len(pieces), batch.shape[2], -1)
