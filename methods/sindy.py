@@ -13,8 +13,10 @@ model a filter uses). The identified vector field is evaluated here from the lib
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -64,10 +66,27 @@ class IdentifiedModel:
             J[..., n + self.n_u + k + j, i] = -np.sin(x[..., i])
         return J
 
+    @cached_property
+    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Index tables of the library's monomials: the variables' column ``(1, n_v)``, the
+        powers ``(F, n_v)``, the lowered powers of each variable's derivative ``(n_d, F, n_v)``
+        (p_i - 1 in column i, at least 0) and their factors p_i ``(n_d, F)``."""
+        n_v = self.powers.shape[1]
+        wanted = n_v if self.angles else self.n  # (the inputs' derivatives are not needed)
+        lowered = np.repeat(self.powers[None], wanted, axis=0)
+        for i in range(wanted):
+            lowered[i, :, i] = np.maximum(self.powers[:, i] - 1, 0)
+        return np.arange(n_v)[None, :], self.powers, lowered, self.powers[:, :wanted].T.copy()
+
+    def _power_table(self, v: np.ndarray) -> np.ndarray:
+        """v_j ** p for every variable j and every power p the library uses, ``(..., n_v, p_max + 1)``."""
+        return v[..., :, None] ** np.arange(int(self.powers.max(initial=0)) + 1)
+
     def features(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
-        """Theta(x, u): ``(..., n) -> (..., n_features)``."""
-        v = self._joined(x, u)
-        return np.prod(v[..., None, :] ** self.powers, axis=-1)
+        """Theta(x, u): ``(..., n) -> (..., n_features)``: each monomial the product of its
+        variables' powers, read from one table of powers."""
+        cols, powers, _, _ = self._tables
+        return np.prod(self._power_table(self._joined(x, u))[..., cols, powers], axis=-1)
 
     def f(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """The identified vector field, ``(..., n) -> (..., n)``."""
@@ -75,17 +94,12 @@ class IdentifiedModel:
 
     def jacobian(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """d f / d x, ``(..., n) -> (..., n, n)``: each monomial's derivative
-        p_i v_i^(p_i - 1) prod_{j != i} v_j^p_j, in closed form."""
+        p_i v_i^(p_i - 1) prod_{j != i} v_j^p_j, in closed form, every variable at once."""
         x = np.asarray(x, dtype=float)
-        v = self._joined(x, u)
-        wanted = range(v.shape[-1]) if self.angles else range(self.n)  # (the inputs' columns are not needed)
-        grads = []
-        for i in wanted:
-            p = self.powers[:, i]
-            lowered = self.powers.copy()
-            lowered[:, i] = np.maximum(p - 1, 0)
-            grads.append(p * np.prod(v[..., None, :] ** lowered, axis=-1))  # (..., n_features)
-        dtheta = np.stack(grads, axis=-1)  # (..., n_features, n or n_v)
+        cols, _, lowered, factors = self._tables
+        table = self._power_table(self._joined(x, u))
+        dtheta = factors * np.prod(table[..., cols, lowered], axis=-1)  # (..., n_d, n_features)
+        dtheta = np.swapaxes(dtheta, -1, -2)  # (..., n_features, n_d)
         if self.angles:  # through the sines and cosines: the chain rule
             dtheta = dtheta @ self._variables_jacobian(x)
         return np.einsum("kf,...fi->...ki", self.coefficients, dtheta)
@@ -152,7 +166,9 @@ def fit_sindy(trajectories: Sequence[np.ndarray], dt: float, degree: int, thresh
     if angles:  # sin and cos of the angles: more control inputs of SINDy's, as the evaluator joins them
         trig = [np.concatenate([np.sin(x[:, list(angles)]), np.cos(x[:, list(angles)])], axis=1) for x in xs]
         us = trig if us is None else [np.concatenate([u, c], axis=1) for u, c in zip(us, trig)]
-    model.fit(xs, t=dt, u=us, x_dot=None if x_dot is None else [np.asarray(d, dtype=float) for d in x_dot])
+    with warnings.catch_warnings():  # a threshold that removes every term is a candidate that loses, not news
+        warnings.filterwarnings("ignore", message="Sparsity parameter is too big", category=UserWarning)
+        model.fit(xs, t=dt, u=us, x_dot=None if x_dot is None else [np.asarray(d, dtype=float) for d in x_dot])
     names = tuple(model.get_feature_names())
     return IdentifiedModel(np.asarray(model.feature_library.powers_, dtype=int), np.asarray(model.coefficients(), float),
                            tuple(model.equations()), degree, threshold, n_u, feature_names=names,
