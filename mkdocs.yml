@@ -60,6 +60,7 @@ nav:
       - The EDMD observer (edmd): methods/edmd.md
       - EKF and UKF: methods/kalman.md
       - Filters on a SINDy model: methods/sindy.md
+      - Learned filter (kkl_learned): methods/kkl_learned.md
       - Sequence models (gru, ssm): methods/sequence.md
       - Particle filter (pf): methods/pf.md
   - Systems with inputs: inputs.md

@@ -13,12 +13,12 @@ from bench.commands.estimate import main
 from bench.store.results import load
 from tests.conftest import FAST
 
-METHODS = ("wm", "ekf", "kernel", "sindy_ekf", "ssm", "pf")
+METHODS = ("wm", "ekf", "kernel", "sindy_ekf", "ssm", "kkl_learned", "pf")
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory) -> dict:
-    """A wm, an EKF, a kernel, a SINDy-EKF, an ssm and a particle filter run, each with its first
+    """A wm, an EKF, a kernel, a SINDy-EKF, an ssm, a kkl_learned and a particle filter run, each with its first
     (here: only) test trajectory saved."""
     import subprocess
     import sys
@@ -29,7 +29,7 @@ def runs(tmp_path_factory) -> dict:
     out = {}
     for method in METHODS:
         res = tmp / method
-        extra = ["method.steps=100"] if method == "ssm" else []
+        extra = ["method.steps=100"] if method in ("ssm", "kkl_learned") else []
         cmd = [sys.executable, "-m", "bench.run", f"method={method}", *FAST, *extra, "data.n_test=1", "noise=0.5",
                "save_estimates=true", f"results_dir={res}", f"hydra.run.dir={tmp / (method + '-run')}"]
         assert subprocess.run(cmd, cwd=ROOT, capture_output=True, timeout=300).returncode == 0

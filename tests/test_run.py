@@ -222,7 +222,7 @@ def test_an_unknown_key_gets_did_you_mean_and_the_allowed_keys(run_cli, fast_ove
 
 
 @pytest.mark.parametrize("args, line", [
-    (["method=wmm"], "error: method: must be one of aol, edmd, ekf, gru, kernel, kpca_kkl, mlp, orth, pf, pon, sindy_ekf, sindy_ukf, sn, ssm, ukf, wm; got 'wmm' (did you mean wm?)"),
+    (["method=wmm"], "error: method: must be one of aol, edmd, ekf, gru, kernel, kkl_learned, kpca_kkl, mlp, orth, pf, pon, sindy_ekf, sindy_ukf, sn, ssm, ukf, wm; got 'wmm' (did you mean wm?)"),
     (["seed=99999999999999999999999"], "error: seed: must be an integer <= 4294967295, got 99999999999999999999999"),
     (["-m", "seed=0,1", "hydra/launcher=batched", "hydra.launcher.n_jobs=abc"],
      "error: hydra.launcher.n_jobs: Value 'abc' of type 'str' could not be converted to Integer"),

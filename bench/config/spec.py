@@ -315,6 +315,10 @@ def resolve(cfg: DictConfig | dict[str, Any]) -> RunSpec:
     if kkl.mode == "hyper" and method.name != "mlp":
         raise ConfigError(f"kkl.input_mode: hyper is HyperKKL's decoder, an mlp with input-dependent weights; "
                           f"use method=mlp (got method={method.name})")
+    modes = getattr(type(method), "input_modes", None)  # a method that builds its own filter from kkl.*
+    if modes is not None and kkl.mode not in modes:
+        raise ConfigError(f"kkl.input_mode: method={method.name} learns a filter of mode {' or '.join(modes)}; "
+                          f"got {kkl.mode}")
     if data.labels is not None and method.learns_from_trajectories:
         raise ConfigError(f"data.labels: method={method.name} learns from every state of the training trajectories "
                           "(a model identified from them); a label budget applies to the observers learned from "

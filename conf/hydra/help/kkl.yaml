@@ -18,7 +18,7 @@ template: |-
 
   Config groups (GROUP=OPTION):
     system=      lorenz (default), vanderpol, duffing, rossler, bioreactor, fitzhugh_nagumo, duffing_hyperkkl, vanderpol_hyperkkl, rossler_hyperkkl, qube_model; qube, double_pendulum (recorded)
-    method=      wm (default), mlp, pon, sn, orth, aol, kernel, kpca_kkl, edmd, gru, ssm, ekf, ukf, pf, sindy_ekf, sindy_ukf
+    method=      wm (default), mlp, pon, sn, orth, aol, kernel, kpca_kkl, edmd, kkl_learned, gru, ssm, ekf, ukf, pf, sindy_ekf, sindy_ukf
     train=       adam (default), paper (the paper's SGD)
     input=       zero (default), constant, sinusoid, square, square_hyperkkl, multisine, steps, chirp (systems with inputs)
     test_input=  same (default: the training's), or any input= family
