@@ -12,8 +12,9 @@ the output's, one block-diagonal A driven by (y, u), B initialized block-diagona
 The recursion is the exact zero-order hold the data's filter runs (``bench.data.kkl``): per mode
 mu (a real pole, or sigma - i omega for a pair written as w = z_1 + i z_2),
 w_{k+1} = e^{mu h} w_k + (e^{mu h} - 1) / mu (c . v_k), from w_0 = 0, in closed form, so the
-gradient reaches rho, omega and B. On the grid it is one causal convolution with the kernel
-e^{mu h k} (by FFT, float64); on a recording's own time stamps it runs step by step.
+gradient reaches rho, omega and B (:meth:`BlockFilter.window`: on the grid the warm-up as one
+sum and the window as one lower-triangular kernel; on a recording's own time stamps step by
+step). An estimate runs the learned pair through the suite's filter (``bench.data.kkl.KKLFilter``).
 
 Training (``method.steps`` Adam steps, cosine-annealed to a hundredth; the map's rate
 ``method.lr``, the filter's ``method.lr_filter``) draws ``method.batch`` windows per step: each
@@ -148,11 +149,13 @@ class BlockFilter:
         return [self.rho_r, self.rho_c, self.omega, self.B]
 
     def modes(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Each mode's mu ``(n_r + n_c,)`` complex and input row c ``(n_r + n_c, p)`` complex:
-        a real pole's w is its state; a pair's w = z_1 + i z_2 obeys w' = (sigma - i omega) w +
-        (b_1 + i b_2) . v."""
+        """Each mode's mu ``(n_r + n_c,)`` and input row c ``(n_r + n_c, p)``: a real pole's w is
+        its state; a pair's w = z_1 + i z_2 obeys w' = (sigma - i omega) w + (b_1 + i b_2) . v
+        (complex tensors where there are pairs, real ones otherwise)."""
         import torch
 
+        if self.n_c == 0:
+            return -torch.exp(self.rho_r), self.B
         mu = torch.cat([torch.complex(-torch.exp(self.rho_r), torch.zeros_like(self.rho_r)),
                         torch.complex(-torch.exp(self.rho_c), -self.omega)])
         Bc = self.B[self.n_r:].reshape(self.n_c, 2, self.B.shape[1])
@@ -164,34 +167,51 @@ class BlockFilter:
         """The modes' states ``(..., n_r + n_c)`` as the real block form's ``(..., n_z)``."""
         import torch
 
+        if self.n_c == 0:
+            return w
         pairs = torch.stack([w[..., self.n_r:].real, w[..., self.n_r:].imag], dim=-1).flatten(-2)
         return torch.cat([w[..., :self.n_r].real, pairs], dim=-1)
 
-    def run(self, v: torch.Tensor, steps: torch.Tensor | float) -> torch.Tensor:
-        """z ``(batch, T, n_z)`` from the filter's input v ``(batch, T, p)`` from z_0 = 0, z_k
-        depending on v_0 .. v_{k-1}: on the grid of step ``steps`` (a float) by one FFT
-        convolution, or on per-step ``steps (batch, T - 1)`` step by step."""
+    def window(self, v: torch.Tensor, steps: torch.Tensor | float, warmup: int) -> torch.Tensor:
+        """z at the instants ``warmup .. L - 1`` of windows v ``(batch, L, p)`` (the filter's
+        input), the filter started at z = 0 at the window's first instant, ``(batch, L - warmup,
+        n_z)``; z_k depends on v_0 .. v_{k-1}. On the grid of step ``steps`` (a float) in closed
+        form: the warm-up as one sum, z_{warmup} = sum_j e^{mu h (warmup - 1 - j)} d_j, and the
+        window as z_{warmup + k} = e^{mu h k} z_{warmup} + sum_{j < k} e^{mu h (k - 1 - j)} d_{warmup + j}
+        (one lower-triangular kernel), d_j = (e^{mu h} - 1) / mu (c . v_j) what v_j adds to z_{j+1};
+        on per-step ``steps (batch, L - 1)``, step by step."""
         import torch
 
         mu, c = self.modes()
-        d_in = torch.einsum("mp,btp->btm", c, v.to(c.dtype))  # c . v_k, (batch, T, modes)
-        batch, T, n_m = d_in.shape
+        d_in = torch.einsum("mp,btp->btm", c, v.to(c.dtype))  # c . v_k, (batch, L, modes)
+        batch, L, n_m = d_in.shape
+        W = L - warmup
         if isinstance(steps, float):
-            e = torch.exp(mu * steps)
-            d = d_in[:, :-1] * ((e - 1) / mu)  # what v_k adds to w_{k+1}
-            k = torch.arange(T - 1, dtype=torch.float64)
-            kernel = torch.exp(k[:, None] * (mu * steps)[None])  # e^{mu h k}, (T - 1, modes)
-            n = 2 * (T - 1)
-            conv = torch.fft.ifft(torch.fft.fft(d, n=n, dim=1) * torch.fft.fft(kernel, n=n, dim=0)[None], dim=1)
-            w = torch.cat([torch.zeros(batch, 1, n_m, dtype=conv.dtype), conv[:, :T - 1]], dim=1)
+            d = d_in[:, :-1] * ((torch.exp(mu * steps) - 1) / mu)
+            back = torch.arange(warmup - 1, -1, -1, dtype=torch.float64)
+            start = torch.einsum("bjm,jm->bm", d[:, :warmup], torch.exp(back[:, None] * (mu * steps)[None]))
+            k = torch.arange(W, dtype=torch.float64)
+            lag = k[:, None] - 1 - k[None, :W - 1]  # (W, W - 1): k - 1 - j
+            kernel = torch.where((lag >= 0)[..., None], torch.exp(lag.clamp(min=0)[..., None] * (mu * steps)),
+                                 torch.zeros((), dtype=mu.dtype))
+            w = torch.exp(k[:, None] * (mu * steps))[None] * start[:, None] + torch.einsum(
+                "kjm,bjm->bkm", kernel, d[:, warmup:warmup + W - 1])
         else:
-            e = torch.exp(steps[..., None] * mu)  # (batch, T - 1, modes)
+            e = torch.exp(steps[..., None] * mu)  # (batch, L - 1, modes)
             d = d_in[:, :-1] * ((e - 1) / mu)
-            ws = [torch.zeros(batch, n_m, dtype=d.dtype)]
-            for j in range(T - 1):
-                ws.append(e[:, j] * ws[-1] + d[:, j])
-            w = torch.stack(ws, dim=1)
+            w_k, ws = torch.zeros(batch, n_m, dtype=d.dtype), []
+            for j in range(L - 1):
+                if j >= warmup:
+                    ws.append(w_k)
+                w_k = e[:, j] * w_k + d[:, j]
+            w = torch.stack([*ws, w_k], dim=1)
         return self.real_state(w)
+
+    def as_kkl(self, dt: float) -> KKLFilter:
+        """The learned pair as the suite's filter (``bench.data.kkl``: the exact hold the data's
+        filter runs), with every input of v as one of its outputs."""
+        A, B = self.matrices()
+        return KKLFilter(A, B[:, 0] if B.shape[1] == 1 else B, float(dt))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k).detach().numpy().copy() for k in ("rho_r", "rho_c", "omega", "B")}
@@ -270,18 +290,10 @@ class KKLLearnedObserver(Observer):
     def filter_states(self, t: np.ndarray | None, y: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         """z of the learned filter, ``(batch, T, n_z)`` (or ``(T, n_z)``), from z_0 = 0 on the grid
         or on the time stamps ``t``."""
-        import torch
-
         if self.filter is None:
             raise RuntimeError(f"{self.name}: estimate() before fit()")
         v = self._filter_input(y, u)
-        single = v.ndim == 2
-        v = v[None] if single else v
-        steps = recorded_steps(t, self.kkl.dt, v.shape[0], v.shape[1])
-        with torch.no_grad():
-            z = self.filter.run(torch.as_tensor(v), float(self.kkl.dt) if steps is None else torch.tensor(steps))
-        z = z.numpy()
-        return z[0] if single else z
+        return self.filter.as_kkl(self.kkl.dt).filter(v[..., 0] if v.shape[-1] == 1 else v, t=t)
 
     def fit(self, data: Dataset) -> FitReport:
         import torch
@@ -329,7 +341,7 @@ class KKLLearnedObserver(Observer):
             h = float(self.kkl.dt) if uniform else torch.as_tensor(np.concatenate(
                 [steps[j][0, s:s + L - 1] if steps[j] is not None else np.full(L - 1, self.kkl.dt)
                  for j, s in zip(which, first)]).reshape(len(which), L - 1))
-            z = self.filter.run(vb, h)[:, warm:]  # (batch, W, n_z)
+            z = self.filter.window(vb, h, warm)  # (batch, W, n_z)
             x_hat = relu_forward(z.reshape(1, -1, z.shape[-1]), net.explicit()).reshape(xb.shape)
             m = mask.to(torch.float64)[..., None]
             loss = (((x_hat - xb) ** 2) * m).sum() / m.sum().clamp(min=1.0)

@@ -1,6 +1,7 @@
 """``kkl_learned``: with the filter's learning rate at zero it is the fixed-filter KKL observer
 (its filter states are the data's filter's to round-off, on the grid and on recorded time
-stamps); its A is Hurwitz after any step; a complex pair runs as the real block's exact hold; a
+stamps); its A is Hurwitz after any step; a training window (real poles, a complex pair; grid and
+recorded stamps) is the real block's exact hold; a
 trained observer is read back from its run directory; a filter mode it does not learn is refused
 at the boundary."""
 
@@ -61,18 +62,27 @@ def test_the_learned_a_is_hurwitz_after_any_step() -> None:
         assert np.all(np.linalg.eigvals(flt.matrices()[0]).real < 0)
 
 
-def test_a_complex_pair_runs_as_the_exact_hold_of_its_real_block() -> None:
+@pytest.mark.parametrize("A, B", [
+    (np.array([[-1.0, 3.0, 0.0], [-2.0, -1.5, 0.0], [0.5, 0.0, -4.0]]), np.array([1.0, -0.5, 2.0])),  # a pair, a pole
+    (-np.diag([0.5, 2.0, 7.0]), np.array([1.0, 2.0, -1.0])),  # real poles only
+])
+def test_a_training_window_is_the_exact_hold_of_the_real_block(A: np.ndarray, B: np.ndarray) -> None:
     import torch
 
-    A = np.array([[-1.0, 3.0, 0.0], [-2.0, -1.5, 0.0], [0.5, 0.0, -4.0]])  # one complex pair, one real pole
-    B = np.array([1.0, -0.5, 2.0])
     real, pairs, Bt = block_form(A, B)
-    assert len(real) == 1 and len(pairs) == 1
     assert np.allclose(np.sort_complex(np.linalg.eigvals(block_matrix(real, pairs))), np.sort_complex(np.linalg.eigvals(A)))
+    flt = BlockFilter(real, pairs, Bt)
+    ref = KKLFilter.from_config(block_matrix(real, pairs).tolist(), Bt[:, 0].tolist(), 0.05)
     y = np.random.default_rng(1).normal(size=(2, 200))
-    ref = KKLFilter.from_config(block_matrix(real, pairs).tolist(), Bt[:, 0].tolist(), 0.05).filter(y)
-    z = BlockFilter(real, pairs, Bt).run(torch.as_tensor(y[..., None]), 0.05).detach().numpy()
-    np.testing.assert_allclose(z, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    v = torch.as_tensor(y[..., None])
+    for warmup in (0, 1, 150):
+        z = flt.window(v, 0.05, warmup).detach().numpy()
+        want = ref.filter(y)[:, warmup:]
+        np.testing.assert_allclose(z, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    stamps = np.cumsum(np.random.default_rng(2).uniform(0.03, 0.07, (2, 200)), axis=1)
+    z = flt.window(v, torch.as_tensor(np.diff(stamps, axis=1)), 150).detach().numpy()
+    want = ref.filter(y, t=stamps)[:, 150:]
+    np.testing.assert_allclose(z, want, rtol=0, atol=1e-12 * np.abs(want).max())
 
 
 def test_a_trained_observer_is_read_back(tmp_path) -> None:
