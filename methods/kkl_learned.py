@@ -13,8 +13,8 @@ The recursion is the exact zero-order hold the data's filter runs (``bench.data.
 mu (a real pole, or sigma - i omega for a pair written as w = z_1 + i z_2),
 w_{k+1} = e^{mu h} w_k + (e^{mu h} - 1) / mu (c . v_k), from w_0 = 0, in closed form, so the
 gradient reaches rho, omega and B (:meth:`BlockFilter.window`: on the grid the warm-up as one
-sum and the window as one lower-triangular kernel; on a recording's own time stamps step by
-step). An estimate runs the learned pair through the suite's filter (``bench.data.kkl.KKLFilter``).
+sum and the window as one lower-triangular kernel; on a recording's own time stamps one
+cumulative sum). An estimate runs the learned pair through the suite's filter (``bench.data.kkl.KKLFilter``).
 
 Training (``method.steps`` Adam steps, cosine-annealed to a hundredth; the map's rate
 ``method.lr``, the filter's ``method.lr_filter``) draws ``method.batch`` windows per step: each
@@ -179,7 +179,8 @@ class BlockFilter:
         form: the warm-up as one sum, z_{warmup} = sum_j e^{mu h (warmup - 1 - j)} d_j, and the
         window as z_{warmup + k} = e^{mu h k} z_{warmup} + sum_{j < k} e^{mu h (k - 1 - j)} d_{warmup + j}
         (one lower-triangular kernel), d_j = (e^{mu h} - 1) / mu (c . v_j) what v_j adds to z_{j+1};
-        on per-step ``steps (batch, L - 1)``, step by step."""
+        on per-step ``steps (batch, L - 1)`` by one cumulative sum (step by step where a window's
+        e^{-mu t} would leave float64's range)."""
         import torch
 
         mu, c = self.modes()
@@ -196,15 +197,19 @@ class BlockFilter:
                                  torch.zeros((), dtype=mu.dtype))
             w = torch.exp(k[:, None] * (mu * steps))[None] * start[:, None] + torch.einsum(
                 "kjm,bjm->bkm", kernel, d[:, warmup:warmup + W - 1])
-        else:
+        else:  # w_k = e^{mu tau_k} sum_{j < k} e^{-mu tau_{j+1}} d_j, tau the time since the window's start
             e = torch.exp(steps[..., None] * mu)  # (batch, L - 1, modes)
             d = d_in[:, :-1] * ((e - 1) / mu)
-            w_k, ws = torch.zeros(batch, n_m, dtype=d.dtype), []
-            for j in range(L - 1):
-                if j >= warmup:
-                    ws.append(w_k)
-                w_k = e[:, j] * w_k + d[:, j]
-            w = torch.stack([*ws, w_k], dim=1)
+            tau = torch.cumsum(steps, dim=1)[..., None]  # tau_{j+1}, (batch, L - 1, 1)
+            if float((tau[:, -1, 0].max() * (-mu.real).max()).detach()) < 600.0:  # e^{-mu tau} in range
+                partial = torch.cumsum(torch.exp(-mu * tau) * d, dim=1)
+                w = torch.cat([torch.zeros(batch, 1, n_m, dtype=d.dtype), torch.exp(mu * tau) * partial], dim=1)
+            else:  # a window too long for that: step by step
+                ws = [torch.zeros(batch, n_m, dtype=d.dtype)]
+                for j in range(L - 1):
+                    ws.append(e[:, j] * ws[-1] + d[:, j])
+                w = torch.stack(ws, dim=1)
+            w = w[:, warmup:]
         return self.real_state(w)
 
     def as_kkl(self, dt: float) -> KKLFilter:

@@ -79,10 +79,11 @@ def test_a_training_window_is_the_exact_hold_of_the_real_block(A: np.ndarray, B:
         z = flt.window(v, 0.05, warmup).detach().numpy()
         want = ref.filter(y)[:, warmup:]
         np.testing.assert_allclose(z, want, rtol=0, atol=1e-12 * np.abs(want).max())
-    stamps = np.cumsum(np.random.default_rng(2).uniform(0.03, 0.07, (2, 200)), axis=1)
-    z = flt.window(v, torch.as_tensor(np.diff(stamps, axis=1)), 150).detach().numpy()
-    want = ref.filter(y, t=stamps)[:, 150:]
-    np.testing.assert_allclose(z, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    for low, high in ((0.03, 0.07), (3.0, 5.0)):  # (the second: e^{-mu t} out of range, step by step)
+        stamps = np.cumsum(np.random.default_rng(2).uniform(low, high, (2, 200)), axis=1)
+        z = flt.window(v, torch.as_tensor(np.diff(stamps, axis=1)), 150).detach().numpy()
+        want = ref.filter(y, t=stamps)[:, 150:]
+        np.testing.assert_allclose(z, want, rtol=0, atol=1e-12 * np.abs(want).max())
 
 
 def test_a_trained_observer_is_read_back(tmp_path) -> None:
