@@ -88,6 +88,7 @@ nav:
       - "The baselines REPORT": results/baselines/REPORT.md
       - The label budget: studies/labels.md
       - "The labels REPORT": results/labels/REPORT.md
+      - Learned filters: studies/filters.md
   - Extending: extending.md
   - Performance: performance.md
   - Layout: layout.md

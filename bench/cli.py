@@ -19,6 +19,7 @@ COMMANDS = {
     "designs": ("bench.designs", "the Lipschitz designs study into results/designs/"),
     "inputs": ("bench.inputs", "the systems-with-inputs study into results/inputs/"),
     "labels": ("bench.labels", "the label-budget study into results/labels/"),
+    "filters": ("bench.filters", "the learned-filters study into results/filters/"),
     "baselines": ("bench.baselines", "learned observers against filters on learned or wrong models into results/baselines/"),
     "leaderboard": ("bench.leaderboard", "every shipped design on every task, ranked, into results/leaderboard/"),
     "score": ("bench.score", "score your own observer on the tasks, among the shipped designs"),

@@ -33,7 +33,7 @@ class Study:
 def studies() -> list[Study]:
     """Every shipped study, in the order the regenerating command runs them (the leaderboard,
     which reuses the studies' rows, last)."""
-    from bench.studies import baselines, designs, inputs, labels, paper, pendulum, qube
+    from bench.studies import baselines, designs, filters, inputs, labels, paper, pendulum, qube
 
     return [
         Study("paper", "paper", list(paper.EXPERIMENTS), {e: [e] for e in paper.EXTRA_EXPERIMENTS}),
@@ -43,5 +43,6 @@ def studies() -> list[Study]:
         Study("inputs", "inputs", list(inputs.EXPERIMENTS), {k: v[0] for k, v in inputs.APART.items()}),
         Study("baselines", "baselines", list(baselines.EXPERIMENTS)),
         Study("labels", "labels", list(labels.EXPERIMENTS)),
+        Study("filters", "filters", list(filters.EXPERIMENTS)),
         Study("leaderboard", "leaderboard", [], reuses_studies=True),
     ]

@@ -1,0 +1,13 @@
+# @package _global_
+# The learned-filters study (python -m bench.filters), the paper's Lorenz system at four measurement noise levels (sigma = 0, 0.1, 1, 10 in training and test): wm on the task's fixed filter over three prior bounds (chosen by validation); 5 seeds.
+defaults:
+  - baselines_data
+  - override /method: wm
+experiment: filters
+hydra:
+  sweeper:
+    params:
+      system: lorenz
+      noise: 0,0.1,1,10
+      gamma: 3,30,300
+      seed: 0,1,2,3,4
