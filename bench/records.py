@@ -53,6 +53,12 @@ def at_least(minimum: int, default: Any = MISSING, doc: str = "") -> Any:
     return setting(default, ge=minimum, doc=doc)
 
 
+def check_widths(key: str, widths: list[int]) -> None:
+    """A list of layer widths (``method.hidden``) must hold at least one: a ConfigError otherwise."""
+    if not widths:
+        raise ConfigError(f"{key}: must be a non-empty list of widths, got []")
+
+
 # --- values ----------------------------------------------------------------------------------
 
 

@@ -151,6 +151,12 @@ def discrete(F: np.ndarray, G: np.ndarray, h: float) -> tuple[np.ndarray, np.nda
 RATE = 0.1  # method.rate's default
 
 
+def output_rows(system: System) -> np.ndarray:
+    """The output map's rows ``(p, n)``, dh/dx at the origin (the system's public Jacobian): for an
+    output that reads state coordinates, the selection matrix C of y = C x."""
+    return np.reshape(system.h_jacobian(np.zeros(system.n)), (system.n_y, system.n))
+
+
 @dataclass(frozen=True, kw_only=True)
 class EDMDConfig(MethodConfig):
     """``method=edmd``: the EDMD observer (the module docstring)."""
@@ -170,8 +176,10 @@ class EDMDConfig(MethodConfig):
         if self.synthesis == "l2" and self.rate != RATE:
             raise ConfigError(f"{key}.rate: applies to {key}.synthesis=decay (the l2 synthesis has no rate); "
                               f"add {key}.synthesis=decay")
-        rows = np.atleast_2d(system._h_rows) if system.n_y > 1 else system._h_rows[None]
-        if not np.all(np.isin(rows, (0.0, 1.0))) or not np.all(rows.sum(axis=1) == 1):
+        rows = output_rows(system)
+        probes = np.linspace(-3.0, 2.0, 4 * system.n).reshape(4, system.n)  # y = C x away from the origin too
+        linear = np.allclose(np.reshape(system.h(probes), (4, -1)), probes @ rows.T)
+        if not linear or not np.all(np.isin(rows, (0.0, 1.0))) or not np.all(rows.sum(axis=1) == 1):
             raise ConfigError(f"{key}: edmd reads the output as a state coordinate; {system.name}'s output is not one")
 
     def build(self, ctx: BuildContext) -> EDMDObserver:
@@ -190,7 +198,7 @@ class EDMDObserver(Observer):
         self.certified = float("nan")
 
     def output_matrix(self, N: int) -> np.ndarray:
-        rows = self.system._h_rows if self.system.n_y > 1 else self.system._h_rows[None]
+        rows = output_rows(self.system)
         C = np.zeros((rows.shape[0], N))
         C[:, :self.system.n] = rows
         return C

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
-from bench.records import ConfigError, setting
+from bench.records import check_widths, setting
 from methods.base import BuildContext
 from methods.sequence import SequenceConfig, SequenceObserver
 
@@ -27,8 +27,7 @@ class GRUConfig(SequenceConfig):
 
     def check(self, key: str) -> None:
         super().check(key)
-        if not self.hidden:
-            raise ConfigError(f"{key}.hidden: must be a non-empty list of sizes, got []")
+        check_widths(f"{key}.hidden", self.hidden)
 
     def build(self, ctx: BuildContext) -> GRUObserver:
         return GRUObserver(ctx.system, ctx.kkl, ctx.seed, self)

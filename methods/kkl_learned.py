@@ -43,7 +43,7 @@ import numpy as np
 
 from bench.data.datasets import Dataset, stream
 from bench.data.kkl import KKLFilter, h2_norm, recorded_steps
-from bench.records import ConfigError, at_least, nonneg, positive, setting
+from bench.records import ConfigError, at_least, check_widths, nonneg, positive, setting
 from methods.base import BuildContext, FitReport, MethodConfig, Observer
 from methods.sequence import trajectory_errors
 
@@ -74,8 +74,7 @@ class KKLLearnedConfig(MethodConfig):
     lr_filter: float = nonneg(1e-2, "the filter's (rho, omega, B) Adam learning rate (0: the task's filter, kept)")
 
     def check(self, key: str) -> None:
-        if not self.hidden:
-            raise ConfigError(f"{key}.hidden: must be a non-empty list of widths, got []")
+        check_widths(f"{key}.hidden", self.hidden)
 
     @property
     def learns_from_trajectories(self) -> bool:

@@ -107,3 +107,21 @@ def test_the_l2_synthesis_runs_and_is_read_back(run_cli, fast_overrides, tmp_pat
 def test_a_decay_rate_without_the_decay_synthesis_is_refused(run_cli, fast_overrides, tmp_path) -> None:
     code = run_cli(*fast_overrides, "method=edmd", "system=vanderpol", "method.rate=0.5")
     assert code != 0 and not (tmp_path / "res").exists()
+
+
+@dataclass(frozen=True)
+class SineOutput(DampedOscillator):
+    """The oscillator measured through y = sin(x1): dh/dx at the origin is a coordinate's, h is not."""
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        return np.sin(x[..., 0])
+
+
+def test_an_output_that_is_not_a_state_coordinate_is_refused() -> None:
+    import pytest
+
+    from bench.records import ConfigError
+
+    EDMDConfig().check_system(DampedOscillator(), "method")  # y = x1: accepted
+    with pytest.raises(ConfigError, match="output is not one"):
+        EDMDConfig().check_system(SineOutput(), "method")
