@@ -33,6 +33,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from bench.studies.plot import save_figure  # noqa: E402
+from bench.studies.selection import mean_spread  # noqa: E402
 from bench.studies.stats import family_verdicts, paired_test  # noqa: E402
 
 GROUPS = ("lorenz", "inputs", "qube", "pendulum")
@@ -123,10 +124,6 @@ def crossover(learned: pd.Series, by_error: dict[float, pd.Series]) -> tuple[str
     return f"{where} (interval {interval})", [f"{e:g}: {v}" for e, v in zip(errors, verdicts)]
 
 
-def _fmt(s: pd.Series) -> str:
-    return f"{s.mean():.3g} ± {s.std(ddof=0):.2g}"
-
-
 def sindy_runs(ok: pd.DataFrame) -> dict[tuple[str, float], dict]:
     """Seed 0's chosen SINDy model per cell: its sindy.json, and its coefficients from sindy.npz."""
     out = {}
@@ -188,9 +185,9 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
     verdicts = iter(family_verdicts(valid)[0]) if valid else iter(())
     for (system, noise, label, learned, pick, ekf, reference), t in zip(rows, tests):
         verdict = next(verdicts) if t is not None else "n/a"
-        lines.append(f"| {system} | {noise:g} | {label} | {_fmt(learned)} | "
-                     f"{pick[0] if pick else 'failed'} | {_fmt(pick[1]) if pick else '-'} | "
-                     f"{_fmt(ekf) + ('' if reference == 'true' else ' (identified)') if ekf is not None else '-'} | "
+        lines.append(f"| {system} | {noise:g} | {label} | {mean_spread(learned)} | "
+                     f"{pick[0] if pick else 'failed'} | {mean_spread(pick[1]) if pick else '-'} | "
+                     f"{mean_spread(ekf) + ('' if reference == 'true' else ' (identified)') if ekf is not None else '-'} | "
                      f"{verdict} |")
     n_lower = sum(v == "lower" for v in family_verdicts(valid)[0]) if valid else 0
     n_higher = sum(v == "higher" for v in family_verdicts(valid)[0]) if valid else 0
@@ -226,7 +223,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
             rec_tests += [paired_test(ide, pub), paired_test(ide, learned)]
     rec_verdicts = iter(family_verdicts(rec_tests)[0]) if rec_tests else iter(())
     for system, design, pub, ide, label, learned in rec_rows:
-        lines.append(f"| {system} | {design} | {_fmt(pub)} | {_fmt(ide)} | {label}: {_fmt(learned)} | "
+        lines.append(f"| {system} | {design} | {mean_spread(pub)} | {mean_spread(ide)} | {label}: {mean_spread(learned)} | "
                      f"{next(rec_verdicts)} | {next(rec_verdicts)} |")
     lines += ["", "## The identified models", "",
               "Seed 0's chosen SINDy model per cell: library degree, threshold, number of terms and its one-step "

@@ -36,6 +36,7 @@ import pandas as pd  # noqa: E402
 
 from bench.studies.baselines import SCORED  # noqa: E402
 from bench.studies.plot import save_figure  # noqa: E402
+from bench.studies.selection import by_validation, mean_spread  # noqa: E402
 from bench.studies.stats import family_verdicts, paired_test  # noqa: E402
 
 GROUPS = ("lorenz", "inputs", "qube", "pendulum")
@@ -84,16 +85,7 @@ def chosen(d: pd.DataFrame, design: str) -> tuple[str, pd.DataFrame]:
 
 def best_of(d: pd.DataFrame, designs: tuple[str, ...]) -> tuple[str, pd.DataFrame] | None:
     """Of ``designs``, the one of lowest mean validation loss in the task."""
-    best = None
-    for design in designs:
-        label, e = chosen(d, design)
-        if len(e) and e.val_mse.notna().any() and (best is None or e.val_mse.mean() < best[2]):
-            best = (label, e, float(e.val_mse.mean()))
-    return None if best is None else best[:2]
-
-
-def _fmt(s: pd.Series) -> str:
-    return f"{s.mean():.3g} ± {s.std(ddof=0):.2g}"
+    return by_validation(d, designs, chosen)
 
 
 def _by_seed(e: pd.DataFrame) -> pd.Series:
@@ -124,7 +116,7 @@ def _question(lines: list[str], title: str, intro: str, pairs: list[tuple[str, s
     tests = [paired_test(a, b) for _, _, a, _, b in pairs]
     verdicts = family_verdicts(tests)[0] if tests else []
     for (task, la, a, lb, b), t, v in zip(pairs, tests, verdicts):
-        lines.append(f"| {task} | {la} | {_fmt(a)} | {lb} | {_fmt(b)} | {t.mean:+.3g} | {v} |")
+        lines.append(f"| {task} | {la} | {mean_spread(a)} | {lb} | {mean_spread(b)} | {t.mean:+.3g} | {v} |")
     if tests:
         lines += ["", f"a lower in {sum(v == 'lower' for v in verdicts)}, no difference in "
                   f"{sum(v == 'no difference' for v in verdicts)}, higher in {sum(v == 'higher' for v in verdicts)} "
@@ -147,7 +139,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
         for design in DESIGNS:
             label, e = chosen(t, design)
             div = int(e.diverged.sum())
-            cells.append((_fmt(_by_seed(e)) + (f" ({div} div)" if div else "")) if len(e) else "-")
+            cells.append((mean_spread(_by_seed(e)) + (f" ({div} div)" if div else "")) if len(e) else "-")
         lines.append(f"| {task} | " + " | ".join(cells) + " |")
     failed = df[df.status != "ok"]
     if len(failed):

@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from bench.studies.plot import save_figure  # noqa: E402
+from bench.studies.selection import by_validation, mean_spread  # noqa: E402
 from bench.studies.stats import family_verdicts, paired_test  # noqa: E402
 
 GROUPS = ("sim", "qube", "pendulum")
@@ -68,16 +69,7 @@ def chosen(d: pd.DataFrame, method: str) -> tuple[str, pd.DataFrame]:
 
 def supervised(d: pd.DataFrame) -> tuple[str, pd.DataFrame] | None:
     """The cell's supervised observer of lowest mean validation loss."""
-    best = None
-    for method in SUPERVISED:
-        label, e = chosen(d, method)
-        if len(e) and e.val_mse.notna().any() and (best is None or e.val_mse.mean() < best[2]):
-            best = (label, e, float(e.val_mse.mean()))
-    return None if best is None else best[:2]
-
-
-def _fmt(s: pd.Series) -> str:
-    return f"{s.mean():.3g} ± {s.std(ddof=0):.2g}"
+    return by_validation(d, SUPERVISED, chosen)
 
 
 def trustworthiness_of(run_dir: Path, neighbours: int = 10, points: int = 500) -> float:
@@ -117,7 +109,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
             cells = []
             for k in ks:
                 label, e = chosen(d[d.K == k], method)
-                cells.append(_fmt(e.set_index("seed").score) if len(e) else "-")
+                cells.append(mean_spread(e.set_index("seed").score) if len(e) else "-")
             lines.append(f"| {system} | {method}{' (gamma by validation)' if method == 'wm' else ''} | "
                          + " | ".join(cells) + " |")
     lines += ["", "## Below which K does learning without the state beat supervised learning?", "",
@@ -190,13 +182,13 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
         l2 = d[(d.method == "edmd") & (d["method.synthesis"] == "l2")] if "method.synthesis" in d else d.iloc[:0]
         sup, kp = supervised(d[d.method != "edmd"]), d[d.method == "kpca_kkl"]
         ok_decay = decay[decay.status == "ok"]
-        decay_cell = (f"{_fmt(ok_decay.set_index('seed').score)}" if len(ok_decay) else "-") + \
+        decay_cell = (f"{mean_spread(ok_decay.set_index('seed').score)}" if len(ok_decay) else "-") + \
             (f" ({len(decay) - len(ok_decay)} of {len(decay)} infeasible)" if len(decay) > len(ok_decay) else "")
         test = paired_test(l2.set_index("seed").score, sup[1].set_index("seed").score) if len(l2) and sup else None
         tests.append(test)
-        edmd_rows.append((system, decay_cell, _fmt(l2.set_index("seed").score) if len(l2) else "-",
-                          f"{sup[0]}: {_fmt(sup[1].set_index('seed').score)}" if sup else "-",
-                          _fmt(kp.set_index("seed").score) if len(kp) else "-"))
+        edmd_rows.append((system, decay_cell, mean_spread(l2.set_index("seed").score) if len(l2) else "-",
+                          f"{sup[0]}: {mean_spread(sup[1].set_index('seed').score)}" if sup else "-",
+                          mean_spread(kp.set_index("seed").score) if len(kp) else "-"))
     valid = [t for t in tests if t is not None]
     verdicts = iter(family_verdicts(valid)[0]) if valid else iter(())
     for row, t in zip(edmd_rows, tests):
