@@ -406,6 +406,8 @@ def test_run_tasks_keep_a_group_selection_together_and_parses_are_shared() -> No
     assert sorted(i for task, _ in tasks for i in task) == list(range(80))
     assert all(len({selections[i] for i in task}) == 1 and len(task) <= JOBS_PER_RUN_TASK for task, _ in tasks)
     assert [len(task) for task, _ in tasks] == sorted((len(task) for task, _ in tasks), reverse=True)
+    few = job_tasks(specs[:5], 2, [("method=pf",)] * 5)  # a few long jobs of one selection: on both processes
+    assert sorted(len(task) for task, _ in few) == [2, 3]
     cache: dict = {}
     lines = ["gamma=1,10", "seed=0,1,2", "system=vanderpol"]
     assert expand(lines, cache) == expand(lines) == expand(lines, cache)

@@ -578,8 +578,9 @@ def job_tasks(specs: list[RunSpec], n_jobs: int, selections: Sequence[Any] | Non
     """The job phase's tasks (lists of job positions, and whether they estimate in lockstep):
     the model-based filters' jobs of one method and system in ``n_jobs`` shares (each share
     estimated in one lockstep); every other job in tasks of one group selection
-    (``selections[i]``, job i's; a worker composes each selection it meets once, so a selection
-    kept to one task is composed by one worker) of at most :data:`JOBS_PER_RUN_TASK`; longest
+    (``selections[i]``, job i's; a worker composes each selection it meets once) of at most
+    :data:`JOBS_PER_RUN_TASK`, each selection in at least ``n_jobs`` tasks (so that a selection of
+    a few long jobs, a particle filter's on a long recording, runs on every process); longest
     first."""
     lockstep: dict[tuple, list[int]] = {}
     others: dict[Any, list[int]] = {}
@@ -593,7 +594,10 @@ def job_tasks(specs: list[RunSpec], n_jobs: int, selections: Sequence[Any] | Non
         size = max(-(-len(idx) // n_jobs), 1)
         tasks += [idx[a:a + size] for a in range(0, len(idx), size)]
     tasks.sort(key=len, reverse=True)
-    rest = [idx[a:a + JOBS_PER_RUN_TASK] for idx in others.values() for a in range(0, len(idx), JOBS_PER_RUN_TASK)]
+    rest = []
+    for idx in others.values():  # a selection's jobs in at least n_jobs tasks: a few long jobs share the processes
+        size = min(JOBS_PER_RUN_TASK, max(-(-len(idx) // n_jobs), 1))
+        rest += [idx[a:a + size] for a in range(0, len(idx), size)]
     rest.sort(key=len, reverse=True)
     return [(task, True) for task in tasks] + [(task, False) for task in rest]
 
