@@ -18,11 +18,13 @@ def _rows() -> pd.DataFrame:
                                      ("kkl_learned", {"method.lr_filter": 0.01, "method.map": "mlp"}, 0.2),
                                      ("kkl_learned", {"method.lr_filter": 0.01, "method.map": "wm"}, 0.25),
                                      ("gru", {}, 0.9), ("ssm", {}, 1.1), ("ekf", {}, 0.05), ("ukf", {}, 0.06),
-                                     ("pf", {}, 0.04)):
+                                     ("pf", {"method.q": 1e-3, "method.r_floor": 1e-6}, 0.04),
+                                     ("pf", {"method.q": 1e-2, "method.r_floor": 1e-6}, 0.03)):
             score = level * (1 + 0.05 * rng.standard_normal())
             rows.append({"status": "ok", "system": "vanderpol", "noise": 0.0, "seed": seed, "method": method,
                          "gamma": extra.get("gamma", np.nan), "method.lr_filter": extra.get("method.lr_filter", np.nan),
-                         "method.map": extra.get("method.map", np.nan), "rmse_x2": score, "trivial_rmse_x2": 1.0,
+                         "method.map": extra.get("method.map", np.nan), "method.q": extra.get("method.q", np.nan),
+                         "method.r_floor": extra.get("method.r_floor", np.nan), "rmse_x2": score, "trivial_rmse_x2": 1.0,
                          "val_mse": score ** 2 * (0.5 if method == "wm" and extra["gamma"] == 3.0 else 1.0),
                          "fit_seconds": 1.0, "diverged": False, "run_dir": "/nonexistent"})
     return pd.DataFrame(rows)
@@ -35,6 +37,7 @@ def test_designs_are_named_and_chosen_on_validation() -> None:
     label, e = chosen(d, "wm")
     assert label == "wm (gamma=3)" and set(e.gamma) == {3.0}  # the lower validation loss, not the lower test score
     assert best_of(d, ("gru", "ssm"))[0] == "gru"
+    assert chosen(d, "pf")[0] == "pf (q=0.01, r_floor=1e-06)"
 
 
 def test_the_report_answers_each_question_with_paired_tests(tmp_path) -> None:

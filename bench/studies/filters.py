@@ -9,13 +9,13 @@ recordings (their studies' protocols), 5 seeds: the KKL observers on the task's 
 1e-2, and at 0: the task's filter kept, the map trained on windows; and with the Wang-Manchester
 map at gamma = 30), the sequence models ``gru`` and ``ssm``, and the EKF, UKF and particle filter
 with the true model (on the recordings: parameters identified on the training recordings), told
-the training noise. Writes under ``results/filters/``: ``runs.csv``, ``REPORT.md``,
+the training noise; the particle filter (1000 particles) over its validation grid of q and R's floor. Writes under ``results/filters/``: ``runs.csv``, ``REPORT.md``,
 ``fig_filters.png`` (score per design and task), ``fig_poles.png`` (the learned poles against the
 task's) and ``timings.csv``.
 
 The yardstick is the leaderboard's score (the mean over the unmeasured states of test RMSE over
-the constant predictor's). Choices on validation only: wm's gamma per task by mean validation
-loss; "the best KKL observer" of a task the one of mlp, wm, kkl_learned (either rate) and its wm
+the constant predictor's). Choices on validation only: wm's gamma and the particle filter's (q,
+R's floor) per task by mean validation loss; "the best KKL observer" of a task the one of mlp, wm, kkl_learned (either rate) and its wm
 variant of lowest mean validation loss, likewise the best sequence model (gru, ssm) and the best
 linearizing filter (ekf, ukf). Comparisons: paired t-tests over seeds, Holm over each question's
 family (the tasks). A diverged run (its estimate left the data's range, as every observer's row
@@ -40,7 +40,7 @@ from bench.studies.selection import by_validation, mean_spread  # noqa: E402
 from bench.studies.stats import family_verdicts, paired_test  # noqa: E402
 
 GROUPS = ("lorenz", "inputs", "qube", "pendulum")
-PARTS = ("", "_wm", "_kkl", "_kklwm", "_seq", "_filters")
+PARTS = ("", "_wm", "_kkl", "_kklwm", "_seq", "_filters", "_pf")
 EXPERIMENTS = [f"filters_{g}{part}" for g in GROUPS for part in PARTS]
 KKL = ("mlp", "wm", "kkl_learned", "kkl_learned (lr_filter=0)", "kkl_learned-wm")
 SEQUENCE = ("gru", "ssm")
@@ -75,11 +75,15 @@ def _order(system: str) -> int:
 
 
 def chosen(d: pd.DataFrame, design: str) -> tuple[str, pd.DataFrame]:
-    """A design's rows in a task, wm at its gamma of lowest mean validation loss."""
+    """A design's rows in a task, wm at its gamma and the particle filter at its (q, R's floor)
+    of lowest mean validation loss."""
     e = d[d.design == design]
     if design == "wm" and len(e):
         gamma = float(e.groupby("gamma").val_mse.mean().idxmin())
         return f"wm (gamma={gamma:g})", e[e.gamma == gamma]
+    if design == "pf" and len(e):
+        q, floor = e.groupby(["method.q", "method.r_floor"]).val_mse.mean().idxmin()
+        return f"pf (q={q:g}, r_floor={floor:g})", e[(e["method.q"] == q) & (e["method.r_floor"] == floor)]
     return design, e
 
 
@@ -131,7 +135,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
              "RMSE over the constant predictor's (lower is better), mean ± spread over 5 seeds; `n div`: runs whose "
              "estimate diverged (scored as they are). wm's gamma per task by validation. `kkl_learned (lr_filter=0)` "
              "keeps the task's filter and trains its map on windows as `kkl_learned` does; `kkl_learned-wm` has the "
-             "Wang-Manchester map at gamma = 30.", "",
+             "Wang-Manchester map at gamma = 30; the particle filter at its (q, R's floor) by validation.", "",
              "## Score per task", "", "| task | " + " | ".join(DESIGNS) + " |", "|---|" + "---|" * len(DESIGNS)]
     for task in names:
         t = d[d.task == task]

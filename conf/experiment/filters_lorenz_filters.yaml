@@ -1,5 +1,5 @@
 # @package _global_
-# The learned-filters study (python -m bench.filters), the paper's Lorenz system at four measurement noise levels (sigma = 0, 0.1, 1, 10 in training and test): the EKF, the UKF and the particle filter with the true model (on the recordings: parameters identified on the training recordings), told the training noise; 5 seeds.
+# The learned-filters study (python -m bench.filters), the paper's Lorenz system at four measurement noise levels (sigma = 0, 0.1, 1, 10 in training and test): the EKF and the UKF with the true model (on the recordings: parameters identified on the training recordings), told the training noise; 5 seeds.
 defaults:
   - baselines_data
   - override /method: ekf
@@ -9,6 +9,6 @@ hydra:
     params:
       system: lorenz
       noise: 0,0.1,1,10
-      method: ekf,ukf,pf
+      method: ekf,ukf
       method.noise_from: train
       seed: 0,1,2,3,4

@@ -1,5 +1,5 @@
 # @package _global_
-# The learned-filters study (python -m bench.filters), the double pendulum recordings (the double pendulum study's protocol): the EKF, the UKF and the particle filter with the true model (on the recordings: parameters identified on the training recordings), told the training noise; 5 seeds.
+# The learned-filters study (python -m bench.filters), the double pendulum recordings (the double pendulum study's protocol): the EKF and the UKF with the true model (on the recordings: parameters identified on the training recordings), told the training noise; 5 seeds.
 defaults:
   - pendulum_data
   - override /method: ekf
@@ -9,7 +9,7 @@ lipschitz:
 hydra:
   sweeper:
     params:
-      method: ekf,ukf,pf
+      method: ekf,ukf
       method.noise_from: train
       method.params: identified
       seed: 0,1,2,3,4
