@@ -199,7 +199,11 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
 def fig_filters(d: pd.DataFrame, out_dir: Path) -> list[Path]:
     """Score per design and task: each seed a point, the mean a bar."""
     names = tasks(d)
-    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 4.2), squeeze=False, sharey=True)
+    cols = min(len(names), 4)
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 4.0 * rows), squeeze=False, sharey=True)
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
     for ax, task in zip(axes.flat, names):
         t = d[d.task == task]
         for i, design in enumerate(DESIGNS):
@@ -211,8 +215,9 @@ def fig_filters(d: pd.DataFrame, out_dir: Path) -> list[Path]:
         ax.set(yscale="log", title=task, xticks=range(len(DESIGNS)))
         ax.set_xticklabels(DESIGNS, rotation=90, fontsize=7)
         ax.axhline(1.0, color="k", lw=0.6)
-    axes.flat[0].set_ylabel("score (1: the constant predictor)")
-    fig.suptitle("Score per design and task (5 seeds; wm at its gamma by validation)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("score (1: the constant predictor)")
+    fig.suptitle("Score per design and task (5 seeds; wm at its gamma, pf at its q and R's floor, by validation)")
     fig.tight_layout()
     return save_figure(fig, out_dir, "fig_filters")
 
