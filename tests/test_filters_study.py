@@ -50,3 +50,5 @@ def test_the_report_answers_each_question_with_paired_tests(tmp_path) -> None:
     assert "| vanderpol | kkl_learned |" in learn and "| lower |" in learn  # 0.2 against 0.6, 5 seeds
     seq = text.split("Do the sequence models beat the KKL structure?")[1].split("##")[0]
     assert "higher" in seq  # gru (0.9) against kkl_learned (0.2), the KKL observer of lowest validation loss
+    pf = text.split("Does the particle filter close the gap")[1].split("##")[0]
+    assert "| pf (q=0.01, r_floor=1e-06) |" in pf  # its setting chosen on validation, as in the score table

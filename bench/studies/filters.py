@@ -158,10 +158,9 @@ def write_report(out_dir: Path, df: pd.DataFrame, seconds: dict[str, float]) -> 
         s, k = best_of(t, SEQUENCE), best_of(t, KKL)
         if s and k:
             seq.append((task, s[0], _by_seed(s[1]), k[0], _by_seed(k[1])))
-        lin = best_of(t, LINEARIZING)
-        p = t[t.design == "pf"]
+        lin, (label, p) = best_of(t, LINEARIZING), chosen(t, "pf")
         if lin and len(p):
-            pf.append((task, "pf", _by_seed(p), lin[0], _by_seed(lin[1])))
+            pf.append((task, label, _by_seed(p), lin[0], _by_seed(lin[1])))
     _question(lines, "Does learning (A, B) help?",
               "kkl_learned with its filter learned (lr_filter = 1e-2) against the same observer with the task's filter "
               "kept (lr_filter = 0): the same windows, steps and map, paired over the seeds.", learn)
