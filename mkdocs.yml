@@ -89,6 +89,7 @@ nav:
       - The label budget: studies/labels.md
       - "The labels REPORT": results/labels/REPORT.md
       - Learned filters: studies/filters.md
+      - "The filters REPORT": results/filters/REPORT.md
   - Extending: extending.md
   - Performance: performance.md
   - Layout: layout.md
